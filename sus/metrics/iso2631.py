@@ -149,8 +149,11 @@ def crest_factor(weighted):
         Crest factor [-]; nan for a signal that is zero throughout.
     """
     weighted = _time_history(weighted, 'weighted')
-    level = rms(weighted)
-    return float(np.max(np.abs(weighted)) / level) if level > 0.0 else np.nan
+    peak = np.max(np.abs(weighted))
+    if peak == 0.0:
+        return np.nan
+    # In units of the peak: the rms of a subnormal signal would keep too few digits.
+    return float(1.0 / np.sqrt(np.mean((weighted / peak) ** 2)))
 
 
 def rms(x):

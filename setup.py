@@ -49,7 +49,7 @@ setup(
         'console_scripts': [
             'sus = sus.cli.main:main',
             'recorder = sus.nodes.recorder:main',
-            'player = sus.nodes.player:main',
+            'player = sus.cli.play:player',
             'road = sus.nodes.road:main',
             'plant = sus.nodes.plant:main',
             'controller = sus.nodes.controller:main',

@@ -17,6 +17,7 @@ from sus.paper import cg_rms
 from sus.reference import Replay, sampled_data
 from sus.simulation import simulate
 from sus_plant import VehicleModel
+from sus_plant.model import HEAVE
 
 LAWS = ('passive', 'onoff_skyhook', 'continuous_skyhook')
 SUBSTEPS = (2, 4, 8)
@@ -36,8 +37,8 @@ def accuracy(model, duration_s):
                 # On the steps the laws decide at near-zero rates: replay, see docs/model.md.
                 law = Replay(run) if road_name == 'step' else load_law(name, model.damper)
                 reference = sampled_data(model, law, road, duration_s)
-                errors.append(np.abs(run['body_acceleration'][:, 0]
-                                     - reference['body_acceleration'][:, 0]).max())
+                errors.append(np.abs(run['body_acceleration'][:, HEAVE]
+                                     - reference['body_acceleration'][:, HEAVE]).max())
             print(f'{road_name:<11} {name:<19}' + ' '.join(f'{e:8.1e}' for e in errors),
                   flush=True)
 

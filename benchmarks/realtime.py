@@ -15,6 +15,9 @@ import subprocess
 import sys
 import time
 
+from sus.diagnostics import StatusWatcher
+from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
+
 GOALS = """goals: lateness p99 < 50 us, 0 missed steps, latency p99 < 600 us,
        >= 99.9 % commands in time, lockstep >= 4x real time"""
 NODES = ('road', 'controller', 'plant')
@@ -53,10 +56,10 @@ def stop(processes):
 
 
 def run(mode, duration_s, env, listener):
-    """Run the set; (last plant diagnostics {key: value}, {node: CPU share of one core})."""
+    """Run the set; (the plant's last LoopStatus, {node: CPU share of one core})."""
     processes = start(mode, duration_s, env)
     try:
-        listener.last = None
+        listener.reset()
         # CPU is measured from the first diagnostics (the run is under way) to the end.
         while listener.last is None and processes['plant'].poll() is None:
             listener.spin(0.1)
@@ -81,7 +84,7 @@ def run(mode, duration_s, env, listener):
 
 
 class Listener:
-    """Keeps the plant's latest /diagnostics values."""
+    """Keeps the plant's latest loop status (``last``)."""
 
     def __init__(self, domain_id):
         import rclpy
@@ -91,15 +94,20 @@ class Listener:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('benchmark', context=self.context)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
+        self.watcher = StatusWatcher()
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                      lambda message: self.watcher.feed(message),
+                                      DIAGNOSTICS_DEPTH)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.last = None
 
-    def on_diagnostics(self, message):
-        for status in message.status:
-            if status.name == 'plant: loop':
-                self.last = {pair.key: pair.value for pair in status.values}
+    def reset(self):
+        """Forget the statuses of the run before."""
+        self.watcher = StatusWatcher()
+
+    @property
+    def last(self):
+        return self.watcher.loop
 
     def spin(self, duration_s):
         end = time.monotonic() + duration_s
@@ -123,22 +131,22 @@ def main():
     print(f'real time: {args.duration:g} s of road + plant + continuous_skyhook, '
           f'{os.cpu_count()} CPUs')
     realtime, cpu = run('realtime', args.duration, env, listener)
-    lateness = realtime['lateness p50/p99/p99.9/max [us]'].split('/')
-    latency = realtime['latency p50/p99/max [us]'].split('/')
-    print(f'  plant step lateness p50/p99/p99.9/max: {"/".join(lateness)} us')
-    print(f'  missed steps: {realtime["missed steps"]} of {realtime["steps"]} '
-          f'(overruns {realtime["overruns"]}, road samples late {realtime["road samples late"]})')
-    print(f'  state -> command latency p50/p99: {latency[0]}/{latency[1]} us (max {latency[2]})')
-    print(f'  commands answering the previous state: {realtime["commands in time [%]"]} %')
-    print(f'  run wall time: {realtime["wall time [s]"]} s for {realtime["sim time [s]"]} s')
+    lateness = '/'.join(f'{v:.0f}' for v in realtime.lateness_us)
+    p50, p99, latency_max = realtime.latency_us
+    print(f'  plant step lateness p50/p99/p99.9/max: {lateness} us')
+    print(f'  missed steps: {realtime.missed_steps} of {realtime.steps} '
+          f'(overruns {realtime.overruns}, road samples late {realtime.road_samples_late})')
+    print(f'  state -> command latency p50/p99: {p50:.0f}/{p99:.0f} us (max {latency_max:.0f})')
+    print(f'  commands answering the previous state: {realtime.commands_in_time_percent:.3f} %')
+    print(f'  run wall time: {realtime.wall_time_s:.3f} s for {realtime.sim_time_s:.3f} s')
     print('  CPU (share of one core): ' + ', '.join(f'{node} {100 * share:.0f} %'
                                                    for node, share in cpu.items()))
 
     lockstep, cpu = run('lockstep', args.lockstep_duration, env, listener)
-    steps_per_s = int(lockstep['steps']) / float(lockstep['wall time [s]'])
-    print(f'lockstep: {lockstep["steps"]} steps in {lockstep["wall time [s]"]} s = '
+    steps_per_s = lockstep.steps / lockstep.wall_time_s
+    print(f'lockstep: {lockstep.steps} steps in {lockstep.wall_time_s:.3f} s = '
           f'{steps_per_s:.0f} steps/s = {steps_per_s / 1000:.2f}x real time '
-          f'(timeouts {lockstep["command timeouts"]})')
+          f'(timeouts {lockstep.command_timeouts})')
     print('  CPU (share of one core): ' + ', '.join(f'{node} {100 * share:.0f} %'
                                                    for node, share in cpu.items()))
     print(GOALS)

@@ -99,9 +99,11 @@ def _nodes(bag, duration_s, domain_id):
           f'messages, {size / span_s / 1e6:.2f} MB/s on disk ({size / 1e6:.1f} MB, zstd '
           f'chunks), over {span_s:.1f} s')
     loop = _plant_loop(recorded)
-    print(f'plant: {loop.get("steps")} steps, missed {loop.get("missed steps")}, lateness '
-          f'p50/p99/p99.9/max {loop.get("lateness p50/p99/p99.9/max [us]")} us, commands in '
-          f'time {loop.get("commands in time [%]")} %')
+    if loop is not None:
+        lateness = '/'.join(f'{v:.0f}' for v in loop.lateness_us)
+        print(f'plant: {loop.steps} steps, missed {loop.missed_steps}, lateness '
+              f'p50/p99/p99.9/max {lateness} us, commands in '
+              f'time {loop.commands_in_time_percent:.3f} %')
     print(f'CPU (share of one core, from {SETTLE_S:g} s after the start to the end):')
     for name, first_s, first_t, last_s, last_t in sorted(cpu.values()):
         share = (last_s - first_s) / max(last_t - first_t, 1e-9)
@@ -153,13 +155,14 @@ def _message_bytes(output):
 
 
 def _plant_loop(bag):
-    """The plant's last ``plant: loop`` status values in ``bag``."""
-    values = {}
-    for _, message in bag.decoded(['/diagnostics']):
-        for status in message.status:
-            if status.name == 'plant: loop':
-                values = {pair.key: pair.value for pair in status.values}
-    return values
+    """The plant's last LoopStatus in ``bag``, None without one."""
+    from sus.diagnostics import StatusWatcher
+    from sus.topics import DIAGNOSTICS_TOPIC
+
+    watcher = StatusWatcher()
+    for _, message in bag.decoded([DIAGNOSTICS_TOPIC]):
+        watcher.feed(message)
+    return watcher.loop
 
 
 def _fake_plant(bag, duration_s, rate_hz):

@@ -27,7 +27,9 @@ def variants(sensors, seed):
         'sensors': made(sensors.specs),
         'no delay': made({name: replace(spec, delay_s=0.0)
                           for name, spec in sensors.specs.items()}),
-        'ideal': made({name: SensorSpec() for name in sensors.specs}),
+        'ideal': made({name: SensorSpec(rate_hz=sensors.plant_rate_hz, noise_density=0.0,
+                                        bias=0.0, quantum=0.0, delay_s=0.0)
+                       for name in sensors.specs}),
     }
 
 

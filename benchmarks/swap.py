@@ -20,6 +20,9 @@ import statistics
 import subprocess
 import sys
 
+from sus.diagnostics import StatusWatcher
+from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
+
 GOAL = 'goal: every gap <= 1 step'
 CONTROLLERS = {'passive': 'active', 'onoff_skyhook': 'inactive'}
 SWAP = re.compile(r'(\S+) -> (\S+) at step (\d+), gap (\d+) steps')
@@ -73,19 +76,18 @@ def main():
     executor = EventsExecutor(context=context)
     executor.add_node(node)
     swaps = {}   # {step: (from, to, gap, steps of it after the new one's first command)}
-    running = []
+    watcher = StatusWatcher()
 
     def on_diagnostics(message):
-        for status in message.status:
-            values = {pair.key: pair.value for pair in status.values}
-            if values.get('last swap'):
-                old, new, step, gap = SWAP.match(values['last swap']).groups()
-                before = int(values['last swap gap before the first command [steps]'])
-                swaps[int(step)] = (old, new, int(gap), int(gap) - before)
-            elif 'window steps' in values:
-                running.append(values)
+        watcher.feed(message)
+        status = watcher.controller
+        if status is not None and status.last_swap:
+            old, new, step, gap = SWAP.match(status.last_swap).groups()
+            before = status.last_swap_gap_before_first_command_steps
+            swaps[int(step)] = (old, new, int(gap), int(gap) - before)
 
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diagnostics,
+                             DIAGNOSTICS_DEPTH)
     switcher = Switcher(node, executor, timeout_s=30.0)   # a loaded machine starts slowly
     processes = [start(law, ['-r', f'__node:={law}', '-p', f'law:={law}',
                              '-p', f'initial_state:={state}', '-p', f'handover:={args.handover}'],
@@ -97,7 +99,7 @@ def main():
                 sys.exit(f'benchmark: /{law} did not come up {state}')
         processes.append(start('plant', [], env, args.logs))
         processes.append(start('road', [], env, args.logs))
-        if not switcher.spin_until(lambda: running, 30.0):
+        if not switcher.spin_until(lambda: watcher.loop is not None, 30.0):
             sys.exit('benchmark: the plant did not start')
         laws = list(CONTROLLERS)
         for i in range(args.swaps):
@@ -120,11 +122,12 @@ def main():
         print(f'  {title} [steps]: {gaps}')
         print('    distribution: ' + ', '.join(f'{gap}: {counts[gap]}' for gap in sorted(counts))
               + (f'; median {statistics.median(gaps):g}' if gaps else ''))
-    if running:
-        last = running[-1]
-        print(f'  plant: missed steps {last["missed steps"]} of {last["steps"]}, '
-              f'commands in time {last["commands in time [%]"]} %, '
-              f'latency p50/p99/max {last["latency p50/p99/max [us]"]} us')
+    last = watcher.loop
+    if last is not None:
+        latency = '/'.join(f'{v:.0f}' for v in last.latency_us)
+        print(f'  plant: missed steps {last.missed_steps} of {last.steps}, '
+              f'commands in time {last.commands_in_time_percent:.3f} %, '
+              f'latency p50/p99/max {latency} us')
     print(GOAL)
 
 

@@ -2,7 +2,8 @@
 
 A params file maps node names (or the wildcard ``/**``) to ``ros__parameters``; nested
 mappings become dotted parameter names, as ROS 2 does. The nodes read the same files
-through ``--ros-args --params-file``.
+through ``--ros-args --params-file``. Every value is checked by the core object it builds
+and against the range of its schema entry (SECTIONS).
 """
 
 import sys
@@ -10,11 +11,27 @@ from pathlib import Path
 
 import yaml
 
-from sus_controller.estimator import VelocityEstimator
+from sus_controller.estimator import EstimatorParameters, VelocityEstimator
 from sus_controller.laws import LAWS, make_law
 from sus_plant import ParameterError, VehicleModel, VehicleParams, make_damper
-from sus_plant.sensors import make_sensors
-from sus_road import make_road
+from sus_plant.damper import DAMPER_SCHEMA
+from sus_plant.plant import Stepping
+from sus_plant.schema import schema
+from sus_plant.sensors import make_sensors, sensors_schema
+from sus_road import ROAD_SCHEMAS, make_road
+
+#: The sections of the ``/**`` entries of config/*.yaml: {section: (the file holding its
+#: defaults, without .yaml; its schema {key: sus_plant.schema.Parameter})}. The nodes' own
+#: parameters are in sus.node_parameters.
+SECTIONS = {
+    'vehicle': ('vehicle', schema(VehicleParams)),
+    'damper': ('vehicle', DAMPER_SCHEMA),
+    'plant': ('vehicle', schema(Stepping)),
+    **{name: ('controllers', schema(law.Parameters)) for name, law in LAWS.items()},
+    **{name: ('roads', entries) for name, entries in ROAD_SCHEMAS.items()},
+    'sensors': ('sensors', sensors_schema()),
+    'estimator': ('sensors', schema(EstimatorParameters)),
+}
 
 
 class ConfigError(ValueError):
@@ -81,13 +98,20 @@ def section(params, prefix):
 
 
 def build(section_params, prefix, factory, *args):
-    """Call ``factory(*args, **values)``; a ParameterError is re-raised naming key and file."""
+    """Call ``factory(*args, **values)``; a ParameterError, or a value out of the range of
+    its schema entry, is raised as a ConfigError naming key and file."""
     values = {name: value for name, (value, _) in section_params.items()}
     try:
-        return factory(*args, **values)
+        built = factory(*args, **values)
     except (ParameterError, TypeError, ValueError) as error:
         files = sorted({str(path) for _, path in section_params.values()}) or ['(defaults)']
         raise ConfigError(f'{", ".join(files)}: {prefix}: {error}') from error
+    entries = SECTIONS[prefix][1]
+    for key, (value, path) in section_params.items():
+        problem = entries[key].problem(value)
+        if problem:
+            raise ConfigError(f'{path}: {prefix}: {key} {problem}')
+    return built
 
 
 def default_files(*names):
@@ -144,7 +168,7 @@ def load_road(name, axle_positions_m, paths=None, overrides=None):
     return build(params, name, make_road, name, axle_positions_m)
 
 
-def _plant_options(rate_hz=1000.0, substeps=2):
+def _plant_options(rate_hz, substeps):
     if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not rate_hz > 0:
         raise ParameterError(f'rate_hz must be a number > 0, got {rate_hz!r}')
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:

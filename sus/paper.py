@@ -7,6 +7,7 @@ suspension system for an 8x8 armoured wheeled vehicle with 11 DOF", iNaCoMM 2013
 from sus.config import load_law, load_model, load_road
 from sus.metrics import rms
 from sus.simulation import simulate
+from sus_plant.model import HEAVE
 
 #: Scenario name -> road profile name in config/roads.yaml.
 SCENARIOS = {'pitch': 'pitch_mode', 'roll': 'roll_mode', 'step': 'step'}
@@ -36,7 +37,7 @@ def run_paper(vehicle_files=None, controller_files=None, road_files=None, laws=L
 
 def cg_rms(run):
     """rms vertical acceleration at CG over the whole run [m/s^2]."""
-    return rms(run['body_acceleration'][:, 0])
+    return rms(run['body_acceleration'][:, HEAVE])
 
 
 def comparison(runs):

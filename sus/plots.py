@@ -6,12 +6,14 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
+from sus_plant.model import HEAVE, PITCH, ROLL  # noqa: E402
+
 #: (title, y label, function of a Run giving a 1-D series)
 PANELS = (
-    ('Vertical acceleration at CG', 'm/s$^2$', lambda run: run['body_acceleration'][:, 0]),
-    ('Vertical displacement at CG', 'm', lambda run: run['body_position'][:, 0]),
-    ('Pitch angle (nose up)', 'deg', lambda run: np.degrees(run['body_position'][:, 1])),
-    ('Roll angle (left up)', 'deg', lambda run: np.degrees(run['body_position'][:, 2])),
+    ('Vertical acceleration at CG', 'm/s$^2$', lambda run: run['body_acceleration'][:, HEAVE]),
+    ('Vertical displacement at CG', 'm', lambda run: run['body_position'][:, HEAVE]),
+    ('Pitch angle (nose up)', 'deg', lambda run: np.degrees(run['body_position'][:, PITCH])),
+    ('Roll angle (left up)', 'deg', lambda run: np.degrees(run['body_position'][:, ROLL])),
     ('Normalised tyre force, axle 1 left', '-', lambda run: run['normalised_tyre_force'][:, 0]),
 )
 

@@ -11,27 +11,17 @@ import subprocess
 import sys
 import time
 
-# Longer than a node waits for acknowledgements (sus.nodes.interface.ACK_PATIENCE_S).
+from sus.topics import SENSOR_TYPES, TYPES, resolved
+
+# Longer than a node waits for acknowledgements (sus.topics.ACK_PATIENCE_S).
 STOP_TIMEOUT_S = 15.0
 # The recorder may be writing a backlog of a lockstep run that went faster than it.
 RECORDER_STOP_TIMEOUT_S = 300.0
 # What a recorder of a run records, NAME:TYPE so that it subscribes before the nodes start:
-# the topics of docs/topics.md.
-RECORDED_TOPICS = tuple(f'{name}:{kind}' for name, kind in (
-    ('/road/heights', 'sensor_msgs/msg/JointState'),
-    ('/suspension/state', 'sensor_msgs/msg/JointState'),
-    ('/body/corner_state', 'sensor_msgs/msg/JointState'),
-    ('/wheel/state', 'sensor_msgs/msg/JointState'),
-    ('/body/imu', 'sensor_msgs/msg/Imu'),
-    ('/body/odometry', 'nav_msgs/msg/Odometry'),
-    ('/damper/command', 'sensor_msgs/msg/JointState'),
-    ('/damper/applied', 'sensor_msgs/msg/JointState'),
-    ('/clock', 'rosgraph_msgs/msg/Clock'),
-    ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')))
-# What the plant's emulated sensors publish (publish_sensors, sus.nodes.interface.SENSOR_TOPICS
-# in the root namespace), recorded in sensor mode.
-RECORDED_SENSOR_TOPICS = tuple(f'{name}:sensor_msgs/msg/JointState' for name in (
-    '/sensors/corner_acceleration', '/sensors/wheel_acceleration', '/sensors/deflection'))
+# the topics of docs/topics.md, in the root namespace.
+RECORDED_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in TYPES.items())
+# What the plant's emulated sensors publish (publish_sensors), recorded in sensor mode.
+RECORDED_SENSOR_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in SENSOR_TYPES.items())
 RECORDER_NODE = 'recorder'
 # Below the plant's and the controller's (50), above every ordinary process: a recorder
 # starved of CPU for seconds would need more than the writers keep.

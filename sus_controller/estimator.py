@@ -17,17 +17,29 @@ deflection sensor at each suspension (docs/sensors.md):
 Both filters are discretised exactly for inputs held over a sample (zero-order hold), and
 start in the steady state of the first sample (a run starts from rest).
 """
-
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
 
 from sus_controller.law import Measurement
 from sus_plant.params import STANDARD_GRAVITY_M_PER_S2, ParameterError
+from sus_plant.schema import parameter
 
 #: The Measurement fields the estimator gives; the others it leaves NaN.
 ESTIMATED = ('corner_acceleration', 'corner_velocity', 'deflection', 'deflection_rate',
              'wheel_velocity')
+
+
+@dataclass(frozen=True, kw_only=True)
+class EstimatorParameters:
+    """The estimator section of config/sensors.yaml."""
+
+    integrator_corner_hz: float = parameter(
+        'Hz', (0.0, 100.0), 'corner w_c / (2 pi) of the velocity integrator s / (s + w_c)^2: '
+        'below it the integrator forgets')
+    derivative_time_constant_s: float = parameter(
+        's', (0.0, 1.0), 'roll-off tau of the deflection-rate filter s / (tau s + 1)')
 
 
 class VelocityEstimator:
@@ -37,14 +49,11 @@ class VelocityEstimator:
     ----------
     sample_s : float
         Sample period of the inputs [s].
-    integrator_corner_hz : float
-        w_c / (2 pi): below it the velocity integrator forgets [Hz].
-    derivative_time_constant_s : float
-        tau of the deflection-rate filter [s].
+    integrator_corner_hz, derivative_time_constant_s : float
+        As in EstimatorParameters.
     """
 
-    def __init__(self, sample_s=0.001, integrator_corner_hz=0.1,
-                 derivative_time_constant_s=0.002):
+    def __init__(self, sample_s, integrator_corner_hz, derivative_time_constant_s):
         for name, value in (('sample_s', sample_s), ('integrator_corner_hz', integrator_corner_hz),
                             ('derivative_time_constant_s', derivative_time_constant_s)):
             if not np.isfinite(value) or value <= 0.0:

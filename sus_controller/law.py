@@ -6,6 +6,7 @@ import numpy as np
 from numba import njit
 
 from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.schema import parameter, schema
 
 #: The quantities a law can read, in the row order of the measurement array its kernel takes.
 FIELDS = ('corner_displacement', 'corner_velocity', 'corner_acceleration',
@@ -71,12 +72,38 @@ class Command:
     force_N: np.ndarray
 
 
+#: Range of the damping coefficients and gains of the laws [N s/m]: 1e6 is over 20 times
+#: the paper's largest (44 kN s/m), more than the damper of any road vehicle gives.
+DAMPING_RANGE = (0.0, 1e6)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DampingRange:
+    """The parameters of a law that clips its damping to a range."""
+
+    damping_min_N_s_per_m: float = parameter('N s/m', DAMPING_RANGE, 'least damping the law '
+                                             'asks for', changeable=True)
+    damping_max_N_s_per_m: float = parameter('N s/m', DAMPING_RANGE, 'most damping the law '
+                                             'asks for', changeable=True)
+
+
+def kernel_indices(parameters, *names):
+    """Positions of ``names`` in the kernel's ``params``: the field order of ``parameters``.
+
+    A law's module keeps them as module-level ints, which its compiled kernel reads as
+    constants.
+    """
+    order = list(schema(parameters))
+    return tuple(order.index(name) for name in names)
+
+
 class DampingLaw:
     """A semi-active law that decides a damping coefficient per corner.
 
     A law is a compiled kernel ``kernel(measured, params, damping_out)``: ``measured`` is
     the measurement as an array (N_FIELDS, 8) (rows in the order of FIELDS), ``params`` its
-    parameters as a float array, ``damping_out`` the damping per corner [N s/m] it fills.
+    parameters as a float array in the field order of ``Parameters`` (positions from
+    ``kernel_indices``), ``damping_out`` the damping per corner [N s/m] it fills.
     A kernel reads only the rows its law lists in ``reads``. ``update`` turns the damping
     into the force demand c * v and the coil current the damper needs. The offline loop
     (sus.simulation) calls the same kernel, so a law computes the same numbers offline and
@@ -85,15 +112,16 @@ class DampingLaw:
     Parameters
     ----------
     damper : damper model (sus_plant.damper), used for its inverse
+    **values : the law's parameters, each a number in the range of its schema entry
     """
 
     #: Name by which nodes and the CLI select the law.
     name = None
     #: The Measurement fields the kernel reads; a node waits for these and no other.
     reads = ()
-    #: Its parameter names, in the order of ``params``; damping coefficients and gains
-    #: (names ending in _N_s_per_m) must be >= 0.
-    parameters = ()
+    #: The dataclass whose fields (sus_plant.schema.parameter) are its parameters, in the
+    #: order of ``params``; config/controllers.yaml gives their values.
+    Parameters = None
     #: Pairs (low, high) of parameters where low must not exceed high.
     ordered = ()
     #: True for a law designed on the vehicle: it is built as ``law(damper, vehicle, ...)``.
@@ -102,18 +130,27 @@ class DampingLaw:
 
     def __init__(self, damper, **values):
         self.damper = damper
-        for key, value in values.items():
+        parameters = schema(self.Parameters)
+        unknown = sorted(set(values) - set(parameters))
+        if unknown:
+            raise ParameterError(f'unknown parameter(s) for {self.name}: {", ".join(unknown)}')
+        missing = [key for key in parameters if key not in values]
+        if missing:
+            raise ParameterError(f'missing parameter(s) for {self.name}: {", ".join(missing)}')
+        for key, spec in parameters.items():
+            value = values[key]
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not np.isfinite(value):
                 raise ParameterError(f'{self.name}.{key} must be a finite number, got {value!r}')
-            if key.endswith('_N_s_per_m') and value < 0.0:
-                raise ParameterError(f'{self.name}.{key} must be >= 0, got {value!r}')
+            problem = spec.problem(value)
+            if problem:
+                raise ParameterError(f'{self.name}.{key} {problem}')
             setattr(self, key, float(value))
         for low, high in self.ordered:
             if values[low] > values[high]:
                 raise ParameterError(f'{self.name}.{low} ({values[low]!r}) must not exceed '
                                      f'{self.name}.{high} ({values[high]!r})')
-        self.params = np.array([values[key] for key in self.parameters], dtype=float)
+        self.params = np.array([values[key] for key in parameters], dtype=float)
         self._measured = np.empty((N_FIELDS, N_CORNERS))
 
     def reset(self):

@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.schema import Parameter, parameter, schema
 
 # Layout of kernel_params: the Bingham map and the model's code, then the Bouc-Wen entries.
 DAMPING_MIN, DAMPING_MAX, CURRENT_MAX, YIELD_FORCE_MAX, YIELD_VELOCITY, TIME_CONSTANT, MODEL = \
@@ -120,8 +121,29 @@ def _frozen(values):
     return array
 
 
-@dataclass(frozen=True)
-class BinghamDamper:
+@dataclass(frozen=True, kw_only=True)
+class BinghamKeys:
+    """The parameters of the Bingham map and of the force lag, which every model has: the
+    plant's damper for ``bingham``, the map the controllers invert for every model."""
+
+    time_constant_s: float = parameter(
+        's', (0.0, 1.0), 'first-order lag tau of the damper force (the paper: 1 ms)')
+    current_max_A: float = parameter(
+        'A', (0.0, 10.0), 'coil current limit I_max; commands must be in [0, I_max] '
+        '(MR damper coils take 1-5 A)')
+    damping_min_N_s_per_m: float = parameter('N s/m', (0.0, 1e6), 'viscous damping at 0 A')
+    damping_max_N_s_per_m: float = parameter(
+        'N s/m', (0.0, 1e6), 'viscous damping at the current limit')
+    yield_force_max_N: float = parameter(
+        'N', (0.0, 1e6), 'field-induced yield force at the current limit; 0: purely viscous')
+    yield_velocity_m_per_s: float = parameter(
+        'm/s', (0.0, 10.0), 'velocity v_y over which the yield force builds up')
+    coil_resistance_ohm: float = parameter(
+        'ohm', (0.0, 1000.0), 'resistance R of the damper coil, for its power I^2 R')
+
+
+@dataclass(frozen=True, kw_only=True)
+class BinghamDamper(BinghamKeys):
     """Bingham MR damper with a first-order force lag.
 
     Steady-state force at coil current I [A] and extension rate v [m/s]::
@@ -130,31 +152,9 @@ class BinghamDamper:
         c(I)   = c_min + (c_max - c_min) I / I_max
         f_y(I) = f_y_max I / I_max
 
-    and the force follows it with time constant tau: tau df/dt = f_ss - f.
-
-    Parameters
-    ----------
-    time_constant_s : float
-        Force lag tau [s] (the paper uses 1 ms).
-    current_max_A : float
-        Coil current limit I_max [A]; the current range is [0, I_max].
-    damping_min_N_s_per_m, damping_max_N_s_per_m : float
-        Viscous coefficient at 0 A and at I_max [N s/m].
-    yield_force_max_N : float
-        Field-induced yield force at I_max [N]; 0 gives a purely viscous damper.
-    yield_velocity_m_per_s : float
-        Velocity scale v_y over which the yield force builds up [m/s].
-    coil_resistance_ohm : float
-        Resistance R of the coil [ohm], for its power I^2 R.
+    and the force follows it with time constant tau: tau df/dt = f_ss - f. Its parameters
+    are those of BinghamKeys.
     """
-
-    time_constant_s: float = 0.001
-    current_max_A: float = 2.0
-    damping_min_N_s_per_m: float = 1500.0
-    damping_max_N_s_per_m: float = 44000.0
-    yield_force_max_N: float = 0.0
-    yield_velocity_m_per_s: float = 0.01
-    coil_resistance_ohm: float = 5.0
 
     #: Decay rates [1/s] of the states the damper adds per corner to the model (none).
     internal_decay_rates_per_s = ()
@@ -213,8 +213,8 @@ class BinghamDamper:
         return np.where(moving, self.current_for_damping(damping, velocity), 0.0)
 
 
-@dataclass(frozen=True)
-class BoucWenDamper:
+@dataclass(frozen=True, kw_only=True)
+class BoucWenDamper(BinghamKeys):
     """MR damper after Spencer et al. (1997): Bouc-Wen hysteresis, coil lag, force lag.
 
     With u the coil current [A], which lags the commanded current I, and z the hysteretic
@@ -234,41 +234,29 @@ class BoucWenDamper:
 
     The controllers do not see this model: ``nominal`` is the Bingham damper of the same
     ``time_constant_s``, ``current_max_A``, ``damping_*``, ``yield_*`` keys, whose inverse
-    ``current_for_damping`` and ``current_for_force`` give.
-
-    Parameters
-    ----------
-    time_constant_s, current_max_A, damping_min_N_s_per_m, damping_max_N_s_per_m, \
-yield_force_max_N, yield_velocity_m_per_s, coil_resistance_ohm : float
-        As for BinghamDamper: the force lag tau [s], the current limit [A], the nominal map
-        and the coil's resistance [ohm].
-    coil_time_constant_s : float
-        Coil lag tau_coil [s], between the commanded and the acting current.
-    hysteretic_damping_min_N_s_per_m, hysteretic_damping_max_N_s_per_m : float
-        Viscous coefficient c0 at 0 A and at I_max [N s/m].
-    alpha_min_N_per_m, alpha_max_N_per_m : float
-        Hysteretic stiffness alpha at 0 A and at I_max [N/m].
-    gamma_per_m2, beta_per_m2 : float
-        Shape of the hysteresis loop [1/m^2]; z_y = 1 / sqrt(gamma + beta).
+    ``current_for_damping`` and ``current_for_force`` give. Its parameters are those of
+    BinghamKeys (the force lag, the current limit, the nominal map, the coil's resistance)
+    and these.
     """
 
-    time_constant_s: float = 0.001
-    current_max_A: float = 2.0
-    damping_min_N_s_per_m: float = 1500.0
-    damping_max_N_s_per_m: float = 44000.0
-    yield_force_max_N: float = 0.0
-    yield_velocity_m_per_s: float = 0.01
-    coil_resistance_ohm: float = 5.0
-    coil_time_constant_s: float = 0.015
-    hysteretic_damping_min_N_s_per_m: float = 1225.0
-    hysteretic_damping_max_N_s_per_m: float = 35750.0
-    alpha_min_N_per_m: float = 50000.0
-    alpha_max_N_per_m: float = 1500000.0
-    gamma_per_m2: float = 500000.0
-    beta_per_m2: float = 500000.0
+    coil_time_constant_s: float = parameter(
+        's', (0.0, 1.0), 'bouc_wen: lag tau_coil of the coil current behind the command '
+        '(real MR dampers: 10-20 ms)')
+    hysteretic_damping_min_N_s_per_m: float = parameter(
+        'N s/m', (0.0, 1e6), 'bouc_wen: viscous coefficient c0 at 0 A')
+    hysteretic_damping_max_N_s_per_m: float = parameter(
+        'N s/m', (0.0, 1e6), 'bouc_wen: viscous coefficient c0 at the current limit')
+    alpha_min_N_per_m: float = parameter(
+        'N/m', (0.0, 1e9), 'bouc_wen: hysteretic stiffness alpha at 0 A')
+    alpha_max_N_per_m: float = parameter(
+        'N/m', (0.0, 1e9), 'bouc_wen: hysteretic stiffness alpha at the current limit')
+    gamma_per_m2: float = parameter(
+        '1/m^2', (0.0, 1e12), 'bouc_wen: loop shape gamma; z saturates at '
+        'z_y = 1/sqrt(gamma + beta) (1e12: z_y of 1 um)')
+    beta_per_m2: float = parameter('1/m^2', (0.0, 1e12), 'bouc_wen: loop shape beta')
 
     def __post_init__(self):
-        nominal = BinghamDamper(**{f.name: getattr(self, f.name) for f in fields(BinghamDamper)})
+        nominal = BinghamDamper(**{f.name: getattr(self, f.name) for f in fields(BinghamKeys)})
         _check(self, ('coil_time_constant_s',), 0.0)
         _check(self, ('hysteretic_damping_min_N_s_per_m', 'alpha_min_N_per_m', 'gamma_per_m2',
                       'beta_per_m2'), 0.0, strict=False)
@@ -320,9 +308,14 @@ yield_force_max_N, yield_velocity_m_per_s, coil_resistance_ohm : float
 
 
 DAMPER_MODELS = {'bingham': BinghamDamper, 'bouc_wen': BoucWenDamper}
+#: The damper section of config/vehicle.yaml: the model's name, then every model's keys.
+DAMPER_SCHEMA = {
+    'model': Parameter(str, None, None, 'MR damper model of the plant; the controllers '
+                       'invert the bingham map of the same keys', choices=tuple(DAMPER_MODELS)),
+    **schema(BoucWenDamper)}
 
 
-def make_damper(model='bingham', **params):
+def make_damper(model, **params):
     """Build the damper model named ``model`` from its parameters.
 
     The damper section of config/vehicle.yaml holds the parameters of every model, so that

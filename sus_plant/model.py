@@ -35,17 +35,40 @@ from sus_plant.damper import (
 )
 from sus_plant.params import N_CORNERS
 
+#: The body's degrees of freedom, in their order wherever the body has three entries (the
+#: state, the outputs, the columns of the corner geometry G).
 N_BODY = 3
-N_DOF = N_BODY + N_CORNERS
-N_STATES = 2 * N_DOF + N_CORNERS
-BODY_POSITION = slice(0, N_BODY)
-WHEEL_POSITION = slice(N_BODY, N_DOF)
-BODY_VELOCITY = slice(N_DOF, N_DOF + N_BODY)
-WHEEL_VELOCITY = slice(N_DOF + N_BODY, 2 * N_DOF)
-DAMPER_FORCE = slice(2 * N_DOF, N_STATES)
-# The Bouc-Wen damper's states, after those of every model.
-COIL_CURRENT = slice(N_STATES, N_STATES + N_CORNERS)
-HYSTERESIS = slice(N_STATES + N_CORNERS, N_STATES + 2 * N_CORNERS)
+HEAVE, PITCH, ROLL = range(N_BODY)
+
+
+def _layout(fields):
+    """{name: slice} of quantities (name, size) stored one after the other."""
+    slices = {}
+    start = 0
+    for name, size in fields:
+        slices[name] = slice(start, start + size)
+        start += size
+    return slices
+
+
+#: State quantities and their sizes, in the order of the state vector (module docstring).
+#: The last two are the Bouc-Wen damper's, in the order of its internal_decay_rates_per_s;
+#: the other models' states end before them, at N_STATES.
+STATE_FIELDS = (
+    ('body_position', N_BODY), ('wheel_position', N_CORNERS), ('body_velocity', N_BODY),
+    ('wheel_velocity', N_CORNERS), ('damper_force', N_CORNERS),
+    ('coil_current', N_CORNERS), ('hysteresis', N_CORNERS),
+)
+STATE_SLICES = _layout(STATE_FIELDS)
+# Module-level slices are compile-time constants in the kernels, ``.start`` included.
+BODY_POSITION = STATE_SLICES['body_position']
+WHEEL_POSITION = STATE_SLICES['wheel_position']
+BODY_VELOCITY = STATE_SLICES['body_velocity']
+WHEEL_VELOCITY = STATE_SLICES['wheel_velocity']
+DAMPER_FORCE = STATE_SLICES['damper_force']
+COIL_CURRENT = STATE_SLICES['coil_current']
+HYSTERESIS = STATE_SLICES['hysteresis']
+N_STATES = DAMPER_FORCE.stop
 
 #: Output quantities and their sizes, in the order of the flat output vector.
 OUTPUT_FIELDS = (
@@ -56,12 +79,23 @@ OUTPUT_FIELDS = (
     ('deflection', N_CORNERS), ('deflection_rate', N_CORNERS), ('damper_force', N_CORNERS),
     ('tyre_force', N_CORNERS), ('normalised_tyre_force', N_CORNERS),
 )
-OUTPUT_SLICES = {}
-_start = 0
-for _name, _size in OUTPUT_FIELDS:
-    OUTPUT_SLICES[_name] = slice(_start, _start + _size)
-    _start += _size
-N_OUTPUTS = _start
+OUTPUT_SLICES = _layout(OUTPUT_FIELDS)
+N_OUTPUTS = sum(size for _, size in OUTPUT_FIELDS)
+# The output kernel's view of OUTPUT_SLICES (it cannot read a dict).
+OUT_BODY_POSITION = OUTPUT_SLICES['body_position']
+OUT_BODY_VELOCITY = OUTPUT_SLICES['body_velocity']
+OUT_BODY_ACCELERATION = OUTPUT_SLICES['body_acceleration']
+OUT_CORNER_POSITION = OUTPUT_SLICES['corner_position']
+OUT_CORNER_VELOCITY = OUTPUT_SLICES['corner_velocity']
+OUT_CORNER_ACCELERATION = OUTPUT_SLICES['corner_acceleration']
+OUT_WHEEL_POSITION = OUTPUT_SLICES['wheel_position']
+OUT_WHEEL_VELOCITY = OUTPUT_SLICES['wheel_velocity']
+OUT_WHEEL_ACCELERATION = OUTPUT_SLICES['wheel_acceleration']
+OUT_DEFLECTION = OUTPUT_SLICES['deflection']
+OUT_DEFLECTION_RATE = OUTPUT_SLICES['deflection_rate']
+OUT_DAMPER_FORCE = OUTPUT_SLICES['damper_force']
+OUT_TYRE_FORCE = OUTPUT_SLICES['tyre_force']
+OUT_NORMALISED_TYRE_FORCE = OUTPUT_SLICES['normalised_tyre_force']
 
 #: Constant arrays of the right-hand side, as the compiled kernels take them.
 #: Reciprocals stand in for divisions in the kernels' inner loops.
@@ -102,7 +136,7 @@ class VehicleModel:
     ----------
     vehicle : VehicleParams
     damper : BinghamDamper or BoucWenDamper
-        Its states, if any, follow the 30 of the vehicle (``n_states`` in all).
+        Its states, if any, follow the N_STATES of the others (``n_states`` in all).
     """
 
     def __init__(self, vehicle, damper):
@@ -114,12 +148,11 @@ class VehicleModel:
         self.static_load_N = vehicle.static_corner_loads_N()
         # The damper forces, and the damper's states that have one, have a linear stiff
         # part; see sus_plant.integrator.
-        internal_rates = damper.internal_decay_rates_per_s
-        self.n_states = N_STATES + N_CORNERS * len(internal_rates)
+        internal_rates = np.repeat(damper.internal_decay_rates_per_s, N_CORNERS)
+        self.n_states = N_STATES + internal_rates.size
         self.decay_rate_per_s = np.zeros(self.n_states)
         self.decay_rate_per_s[DAMPER_FORCE] = damper.decay_rate_per_s
-        for k, rate in enumerate(internal_rates):
-            self.decay_rate_per_s[N_STATES + k * N_CORNERS:N_STATES + (k + 1) * N_CORNERS] = rate
+        self.decay_rate_per_s[N_STATES:] = internal_rates
         self.arrays = self._build_arrays()
 
     def _build_arrays(self):
@@ -170,16 +203,15 @@ class VehicleModel:
 def _corner(x, road, m, c):
     """Corner c at state x: body position and velocity at the mount, deflection, its rate,
     suspension force (spring + damper, pulling body and wheel together) and tyre force."""
-    n_corners = road.shape[0]
     position = 0.0
     velocity = 0.0
-    for j in range(3):
-        position += m.geometry[c, j] * x[j]
-        velocity += m.geometry[c, j] * x[3 + n_corners + j]
-    deflection = position - x[3 + c]
-    rate = velocity - x[6 + n_corners + c]
-    suspension = m.spring_stiffness * deflection + x[6 + 2 * n_corners + c]
-    tyre = m.tyre_stiffness * (road[c] - x[3 + c])
+    for j in range(N_BODY):
+        position += m.geometry[c, j] * x[BODY_POSITION.start + j]
+        velocity += m.geometry[c, j] * x[BODY_VELOCITY.start + j]
+    deflection = position - x[WHEEL_POSITION.start + c]
+    rate = velocity - x[WHEEL_VELOCITY.start + c]
+    suspension = m.spring_stiffness * deflection + x[DAMPER_FORCE.start + c]
+    tyre = m.tyre_stiffness * (road[c] - x[WHEEL_POSITION.start + c])
     return position, velocity, deflection, rate, suspension, tyre
 
 
@@ -191,19 +223,26 @@ def forcing(x, road, current, m, damper_params, out):
     damper's coil currents) are left to the integrator; their forcing here is F / tau
     (and I / tau_coil).
     """
+    # A loop bound known at compile time (N_CORNERS) makes numba unroll the corner loops,
+    # which slows the plant step by a tenth.
     n_corners = road.shape[0]
-    body_acceleration = 3 + n_corners
-    wheel_acceleration = 6 + n_corners
-    damper_force = 6 + 2 * n_corners
-    coil_current = damper_force + n_corners
-    hysteresis = coil_current + n_corners
-    out[0:body_acceleration] = x[body_acceleration:damper_force]  # d(position)/dt = velocity
-    out[body_acceleration:wheel_acceleration] = 0.0
+    # The rates of the velocities are the accelerations.
+    body_acceleration = BODY_VELOCITY.start
+    wheel_acceleration = WHEEL_VELOCITY.start
+    damper_force = DAMPER_FORCE.start
+    coil_current = COIL_CURRENT.start
+    hysteresis = HYSTERESIS.start
+    # d(position)/dt = velocity. Element loops: numba's slice copies cost a tenth of the call.
+    for j in range(N_BODY):
+        out[BODY_POSITION.start + j] = x[BODY_VELOCITY.start + j]
+        out[body_acceleration + j] = 0.0
+    for c in range(n_corners):
+        out[WHEEL_POSITION.start + c] = x[WHEEL_VELOCITY.start + c]
     inverse_tau = 1.0 / damper_params[TIME_CONSTANT]
     bouc_wen = damper_params[MODEL] == BOUC_WEN
     for c in range(n_corners):
         _, _, _, rate, suspension, tyre = _corner(x, road, m, c)
-        for j in range(3):
+        for j in range(N_BODY):
             out[body_acceleration + j] -= m.geometry[c, j] * suspension
         out[wheel_acceleration + c] = (suspension + tyre) * m.inverse_unsprung_mass
         if bouc_wen:
@@ -216,36 +255,36 @@ def forcing(x, road, current, m, damper_params, out):
             damping, yield_force = bingham_coefficient(current[c], damper_params)
             out[damper_force + c] = steady_force(
                 damping, yield_force, rate, damper_params[YIELD_VELOCITY]) * inverse_tau
-    for j in range(3):
+    for j in range(N_BODY):
         out[body_acceleration + j] *= m.inverse_body_inertia[j]
 
 
 @njit(cache=True)
 def outputs(x, road, m, out):
     """Fill the flat output vector ``out`` (layout OUTPUT_FIELDS) at state ``x``."""
-    n_corners = road.shape[0]
-    out[0:3] = x[0:3]
-    out[3:6] = x[3 + n_corners:6 + n_corners]
-    out[6:9] = 0.0  # generalised forces, summed below, then divided by the inertias
-    base = 9
+    n_corners = road.shape[0]  # not N_CORNERS: see forcing
+    out[OUT_BODY_POSITION] = x[BODY_POSITION]
+    out[OUT_BODY_VELOCITY] = x[BODY_VELOCITY]
+    body_acceleration = OUT_BODY_ACCELERATION.start
+    out[OUT_BODY_ACCELERATION] = 0.0  # generalised forces, summed below, then over the inertias
     for c in range(n_corners):
         position, velocity, deflection, rate, suspension, tyre = _corner(x, road, m, c)
-        for j in range(3):
-            out[6 + j] -= m.geometry[c, j] * suspension
-        out[base + c] = position
-        out[base + n_corners + c] = velocity
-        out[base + 3 * n_corners + c] = x[3 + c]
-        out[base + 4 * n_corners + c] = x[6 + n_corners + c]
-        out[base + 5 * n_corners + c] = (suspension + tyre) * m.inverse_unsprung_mass
-        out[base + 6 * n_corners + c] = deflection
-        out[base + 7 * n_corners + c] = rate
-        out[base + 8 * n_corners + c] = x[6 + 2 * n_corners + c]
-        out[base + 9 * n_corners + c] = tyre
-        out[base + 10 * n_corners + c] = (m.static_load[c] + tyre) / m.static_load[c]
-    for j in range(3):
-        out[6 + j] *= m.inverse_body_inertia[j]
+        for j in range(N_BODY):
+            out[body_acceleration + j] -= m.geometry[c, j] * suspension
+        out[OUT_CORNER_POSITION.start + c] = position
+        out[OUT_CORNER_VELOCITY.start + c] = velocity
+        out[OUT_WHEEL_POSITION.start + c] = x[WHEEL_POSITION.start + c]
+        out[OUT_WHEEL_VELOCITY.start + c] = x[WHEEL_VELOCITY.start + c]
+        out[OUT_WHEEL_ACCELERATION.start + c] = (suspension + tyre) * m.inverse_unsprung_mass
+        out[OUT_DEFLECTION.start + c] = deflection
+        out[OUT_DEFLECTION_RATE.start + c] = rate
+        out[OUT_DAMPER_FORCE.start + c] = x[DAMPER_FORCE.start + c]
+        out[OUT_TYRE_FORCE.start + c] = tyre
+        out[OUT_NORMALISED_TYRE_FORCE.start + c] = (m.static_load[c] + tyre) / m.static_load[c]
+    for j in range(N_BODY):
+        out[body_acceleration + j] *= m.inverse_body_inertia[j]
     for c in range(n_corners):
         acceleration = 0.0
-        for j in range(3):
-            acceleration += m.geometry[c, j] * out[6 + j]
-        out[base + 2 * n_corners + c] = acceleration
+        for j in range(N_BODY):
+            acceleration += m.geometry[c, j] * out[body_acceleration + j]
+        out[OUT_CORNER_ACCELERATION.start + c] = acceleration

@@ -1,8 +1,11 @@
 """Vehicle parameters of the 11-DOF model, validated, in SI units."""
 
 from dataclasses import dataclass, fields
+from math import inf
 
 import numpy as np
+
+from sus_plant.schema import parameter
 
 STANDARD_GRAVITY_M_PER_S2 = 9.80665
 
@@ -17,40 +20,34 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Parameters of the 8x8 vehicle (Table I of the paper, plus the tyre).
+    """Parameters of the 8x8 vehicle (Table I of the paper, plus the tyre), SI units.
 
-    Attributes
-    ----------
-    sprung_mass_kg : float
-        Mass of the rigid body carried by the eight suspensions [kg].
-    pitch_inertia_kg_m2 : float
-        Moment of inertia of the sprung mass about its lateral axis through the CG [kg m^2].
-    roll_inertia_kg_m2 : float
-        Moment of inertia of the sprung mass about its longitudinal axis through the CG [kg m^2].
-    unsprung_mass_kg : float
-        Mass of one wheel station [kg].
-    spring_stiffness_N_per_m : float
-        Suspension spring rate at the wheel, per corner [N/m].
-    tyre_stiffness_N_per_m : float
-        Vertical tyre rate, per wheel [N/m]. The tyre has no damping.
-    axle_positions_m : tuple of 4 floats
-        Longitudinal position of axles 1..4 from the CG, positive forward [m].
-    track_width_m : float
-        Lateral distance between left and right wheel centres [m].
-    suspension_travel_limit_m : float
-        Wheel travel from static equilibrium to the stops, the same in jounce and rebound [m].
-        Not in the paper (whose model has no stops): it only scales the travel metric.
+    Each field's unit, range and meaning are in its schema entry (sus_plant.schema); the
+    values in config/vehicle.yaml, with their sources in docs/model.md.
     """
 
-    sprung_mass_kg: float
-    pitch_inertia_kg_m2: float
-    roll_inertia_kg_m2: float
-    unsprung_mass_kg: float
-    spring_stiffness_N_per_m: float
-    tyre_stiffness_N_per_m: float
-    axle_positions_m: tuple
-    track_width_m: float
-    suspension_travel_limit_m: float
+    sprung_mass_kg: float = parameter(
+        'kg', (0.0, inf), 'mass of the rigid body carried by the eight suspensions')
+    pitch_inertia_kg_m2: float = parameter(
+        'kg m^2', (0.0, inf), 'moment of inertia of the sprung mass about its lateral axis '
+        'through the CG')
+    roll_inertia_kg_m2: float = parameter(
+        'kg m^2', (0.0, inf), 'moment of inertia of the sprung mass about its longitudinal '
+        'axis through the CG')
+    unsprung_mass_kg: float = parameter('kg', (0.0, inf), 'mass of one wheel station')
+    spring_stiffness_N_per_m: float = parameter(
+        'N/m', (0.0, inf), 'suspension spring rate at the wheel, per corner')
+    tyre_stiffness_N_per_m: float = parameter(
+        'N/m', (0.0, inf), 'vertical tyre rate, per wheel; the tyre has no damping')
+    # A land vehicle's axles are within 10 m of its CG.
+    axle_positions_m: tuple = parameter(
+        'm', (-10.0, 10.0), 'longitudinal position of axles 1..4 from the CG, positive '
+        'forward, front first')
+    track_width_m: float = parameter(
+        'm', (0.0, inf), 'lateral distance between left and right wheel centres')
+    suspension_travel_limit_m: float = parameter(
+        'm', (0.0, inf), 'wheel travel from static equilibrium to the stops, the same in '
+        'jounce and rebound; not in the paper (no stops): it only scales the travel metric')
 
     def __post_init__(self):
         for field in fields(self):

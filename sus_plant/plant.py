@@ -1,14 +1,27 @@
 """The plant: the model integrated at a fixed rate with held currents and a sampled road."""
 
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
 
 from sus_plant.integrator import E_HALF, F1, F2, F3, E, Q, etd_coefficients
 from sus_plant.model import forcing
 from sus_plant.params import N_CORNERS
+from sus_plant.schema import parameter
 
 # Rows of the plant's work array.
 _N_X, _N_A, _N_B, _N_C, _A, _B, _C, _ROAD_START, _ROAD_MID, _ROAD_END = range(10)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Stepping:
+    """How the plant is stepped: the plant section of config/vehicle.yaml."""
+
+    rate_hz: float = parameter('Hz', (1.0, 1e5), 'plant step rate; stamps are multiples of '
+                               '1/rate')
+    substeps: int = parameter('-', (1, 1000), 'integrator steps per plant step; bouc_wen '
+                              'needs 8 (docs/model.md)')
 
 
 class Plant:
@@ -24,14 +37,14 @@ class Plant:
     road_start_m : (8,) array
         Road heights at t = 0 [m]; level if None.
     step_s : float
-        Step [s]; 0.001 for the 1 kHz plant.
+        Step [s]: 1 / Stepping.rate_hz.
     substeps : int
         ETDRK4 steps per plant step; 2 keeps the error in CG acceleration below
         1e-3 m/s^2 at 1 kHz with a margin of 7 with the Bingham damper, 8 with the stiffer
         Bouc-Wen one with a margin of 200 (docs/model.md).
     """
 
-    def __init__(self, model, road_start_m=None, step_s=0.001, substeps=2):
+    def __init__(self, model, road_start_m, step_s, substeps):
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise ValueError(f'substeps must be an integer >= 1, got {substeps!r}')
         self.model = model

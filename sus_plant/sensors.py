@@ -7,11 +7,12 @@ a run can be repeated exactly. ``VehicleSensors`` is the set an 8x8 carries, rea
 plant's outputs once per step (docs/sensors.md).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from sus_plant.params import N_CORNERS, STANDARD_GRAVITY_M_PER_S2, ParameterError
+from sus_plant.schema import Parameter, parameter, schema
 
 #: The vehicle's sensors, one per corner each: name -> (the plant output it measures, the
 #: unit in its parameter names, what it adds to that output). Accelerometers measure
@@ -23,30 +24,22 @@ SENSORS = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SensorSpec:
-    """What a sensor does to the true signal.
-
-    Parameters
-    ----------
-    rate_hz : float
-        Sample rate [Hz]; the plant rate must be a whole multiple of it.
-    noise_density : float
-        White-noise density [unit/sqrt(Hz)]; the standard deviation of one sample is
-        noise_density * sqrt(rate_hz / 2) (noise over the band up to Nyquist).
-    bias : float
-        Constant offset [unit].
-    quantum : float
-        Resolution [unit]; 0 for none. Reports are rounded to the nearest multiple.
-    delay_s : float
-        Transport delay [s], a whole number of plant steps.
+    """What a sensor does to the true signal; ``{unit}`` in a field's unit is the unit of
+    the sensor's output (SENSOR_UNITS). The standard deviation of one sample is
+    noise_density * sqrt(rate_hz / 2) (noise over the band up to Nyquist); reports are
+    rounded to the nearest multiple of the quantum.
     """
 
-    rate_hz: float = 1000.0
-    noise_density: float = 0.0
-    bias: float = 0.0
-    quantum: float = 0.0
-    delay_s: float = 0.0
+    rate_hz: float = parameter('Hz', (0.0, 1e5), 'sample rate; plant.rate_hz must be a '
+                               'whole multiple of it')
+    # 1 unit/sqrt(Hz) is 22 m/s^2 per sample at 1 kHz: no sensor worth reading.
+    noise_density: float = parameter('{unit}/sqrt(Hz)', (0.0, 1.0), 'white-noise density')
+    bias: float = parameter('{unit}', (-100.0, 100.0), 'constant offset (10 g at most)')
+    quantum: float = parameter('{unit}', (0.0, 1.0), 'resolution; 0 for none')
+    delay_s: float = parameter('s', (0.0, 1.0), 'transport delay, a whole number of plant '
+                               'steps')
 
     def __post_init__(self):
         if not np.isfinite(self.rate_hz) or self.rate_hz <= 0.0:
@@ -166,12 +159,28 @@ class VehicleSensors:
                 for name, sensor in self.sensors.items()}
 
 
-def make_sensors(plant_rate_hz, seed=0, **values):
+#: The unit of each sensor's output, by the unit in its parameter names (SENSORS).
+SENSOR_UNITS = {'m_per_s2': 'm/s^2', 'm': 'm'}
+
+
+def sensors_schema():
+    """{key: Parameter} of the sensors section of config/sensors.yaml (make_sensors' keys)."""
+    entries = {'seed': Parameter(int, '-', (0, 2**31 - 1), "seed of the sensors' noise")}
+    spec = schema(SensorSpec)
+    for name, (_, unit, _) in SENSORS.items():
+        for key, field in _spec_fields(unit).items():
+            entry = spec[field]
+            entries[f'{name}.{key}'] = replace(
+                entry, unit=entry.unit.format(unit=SENSOR_UNITS[unit]))
+    return entries
+
+
+def make_sensors(plant_rate_hz, seed, **values):
     """VehicleSensors from parameters named as in config/sensors.yaml.
 
     ``values``: ``<sensor>.<key>`` for each sensor of SENSORS, keys ``rate_hz``, ``delay_s``,
     ``noise_density_<unit>_per_sqrt_hz``, ``bias_<unit>`` and ``quantum_<unit>`` (unit as
-    in SENSORS); a key left out keeps the default of SensorSpec.
+    in SENSORS), every one of them (sensors_schema).
     """
     fields = {name: {} for name in SENSORS}
     for key, value in values.items():
@@ -186,6 +195,9 @@ def make_sensors(plant_rate_hz, seed=0, **values):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(f'{key} must be a number, got {value!r}')
         fields[name][spec_fields[key_name]] = float(value)
+    missing = [key for key in sensors_schema() if key != 'seed' and key not in values]
+    if missing:
+        raise ParameterError(f'missing parameter(s): {", ".join(missing)}')
     specs = {}
     for name, given in fields.items():
         try:

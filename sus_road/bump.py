@@ -1,8 +1,21 @@
 """A half-sine bump across the road, met by each axle in turn."""
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from sus_road.road import TrackRoad, check_finite, check_positive
+from sus_plant.schema import parameter
+from sus_road.road import HEIGHT_RANGE, TrackRoad, check_finite, check_positive, speed_parameter
+
+
+@dataclass(frozen=True, kw_only=True)
+class HalfSineBumpParameters:
+    height_m: float = parameter('m', HEIGHT_RANGE, 'height h of the bump', changeable=True)
+    length_m: float = parameter('m', (0.0, 100.0), 'length L of the bump along the road',
+                                changeable=True)
+    speed_m_per_s: float = speed_parameter()
+    start_m: float = parameter('m', (-1000.0, 1000.0), 'distance s_0 of the bump ahead of '
+                               'axle 1 at t = 0', changeable=True)
 
 
 class HalfSineBump(TrackRoad):
@@ -12,18 +25,11 @@ class HalfSineBump(TrackRoad):
     ----------
     axle_positions_m : 4 floats
         Axle positions from the CG [m], front first.
-    height_m : float
-        h [m].
-    length_m : float
-        L, the bump's length along the road [m].
-    speed_m_per_s : float
-        Vehicle speed [m/s].
-    start_m : float
-        s_0, distance of the bump ahead of the front axle at t = 0 [m].
+    height_m, length_m, speed_m_per_s, start_m : float
+        As in HalfSineBumpParameters.
     """
 
-    def __init__(self, axle_positions_m, height_m=0.1, length_m=1.0, speed_m_per_s=5.0,
-                 start_m=1.0):
+    def __init__(self, axle_positions_m, height_m, length_m, speed_m_per_s, start_m):
         super().__init__(axle_positions_m, speed_m_per_s)
         check_finite('height_m', height_m)
         check_positive('length_m', length_m)

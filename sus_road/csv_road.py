@@ -1,11 +1,22 @@
 """A road read from a CSV file: measured tracks by distance, or heights per wheel by time."""
 
 import csv
+from dataclasses import dataclass
 
 import numpy as np
 
 from sus_plant.params import CORNERS, ParameterError
-from sus_road.road import Road, TrackRoad
+from sus_plant.schema import parameter
+from sus_road.road import Road, TrackRoad, speed_parameter
+
+
+@dataclass(frozen=True, kw_only=True)
+class CsvRoadParameters:
+    """A file's road: nothing to default."""
+
+    path: str = parameter(None, None, 'CSV file of the road (sus_road.csv_road)',
+                          changeable=True, unset=True)
+    speed_m_per_s: float = speed_parameter(unset=True)   # a distance-based file's only
 
 
 class CsvRoad(Road):

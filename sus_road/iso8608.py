@@ -1,14 +1,36 @@
 """Random roads of ISO 8608 classes A to H, reproducible from a seed."""
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from sus_plant.params import ParameterError
-from sus_road.road import TrackRoad, check_positive
+from sus_plant.schema import parameter
+from sus_road.road import TrackRoad, check_positive, speed_parameter
 
 #: Geometric mean of the displacement PSD G_d(n_0) at n_0 = 0.1 cycle/m [m^3], ISO 8608.
 CLASS_PSD_M3 = {c: 16e-6 * 4**i for i, c in enumerate('ABCDEFGH')}
 REFERENCE_WAVENUMBER = 0.1  # n_0 [cycle/m]
 WAVINESS = 2.0              # w: G_d(n) = G_d(n_0) (n / n_0)^-w
+
+
+def _wavenumber(which):
+    # ISO 8608's band is 0.011-2.83 cycle/m; the track is sampled every 1 cm.
+    return parameter('cycle/m', (0.001, 10.0), f'{which} spatial frequency of the road',
+                     changeable=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Iso8608Parameters:
+    road_class: str = parameter(None, None, 'ISO 8608 road class, A (smoothest) to H',
+                                choices=tuple(CLASS_PSD_M3), changeable=True)
+    speed_m_per_s: float = speed_parameter()
+    # 10 km: a million points per track at 1 cm.
+    length_m: float = parameter('m', (1.0, 1e4), 'length L of the generated road; beyond it '
+                                'the road repeats', changeable=True)
+    seed: int = parameter('-', (0, 2**31 - 1), 'seed of the random road', changeable=True)
+    wavenumber_min: float = _wavenumber('lowest')
+    wavenumber_max: float = _wavenumber('highest')
 
 
 class Iso8608Road(TrackRoad):
@@ -21,18 +43,12 @@ class Iso8608Road(TrackRoad):
     Parameters
     ----------
     axle_positions_m : 4 floats
-    road_class : str
-        'A' (best) to 'H'.
-    speed_m_per_s : float
-    length_m : float
-        Track length L [m]; beyond it the track repeats.
-    seed : int
-    wavenumber_min, wavenumber_max : float
-        Band of spatial frequency [cycle/m] (ISO 8608: 0.011 to 2.83).
+    road_class, speed_m_per_s, length_m, seed, wavenumber_min, wavenumber_max
+        As in Iso8608Parameters.
     """
 
-    def __init__(self, axle_positions_m, road_class='C', speed_m_per_s=10.0, length_m=500.0,
-                 seed=0, wavenumber_min=0.011, wavenumber_max=2.83):
+    def __init__(self, axle_positions_m, road_class, speed_m_per_s, length_m, seed,
+                 wavenumber_min, wavenumber_max):
         super().__init__(axle_positions_m, speed_m_per_s)
         if road_class not in CLASS_PSD_M3:
             raise ParameterError(f'road_class must be one of A..H, got {road_class!r}')

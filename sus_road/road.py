@@ -3,6 +3,18 @@
 import numpy as np
 
 from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.schema import parameter
+
+#: Range of road heights [m]: half a metre each way is more than any road's and than the
+#: suspension's travel (0.2 m); a bad entry (1000 m) is refused rather than driven over.
+HEIGHT_RANGE = (-0.5, 0.5)
+
+
+def speed_parameter(unset=False):
+    """The schema field of a road's vehicle speed: up to 50 m/s (180 km/h), over an 8x8's
+    top speed."""
+    return parameter('m/s', (0.0, 50.0), 'vehicle speed over the road', changeable=True,
+                     unset=unset)
 
 
 class Road:

@@ -1,26 +1,32 @@
 """A step reaching the axles one after the other: the paper's step-climbing event."""
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from sus_road.road import Road, check_finite
+from sus_plant.schema import parameter
+from sus_road.road import HEIGHT_RANGE, Road, check_finite
 
 AXLE = np.repeat(np.arange(4), 2)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AxleStepParameters:
+    height_m: float = parameter('m', HEIGHT_RANGE, 'height h of the step', changeable=True)
+    start_s: float = parameter('s', (-3600.0, 3600.0), 'time t_0 at which axle 1 meets the '
+                               'step', changeable=True)
+    # 60 s: 6 m between axles at 0.1 m/s.
+    axle_delay_s: float = parameter('s', (0.0, 60.0), 'delay dt of the step from one axle '
+                                    'to the next (the paper: 2.5 s)', changeable=True)
 
 
 class AxleStep(Road):
     """z_r,i(t) = h for t >= t_0 + a_i dt, else 0, with a_i = 0..3 the axle of wheel i.
 
-    Parameters
-    ----------
-    height_m : float
-        Step height h [m].
-    start_s : float
-        t_0, when axle 1 meets the step [s].
-    axle_delay_s : float
-        dt, delay from one axle to the next [s] (the paper: 2.5 s).
+    Its parameters are those of AxleStepParameters.
     """
 
-    def __init__(self, height_m=0.1, start_s=0.0, axle_delay_s=2.5):
+    def __init__(self, height_m, start_s, axle_delay_s):
         for name, value in (('height_m', height_m), ('start_s', start_s),
                             ('axle_delay_s', axle_delay_s)):
             check_finite(name, value)

@@ -13,6 +13,9 @@ import time
 import numpy as np
 import pytest
 
+from sus.diagnostics import StatusWatcher
+from sus.topics import DIAGNOSTICS_TOPIC, PLANT_NODE, parse, resolved
+
 STOP_TIMEOUT_S = 20.0   # longer than a node waits for acknowledgements at its end
 
 
@@ -162,19 +165,18 @@ class Recorder:
         """
         from rclpy.serialization import deserialize_message
 
-        published = {}   # the node's report, once it has come
+        watcher = StatusWatcher()   # the node's report, once it has come
         looked_at = 0    # /diagnostics messages looked at for it
 
         def complete():
             nonlocal looked_at
-            diagnostics = self.raw['/diagnostics']
+            diagnostics = self.raw[DIAGNOSTICS_TOPIC]
             for data in diagnostics[looked_at:]:
-                for status in deserialize_message(data, self.types['/diagnostics']).status:
-                    if status.name == f'{node}: published':
-                        published.update((pair.key, int(pair.value)) for pair in status.values)
+                watcher.feed(deserialize_message(data, self.types[DIAGNOSTICS_TOPIC]))
             looked_at = len(diagnostics)
-            return bool(published) and all(
-                len(self.raw[topic]) >= published[topic] for topic in topics)
+            report = watcher.published.get(node)
+            return report is not None and all(
+                len(self.raw[topic]) >= report.counts[resolved(topic)] for topic in topics)
 
         return self.spin_until(complete, timeout)
 
@@ -208,11 +210,13 @@ def recorder():
         each.close()
 
 
-def controller_statuses(record):
-    """[(status, {key: value})] of the plant's controller status on /diagnostics, in order."""
-    return [(status, {pair.key: pair.value for pair in status.values})
-            for message in record.messages('/diagnostics') for status in message.status
-            if status.name == 'plant: controller']
+def plant_statuses(record, kind):
+    """[the plant's statuses of ``kind``] (sus.topics.LoopStatus, ControllerStatus) on
+    /diagnostics, in order."""
+    statuses = (parse(status) for message in record.messages(DIAGNOSTICS_TOPIC)
+                for status in message.status)
+    return [status for status in statuses
+            if isinstance(status, kind) and status.node == PLANT_NODE]
 
 
 def series(messages, n_samples, field):

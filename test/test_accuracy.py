@@ -5,6 +5,7 @@ import pytest
 
 from sus.reference import Replay, sampled_data
 from sus.simulation import simulate
+from sus_plant.model import HEAVE, PITCH, ROLL
 
 
 @pytest.mark.parametrize('road_name', ['pitch_mode', 'step'])
@@ -14,8 +15,9 @@ def test_cg_acceleration_error_below_1e_3_over_10_s(model, options, law, road, l
     run = simulate(model, law(law_name), road(road_name), 10.0, **options)
     reference = sampled_data(model, law(law_name), road(road_name), 10.0, options['step_s'])
     error = np.abs(run['body_acceleration'] - reference['body_acceleration']).max(axis=0)
-    assert error[0] < 1e-3, f'max CG vertical acceleration error {error[0]:.2e} m/s^2'
-    assert np.all(error[1:] < 1e-3), f'max pitch/roll acceleration error {error[1:]} rad/s^2'
+    assert error[HEAVE] < 1e-3, f'max CG vertical acceleration error {error[HEAVE]:.2e} m/s^2'
+    rotation = error[[PITCH, ROLL]]
+    assert np.all(rotation < 1e-3), f'max pitch/roll acceleration error {rotation} rad/s^2'
 
 
 def test_bouc_wen_cg_acceleration_error_below_1e_3_in_closed_loop(bouc_wen_model_and_options,

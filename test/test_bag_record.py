@@ -19,6 +19,12 @@ from std_msgs.msg import Header  # noqa: E402
 from sus.bag import metadata, schema  # noqa: E402
 from sus.bag.writer import BagWriter  # noqa: E402
 from sus.nodes.recorder import Recorder  # noqa: E402
+from sus.topics import (  # noqa: E402
+    DIAGNOSTICS_DEPTH,
+    DIAGNOSTICS_TOPIC,
+    RecorderStatus,
+    parse,
+)
 
 N_MESSAGES = 500
 #: Bounded spinning instead of timing: enough spins for discovery on a loaded machine.
@@ -132,8 +138,9 @@ def test_sigint_closes_the_bag(context, tmp_path):
             publisher.publish(message)
         # The diagnostics carry the recorder's count: wait for all to have arrived.
         counts = []
-        source.create_subscription(DiagnosticArray, '/diagnostics', lambda m: counts.extend(
-            int(v.value) for s in m.status for v in s.values if v.key == 'count'), 10)
+        source.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, lambda m: counts.extend(
+            status.count for status in map(parse, m.status)
+            if isinstance(status, RecorderStatus)), DIAGNOSTICS_DEPTH)
         _spin_until(executor, lambda: N_MESSAGES in counts)
         executor.shutdown()
     finally:

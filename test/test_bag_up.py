@@ -14,6 +14,7 @@ from sus.bag.reader import Bag
 from sus.config import load_law, load_model, load_road
 from sus.processes import RECORDED_TOPICS
 from sus.simulation import simulate
+from sus.topics import APPLIED_TOPIC, COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC, resolved
 
 DURATION_S = 2.0
 LAW = 'continuous_skyhook'
@@ -56,10 +57,10 @@ def test_the_bag_holds_every_message_each_node_published(bag):
     n = round(DURATION_S * 1000)
     # One state and one /clock per step from 0 to n, state 0 also during the handshake;
     # damper/applied once per step; a command per state answered.
-    assert counts['/suspension/state'].published >= n + 1
-    assert counts['/damper/applied'].published == n
-    assert counts['/damper/command'].published == n + 1
-    assert counts['/road/heights'].published >= n + 1
+    assert counts[resolved(SUSPENSION_TOPIC)].published >= n + 1
+    assert counts[resolved(APPLIED_TOPIC)].published == n
+    assert counts[resolved(COMMAND_TOPIC)].published == n + 1
+    assert counts[resolved(ROAD_TOPIC)].published >= n + 1
     for topic, count in counts.items():
         assert count.recorded == count.published, topic
 
@@ -79,17 +80,17 @@ def test_play_republishes_the_recorded_messages(bag):
     from sensor_msgs.msg import JointState
 
     recorded = {message.log_time_ns: message.data for message in Bag(bag).messages(
-        ['/suspension/state'])}
+        [resolved(SUSPENSION_TOPIC)])}
     by_content = set(recorded.values())
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=162)
     node = rclpy.create_node('play_probe', context=context)
     received = []
-    node.create_subscription(JointState, '/suspension/state', received.append,
+    node.create_subscription(JointState, SUSPENSION_TOPIC, received.append,
                              QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE),
                              raw=True)
     player = subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'play', str(bag),
-                               '--topics', '/suspension/state', '--delay', '3'],
+                               '--topics', resolved(SUSPENSION_TOPIC), '--delay', '3'],
                               env=ros_environment(162),
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

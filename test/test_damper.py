@@ -2,19 +2,42 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from sus.config import default_files, load_params, section
 from sus_plant import BinghamDamper, BoucWenDamper, ParameterError, VehicleModel, make_damper
-from sus_plant.model import BODY_VELOCITY, COIL_CURRENT, DAMPER_FORCE, HYSTERESIS, N_STATES
+from sus_plant.model import (
+    BODY_VELOCITY,
+    COIL_CURRENT,
+    DAMPER_FORCE,
+    HEAVE,
+    HYSTERESIS,
+    N_STATES,
+)
+
+#: Every damper key of config/vehicle.yaml but the model's name.
+KEYS = {key: value for key, (value, _) in section(load_params(default_files('vehicle')),
+                                                    'damper').items() if key != 'model'}
+
+
+def bingham(**values):
+    """The Bingham damper of config/vehicle.yaml but for ``values``."""
+    return make_damper('bingham', **{**KEYS, **values})
+
+
+def bouc_wen_damper(**values):
+    """The Bouc-Wen damper of config/vehicle.yaml but for ``values``."""
+    return make_damper('bouc_wen', **{**KEYS, **values})
+
 
 VELOCITIES = np.array([-0.8, -0.05, -0.001, 0.0, 0.001, 0.05, 0.3, 1.2])
 
 
 @pytest.fixture(params=[0.0, 3000.0], ids=['viscous', 'yield'])
 def damper(request):
-    return BinghamDamper(yield_force_max_N=request.param)
+    return bingham(yield_force_max_N=request.param)
 
 
 def test_current_range_spans_the_damping_bounds():
-    damper = BinghamDamper()
+    damper = bingham()
     v = 0.2
     assert damper.steady_force(0.0, v) == pytest.approx(1500.0 * v)
     assert damper.steady_force(2.0, v) == pytest.approx(44000.0 * v)
@@ -53,12 +76,12 @@ def test_inverse_is_finite_at_zero_velocity(damper):
 def test_force_lags_the_steady_force_with_tau(model):
     """tau df/dt = f_ss - f: from f = 0, df/dt = f_ss / tau."""
     x = model.initial_state()
-    x[11] = 0.1  # heave velocity: every corner extends at 0.1 m/s
+    x[BODY_VELOCITY][HEAVE] = 0.1  # every corner extends at 0.1 m/s
     derivative = model.derivative(x, np.full(8, 2.0), np.zeros(8))
-    np.testing.assert_allclose(derivative[22:30], 44000.0 * 0.1 / 0.001)
-    x[22:30] = 500.0
+    np.testing.assert_allclose(derivative[DAMPER_FORCE], 44000.0 * 0.1 / 0.001)
+    x[DAMPER_FORCE] = 500.0
     derivative = model.derivative(x, np.full(8, 2.0), np.zeros(8))
-    np.testing.assert_allclose(derivative[22:30], (44000.0 * 0.1 - 500.0) / 0.001)
+    np.testing.assert_allclose(derivative[DAMPER_FORCE], (44000.0 * 0.1 - 500.0) / 0.001)
 
 
 @pytest.mark.parametrize('params, message', [
@@ -68,11 +91,11 @@ def test_force_lags_the_steady_force_with_tau(model):
 ])
 def test_bad_parameters(params, message):
     with pytest.raises(ParameterError, match=message):
-        BinghamDamper(**params)
+        bingham(**params)
 
 
 def test_make_damper_names_model_and_keys():
-    assert isinstance(make_damper('bingham', current_max_A=1.5), BinghamDamper)
+    assert isinstance(make_damper('bingham', **{**KEYS, 'current_max_A': 1.5}), BinghamDamper)
     with pytest.raises(ParameterError, match="damper.model must be one of "
                                              "\\['bingham', 'bouc_wen'\\]"):
         make_damper('magic')
@@ -82,8 +105,8 @@ def test_make_damper_names_model_and_keys():
 
 def test_make_damper_takes_each_models_own_keys():
     """The damper section holds every model's keys; each model takes its own."""
-    both = {'current_max_A': 1.5, 'coil_time_constant_s': 0.02}
-    assert make_damper('bingham', **both) == BinghamDamper(current_max_A=1.5)
+    both = {**KEYS, 'current_max_A': 1.5, 'coil_time_constant_s': 0.02}
+    assert make_damper('bingham', **both) == bingham(current_max_A=1.5)
     damper = make_damper('bouc_wen', **both)
     assert isinstance(damper, BoucWenDamper)
     assert damper.coil_time_constant_s == 0.02 and damper.nominal.current_max_A == 1.5
@@ -98,7 +121,7 @@ def rig(model, current_A, velocity, duration_s, start=None):
 
     def rhs(t, y):
         x[first:] = y
-        x[BODY_VELOCITY.start] = velocity(t)  # heave: every corner at the same rate
+        x[BODY_VELOCITY][HEAVE] = velocity(t)  # every corner at the same rate
         return model.derivative(x, np.full(8, current_A), np.zeros(8))[first:]
 
     return solve_ivp(rhs, (0.0, duration_s), x[first:].copy(), method='DOP853', rtol=1e-10,
@@ -107,7 +130,7 @@ def rig(model, current_A, velocity, duration_s, start=None):
 
 @pytest.fixture(scope='module')
 def bouc_wen(model):
-    return VehicleModel(model.vehicle, BoucWenDamper())
+    return VehicleModel(model.vehicle, bouc_wen_damper())
 
 
 def settled(model, current_A, force_N, velocity_m_per_s):
@@ -158,7 +181,7 @@ def test_coil_lag_gives_63_percent_of_a_force_step_after_tau(model, coil_time_co
     after the step (the coil lag, then the 1 ms force lag), where the Bingham damper takes
     tau alone."""
     times = {}
-    for name, damper in (('bouc_wen', BoucWenDamper(coil_time_constant_s=coil_time_constant_s)),
+    for name, damper in (('bouc_wen', bouc_wen_damper(coil_time_constant_s=coil_time_constant_s)),
                          ('bingham', model.damper)):
         plant = VehicleModel(model.vehicle, damper)
         before, after = (damper.steady_force(current, 0.3)[0] for current in (0.0, 2.0))
@@ -181,4 +204,4 @@ def test_coil_lag_gives_63_percent_of_a_force_step_after_tau(model, coil_time_co
 ])
 def test_bad_bouc_wen_parameters(params, message):
     with pytest.raises(ParameterError, match=message):
-        BoucWenDamper(**params)
+        bouc_wen_damper(**params)

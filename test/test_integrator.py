@@ -4,6 +4,7 @@ import pytest
 from sus.reference import sampled_data
 from sus.simulation import simulate
 from sus_plant.integrator import E_HALF, F1, F2, F3, E, Q, etd_coefficients
+from sus_plant.model import HEAVE
 
 
 def test_zero_decay_gives_classical_rk4_weights():
@@ -38,6 +39,6 @@ def test_plant_step_is_fourth_order(model, options, law, road):
     errors = []
     for substeps in (1, 2):
         run = simulate(model, law('continuous_skyhook'), road('step'), 1.0, substeps=substeps)
-        errors.append(np.abs(run['body_acceleration'][:, 0]
-                             - reference['body_acceleration'][:, 0]).max())
+        errors.append(np.abs(run['body_acceleration'][:, HEAVE]
+                             - reference['body_acceleration'][:, HEAVE]).max())
     assert errors[0] / errors[1] == pytest.approx(16.0, rel=0.3)

@@ -1,14 +1,20 @@
 import numpy as np
 import pytest
 
-from sus.config import load_model
+from sus.config import default_files, load_model, load_params, section
 from sus_controller import LAWS, Measurement, make_law
 from sus_controller.law import FIELDS
 from sus_controller.laws.lqr import linear_model
-from sus_plant import BinghamDamper, ParameterError
+from sus_plant import ParameterError
 
-DAMPER = BinghamDamper()
-VEHICLE = load_model()[0].vehicle
+DAMPER, VEHICLE = load_model()[0].damper, load_model()[0].vehicle
+CONTROLLERS = load_params(default_files('controllers'))
+
+
+def make(name, **values):
+    """Law ``name`` with the parameters of config/controllers.yaml but for ``values``."""
+    defaults = {key: value for key, (value, _) in section(CONTROLLERS, name).items()}
+    return make_law(name, DAMPER, VEHICLE, **{**defaults, **values})
 # Corners 0-3: body velocity and extension rate of every sign combination; 4-7 the wheel.
 BODY = np.array([0.2, 0.2, -0.2, -0.2, 0.0, 0.0, 0.1, 0.1])
 WHEEL = np.array([0.1, 0.4, -0.3, 0.1, 0.3, -0.3, -0.2, 0.4])
@@ -26,7 +32,7 @@ def test_registry_has_all_laws():
 @pytest.mark.parametrize('name', sorted(LAWS))
 def test_a_law_reads_its_fields_and_no_other(name):
     """With the fields it does not read NaN, a law commands what it commands with them set."""
-    law = make_law(name, DAMPER, VEHICLE)
+    law = make(name)
     assert 'deflection_rate' in law.reads and set(law.reads) <= set(FIELDS)
     rng = np.random.default_rng(7)
     # Accelerations ten times the velocities: motion about 10 rad/s, as on the road.
@@ -57,14 +63,14 @@ def test_measurement_array_rows_follow_fields():
 
 
 def test_passive_is_constant_damping():
-    command = make_law('passive', DAMPER, damping_N_s_per_m=14500.0).update(measurement())
+    command = make('passive', damping_N_s_per_m=14500.0).update(measurement())
     np.testing.assert_allclose(command.force_N, 14500.0 * (BODY - WHEEL))
     np.testing.assert_allclose(DAMPER.steady_force(command.current_A, BODY - WHEEL),
                                command.force_N, rtol=1e-12, atol=1e-9)
 
 
 def test_onoff_skyhook_signs():
-    law = make_law('onoff_skyhook', DAMPER)
+    law = make('onoff_skyhook')
     c = law.damping(measurement())
     rate = BODY - WHEEL   # [0.1, -0.2, 0.1, -0.3, -0.3, 0.3, 0.3, -0.3]
     engaged = BODY * rate > 0
@@ -73,7 +79,7 @@ def test_onoff_skyhook_signs():
 
 
 def test_continuous_skyhook_makes_the_skyhook_force_where_it_can():
-    law = make_law('continuous_skyhook', DAMPER)
+    law = make('continuous_skyhook')
     m = Measurement(corner_velocity=np.array([0.2, 0.2, -0.2, -0.2, 0.5, 0.01, 0.1, 0.0]),
                     deflection_rate=np.array([0.4, -0.1, -0.4, 0.1, 0.2, 0.5, 0.0, 0.2]))
     c = law.damping(m)
@@ -87,7 +93,7 @@ def test_continuous_skyhook_makes_the_skyhook_force_where_it_can():
 
 
 def test_groundhook_signs():
-    law = make_law('groundhook', DAMPER, groundhook_gain_N_s_per_m=20000.0)
+    law = make('groundhook', groundhook_gain_N_s_per_m=20000.0)
     m = Measurement(wheel_velocity=np.array([-0.1, 0.1, -0.1, 0.1, 0, 0, 0, 0]),
                     deflection_rate=np.array([0.2, 0.2, -0.2, -0.2, 0.1, 0.1, 0.1, 0.1]))
     c = law.damping(m)
@@ -99,21 +105,23 @@ def test_groundhook_signs():
 
 def test_hybrid_blends_and_reduces_to_its_ends():
     m = measurement()
-    sky = make_law('continuous_skyhook', DAMPER, skyhook_gain_N_s_per_m=30000.0)
-    ground = make_law('groundhook', DAMPER, groundhook_gain_N_s_per_m=30000.0)
+    sky = make('continuous_skyhook', skyhook_gain_N_s_per_m=30000.0)
+    ground = make('groundhook', groundhook_gain_N_s_per_m=30000.0)
     np.testing.assert_allclose(
-        make_law('hybrid', DAMPER, alpha=1.0, gain_N_s_per_m=30000.0).damping(m), sky.damping(m))
+        make('hybrid', alpha=1.0, gain_N_s_per_m=30000.0).damping(m), sky.damping(m))
     np.testing.assert_allclose(
-        make_law('hybrid', DAMPER, alpha=0.0, gain_N_s_per_m=30000.0).damping(m),
+        make('hybrid', alpha=0.0, gain_N_s_per_m=30000.0).damping(m),
         ground.damping(m))
-    half = make_law('hybrid', DAMPER, alpha=0.5, gain_N_s_per_m=30000.0).damping(m)
+    half = make('hybrid', alpha=0.5, gain_N_s_per_m=30000.0).damping(m)
     assert np.all(half >= 1500.0) and np.all(half <= 44000.0)
     # Corner 0: both parts engaged (v_s v_r > 0 and -v_u v_r < 0 -> only sky) : 0.5 * sky.
     assert half[0] * 0.1 == pytest.approx(max(1500.0 * 0.1, 0.5 * 30000.0 * 0.2))
 
 
 @pytest.mark.parametrize('name, params, message', [
-    ('passive', {'damping_N_s_per_m': -1.0}, 'passive.damping_N_s_per_m must be >= 0'),
+    ('passive', {'damping_N_s_per_m': -1.0},
+     'passive.damping_N_s_per_m must be in \\[0, 1e\\+06\\]'),
+    ('continuous_skyhook', {'skyhook_gain_N_s_per_m': 2e6}, 'must be in \\[0, 1e\\+06\\]'),
     ('passive', {'damping_N_s_per_m': float('nan')}, 'passive.damping_N_s_per_m must be a finite'),
     ('onoff_skyhook', {'damping_low_N_s_per_m': 5e4}, 'must not exceed'),
     ('continuous_skyhook', {'skyhook_gain_N_s_per_m': 'x'}, 'must be a finite number'),
@@ -121,14 +129,14 @@ def test_hybrid_blends_and_reduces_to_its_ends():
     ('passive', {'gain': 1.0}, 'unknown parameter.*gain'),
     ('add', {'damping_min_N_s_per_m': 5e4}, 'add.damping_min_N_s_per_m .* must not exceed'),
     ('sh_add', {'switching_frequency_rad_per_s': 0.0},
-     'sh_add.switching_frequency_rad_per_s must be > 0'),
-    ('lqr', {'force_scale_N': -1.0}, 'lqr.force_scale_N must be > 0'),
+     'sh_add.switching_frequency_rad_per_s must be in \\[0.1, 1000\\]'),
+    ('lqr', {'force_scale_N': -1.0}, 'lqr.force_scale_N must be in \\[1, 1e\\+07\\]'),
     ('lqr', {'deflection_scale_m': float('inf')}, 'lqr.deflection_scale_m must be a finite'),
     ('mpc', {}, 'law must be one of'),
 ])
 def test_bad_law_parameters(name, params, message):
     with pytest.raises(ParameterError, match=message):
-        make_law(name, DAMPER, VEHICLE, **params)
+        make(name, **params)
 
 
 def test_lqr_needs_the_vehicle():
@@ -143,7 +151,7 @@ RATE = np.array([0.1, -0.1, 0.1, -0.1, 0.1, 0.0, 0.3, 0.3])
 
 
 def test_add_signs():
-    law = make_law('add', DAMPER, damping_min_N_s_per_m=1000.0, damping_max_N_s_per_m=30000.0)
+    law = make('add', damping_min_N_s_per_m=1000.0, damping_max_N_s_per_m=30000.0)
     c = law.damping(Measurement(corner_acceleration=ACCELERATION, deflection_rate=RATE))
     # a_s v_r > 0: the body accelerates the way the suspension extends; damping opposes it.
     np.testing.assert_array_equal(c, [30000.0, 1000.0, 1000.0, 30000.0, 1000.0, 1000.0,
@@ -152,7 +160,7 @@ def test_add_signs():
 
 def test_sh_add_switches_between_skyhook_and_add_on_frequency():
     alpha = 10.0
-    law = make_law('sh_add', DAMPER, switching_frequency_rad_per_s=alpha,
+    law = make('sh_add', switching_frequency_rad_per_s=alpha,
                    damping_min_N_s_per_m=1000.0, damping_max_N_s_per_m=30000.0)
     # The same motion at omega = |a| / |v|: corners 0-3 slow (5 rad/s), 4-7 fast (20 rad/s),
     # velocity and acceleration of opposite signs so that the two rules disagree.
@@ -174,24 +182,24 @@ def test_sh_add_switches_between_skyhook_and_add_on_frequency():
 
 
 def test_sh_add_reduces_to_its_ends():
-    """A very high alpha is on-off skyhook, a very low one is ADD."""
+    """The highest alpha is on-off skyhook, the lowest ADD (on motion within both)."""
     rng = np.random.default_rng(3)
     m = Measurement(corner_velocity=rng.normal(0, 0.2, 8), deflection_rate=rng.normal(0, 0.2, 8),
                     corner_acceleration=rng.normal(0, 2.0, 8))
     bounds = {'damping_min_N_s_per_m': 1500.0, 'damping_max_N_s_per_m': 29000.0}
-    sky = make_law('onoff_skyhook', DAMPER, damping_low_N_s_per_m=1500.0,
+    sky = make('onoff_skyhook', damping_low_N_s_per_m=1500.0,
                    damping_high_N_s_per_m=29000.0)
-    add = make_law('add', DAMPER, **bounds)
+    add = make('add', **bounds)
     np.testing.assert_array_equal(
-        make_law('sh_add', DAMPER, switching_frequency_rad_per_s=1e6, **bounds).damping(m),
+        make('sh_add', switching_frequency_rad_per_s=1000.0, **bounds).damping(m),
         sky.damping(m))
     np.testing.assert_array_equal(
-        make_law('sh_add', DAMPER, switching_frequency_rad_per_s=1e-6, **bounds).damping(m),
+        make('sh_add', switching_frequency_rad_per_s=0.1, **bounds).damping(m),
         add.damping(m))
 
 
 def test_lqr_gain_stabilises_the_linear_model():
-    law = make_law('lqr', DAMPER, VEHICLE)
+    law = make('lqr')
     a, b = linear_model(VEHICLE)
     # Undamped: every mode on the imaginary axis; with the LQR force all decay.
     assert np.max(np.abs(np.linalg.eigvals(a).real)) < 1e-6
@@ -199,7 +207,7 @@ def test_lqr_gain_stabilises_the_linear_model():
 
 
 def test_lqr_kernel_applies_the_gain_and_clips():
-    law = make_law('lqr', DAMPER, VEHICLE, damping_min_N_s_per_m=1000.0,
+    law = make('lqr', damping_min_N_s_per_m=1000.0,
                    damping_max_N_s_per_m=30000.0)
     rng = np.random.default_rng(5)
     # A rigid-body motion (corners from heave, pitch, roll) and independent wheels.

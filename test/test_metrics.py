@@ -5,6 +5,7 @@ import pytest
 
 from sus.metrics import absorbed_power, ap_response, ride_metrics, rms, wk_response
 from sus.simulation import Run, simulate
+from sus_plant.model import HEAVE
 
 FS_HZ = 1000.0
 START_S = 10.0  # leaves the Wk filter 10 s to settle; the 20 s after hold whole periods
@@ -128,7 +129,7 @@ def test_metrics_of_a_passive_run_over_a_step(model, options, law, road):
     run = simulate(model, law('passive'), road('step'), 2.0, **options)
     metrics = ride_metrics(run)
     assert all(type(value) is float and np.isfinite(value) for value in metrics.values())
-    cg = run['body_acceleration'][:, 0]
+    cg = run['body_acceleration'][:, HEAVE]
     assert metrics['cg_acceleration_rms_m_per_s2'] == pytest.approx(np.sqrt(np.mean(cg ** 2)))
     assert metrics['absorbed_power_W'] == pytest.approx(absorbed_power(cg, FS_HZ), rel=1e-12)
     ntf = run['normalised_tyre_force']

@@ -3,7 +3,14 @@ import pytest
 
 from sus_controller import Measurement
 from sus_plant import CORNERS, Plant, VehicleParams
-from sus_plant.model import BODY_POSITION, WHEEL_POSITION
+from sus_plant.model import (
+    BODY_POSITION,
+    BODY_VELOCITY,
+    HEAVE,
+    PITCH,
+    ROLL,
+    WHEEL_POSITION,
+)
 from sus_plant.params import STANDARD_GRAVITY_M_PER_S2, ParameterError
 
 
@@ -44,18 +51,18 @@ def test_sign_conventions(model):
     """theta > 0 lifts the front corners, phi > 0 lifts the left ones, and a compressed
     spring pushes the body up."""
     x = model.initial_state()
-    x[1] = 0.01
+    x[BODY_POSITION][PITCH] = 0.01
     out = model.outputs(x, np.zeros(8))
     assert np.all(out.corner_position[:4] > 0) and np.all(out.corner_position[4:] < 0)
-    assert out.body_acceleration[1] < 0  # springs restore the pitch
+    assert out.body_acceleration[PITCH] < 0  # springs restore the pitch
     x = model.initial_state()
-    x[2] = 0.01
+    x[BODY_POSITION][ROLL] = 0.01
     out = model.outputs(x, np.zeros(8))
     assert np.all(out.corner_position[0::2] > 0) and np.all(out.corner_position[1::2] < 0)
     x = model.initial_state()
-    x[0] = -0.01
+    x[BODY_POSITION][HEAVE] = -0.01
     out = model.outputs(x, np.zeros(8))
-    assert out.body_acceleration[0] > 0
+    assert out.body_acceleration[HEAVE] > 0
     assert np.all(out.normalised_tyre_force == 1.0)
 
 
@@ -83,7 +90,7 @@ def test_normalised_tyre_force_is_load_over_static(model):
 
 def test_measurement_from_outputs(model):
     x = model.initial_state()
-    x[11] = 0.3  # heave velocity
+    x[BODY_VELOCITY][HEAVE] = 0.3
     m = Measurement.from_outputs(model.outputs(x, np.zeros(8)))
     np.testing.assert_allclose(m.corner_velocity, 0.3)
     np.testing.assert_allclose(m.deflection_rate, 0.3)
@@ -112,8 +119,8 @@ def test_missing_and_unknown_vehicle_keys(model):
         VehicleParams.from_params(**model.vehicle.__dict__, wheelbase=4.0)
 
 
-def test_plant_rejects_wrong_sizes(model):
-    plant = Plant(model)
+def test_plant_rejects_wrong_sizes(model, options):
+    plant = Plant(model, None, **options)
     with pytest.raises(ValueError, match='current_A must have 8 values, got 7'):
         plant.step(np.zeros(7), np.zeros(8))
 

@@ -16,6 +16,10 @@ import subprocess
 
 import pytest
 
+from sus.topics import ControllerStatus, LoopStatus
+
+LOOP_KEYS, CONTROLLER_KEYS = LoopStatus.KEYS, ControllerStatus.KEYS
+
 DOMAIN_ID = 113
 DURATION_S = 3.0
 WATCHDOG_STEPS = 3
@@ -116,16 +120,16 @@ def run_loop(link, start_node):
 
 
 def latency_p50_us(summary):
-    return float(summary['latency p50/p99/max [us]'].split('/')[0])
+    return float(summary[LOOP_KEYS['latency_us']].split('/')[0])
 
 
 @pytest.mark.flaky(reruns=2, reruns_delay=2)
 def test_closed_loop_across_namespaces(link, start_node):
     summary, output = run_loop(link, start_node)
     n = round(DURATION_S * 1000)
-    assert int(summary['commands received']) > 0.8 * n, output
-    assert summary['controller'] == '/controller', output
-    print(f'latency across the veth: {summary["latency p50/p99/max [us]"]} us')
+    assert int(summary[LOOP_KEYS['commands_received']]) > 0.8 * n, output
+    assert summary[CONTROLLER_KEYS['controller']] == '/controller', output
+    print(f'latency across the veth: {summary[LOOP_KEYS["latency_us"]]} us')
 
 
 @pytest.mark.flaky(reruns=2, reruns_delay=2)
@@ -133,7 +137,7 @@ def test_netem_delay_shows_in_the_latency(link, start_node):
     link.netem('delay', '1ms')   # each way
     summary, output = run_loop(link, start_node)
     assert latency_p50_us(summary) > 2000.0, output
-    print(f'latency with 1 ms each way: {summary["latency p50/p99/max [us]"]} us')
+    print(f'latency with 1 ms each way: {summary[LOOP_KEYS["latency_us"]]} us')
 
 
 @pytest.mark.flaky(reruns=2, reruns_delay=2)
@@ -141,6 +145,7 @@ def test_netem_loss_brings_the_fail_safe(link, start_node):
     # 30 % each way: three answers in a row are lost many times a second.
     link.netem('loss', '30%')
     summary, output = run_loop(link, start_node)
-    assert int(summary['fail-safe events']) > 0, output
-    print(f'with 30 % loss each way: {summary["fail-safe events"]} fail-safe events, '
-          f'{summary["fail-safe steps"]} steps in fail-safe')
+    events = summary[CONTROLLER_KEYS['fail_safe_events']]
+    assert int(events) > 0, output
+    print(f'with 30 % loss each way: {events} fail-safe events, '
+          f'{summary[CONTROLLER_KEYS["fail_safe_steps"]]} steps in fail-safe')

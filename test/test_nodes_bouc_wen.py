@@ -8,11 +8,12 @@ from sensor_msgs.msg import JointState
 
 from sus.config import config_dir, default_files, load_law, load_model, load_road
 from sus.simulation import simulate
+from sus.topics import COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC
 
 DURATION_S = 0.5
 LAW = 'onoff_skyhook'
-TOPICS = {'/suspension/state': JointState, '/damper/command': JointState,
-          '/road/heights': JointState}
+TOPICS = {SUSPENSION_TOPIC: JointState, COMMAND_TOPIC: JointState,
+          ROAD_TOPIC: JointState}
 
 
 @pytest.mark.flaky(reruns=2, reruns_delay=2)
@@ -24,7 +25,7 @@ def test_lockstep_with_bouc_wen_matches_simulate(start_node, recorder):
                *bouc_wen)
     plant = start_node('plant', domain_id, '-p', 'mode:=lockstep',
                        '-p', f'duration_s:={DURATION_S}', *bouc_wen)
-    record.wait_for_publishers({'/suspension/state', '/damper/command'})
+    record.wait_for_publishers({SUSPENSION_TOPIC, COMMAND_TOPIC})
     start_node('road', domain_id, '-p', 'profile:=roll_mode', '-p', 'use_sim_time:=true')
     assert record.spin_while(plant, timeout=60.0) == 0, plant.output()
     record.spin_until(lambda: False, 0.2)   # the last messages in flight
@@ -34,8 +35,8 @@ def test_lockstep_with_bouc_wen_matches_simulate(start_node, recorder):
                    load_road('roll_mode', model.vehicle.axle_positions_m), DURATION_S,
                    **options)
     n = len(run.time_s)
-    states, commands = (record.by_step(topic) for topic in ('/suspension/state',
-                                                            '/damper/command'))
+    states, commands = (record.by_step(topic) for topic in (SUSPENSION_TOPIC,
+                                                            COMMAND_TOPIC))
     errors = {
         'damper_force': np.max(np.abs(series(states, n, 'effort') - run['damper_force'])),
         'deflection_rate': np.max(np.abs(series(states, n, 'velocity')

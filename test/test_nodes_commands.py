@@ -4,8 +4,16 @@ import math
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from node_processes import plant_statuses
 from sensor_msgs.msg import JointState
 
+from sus.topics import (
+    COMMAND_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    SUSPENSION_TOPIC,
+    WARN,
+    LoopStatus,
+)
 from sus_plant import CORNERS
 
 DOMAIN_ID = 137
@@ -23,28 +31,26 @@ GOOD_COMMAND = dict(name=list(reversed(CORNERS)), position=[1.0] * 8, effort=[0.
 
 @pytest.mark.flaky(reruns=2, reruns_delay=2)
 def test_bad_commands_are_rejected_and_counted(start_node, recorder):
-    record = recorder(DOMAIN_ID, {'/diagnostics': DiagnosticArray,
-                                  '/suspension/state': JointState})
-    publisher = record.node.create_publisher(JointState, '/damper/command', 10)
+    record = recorder(DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray,
+                                  SUSPENSION_TOPIC: JointState})
+    publisher = record.node.create_publisher(JointState, COMMAND_TOPIC, 10)
     start_node('road', DOMAIN_ID)
     plant = start_node('plant', DOMAIN_ID, '-p', 'wait_for_controller:=false')
-    record.wait_for_publishers(['/suspension/state', '/diagnostics'])
+    record.wait_for_publishers([SUSPENSION_TOPIC, DIAGNOSTICS_TOPIC])
     assert record.spin_until(lambda: publisher.get_subscription_count() > 0, 30.0)
     record.spin_until(lambda: False, 0.5)
     for fields in [*BAD_COMMANDS.values(), GOOD_COMMAND]:
         publisher.publish(JointState(**fields))   # stamp 0: always a valid plant step
         record.spin_until(lambda: False, 0.05)
-    record.raw['/diagnostics'].clear()
-    assert record.spin_until(lambda: len(record.raw['/diagnostics']) >= 2, 10.0)
+    record.raw[DIAGNOSTICS_TOPIC].clear()
+    assert record.spin_until(lambda: len(record.raw[DIAGNOSTICS_TOPIC]) >= 2, 10.0)
     assert plant.process.poll() is None, plant.output()
 
-    status = [s for m in record.messages('/diagnostics') for s in m.status
-              if s.name == 'plant: loop'][-1]
-    values = {pair.key: pair.value for pair in status.values}
-    assert int(values['commands received']) == len(BAD_COMMANDS) + 1
-    assert int(values['commands rejected']) == len(BAD_COMMANDS)
-    assert status.level == status.WARN and 'rejected' in status.message
-    assert 'effort' in values['last rejection']
-    states = record.messages('/suspension/state')
+    status = plant_statuses(record, LoopStatus)[-1]
+    assert status.commands_received == len(BAD_COMMANDS) + 1
+    assert status.commands_rejected == len(BAD_COMMANDS)
+    assert status.level == WARN and 'rejected' in status.message
+    assert 'effort' in status.last_rejection
+    states = record.messages(SUSPENSION_TOPIC)
     assert all(math.isfinite(x) for m in states for x in (*m.position, *m.velocity, *m.effort))
     assert 'command rejected' in plant.output()

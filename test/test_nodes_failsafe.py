@@ -7,14 +7,22 @@ import signal
 import time
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from node_processes import controller_statuses
+from diagnostic_msgs.msg import DiagnosticArray
+from node_processes import plant_statuses
 from sensor_msgs.msg import JointState
+
+from sus.topics import (
+    APPLIED_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    ERROR,
+    FAIL_SAFE_FRAME,
+    ControllerStatus,
+)
 
 DOMAIN_ID = 111
 WATCHDOG_STEPS = 3
 FAIL_SAFE_A = 1.5
-TOPICS = {'/damper/applied': JointState, '/diagnostics': DiagnosticArray}
+TOPICS = {APPLIED_TOPIC: JointState, DIAGNOSTICS_TOPIC: DiagnosticArray}
 
 
 class Applied:
@@ -27,9 +35,9 @@ class Applied:
 
     def update(self):
         from rclpy.serialization import deserialize_message
-        raw = self.record.raw['/damper/applied']
+        raw = self.record.raw[APPLIED_TOPIC]
         for data, arrival in zip(raw[len(self.seen):],
-                                 self.record.arrivals['/damper/applied'][len(self.seen):],
+                                 self.record.arrivals[APPLIED_TOPIC][len(self.seen):],
                                  strict=True):
             message = deserialize_message(data, JointState)
             step = message.header.stamp.sec * 1000 + message.header.stamp.nanosec // 1_000_000
@@ -48,7 +56,7 @@ class Applied:
         """
         self.update()
         due = [self.clock_offset + step * 1e-3 for _, frame, _, step in self.seen
-               if frame == 'fail_safe']
+               if frame == FAIL_SAFE_FRAME]
         return min(d for d in due if d > t) - t
 
 
@@ -59,7 +67,7 @@ def test_kill_and_hang(start_node, recorder):
     controller = start_node('controller', DOMAIN_ID)
     plant = start_node('plant', DOMAIN_ID, '-p', f'watchdog_timeout_steps:={WATCHDOG_STEPS}',
                        '-p', f'fail_safe_current_A:={FAIL_SAFE_A}')
-    record.wait_for_publishers(['/damper/applied'])
+    record.wait_for_publishers([APPLIED_TOPIC])
     start_node('road', DOMAIN_ID)
     assert record.spin_until(lambda: applied.first_after(0.0, '/controller'), 30.0), plant.output()
     record.spin_until(lambda: False, 1.0)
@@ -68,17 +76,16 @@ def test_kill_and_hang(start_node, recorder):
     # Killed: nothing more comes from it.
     killed_at = time.monotonic()
     controller.process.send_signal(signal.SIGKILL)
-    assert record.spin_until(lambda: applied.first_after(killed_at, 'fail_safe'), 10.0)
+    assert record.spin_until(lambda: applied.first_after(killed_at, FAIL_SAFE_FRAME), 10.0)
     figures['SIGKILL'] = applied.delay_to_fail_safe(killed_at)
     record.spin_until(lambda: False, 0.5)
-    errors = [(status, values) for status, values in controller_statuses(record)
-              if status.level == DiagnosticStatus.ERROR]
+    errors = [status for status in plant_statuses(record, ControllerStatus)
+              if status.level == ERROR]
     assert errors, 'no ERROR on /diagnostics'
-    status, values = errors[-1]
+    status = errors[-1]
     assert "no command from '/controller'" in status.message, status.message
     # It tripped at the first step whose command was more than the timeout old.
-    assert int(values['fail-safe since step']) \
-        == int(values['newest command answers step']) + WATCHDOG_STEPS + 1
+    assert status.fail_safe_since_step == status.command_step + WATCHDOG_STEPS + 1
     assert plant.process.poll() is None, plant.output()
 
     # A new controller of the same name takes over.
@@ -91,7 +98,7 @@ def test_kill_and_hang(start_node, recorder):
     stopped_at = time.monotonic()
     controller.process.send_signal(signal.SIGSTOP)
     try:
-        assert record.spin_until(lambda: applied.first_after(stopped_at, 'fail_safe'), 10.0)
+        assert record.spin_until(lambda: applied.first_after(stopped_at, FAIL_SAFE_FRAME), 10.0)
         figures['SIGSTOP'] = applied.delay_to_fail_safe(stopped_at)
         record.spin_until(lambda: False, 0.5)
     finally:
@@ -101,11 +108,11 @@ def test_kill_and_hang(start_node, recorder):
     record.spin_until(lambda: False, 1.5)   # a periodic /diagnostics after the resumption
 
     assert all(currents == [FAIL_SAFE_A] * 8
-               for _, frame, currents, _ in applied.seen if frame == 'fail_safe')
-    status, values = controller_statuses(record)[-1]
-    assert status.level != DiagnosticStatus.ERROR, status.message
-    assert int(values['fail-safe events']) >= 2
-    assert values['last fail-safe']
+               for _, frame, currents, _ in applied.seen if frame == FAIL_SAFE_FRAME)
+    status = plant_statuses(record, ControllerStatus)[-1]
+    assert status.level != ERROR, status.message
+    assert status.fail_safe_events >= 2
+    assert status.last_fail_safe
     assert plant.process.poll() is None, plant.output()
     print('time from signal to the first fail-safe step: ' + ', '.join(
         f'{name} {1000 * seconds:.1f} ms' for name, seconds in figures.items()))

@@ -10,8 +10,16 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from node_processes import plant_statuses
 from sensor_msgs.msg import JointState
 
+from sus.topics import (
+    COMMAND_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    SUSPENSION_TOPIC,
+    WHEEL_TOPIC,
+    LoopStatus,
+)
 from sus_plant import CORNERS
 
 DOMAIN_ID = 112
@@ -36,17 +44,17 @@ commands = st.fixed_dictionaries({
 
 
 def test_fuzzed_commands_keep_the_state_finite(start_node, recorder):
-    record = recorder(DOMAIN_ID, {'/suspension/state': JointState,
-                                  '/diagnostics': DiagnosticArray})
+    record = recorder(DOMAIN_ID, {SUSPENSION_TOPIC: JointState,
+                                  DIAGNOSTICS_TOPIC: DiagnosticArray})
     latest = {'step': 0}
     record.node.create_subscription(
-        JointState, '/wheel/state',
+        JointState, WHEEL_TOPIC,
         lambda m: latest.update(step=(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
                                 // STEP_NS), 10)
-    publisher = record.node.create_publisher(JointState, '/damper/command', 1000)
+    publisher = record.node.create_publisher(JointState, COMMAND_TOPIC, 1000)
     start_node('road', DOMAIN_ID)
     plant = start_node('plant', DOMAIN_ID, '-p', 'wait_for_controller:=false')
-    record.wait_for_publishers(['/suspension/state', '/diagnostics'])
+    record.wait_for_publishers([SUSPENSION_TOPIC, DIAGNOSTICS_TOPIC])
     assert record.spin_until(lambda: publisher.get_subscription_count() > 0, 30.0)
     assert record.spin_until(lambda: latest['step'] > 0, 30.0), plant.output()
     sent = 0
@@ -70,15 +78,14 @@ def test_fuzzed_commands_keep_the_state_finite(start_node, recorder):
         record.spin_until(lambda: False, 0.002)
 
     publish()
-    record.raw['/diagnostics'].clear()
-    assert record.spin_until(lambda: len(record.raw['/diagnostics']) >= 2, 10.0)
+    record.raw[DIAGNOSTICS_TOPIC].clear()
+    assert record.spin_until(lambda: len(record.raw[DIAGNOSTICS_TOPIC]) >= 2, 10.0)
     assert plant.process.poll() is None, plant.output()
 
-    states = record.messages('/suspension/state')
+    states = record.messages(SUSPENSION_TOPIC)
     assert len(states) > 1000
     assert all(math.isfinite(x) for m in states for x in (*m.position, *m.velocity, *m.effort))
-    loop = next(s for s in record.messages('/diagnostics')[-1].status if s.name == 'plant: loop')
-    counts = {pair.key: pair.value for pair in loop.values}
+    loop = plant_statuses(record, LoopStatus)[-1]
     # The plant keeps the newest command only: one may replace another before it is read.
-    assert 0.9 * sent <= int(counts['commands received']) <= sent
-    assert int(counts['commands rejected']) > 0
+    assert 0.9 * sent <= loop.commands_received <= sent
+    assert loop.commands_rejected > 0

@@ -10,29 +10,36 @@ from sensor_msgs.msg import JointState
 
 from sus.config import load_law, load_model, load_road
 from sus.simulation import simulate
+from sus.topics import (
+    BODY_TOPIC,
+    COMMAND_TOPIC,
+    ODOMETRY_TOPIC,
+    ROAD_TOPIC,
+    SUSPENSION_TOPIC,
+    WHEEL_TOPIC,
+)
 
 DURATION_S = 1.0
 ROAD = 'pitch_mode'
 TOPICS = {
-    '/suspension/state': JointState,
-    '/body/corner_state': JointState,
-    '/wheel/state': JointState,
-    '/body/odometry': Odometry,
-    '/damper/command': JointState,
-    '/road/heights': JointState,
+    SUSPENSION_TOPIC: JointState,
+    BODY_TOPIC: JointState,
+    WHEEL_TOPIC: JointState,
+    ODOMETRY_TOPIC: Odometry,
+    COMMAND_TOPIC: JointState,
+    ROAD_TOPIC: JointState,   # compared from the first sample the recorder gets
 }
-ROAD_TOPIC = '/road/heights'   # compared from the first sample the recorder gets
 # (topic, JointState field, simulate output) for every per-corner state recorded.
 CORNER_STATES = [
-    ('/suspension/state', 'position', 'deflection'),
-    ('/suspension/state', 'velocity', 'deflection_rate'),
-    ('/suspension/state', 'effort', 'damper_force'),
-    ('/body/corner_state', 'position', 'corner_position'),
-    ('/body/corner_state', 'velocity', 'corner_velocity'),
-    ('/body/corner_state', 'effort', 'corner_acceleration'),
-    ('/wheel/state', 'position', 'wheel_position'),
-    ('/wheel/state', 'velocity', 'wheel_velocity'),
-    ('/wheel/state', 'effort', 'tyre_force'),
+    (SUSPENSION_TOPIC, 'position', 'deflection'),
+    (SUSPENSION_TOPIC, 'velocity', 'deflection_rate'),
+    (SUSPENSION_TOPIC, 'effort', 'damper_force'),
+    (BODY_TOPIC, 'position', 'corner_position'),
+    (BODY_TOPIC, 'velocity', 'corner_velocity'),
+    (BODY_TOPIC, 'effort', 'corner_acceleration'),
+    (WHEEL_TOPIC, 'position', 'wheel_position'),
+    (WHEEL_TOPIC, 'velocity', 'wheel_velocity'),
+    (WHEEL_TOPIC, 'effort', 'tyre_force'),
 ]
 
 
@@ -76,14 +83,14 @@ def test_lockstep_matches_simulate(law, domain_id, start_node, recorder):
 
     errors = {name: np.max(np.abs(series(recorded[topic], n, field) - run[name]))
               for topic, field, name in CORNER_STATES}
-    commands = recorded['/damper/command']
+    commands = recorded[COMMAND_TOPIC]
     errors['current_A'] = np.max(np.abs(series(commands, n, 'position') - run.current_A))
     errors['force_N'] = np.max(np.abs(series(commands, n, 'effort') - run.force_N))
     road_steps = sorted(k for k in road if k < n)
     if road_steps:
         errors['road_m'] = np.max(np.abs(np.array([list(road[k].position) for k in road_steps])
                                          - run.road_m[road_steps]))
-    body = [body_states(recorded['/body/odometry'][k]) for k in range(n)]
+    body = [body_states(recorded[ODOMETRY_TOPIC][k]) for k in range(n)]
     errors['body_position'] = np.max(np.abs(np.array([b[0] for b in body])
                                             - run['body_position']))
     errors['body_velocity'] = np.max(np.abs(np.array([b[1] for b in body])

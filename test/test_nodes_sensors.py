@@ -7,18 +7,21 @@ from sensor_msgs.msg import JointState
 
 from sus.config import load_estimator, load_law, load_model, load_road, load_sensors
 from sus.simulation import simulate_on_sensors
+from sus.topics import (
+    BODY_TOPIC,
+    COMMAND_TOPIC,
+    SENSOR_TOPICS,
+    SUSPENSION_TOPIC,
+    WHEEL_TOPIC,
+)
 from sus_plant import Outputs
 from sus_plant.sensors import SENSORS
 
 DURATION_S = 0.5
 ROAD = 'pitch_mode'
-SENSOR_TOPICS = {
-    '/sensors/corner_acceleration': 'corner_accelerometer',
-    '/sensors/wheel_acceleration': 'wheel_accelerometer',
-    '/sensors/deflection': 'deflection_sensor',
-}
+READINGS = {topic: sensor for sensor, topic in SENSOR_TOPICS.items()}
 TOPICS = {topic: JointState for topic in
-          ('/suspension/state', '/damper/command', *SENSOR_TOPICS)}
+          (SUSPENSION_TOPIC, COMMAND_TOPIC, *READINGS)}
 
 
 @pytest.mark.flaky(reruns=2, reruns_delay=2)
@@ -31,9 +34,9 @@ def test_lockstep_on_sensors_matches_simulate_on_sensors(law, domain_id, start_n
                        '-p', f'duration_s:={DURATION_S}')
     record.wait_for_publishers(set(TOPICS))
     # The controller reads the sensors alone: no subscription to the truth.
-    assert record.spin_until(lambda: 'controller' in subscribers(record, '/sensors/deflection'),
-                             30.0)
-    for topic in ('/suspension/state', '/body/corner_state', '/wheel/state'):
+    deflection = SENSOR_TOPICS['deflection_sensor']
+    assert record.spin_until(lambda: 'controller' in subscribers(record, deflection), 30.0)
+    for topic in (SUSPENSION_TOPIC, BODY_TOPIC, WHEEL_TOPIC):
         assert 'controller' not in subscribers(record, topic), topic
     start_node('road', domain_id, '-p', f'profile:={ROAD}')
     assert record.spin_while(plant, timeout=60.0) == 0, plant.output() + controller.output()
@@ -53,19 +56,19 @@ def test_lockstep_on_sensors_matches_simulate_on_sensors(law, domain_id, start_n
     sensors.reset()   # read again along the run's outputs
     expected = [sensors.read(Outputs(**{name: values[k] for name, values in run.outputs.items()}))
                 for k in range(n)]
-    for topic, name in SENSOR_TOPICS.items():
+    for topic, name in READINGS.items():
         np.testing.assert_array_equal(series(recorded[topic], n, 'position'),
                                       [reading[name] for reading in expected], err_msg=topic)
-    commands = recorded['/damper/command']
+    commands = recorded[COMMAND_TOPIC]
     np.testing.assert_array_equal(series(commands, n, 'position'), run.current_A)
-    np.testing.assert_array_equal(series(recorded['/suspension/state'], n, 'position'),
+    np.testing.assert_array_equal(series(recorded[SUSPENSION_TOPIC], n, 'position'),
                                   run['deflection'])
     # The run moved and the sensors are not the truth.
     assert np.max(np.abs(run['deflection'])) > 1e-3
     assert run.current_A.std() > 0.1
-    noise = series(recorded['/sensors/deflection'], n, 'position') - run['deflection']
+    noise = series(recorded[deflection], n, 'position') - run['deflection']
     assert np.abs(noise - noise.mean()).max() > 1e-5
-    assert set(SENSOR_TOPICS.values()) == set(SENSORS)
+    assert set(READINGS.values()) == set(SENSORS)
 
 
 def subscribers(record, topic):

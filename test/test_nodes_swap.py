@@ -7,15 +7,25 @@ each controller's currents are what its law computes offline from the recorded s
 """
 
 import re
+from collections import Counter
 
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from node_processes import GAP_LIMIT_STEPS, controller_statuses
+from node_processes import GAP_LIMIT_STEPS, plant_statuses
 from sensor_msgs.msg import JointState
 
 from sus.cli.switch import Switcher
 from sus.config import load_law, load_model
+from sus.topics import (
+    APPLIED_TOPIC,
+    BODY_TOPIC,
+    COMMAND_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    FAIL_SAFE_FRAME,
+    SUSPENSION_TOPIC,
+    ControllerStatus,
+)
 from sus_controller import Measurement
 
 DOMAIN_ID = 110
@@ -23,11 +33,11 @@ LAWS = ('passive', 'onoff_skyhook', 'continuous_skyhook')
 SEGMENT_S = 1.5
 DURATION_S = 4 * SEGMENT_S + 2.0
 TOPICS = {
-    '/suspension/state': JointState,
-    '/body/corner_state': JointState,
-    '/damper/command': JointState,
-    '/damper/applied': JointState,
-    '/diagnostics': DiagnosticArray,
+    SUSPENSION_TOPIC: JointState,
+    BODY_TOPIC: JointState,
+    COMMAND_TOPIC: JointState,
+    APPLIED_TOPIC: JointState,
+    DIAGNOSTICS_TOPIC: DiagnosticArray,
 }
 SWAP = re.compile(r'(\S+) -> (\S+) at step (\d+), gap (\d+) steps')
 
@@ -48,9 +58,9 @@ def test_swaps_during_a_realtime_run(start_node, recorder):
     switcher = Switcher(switching.node, switching.executor, timeout_s=30.0)
     for law in LAWS:   # discovered before the run, so that a swap waits for nothing
         assert switcher.state(f'/{law}') == ('active' if law == 'passive' else 'inactive')
-    record.wait_for_publishers(['/suspension/state', '/damper/command'])
+    record.wait_for_publishers([SUSPENSION_TOPIC, COMMAND_TOPIC])
     start_node('road', DOMAIN_ID)
-    assert record.spin_until(lambda: record.raw['/damper/applied'], 30.0), plant.output()
+    assert record.spin_until(lambda: record.raw[APPLIED_TOPIC], 30.0), plant.output()
 
     for target, outgoing in (('onoff_skyhook', 'passive'),
                              ('continuous_skyhook', 'onoff_skyhook'),
@@ -59,12 +69,12 @@ def test_swaps_during_a_realtime_run(start_node, recorder):
         assert switcher.switch(target, [outgoing]) == [f'/{outgoing}']
         assert switcher.state(f'/{outgoing}') == 'inactive'
     assert record.spin_while(plant, timeout=60.0) == 0, plant.output()
-    record.wait_for_all_published('plant', ['/damper/applied'])
+    record.wait_for_all_published('plant', [APPLIED_TOPIC])
 
     # The plant's account: three swaps, in order, none leaving a step without a command.
-    swaps = sorted({(*SWAP.match(values['last swap']).groups(),
-                     values['last swap gap before the first command [steps]'])
-                    for _, values in controller_statuses(record) if values['last swap']},
+    swaps = sorted({(*SWAP.match(status.last_swap).groups(),
+                     status.last_swap_gap_before_first_command_steps)
+                    for status in plant_statuses(record, ControllerStatus) if status.last_swap},
                    key=lambda swap: int(swap[2]))
     assert [(old, new) for old, new, *_ in swaps] == [
         ('/passive', '/onoff_skyhook'), ('/onoff_skyhook', '/continuous_skyhook'),
@@ -73,9 +83,9 @@ def test_swaps_during_a_realtime_run(start_node, recorder):
     gaps_before = [int(before) for *_, before in swaps]
 
     # What it applied: one controller at a time, in the order of the swaps, never mixed.
-    applied = record.by_step('/damper/applied')
+    applied = record.by_step(APPLIED_TOPIC)
     sources = [applied[k].header.frame_id for k in sorted(applied)]
-    sources = [source for source in sources if source != 'fail_safe']
+    sources = [source for source in sources if source != FAIL_SAFE_FRAME]
     segments = [source for i, source in enumerate(sources)
                 if i == 0 or source != sources[i - 1]]
     assert segments == ['/passive', '/onoff_skyhook', '/continuous_skyhook', '/passive'], \
@@ -84,10 +94,10 @@ def test_swaps_during_a_realtime_run(start_node, recorder):
     # Each controller's currents are its law's, computed offline from the recorded states.
     model, _ = load_model()
     laws = {f'/{law}': load_law(law, model.damper) for law in LAWS}
-    suspension = record.by_step('/suspension/state')
-    body = record.by_step('/body/corner_state')
+    suspension = record.by_step(SUSPENSION_TOPIC)
+    body = record.by_step(BODY_TOPIC)
     commanded = {}   # {(source, step answered): currents}
-    for command in record.messages('/damper/command'):
+    for command in record.messages(COMMAND_TOPIC):
         k = stamp_step(command)
         if k not in suspension or k not in body:
             continue
@@ -98,17 +108,20 @@ def test_swaps_during_a_realtime_run(start_node, recorder):
         np.testing.assert_allclose(command.position, expected, rtol=0, atol=1e-12)
         commanded[command.header.frame_id, k] = tuple(command.position)
     assert {source for source, _ in commanded} == set(laws)
-    # Every step applied the currents of a command its controller sent for a recent state.
-    checked = 0
+    # Every step applied the currents of a command its controller sent for one of the states
+    # the watchdog allows (step k is taken before any answer to state k is served), judged
+    # where the recorder holds all of them: it can miss commands, the plant cannot.
+    checked = Counter()
     for k, message in applied.items():
         source = message.header.frame_id
-        if source == 'fail_safe':
+        if source == FAIL_SAFE_FRAME:
             continue
-        answers = [commanded.get((source, j)) for j in range(k - 4, k + 1)]
-        if any(answers):
+        answers = [commanded.get((source, j)) for j in range(k - 4, k)]
+        if None not in answers:
             assert tuple(message.position) in answers, (k, source)
-            checked += 1
-    assert checked > 0.8 * DURATION_S * 1000
+            checked[source] += 1
+    # Not vacuous: a twentieth of each controller's segment judged at least.
+    assert len(checked) == len(laws) and min(checked.values()) > 50 * SEGMENT_S, checked
 
     # The swap's own cost, counted from the new controller's first command on, and the whole
     # gap unless the outgoing controller fell behind before that command (this machine not

@@ -11,19 +11,27 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
-from node_processes import GAP_LIMIT_STEPS, controller_statuses, ros_environment
+from node_processes import GAP_LIMIT_STEPS, plant_statuses, ros_environment
 from sensor_msgs.msg import JointState
 
 from sus.cli.switch import Switcher
+from sus.topics import (
+    APPLIED_TOPIC,
+    COMMAND_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    FAIL_SAFE_FRAME,
+    SUSPENSION_TOPIC,
+    ControllerStatus,
+)
 
 SWITCH_DOMAIN_ID = 185
 HOLD_DOMAIN_ID = 186
 LIFECYCLE_DOMAIN_ID = 187
 # Not the states: a recorder of fewer 1 kHz topics keeps up better.
 TOPICS = {
-    '/damper/command': JointState,
-    '/damper/applied': JointState,
-    '/diagnostics': DiagnosticArray,
+    COMMAND_TOPIC: JointState,
+    APPLIED_TOPIC: JointState,
+    DIAGNOSTICS_TOPIC: DiagnosticArray,
 }
 SWAP_REPORT = re.compile(r'plant: swap /passive -> /continuous_skyhook at step (\d+), '
                          r'gap (\d+) steps')
@@ -45,7 +53,7 @@ def stamp_step(message):
 
 def applied_segments(record):
     """[(source, first step, last step)] of damper/applied, in step order."""
-    applied = record.by_step('/damper/applied')
+    applied = record.by_step(APPLIED_TOPIC)
     segments = []
     for k in sorted(applied):
         source = applied[k].header.frame_id
@@ -61,9 +69,9 @@ def test_sus_switch_swaps_a_running_plant(start_node, recorder):
     record = recorder(SWITCH_DOMAIN_ID, TOPICS)
     start_controllers(start_node, SWITCH_DOMAIN_ID, 'passive', 'continuous_skyhook')
     plant = start_node('plant', SWITCH_DOMAIN_ID)   # until stopped: sus switch may start slowly
-    record.wait_for_publishers(['/suspension/state', '/damper/command'])
+    record.wait_for_publishers([SUSPENSION_TOPIC, COMMAND_TOPIC])
     start_node('road', SWITCH_DOMAIN_ID)
-    assert record.spin_until(lambda: record.raw['/damper/applied'], 30.0), plant.output()
+    assert record.spin_until(lambda: record.raw[APPLIED_TOPIC], 30.0), plant.output()
     record.spin_until(lambda: False, 1.0)
 
     switch = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'switch',
@@ -80,28 +88,28 @@ def test_sus_switch_swaps_a_running_plant(start_node, recorder):
     assert plant.stop() == 0, plant.log.read_text()
     # This recorder, at ordinary priority beside three real-time nodes, may not have every
     # applied command: it was seen to get none after about the time sus switch started.
-    record.wait_for_all_published('plant', ['/damper/applied'])
+    record.wait_for_all_published('plant', [APPLIED_TOPIC])
 
     # The plant's account matches what the command printed.
     swap_step, gap = (int(group) for group in report.groups())
-    swaps = {(values['last swap'], int(values['last swap gap before the first command [steps]']))
-             for _, values in controller_statuses(record) if values['last swap']}
+    swaps = {(status.last_swap, status.last_swap_gap_before_first_command_steps)
+             for status in plant_statuses(record, ControllerStatus) if status.last_swap}
     assert len(swaps) == 1, swaps
     swap, before = swaps.pop()
     assert swap == f'/passive -> /continuous_skyhook at step {swap_step}, gap {gap} steps'
     # What it applied: passive, then continuous skyhook from the step of the swap on, as far
     # as this recorder has it (see above), and by the plant's own account to the end.
     sources = {k: message.header.frame_id
-               for k, message in record.by_step('/damper/applied').items()
-               if message.header.frame_id != 'fail_safe'}
+               for k, message in record.by_step(APPLIED_TOPIC).items()
+               if message.header.frame_id != FAIL_SAFE_FRAME}
     assert sources, 'no applied command recorded'
     assert all(source == ('/passive' if k < swap_step else '/continuous_skyhook')
                for k, source in sources.items()), applied_segments(record)
-    assert controller_statuses(record)[-1][1]['controller'] == '/continuous_skyhook'
+    assert plant_statuses(record, ControllerStatus)[-1].controller == '/continuous_skyhook'
     # Once passive is inactive, it commands no more: it answered no state published after
     # sus switch returned. State k goes out at the earliest k steps after the plant logged
     # its start (a late plant publishes it later, never earlier).
-    passive_steps = [stamp_step(command) for command in record.messages('/damper/command')
+    passive_steps = [stamp_step(command) for command in record.messages(COMMAND_TOPIC)
                      if command.header.frame_id == '/passive']
     started_s = float(PLANT_STARTED.search(plant.log.read_text()).group(1))
     assert max(passive_steps) < (switched_s - started_s) * 1000, \
@@ -126,9 +134,9 @@ def test_hold_handover_holds_the_last_command(start_node, recorder):
     switching = recorder(HOLD_DOMAIN_ID, {}, name='switcher')
     switcher = Switcher(switching.node, switching.executor, timeout_s=30.0)
     assert switcher.state('/passive') == 'inactive'
-    record.wait_for_publishers(['/suspension/state', '/damper/command'])
+    record.wait_for_publishers([SUSPENSION_TOPIC, COMMAND_TOPIC])
     start_node('road', HOLD_DOMAIN_ID)
-    assert record.spin_until(lambda: record.raw['/damper/applied'], 30.0), plant.output()
+    assert record.spin_until(lambda: record.raw[APPLIED_TOPIC], 30.0), plant.output()
     record.spin_until(lambda: False, 1.0)
 
     switcher.transition('/continuous_skyhook', Transition.TRANSITION_DEACTIVATE, 'inactive')
@@ -137,7 +145,7 @@ def test_hold_handover_holds_the_last_command(start_node, recorder):
     assert record.spin_while(plant, timeout=60.0) == 0, plant.output()
     record.spin_until(lambda: False, 0.2)
 
-    commands = record.messages('/damper/command')
+    commands = record.messages(COMMAND_TOPIC)
     outgoing = [c for c in commands if c.header.frame_id == '/continuous_skyhook']
     incoming = [c for c in commands if c.header.frame_id == '/passive']
     last_out, first_in = stamp_step(outgoing[-1]), stamp_step(incoming[0])
@@ -147,7 +155,7 @@ def test_hold_handover_holds_the_last_command(start_node, recorder):
     assert [source for source, *_ in segments] == ['/continuous_skyhook', '/passive'], segments
     switched = segments[1][1]   # the first step applying a command of passive
     assert first_in < switched <= first_in + 3
-    applied = record.by_step('/damper/applied')
+    applied = record.by_step(APPLIED_TOPIC)
     held = [applied[k] for k in range(last_out + 1, switched) if k in applied]
     assert len(held) > 0.8 * (switched - last_out - 1)
     # Held unchanged: the outgoing controller's last command, from the step it reached the
@@ -161,8 +169,8 @@ def test_hold_handover_holds_the_last_command(start_node, recorder):
                for before in values[:first_held])
     assert {tuple(applied[k].position) for k in applied if k >= switched} \
         <= {tuple(c.position) for c in incoming}
-    swaps = {(values['last swap'], int(values['last swap gap before the first command [steps]']))
-             for _, values in controller_statuses(record) if values['last swap']}
+    swaps = {(status.last_swap, status.last_swap_gap_before_first_command_steps)
+             for status in plant_statuses(record, ControllerStatus) if status.last_swap}
     assert len(swaps) == 1, swaps
     swap, before = swaps.pop()
     old, new, step, gap = re.fullmatch(SWAP, swap).groups()
@@ -180,7 +188,8 @@ def test_handover_policy(handover, answered):
     import rclpy
 
     from sus.nodes.controller import ControllerNode
-    from sus.nodes.interface import corner_message, set_stamp, stamp_to_ns
+    from sus.nodes.interface import corner_message
+    from sus.topics import set_stamp, stamp_to_ns
 
     argv = ['controller', '--ros-args', '-p', 'law:=passive', '-p', 'initial_state:=inactive',
             '-p', f'handover:={handover}', '-p', 'realtime_priority:=0']

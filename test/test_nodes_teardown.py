@@ -78,17 +78,18 @@ STUCK_NODE = textwrap.dedent("""
 
     from rclpy.node import Node
 
-    from sus.nodes import interface
+    from sus.nodes.interface import Publications
+    from sus.nodes.main import run_node
 
     class StuckNode(Node):
         def __init__(self, argv):
             super().__init__('stuck')
-            self.publications = interface.Publications(self, patience_s=1.0)
+            self.publications = Publications(self, patience_s=1.0)
 
         def destroy_node(self):
             time.sleep(600.0)
 
-    sys.exit(interface.run_node('stuck', StuckNode, lambda node, executor: None))
+    sys.exit(run_node('stuck', StuckNode, lambda node, executor: None))
 """)
 
 

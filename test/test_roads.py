@@ -2,15 +2,31 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from sus.config import default_files, load_params, section
 from sus_plant import CORNERS, ParameterError
 from sus_road import CsvRoad, Iso8608Road, make_road
 from sus_road.iso8608 import CLASS_PSD_M3
 
 AXLES = (2.388, 0.788, -1.312, -2.812)
+ROADS = load_params(default_files('roads'))
+
+
+def defaults(name):
+    """The parameters of road profile ``name`` in config/roads.yaml."""
+    return {key: value for key, (value, _) in section(ROADS, name).items()}
+
+
+def profile(name, **values):
+    """Road profile ``name`` of config/roads.yaml but for ``values``."""
+    return make_road(name, AXLES, **{**defaults(name), **values})
+
+
+def iso8608(**values):
+    return Iso8608Road(AXLES, **{**defaults('iso8608'), **values})
 
 
 def test_pitch_mode_phases():
-    road = make_road('pitch_mode', AXLES)
+    road = profile('pitch_mode')
     t = np.arange(0, 1, 0.001)
     h = road.heights(t)
     assert h.shape == (1000, 8)
@@ -22,14 +38,14 @@ def test_pitch_mode_phases():
 
 
 def test_roll_mode_phases():
-    h = make_road('roll_mode', AXLES).heights(np.array([0.0, 1 / 12]))
+    h = profile('roll_mode').heights(np.array([0.0, 1 / 12]))
     np.testing.assert_allclose(h[0, 0::2], 0.0, atol=1e-15)
     np.testing.assert_allclose(h[0, 1::2], 0.05)
     np.testing.assert_allclose(h[1, 0::2], 0.05)  # quarter period later
 
 
 def test_scalar_time_gives_one_row():
-    assert make_road('step', AXLES).heights(0.0).shape == (8,)
+    assert profile('step').heights(0.0).shape == (8,)
 
 
 def test_step_reaches_axles_2_5_s_apart():
@@ -51,9 +67,9 @@ def test_bump_delays_each_axle_by_its_distance():
 
 
 def test_iso8608_is_seeded_and_delayed_per_axle():
-    a = Iso8608Road(AXLES, 'C', speed_m_per_s=10.0, seed=3)
-    b = Iso8608Road(AXLES, 'C', speed_m_per_s=10.0, seed=3)
-    c = Iso8608Road(AXLES, 'C', speed_m_per_s=10.0, seed=4)
+    a = iso8608(road_class='C', speed_m_per_s=10.0, seed=3)
+    b = iso8608(road_class='C', speed_m_per_s=10.0, seed=3)
+    c = iso8608(road_class='C', speed_m_per_s=10.0, seed=4)
     t = np.arange(0, 20, 0.001)
     np.testing.assert_array_equal(a.heights(t), b.heights(t))
     assert not np.allclose(a.heights(t), c.heights(t))
@@ -65,7 +81,7 @@ def test_iso8608_is_seeded_and_delayed_per_axle():
 
 @pytest.mark.parametrize('road_class', ['A', 'C', 'E'])
 def test_iso8608_spectrum_matches_class(road_class):
-    road = Iso8608Road(AXLES, road_class, length_m=2000.0, seed=1)
+    road = iso8608(road_class=road_class, length_m=2000.0, seed=1)
     spacing = 0.05
     s = np.arange(0, road.length_m, spacing)
     track = road.track(s)[:, 0]
@@ -113,8 +129,8 @@ def test_unknown_profile_and_bad_parameter():
     with pytest.raises(ParameterError, match='road profile must be one of'):
         make_road('cobbles', AXLES)
     with pytest.raises(ParameterError, match='speed_m_per_s must be a finite number > 0'):
-        make_road('iso8608', AXLES, speed_m_per_s=-3.0)
+        profile('iso8608', speed_m_per_s=-3.0)
     with pytest.raises(ParameterError, match='road_class must be one of A..H'):
-        make_road('iso8608', AXLES, road_class='Z')
+        profile('iso8608', road_class='Z')
     with pytest.raises(ParameterError, match="bad parameters for road 'step'"):
         make_road('step', AXLES, hieght_m=0.1)

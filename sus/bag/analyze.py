@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sus.bag.topics import (
+    APPLIED,
     APPLIED_FIELDS,
-    APPLIED_TOPIC,
+    COMMAND,
     COMMAND_FIELDS,
-    COMMAND_TOPIC,
     PLANT_TOPICS,
     arrays,
     stamp_ns,
@@ -81,12 +81,12 @@ def read_recording(bag, model, tolerate_damage=False):
 
     ``model`` (sus_plant.VehicleModel) is the vehicle the run was made with.
     """
-    fields = {**PLANT_TOPICS, APPLIED_TOPIC: APPLIED_FIELDS, COMMAND_TOPIC: COMMAND_FIELDS}
+    fields = {**PLANT_TOPICS, APPLIED: APPLIED_FIELDS, COMMAND: COMMAND_FIELDS}
     series = {topic: _Series() for topic in fields}
     widths = {}
     for message, decoded in bag.decoded(series, tolerate_damage):
         values = arrays(decoded, fields[message.topic])
-        if message.topic == COMMAND_TOPIC and not values['force_N'].size:
+        if message.topic == COMMAND and not values['force_N'].size:
             values['force_N'] = _NO_FORCE   # the force demand is optional (docs/topics.md)
         widths[message.topic] = [(f, len(v)) for f, v in values.items()]
         series[message.topic].add(stamp_ns(decoded), np.concatenate(list(values.values())),
@@ -107,13 +107,13 @@ def _join(series, widths, model):
     values = {}
     for topic in PLANT_TOPICS:
         values.update(_columns(series[topic], widths[topic], stamps))
-    current, labels = _at_stamps(series[APPLIED_TOPIC], widths.get(APPLIED_TOPIC), stamps,
+    current, labels = _at_stamps(series[APPLIED], widths.get(APPLIED), stamps,
                                  'current_A')
-    force, command_labels = _at_stamps(series[COMMAND_TOPIC], widths.get(COMMAND_TOPIC),
+    force, command_labels = _at_stamps(series[COMMAND], widths.get(COMMAND),
                                        stamps, 'force_N')
-    if not series[APPLIED_TOPIC].stamps:
+    if not series[APPLIED].stamps:
         # A bag without the plant's record of what it applied: the controller's commands.
-        current, labels = _at_stamps(series[COMMAND_TOPIC], widths.get(COMMAND_TOPIC), stamps,
+        current, labels = _at_stamps(series[COMMAND], widths.get(COMMAND), stamps,
                                      'current_A')
     # The last state has no step after it, so no applied command: it belongs to the segment
     # before it.

@@ -7,14 +7,14 @@ logged at the plant time of each sample, so that ``sus analyze`` reads both alik
 import numpy as np
 
 from sus.bag.topics import (
+    APPLIED,
     APPLIED_FIELDS,
-    APPLIED_TOPIC,
+    COMMAND,
     COMMAND_FIELDS,
-    COMMAND_TOPIC,
-    JOINT_STATE,
     PLANT_TOPICS,
 )
 from sus.bag.writer import BagWriter
+from sus.topics import JOINT_STATE
 from sus_plant import CORNERS
 
 
@@ -42,7 +42,7 @@ def write_run_bag(run, path, metadata=None, law=None, start_ns=0):
     header = store.types['std_msgs/msg/Header']
     time = store.types['builtin_interfaces/msg/Time']
     series = {**run.outputs, 'current_A': run.current_A, 'force_N': run.force_N}
-    topics = {**PLANT_TOPICS, APPLIED_TOPIC: APPLIED_FIELDS, COMMAND_TOPIC: COMMAND_FIELDS}
+    topics = {**PLANT_TOPICS, APPLIED: APPLIED_FIELDS, COMMAND: COMMAND_FIELDS}
     empty = np.empty(0)
     names = list(CORNERS)
     with BagWriter(path, metadata, flush_period_s=None) as writer:
@@ -51,7 +51,7 @@ def write_run_bag(run, path, metadata=None, law=None, start_ns=0):
             stamp = start_ns + int(round(t * 1e9))
             sec, nanosec = divmod(stamp, 1_000_000_000)
             for topic, fields in topics.items():
-                frame = law if topic in (APPLIED_TOPIC, COMMAND_TOPIC) else ''
+                frame = law if topic in (APPLIED, COMMAND) else ''
                 values = [empty if f is None else np.asarray(series[f][k], dtype=float)
                           for f in fields]
                 message = joint_state(header(time(sec, nanosec), frame), names, *values)

@@ -9,8 +9,8 @@ included) and waits until its reliable readers have them; a recorder that record
 from collections import Counter
 from dataclasses import dataclass
 
-DIAGNOSTICS_TOPIC = '/diagnostics'
-REPORT = ': published'
+from sus.diagnostics import StatusWatcher
+from sus.topics import DIAGNOSTICS_TOPIC
 
 
 @dataclass
@@ -54,12 +54,8 @@ def compare(bag):
 
 def _diagnostics(bag):
     """({node: {topic: count}} of the reports, {node: its /diagnostics messages})."""
-    found, messages = {}, Counter()
+    watcher = StatusWatcher()
     for _, message in bag.decoded([DIAGNOSTICS_TOPIC], tolerate_damage=True):
-        if message.status:
-            messages[message.status[0].name.partition(': ')[0]] += 1
-        for status in message.status:
-            if status.name.endswith(REPORT):
-                found[status.hardware_id] = {pair.key: int(pair.value)
-                                             for pair in status.values}
-    return found, messages
+        watcher.feed(message)
+    return ({node: report.counts for node, report in watcher.published.items()},
+            watcher.messages)

@@ -14,27 +14,31 @@ All but the command come from the plant, which in lockstep loses nothing to a sl
 The three state topics hold the plant's whole state and, with the tyre force, the road
 under it (sus_plant.model.VehicleModel.states_from_corners), so the analysis recomputes
 every other output with the model. The command gives the force demand. Names are those of
-a set run in the root namespace.
+a set run in the root namespace (sus.topics.resolved).
 """
 
 import numpy as np
 
-JOINT_STATE = 'sensor_msgs/msg/JointState'
-SUSPENSION_TOPIC = '/suspension/state'
-BODY_TOPIC = '/body/corner_state'
-WHEEL_TOPIC = '/wheel/state'
-APPLIED_TOPIC = '/damper/applied'
-COMMAND_TOPIC = '/damper/command'
+from sus.topics import (
+    APPLIED_TOPIC,
+    BODY_TOPIC,
+    COMMAND_TOPIC,
+    SUSPENSION_TOPIC,
+    WHEEL_TOPIC,
+    resolved,
+)
 
-#: topic -> (position, velocity, effort) field names
+#: recorded topic -> (position, velocity, effort) field names
 PLANT_TOPICS = {
-    SUSPENSION_TOPIC: ('deflection', 'deflection_rate', 'damper_force'),
-    BODY_TOPIC: ('corner_position', 'corner_velocity', None),
-    WHEEL_TOPIC: ('wheel_position', 'wheel_velocity', 'tyre_force'),
+    resolved(SUSPENSION_TOPIC): ('deflection', 'deflection_rate', 'damper_force'),
+    resolved(BODY_TOPIC): ('corner_position', 'corner_velocity', None),
+    resolved(WHEEL_TOPIC): ('wheel_position', 'wheel_velocity', 'tyre_force'),
 }
+APPLIED = resolved(APPLIED_TOPIC)
+COMMAND = resolved(COMMAND_TOPIC)
 APPLIED_FIELDS = ('current_A', None, None)
 COMMAND_FIELDS = ('current_A', None, 'force_N')
-ALL_TOPICS = (*PLANT_TOPICS, APPLIED_TOPIC, COMMAND_TOPIC)
+ALL_TOPICS = (*PLANT_TOPICS, APPLIED, COMMAND)
 
 
 def stamp_ns(message):

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sus.diagnostics import StatusWatcher
 from sus.processes import (
     RECORDER_NODE,
     RECORDER_STOP_TIMEOUT_S,
@@ -26,10 +27,15 @@ from sus.processes import (
     start,
     stop,
 )
+from sus.topics import (
+    CLOCK_TOPIC,
+    COMMAND_TOPIC,
+    DIAGNOSTICS_DEPTH,
+    DIAGNOSTICS_TOPIC,
+    resolved,
+)
 
 POLL_S = 0.2
-LOOP_STATUS = 'plant: loop'
-CONTROLLER_STATUS = 'plant: controller'
 
 
 @dataclass
@@ -81,8 +87,8 @@ class Outcome:
     wall_time_s: float
     problems: list = field(default_factory=list)
     recording: object = None          # sus.bag.analyze.Recording, None if unreadable
-    loop: dict = field(default_factory=dict)          # last 'plant: loop' values
-    controller_status: dict = field(default_factory=dict)   # last 'plant: controller'
+    loop: object = None               # the plant's last sus.topics.LoopStatus
+    controller_status: object = None  # its last sus.topics.ControllerStatus
     commands: int = 0                 # commands recorded
     commands_not_finite: int = 0      # of which with a NaN or infinite current
 
@@ -204,18 +210,16 @@ def _read_bag(outcome, duration_s):
 
     try:
         bag = Bag(outcome.bag)
-        for message, decoded in bag.decoded(['/diagnostics', '/damper/command'],
+        watcher = StatusWatcher()
+        command = resolved(COMMAND_TOPIC)
+        for message, decoded in bag.decoded([DIAGNOSTICS_TOPIC, command],
                                             tolerate_damage=True):
-            if message.topic == '/damper/command':
+            if message.topic == command:
                 outcome.commands += 1
                 outcome.commands_not_finite += not all(map(math.isfinite, decoded.position))
-                continue
-            for status in decoded.status:
-                values = {pair.key: pair.value for pair in status.values}
-                if status.name == LOOP_STATUS:
-                    outcome.loop = values
-                elif status.name == CONTROLLER_STATUS:
-                    outcome.controller_status = values
+            else:
+                watcher.feed(decoded)
+        outcome.loop, outcome.controller_status = watcher.loop, watcher.controller
         recording = read_recording(bag, run_model(bag), tolerate_damage=True)
     except (BagError, ValueError, OSError) as error:
         outcome.problems.append(f'no usable recording: {error}')
@@ -246,13 +250,20 @@ class _PlantWatch:
         rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']),
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('sus_bench', context=self.context)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
+        self.watcher = StatusWatcher()
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.watcher.feed,
+                                      DIAGNOSTICS_DEPTH)
         # The plant's first /clock: it is up and waiting for the road and a controller.
-        self.clock = self.node.create_subscription(Clock, '/clock', self.on_clock, 1)
+        self.clock = self.node.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, 1)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.sim_time_s = None
         self.first_clock = None
+
+    @property
+    def sim_time_s(self):
+        """The plant's simulated time [s] as its diagnostics last said, None before."""
+        loop = self.watcher.loop
+        return None if loop is None else loop.sim_time_s
 
     def on_clock(self, message):
         if self.first_clock is None:
@@ -267,12 +278,6 @@ class _PlantWatch:
             self.node.destroy_subscription(self.clock)
             self.clock = None
         return time.monotonic() - self.first_clock
-
-    def on_diagnostics(self, message):
-        for status in message.status:
-            if status.name == LOOP_STATUS:
-                values = {pair.key: pair.value for pair in status.values}
-                self.sim_time_s = float(values.get('sim time [s]', 0.0))
 
     def spin(self, duration_s):
         end = time.monotonic() + duration_s

@@ -95,22 +95,20 @@ def vehicle_ride_metrics(run, model):
 def timing_values(outcome):
     """The timing rows of an Outcome from the plant's last diagnostics (empty if none)."""
     loop, controller = outcome.loop, outcome.controller_status
-    if not loop:
+    if loop is None:
         return {}
-    latency = [float(v) for v in loop['latency p50/p99/max [us]'].split('/')]
-    steps = int(loop['steps'])
-    in_time = float(loop['commands in time [%]'])
+    in_time = loop.commands_in_time_percent
     if outcome.mode == 'lockstep':
-        misses = int(loop['command timeouts'])
+        misses = loop.command_timeouts
     else:
-        misses = int(round(steps * (1.0 - in_time / 100.0)))
+        misses = int(round(loop.steps * (1.0 - in_time / 100.0)))
     return {
-        'latency_p50_us': latency[0],
-        'latency_p99_us': latency[1],
+        'latency_p50_us': loop.latency_us[0],
+        'latency_p99_us': loop.latency_us[1],
         'deadline_misses': misses,
         'commands_in_time_percent': in_time,
-        'commands_rejected': int(loop['commands rejected']),
-        'fail_safe_events': int(controller.get('fail-safe events', 0)),
+        'commands_rejected': loop.commands_rejected,
+        'fail_safe_events': controller.fail_safe_events if controller is not None else 0,
     }
 
 
@@ -127,10 +125,10 @@ def score(outcome, reference, thresholds):
                                f'held a NaN or infinite current')
     if result.values.get('commands_rejected'):
         result.problems.append(f'{result.values["commands_rejected"]} commands rejected by '
-                               f'the plant (last: {outcome.loop.get("last rejection", "")})')
+                               f'the plant (last: {outcome.loop.last_rejection or ""})')
     if result.values.get('fail_safe_events'):
         result.problems.append(f'{result.values["fail_safe_events"]} fail-safe events '
-                               f'(last: {outcome.controller_status.get("last fail-safe", "")})')
+                               f'(last: {outcome.controller_status.last_fail_safe or ""})')
     not_finite = [key for key, value in result.values.items() if not math.isfinite(value)]
     if not_finite:
         result.problems.append('non-finite figures: ' + ', '.join(not_finite))

@@ -1,7 +1,6 @@
 """Play a bag back: republish its messages with their recorded timing, optionally /clock."""
 
 import sys
-import time
 from pathlib import Path
 
 from sus.cli.arguments import positive_float
@@ -23,37 +22,22 @@ def add_arguments(parser):
 
 
 def main(args):
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    from sus.bag.errors import BagError
-    from sus.bag.reader import Bag
-    from sus.nodes.player import Player
+    from sus.nodes.player import play_bag
 
     if args.start_offset < 0 or args.delay < 0:
         print('sus play: error: --start-offset and --delay must be >= 0', file=sys.stderr)
         return 2
-    try:
-        bag = Bag(args.bag)
-    except BagError as error:
-        print(f'sus play: error: {error}', file=sys.stderr)
-        return 2
-    rclpy.init()
-    player = Player(bag, args.rate, args.topics, args.start_offset, args.clock)
-    try:
-        player.advertise()
-        time.sleep(args.delay)
-        while True:
-            player.play()
-            if not args.loop:
-                break
-        player.wait_for_readers()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        player.destroy_node()
-        rclpy.try_shutdown()
-    for error in bag.damage:
-        print(f'sus play: warning: {error}', file=sys.stderr)
-    print(f'published {player.published} messages')
-    return 0
+    return play_bag('sus play', args.bag, args.rate, args.topics, args.start_offset,
+                    args.clock, args.delay, args.loop)
+
+
+def player(argv=None):
+    """``ros2 run sus player BAG [options]``: the options of ``sus play``."""
+    import argparse
+
+    from rclpy.utilities import remove_ros_args
+
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(prog='player', description=__doc__)
+    add_arguments(parser)
+    return main(parser.parse_args(remove_ros_args(argv)[1:]))

@@ -1,6 +1,5 @@
 """Record topics (all discovered ones by default) to a rosbag2 bag with MCAP storage."""
 
-import sys
 import time
 from pathlib import Path
 
@@ -57,28 +56,22 @@ def record(output, topics=(), custom=None, max_duration_s=None, max_size_bytes=N
     from sus.nodes.realtime import tune_process
 
     tune_process(priority)
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
     from sus.bag.errors import BagError
     from sus.bag.writer import BagWriter
-    from sus.nodes.recorder import Recorder, spin
+    from sus.nodes.main import run_node
+    from sus.nodes.recorder import Recorder, finish, spin
 
-    try:
-        writer = BagWriter(output, custom, max_duration_s, max_size_bytes)
-    except BagError as error:
-        print(f'sus record: error: {error}', file=sys.stderr)
-        return 2
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)   # spin() handles them
-    recorder = Recorder(writer, topics)
-    print(f'recording to {output} (Ctrl-C to stop)', flush=True)
-    spin(recorder)
-    recorder.close()
-    recorder.destroy_node()
-    rclpy.try_shutdown()
-    print(recorder.summary())
-    print(f'wrote {output}')
-    return 0
+    def make(argv):
+        recorder = Recorder(BagWriter(output, custom, max_duration_s, max_size_bytes), topics)
+        print(f'recording to {output} (Ctrl-C to stop)', flush=True)
+        return recorder
+
+    def end(recorder):
+        status = finish(recorder)
+        print(f'wrote {output}')
+        return status
+
+    return run_node('sus record', make, spin, end=end, errors=(BagError,))
 
 
 def _custom(args):

@@ -17,22 +17,21 @@ def add_arguments(parser):
 
 
 def main(args):
-    from sus.bag.errors import BagError
-
     try:
         from sus.nodes.replayer import replay
     except ImportError as error:
         print(f'sus replay-test: error: needs the controller node: {error}', file=sys.stderr)
         return 2
-    try:
-        result = replay(args.bag, args.controller, args.timeout)
-    except (BagError, RuntimeError, ValueError) as error:
-        print(f'sus replay-test: error: {error}', file=sys.stderr)
-        return 2
+    return replay('sus replay-test', args.bag, args.controller,
+                  lambda result: judge(result, args.tolerance), args.timeout)
+
+
+def judge(result, tolerance_A):
+    """Print the comparison; 0 if no current differs by more than ``tolerance_A``, else 1."""
     print(result.table())
     worst = result.max_abs_A()
-    if worst > args.tolerance:
-        print(f'FAILED: max current difference {worst:.3g} A > {args.tolerance:g} A')
+    if worst > tolerance_A:
+        print(f'FAILED: max current difference {worst:.3g} A > {tolerance_A:g} A')
         return 1
-    print(f'passed: max current difference {worst:.3g} A <= {args.tolerance:g} A')
+    print(f'passed: max current difference {worst:.3g} A <= {tolerance_A:g} A')
     return 0

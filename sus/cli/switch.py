@@ -16,11 +16,15 @@ import time
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 
+from sus.diagnostics import StatusWatcher
+from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, resolved
+
 DISCOVERY_SETTLE_S = 0.5   # after the target is found, time for the other controllers
 # Both controllers stay active until the plant reports it follows the new one, or this long.
 HANDOVER_TIMEOUT_S = 2.0
 BASELINE_TIMEOUT_S = 3.0   # /diagnostics comes at 1 Hz, once discovered
 RESEND_S = 1.0   # an unanswered state query is sent again after this long
+PLANT_COMMAND_TOPIC = resolved(COMMAND_TOPIC)   # in the root namespace
 
 
 def add_arguments(parser):
@@ -29,7 +33,7 @@ def add_arguments(parser):
     parser.add_argument('--from', dest='outgoing', action='append', metavar='NODE',
                         help='controller to deactivate (repeatable; default: every other '
                              'active controller publishing on the command topic)')
-    parser.add_argument('--command-topic', default='/damper/command', metavar='TOPIC',
+    parser.add_argument('--command-topic', default=PLANT_COMMAND_TOPIC, metavar='TOPIC',
                         help='the plant\'s command topic (default: %(default)s)')
     parser.add_argument('--domain-id', type=int, metavar='N',
                         help='ROS_DOMAIN_ID (default: the environment\'s)')
@@ -55,24 +59,21 @@ class Switcher:
         self.executor = executor
         self.timeout_s = timeout_s
         self.clients = {}
-        self.swaps = {}       # {plant: (swaps counted, last swap)}, as last reported
-        self.following = {}   # {plant: the controller it follows}, as last reported
-        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
-
-    def _on_diagnostics(self, message):
-        for status in message.status:
-            values = {pair.key: pair.value for pair in status.values}
-            if 'last swap' in values:
-                self.swaps[status.hardware_id] = (int(values['swaps']), values['last swap'])
-                self.following[status.hardware_id] = values['controller']
+        # {plant: its newest ControllerStatus}: the swaps it counted, the controller it follows
+        self.watcher = StatusWatcher()
+        self.plants = self.watcher.controllers
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.watcher.feed,
+                                 DIAGNOSTICS_DEPTH)
 
     def swap_to(self, target, since):
-        """The swap to ``target`` a plant reported after ``since`` (a copy of ``swaps``),
+        """The swap to ``target`` a plant reported after ``since`` (a copy of ``plants``),
         as ``'plant: swap /a -> /b at step k, gap g steps'``, or None.
         """
-        for plant, (count, last) in self.swaps.items():
-            if count > since.get(plant, (0, ''))[0] and f'-> {target} at step' in last:
-                return f'{plant}: swap {last}'
+        for plant, status in self.plants.items():
+            before = since[plant].swaps if plant in since else 0
+            if status.last_swap and status.swaps > before \
+                    and f'-> {target} at step' in status.last_swap:
+                return f'{plant}: swap {status.last_swap}'
         return None
 
     def connect(self, name):
@@ -143,7 +144,8 @@ class Switcher:
         """Active lifecycle nodes publishing on ``topic``, and those the plants report
         they follow (discovered sooner, through /diagnostics).
         """
-        names = self.publishers(topic) | set(self.following.values()) - {''}
+        names = self.publishers(topic) | {status.controller for status in self.plants.values()
+                                          if status.controller}
         active = []
         for name in sorted(names):
             try:
@@ -153,7 +155,7 @@ class Switcher:
                 pass   # not a lifecycle node: not ours to switch
         return active
 
-    def switch(self, target, outgoing=None, topic='/damper/command'):
+    def switch(self, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         """Activate ``target``, then deactivate ``outgoing`` (default: the other active
         controllers on ``topic``). Returns the names deactivated.
         """
@@ -169,7 +171,7 @@ class Switcher:
         if state == 'unconfigured':
             self.transition(target, Transition.TRANSITION_CONFIGURE, 'inactive')
             state = 'inactive'
-        since = dict(self.swaps)
+        since = dict(self.plants)
         if state == 'inactive':
             self.transition(target, Transition.TRANSITION_ACTIVATE, 'active')
             if outgoing:
@@ -197,8 +199,8 @@ def main(args):
     switcher = Switcher(node, executor, args.timeout)
     try:
         # The plants' swap counts before, so that only the swap made here is reported.
-        switcher.spin_until(lambda: switcher.swaps, BASELINE_TIMEOUT_S)
-        since = dict(switcher.swaps)
+        switcher.spin_until(lambda: switcher.plants, BASELINE_TIMEOUT_S)
+        since = dict(switcher.plants)
         outgoing = switcher.switch(target, args.outgoing, args.command_topic)
         print(f'sus switch: {target} active'
               + (f', {", ".join(outgoing)} inactive' if outgoing else ''))

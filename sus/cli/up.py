@@ -18,6 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from sus.diagnostics import StatusWatcher
 from sus.processes import (
     RECORDED_SENSOR_TOPICS,
     RECORDED_TOPICS,
@@ -28,6 +29,13 @@ from sus.processes import (
     ros_environment,
     start,
     stop,
+)
+from sus.topics import (
+    DIAGNOSTICS_DEPTH,
+    DIAGNOSTICS_TOPIC,
+    PLANT_NODE,
+    ControllerStatus,
+    LoopStatus,
 )
 from sus_controller import LAWS
 from sus_road import ROADS
@@ -139,6 +147,24 @@ def main(args):
     return 1 if failed else 0
 
 
+def loop_line(status):
+    """The progress line of the plant's LoopStatus ``status``; ? for a value it lacks."""
+    def shown(value, spec=''):
+        if value is None:
+            return '?'
+        if isinstance(value, tuple):
+            return '/'.join(format(v, spec) for v in value)
+        return format(value, spec)
+
+    return (f'[sim {shown(status.sim_time_s, ".3f")} s] '
+            f'{shown(status.window_steps)} steps/s, '
+            f'lateness p50/p99/max {shown(status.window_lateness_us, ".0f")} us, '
+            f'latency p50/p99/max {shown(status.window_latency_us, ".0f")} us, '
+            f'missed {shown(status.missed_steps)}, '
+            f'commands in time {shown(status.commands_in_time_percent, ".3f")} %, '
+            f'rejected {shown(status.commands_rejected)}: {status.message}')
+
+
 class Progress:
     """Prints a line per 1 Hz /diagnostics message of the plant, and one per change of the
     controller it follows or of its watchdog.
@@ -155,10 +181,11 @@ class Progress:
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('sus_up', context=self.context)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics,
+                                      DIAGNOSTICS_DEPTH)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.controller_message = ''
+        self.watcher = StatusWatcher()
         self.quiet = quiet
 
     def show(self, duration_s):
@@ -167,28 +194,14 @@ class Progress:
             self.executor.spin_once(timeout_sec=remaining)
 
     def on_diagnostics(self, message):
-        if self.quiet:
-            return
-        for status in message.status:
-            if status.name == 'plant: controller':
+        for status in self.watcher.feed(message):
+            if self.quiet or status.node != PLANT_NODE:
+                continue
+            if isinstance(status, ControllerStatus):
                 # Swaps and the watchdog: a line when something changes.
-                if status.message != self.controller_message:
-                    print(f'[step {dict((p.key, p.value) for p in status.values)["step"]}] '
-                          f'controller: {status.message}', flush=True)
-                    self.controller_message = status.message
-                continue
-            if status.name != 'plant: loop':
-                continue
-            values = {pair.key: pair.value for pair in status.values}
-            window = 'window lateness p50/p99/max [us]'
-            print(f'[sim {values.get("sim time [s]", "?")} s] '
-                  f'{values.get("window steps", "?")} steps/s, '
-                  f'lateness p50/p99/max {values.get(window, "?")} us, '
-                  f'latency p50/p99/max {values.get("window latency p50/p99/max [us]", "?")} us, '
-                  f'missed {values.get("missed steps", "?")}, '
-                  f'commands in time {values.get("commands in time [%]", "?")} %, '
-                  f'rejected {values.get("commands rejected", "?")}: {status.message}',
-                  flush=True)
+                print(f'[step {status.step}] controller: {status.message}', flush=True)
+            elif isinstance(status, LoopStatus):
+                print(loop_line(status), flush=True)
 
     def close(self):
         import rclpy

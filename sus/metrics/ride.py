@@ -6,6 +6,7 @@ import numpy as np
 from sus.metrics.absorbed_power import instantaneous_absorbed_power
 from sus.metrics.iso2631 import crest_factor, rms, vdv, weighted
 from sus.metrics.suspension import coil_power, travel_limit_fraction, tyre_lift_fraction
+from sus_plant.model import HEAVE
 
 __all__ = ['ride_metrics', 'rms']
 
@@ -72,8 +73,8 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
     cg, pitch_acceleration, roll_acceleration = acceleration[keep].T
     ntf = np.asarray(run['normalised_tyre_force'], dtype=float)[keep]
     deflection = np.asarray(run['deflection'], dtype=float)[keep]
-    a_w = weighted(acceleration[:, 0], fs_hz)[keep]
-    power = instantaneous_absorbed_power(acceleration[:, 0], fs_hz)[keep]
+    a_w = weighted(acceleration[:, HEAVE], fs_hz)[keep]
+    power = instantaneous_absorbed_power(acceleration[:, HEAVE], fs_hz)[keep]
     metrics = {
         'cg_acceleration_rms_m_per_s2': rms(cg),
         'pitch_acceleration_rms_rad_per_s2': rms(pitch_acceleration),

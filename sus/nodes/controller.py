@@ -15,24 +15,21 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 
 from sus.config import ConfigError
-from sus.nodes.interface import (
+from sus.nodes.interface import STATE_QOS, WRITER_QOS, Publications, corner_message, subscribed
+from sus.nodes.main import run_node
+from sus.nodes.pacing import Spinner
+from sus.nodes.parameters import NodeParameters
+from sus.nodes.realtime import freeze_heap, tune_process
+from sus.nodes.sensing import SensorInput
+from sus.topics import (
     BODY_TOPIC,
     COMMAND_TOPIC,
     CORNER_NAMES,
-    STATE_QOS,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
-    WRITER_QOS,
-    Publications,
-    corner_message,
-    run_node,
     set_stamp,
     stamp_to_ns,
-    subscribed,
 )
-from sus.nodes.parameters import NodeParameters, config_defaults, factory_defaults
-from sus.nodes.realtime import freeze_heap, serve, tune_process
-from sus.nodes.sensing import SensorInput
 from sus_controller import LAWS, Measurement, make_law
 from sus_plant import N_CORNERS, VehicleParams, make_damper
 
@@ -46,9 +43,6 @@ FIELD_SOURCES = {
     'deflection': (SUSPENSION_TOPIC, 'position'),
     'deflection_rate': (SUSPENSION_TOPIC, 'velocity'),
 }
-MEASUREMENTS = ('truth', 'sensors')
-HANDOVERS = ('state', 'hold')
-INITIAL_STATES = ('active', 'inactive', 'unconfigured')
 SUCCESS = TransitionCallbackReturn.SUCCESS
 
 
@@ -58,38 +52,19 @@ class ControllerNode(LifecycleNode):
     def __init__(self, argv=None):
         super().__init__('controller')
         params = NodeParameters(self, argv)
-        self.law_name = self._declare_choice(
-            params, 'law', 'continuous_skyhook', sorted(LAWS),
-            'control law; its parameters are in the section of that name')
-        self.handover = self._declare_choice(
-            params, 'handover', 'state', HANDOVERS,
-            'on activation, state: answer at once the newest state received while inactive; '
-            'hold: answer from the next state on, the plant holding the last command '
-            'meanwhile')
-        self.initial_state = self._declare_choice(
-            params, 'initial_state', 'active', INITIAL_STATES,
-            'lifecycle state the node brings itself to at start-up')
-        params.declare_section('damper', config_defaults('vehicle.yaml', 'damper'),
-                               read_only=True, file_name='vehicle.yaml')
+        own = params.declare_own('controller')
+        self.law_name = own.law
+        self.handover = own.handover
+        self.initial_state = own.initial_state
+        self.wait_for_node = own.wait_for_node
+        self.priority = own.realtime_priority
+        self.compute_delay_ns = int(1e9 * own.compute_delay_s)
+        params.declare_section('damper')
         law = LAWS[self.law_name]
         if law.needs_vehicle:
-            params.declare_section('vehicle', config_defaults('vehicle.yaml', 'vehicle'),
-                                   read_only=True, file_name='vehicle.yaml')
+            params.declare_section('vehicle')
         # The law's own parameters follow the damper (and the vehicle, if it needs it).
-        defaults = {**factory_defaults(law, skip=1 + law.needs_vehicle),
-                    **config_defaults('controllers.yaml', self.law_name)}
-        params.declare_section(self.law_name, defaults, file_name='controllers.yaml')
-        self.wait_for_node = params.declare(
-            'wait_for_node', '', read_only=True,
-            description='answer states only once the node of this name (e.g. a recorder) '
-                        'subscribes to the commands; empty: do not wait')
-        self.priority = params.declare(
-            'realtime_priority', 50, read_only=True, value_range=(0, 99),
-            description='SCHED_FIFO priority of the process, 0 to leave the scheduler alone; '
-                        'ignored where not permitted')
-        self.compute_delay_ns = int(1e9 * params.declare(
-            'compute_delay_s', 0.0, read_only=True, value_range=(0.0, 1.0),
-            description='busy-wait before each command [s], to emulate slower compute'))
+        params.declare_section(self.law_name)
         damper = params.build('damper', make_damper)
         vehicle = params.build('vehicle', VehicleParams.from_params) if law.needs_vehicle \
             else None
@@ -110,23 +85,10 @@ class ControllerNode(LifecycleNode):
             topic, message_field = FIELD_SOURCES[field]
             self.sources.setdefault(topic, []).append((message_field, field))
         self.first_topic = next(iter(self.sources))
-        measurement = self._declare_choice(
-            params, 'measurement', 'truth', MEASUREMENTS,
-            "truth: read the plant's states; sensors: read only its sensor topics, through "
-            'the estimator (estimator.* from sensors.yaml)')
         self.sensing = SensorInput(params, self.law_name, law.reads) \
-            if measurement == 'sensors' else None
+            if own.measurement == 'sensors' else None
         self.law = None
         self.publications = Publications(self)
-
-    @staticmethod
-    def _declare_choice(params, name, default, choices, description):
-        value = params.declare(name, default, read_only=True,
-                               description=f'{description} (one of {", ".join(choices)})')
-        if value not in choices:
-            raise ConfigError(f'{params.source(name)}: {name}: must be one of '
-                              f'{", ".join(choices)}, got {value!r}')
-        return value
 
     def start(self):
         """Bring the node to ``initial_state``, as a lifecycle manager would."""
@@ -260,7 +222,7 @@ def run(node, executor):
     if node.initial_state != 'unconfigured' and node.law is None:
         raise ConfigError(f'{node.law_name}: configuring failed, see the log above')
     freeze_heap()
-    serve(executor)
+    Spinner(executor).serve()
 
 
 def main(args=None):

@@ -16,12 +16,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from sus.bag import schema
-
-# As the nodes' writers and their wait at the end (sus.nodes.interface.WRITER_QOS and
-# ACK_PATIENCE_S), without importing the nodes' modules and their numba kernels, which
-# would slow the player's start-up.
-DEPTH = 5000
-ACK_PATIENCE_S = 10.0
+from sus.bag.errors import BagError
+from sus.bag.reader import Bag
+from sus.nodes.main import run_node, watch_end
+from sus.nodes.stopping import running
+from sus.topics import ACK_PATIENCE_S, CLOCK_DEPTH, CLOCK_TOPIC, WRITER_DEPTH
 
 
 class Player(Node):
@@ -52,7 +51,8 @@ class Player(Node):
         if clock_hz:
             from rosgraph_msgs.msg import Clock
 
-            self._clock = (self.create_publisher(Clock, '/clock', 10), int(1e9 / clock_hz))
+            self._clock = (self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_DEPTH),
+                           int(1e9 / clock_hz))
 
     def advertise(self):
         """Create the publishers of the bag's topics (from metadata.yaml) now, so that
@@ -64,7 +64,8 @@ class Player(Node):
                 self._publisher(topic, entry['topic_metadata']['type'])
 
     def play(self):
-        """Publish every message once; returns the number published."""
+        """Publish every message once, or until a signal (sus.nodes.stopping.running);
+        returns the number published."""
         first_ns = start_wall = None
         next_clock = 0
         for message in self.bag.messages(self.topics, tolerate_damage=True):
@@ -74,12 +75,14 @@ class Player(Node):
             if message.log_time_ns < first_ns:
                 continue
             due = start_wall + int((message.log_time_ns - first_ns) / self.rate)
-            while self._clock and next_clock <= due:
+            while self._clock and next_clock <= due and running():
                 self._sleep_until(max(next_clock, start_wall))
                 self._publish_clock(first_ns + int((time.perf_counter_ns() - start_wall)
                                                    * self.rate))
                 next_clock = time.perf_counter_ns() + self._clock[1]
             self._sleep_until(due)
+            if not running():
+                break
             self._publisher(message.topic, message.type).publish(message.data)
             self.published += 1
         return self.published
@@ -104,7 +107,7 @@ class Player(Node):
         reliable = offered[0].get('reliability', 'reliable') != 'best_effort'
         latched = offered[0].get('durability') == 'transient_local'
         return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
+            history=HistoryPolicy.KEEP_LAST, depth=WRITER_DEPTH,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
@@ -117,9 +120,13 @@ class Player(Node):
 
     @staticmethod
     def _sleep_until(deadline_ns):
-        remaining = deadline_ns - time.perf_counter_ns()
-        if remaining > 200_000:
-            time.sleep((remaining - 100_000) * 1e-9)
+        # In slices of at most 0.1 s: a signal is only noted (sus.nodes.stopping), and a
+        # sleep goes on after it.
+        while running():
+            remaining = deadline_ns - time.perf_counter_ns()
+            if remaining <= 200_000:
+                return
+            time.sleep(min(remaining - 100_000, 100_000_000) * 1e-9)
 
 
 def _recorded_offers(bag):
@@ -129,19 +136,31 @@ def _recorded_offers(bag):
             for e in entries}
 
 
-def main(argv=None):
-    """``ros2 run sus player BAG [options]``: the options of ``sus play``."""
-    import argparse
+def play_bag(program, path, rate=1.0, topics=None, start_offset_s=0.0, clock_hz=None,
+             delay_s=0.0, loop=False):
+    """Run the player on the bag at ``path`` (run_node) until it has played (again and
+    again with ``loop``) or a signal, then wait for the readers; returns the exit status.
 
-    from rclpy.utilities import remove_ros_args
+    ``delay_s``: wait this long [s] after advertising the topics, so that subscribers are
+    discovered before the first message. The other arguments are Player's.
+    """
+    def make(argv):
+        return Player(Bag(path), rate, topics, start_offset_s, clock_hz)
 
-    from sus.cli import play
+    def run(player, executor):
+        player.advertise()
+        player._sleep_until(time.perf_counter_ns() + int(delay_s * 1e9))
+        while running():
+            player.play()
+            if not loop:
+                break
 
-    argv = sys.argv if argv is None else argv
-    parser = argparse.ArgumentParser(prog='player', description=play.__doc__)
-    play.add_arguments(parser)
-    return play.main(parser.parse_args(remove_ros_args(argv)[1:]))
+    def end(player):
+        watch_end(ACK_PATIENCE_S * len(player._topic_publishers))
+        player.wait_for_readers()
+        for error in player.bag.damage:
+            print(f'{program}: warning: {error}', file=sys.stderr)
+        print(f'published {player.published} messages')
+        return 0
 
-
-if __name__ == '__main__':
-    sys.exit(main())
+    return run_node(program, make, run, end=end, errors=(BagError,))

@@ -1,21 +1,14 @@
-"""What the 1 kHz loops share: process tuning, deadline pacing, spinning, timing statistics."""
+"""What the 1 kHz loops share: process tuning and timing statistics (their pacing and
+spinning: sus.nodes.pacing). No rclpy here."""
 
 import ctypes
 import gc
 import os
 import threading
-import time
 
 import numpy as np
 
-from sus.nodes.stopping import running
-
 PR_SET_TIMERSLACK = 29
-# Idle vCPUs wake up slowly and run slowly just after: spin the last 200 us before a
-# deadline instead of sleeping through them.
-BUSY_WAIT_NS = 200_000
-# Serve no callback in the last 50 us, so that none delays the deadline.
-QUIET_NS = 50_000
 
 
 def tune_process(priority):
@@ -59,27 +52,6 @@ def freeze_heap():
     """Move everything allocated at start-up out of the collector's sight."""
     gc.collect()
     gc.freeze()
-
-
-def wait_until(executor, deadline_ns):
-    """Serve callbacks until ``deadline_ns`` on the monotonic clock; return just after it."""
-    while True:
-        remaining = deadline_ns - time.monotonic_ns()
-        if remaining <= BUSY_WAIT_NS:
-            break
-        executor.spin_once(timeout_sec=(remaining - BUSY_WAIT_NS) * 1e-9)
-    while deadline_ns - time.monotonic_ns() > QUIET_NS:
-        executor.spin_once(timeout_sec=0.0)
-    while time.monotonic_ns() < deadline_ns:
-        pass
-
-
-def serve(executor):
-    """Spin until a signal or shutdown. EventsExecutor.spin() is avoided: it does not serve
-    callbacks reliably in this rclpy; spin_once with a timeout does.
-    """
-    while running():
-        executor.spin_once(timeout_sec=0.1)
 
 
 class Histogram:

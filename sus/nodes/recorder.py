@@ -15,23 +15,22 @@ have acknowledged but the executor has not yet served), until nothing has come f
 
 import collections
 import importlib
-import signal
 import sys
 import threading
 import time
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from sus.bag import qos, schema
 from sus.bag.cdr import header_stamp_ns
 from sus.bag.errors import BagError
 from sus.bag.stats import TopicStats, table
 from sus.bag.writer import BagWriter
-from sus.nodes.stopping import note_signals, running, signals_received
+from sus.nodes.main import run_node
+from sus.nodes.stopping import running, signals_received
+from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, RecorderStatus, status_name
 
 #: Subscription depth: what DDS buffers while the executor falls behind (a lockstep plant
 #: keeps what the recorder has not acknowledged, so the recorder can lag a whole run).
@@ -69,7 +68,8 @@ class Recorder(Node):
         self._running = True
         self._thread = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
         self._thread.start()
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                  DIAGNOSTICS_DEPTH)
         # Served by the loop (housekeeping), not by timers: under a steady stream of
         # messages rclpy's EventsExecutor starves its timers.
         self.discovery_period_ns = int(discovery_period_s * 1e9)
@@ -172,14 +172,14 @@ class Recorder(Node):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
         for name, s in sorted(self.stats.items()):
-            status = DiagnosticStatus(name=f'{self.get_name()}: {name}',
+            status = DiagnosticStatus(name=status_name(self.get_name(), name),
                                       hardware_id=str(self.writer.folder))
             # Gaps mean lost messages only on a topic whose stamps form one sequence.
             gaps, missing = (s.gaps, s.missing) if s.sequential else ('', '')
             status.level = DiagnosticStatus.WARN if missing else DiagnosticStatus.OK
             status.message = f'{s.rate_hz:.1f} Hz, ' + (
                 f'{missing} missing' if s.sequential else 'stamps not one sequence')
-            status.values = [KeyValue(key=k, value=str(v)) for k, v in (
+            status.values = [KeyValue(key=RecorderStatus.KEYS[k], value=str(v)) for k, v in (
                 ('count', s.count), ('rate_hz', f'{s.rate_hz:.3f}'), ('bytes', s.bytes),
                 ('gaps', gaps), ('missing', missing), ('period_ns', s.period_ns))]
             array.status.append(status)
@@ -217,46 +217,34 @@ RELIABLE_REQUEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                               durability=DurabilityPolicy.VOLATILE)
 
 
-def spin(recorder):
-    """Record until SIGINT / SIGTERM, then drain what DDS holds for the recorder.
+def spin(recorder, executor):
+    """Record until SIGINT / SIGTERM, then drain what DDS holds for the recorder (the ``run``
+    of run_node, which notes the signals instead of letting rclpy shut the context down
+    before the drain): the first signal ends recording, a second one the drain."""
+    while running(recorder.context):
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        recorder.housekeeping()
+    idle_since = time.monotonic()
+    while signals_received() < 2 and time.monotonic() - idle_since < DRAIN_IDLE_S:
+        received = recorder.received
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        if recorder.received != received:
+            idle_since = time.monotonic()
 
-    The caller inits rclpy without its signal handlers (they would shut the context down
-    before the drain); here the first signal ends recording, a second one the drain.
-    """
-    from rclpy.experimental import EventsExecutor
 
-    previous = note_signals()
-    executor = EventsExecutor(context=recorder.context)
-    executor.add_node(recorder)
-    try:
-        while running(recorder.context):
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-            recorder.housekeeping()
-        idle_since = time.monotonic()
-        while signals_received() < 2 and time.monotonic() - idle_since < DRAIN_IDLE_S:
-            received = recorder.received
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-            if recorder.received != received:
-                idle_since = time.monotonic()
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        for number, handler in previous.items():
-            signal.signal(number, handler)
+def finish(recorder):
+    """Write what is queued, close the bag and print the statistics (the ``end`` of
+    run_node); returns 0. Not watched (watch_end): the queue may hold as much of a run as
+    the writer lagged behind, and cutting it short would lose the bag's metadata."""
+    recorder.close()
+    print(recorder.summary())
+    return 0
 
 
 def main(argv=None):
     """``ros2 run sus recorder``; see Recorder for the parameters."""
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        recorder = Recorder()
-    except BagError as error:
-        print(f'recorder: error: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    spin(recorder)
-    recorder.close()
-    print(recorder.summary())
-    return 0
+    return run_node('recorder', lambda argv: Recorder(), spin, argv, end=finish,
+                    errors=(BagError,))
 
 
 if __name__ == '__main__':

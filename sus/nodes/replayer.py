@@ -12,11 +12,16 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 from sus.bag.analyze import read_recording, run_model
 from sus.bag.cdr import header_stamp_ns
+from sus.bag.errors import BagError
 from sus.bag.reader import Bag
-from sus.bag.topics import COMMAND_TOPIC, PLANT_TOPICS, stamp_ns
+from sus.bag.topics import COMMAND, PLANT_TOPICS, stamp_ns
+from sus.nodes.main import run_node
+from sus.nodes.stopping import running, signals_received
 from sus_plant import CORNERS
 
 #: Time for the controller process to start and match our endpoints [s].
@@ -56,39 +61,59 @@ def _rms(x):
     return float(np.sqrt(np.mean(x**2))) if len(x) else 0.0
 
 
-def replay(path, law, timeout_s=2.0):
-    """Replay the bag at ``path`` into a controller running ``law``; returns a Result."""
-    import rclpy
-    from sensor_msgs.msg import JointState
+class Harness(Node):
+    """The ``replay_test`` node: publishes a recording's plant samples and keeps the
+    commands answering them, by stamp."""
 
-    bag = Bag(path)
-    recording = read_recording(bag, run_model(bag))
-    samples = _samples(bag)
-    rclpy.init()
-    node = rclpy.create_node('replay_test')
-    answers = {}
-    node.create_subscription(JointState, COMMAND_TOPIC, lambda m: answers.__setitem__(
-        stamp_ns(m), (np.asarray(m.position), np.asarray(m.effort))), 1000)
-    publishers = {t: node.create_publisher(JointState, t, 1000) for t in PLANT_TOPICS}
-    controller = subprocess.Popen([sys.executable, '-m', 'sus.nodes.controller', '--ros-args',
-                                   '-p', f'law:={law}'])
-    try:
-        _wait_for(node, lambda: node.count_publishers(COMMAND_TOPIC) and any(
-            p.get_subscription_count() for p in publishers.values()), STARTUP_S,
-                  'the controller node did not come up')
-        for stamp, messages in samples:
-            for topic, data in messages:
-                publishers[topic].publish(data)
-            _wait_for(node, lambda stamp=stamp: stamp in answers, timeout_s, None)
-    finally:
-        controller.send_signal(signal.SIGINT)
+    def __init__(self, recording, samples):
+        super().__init__('replay_test')
+        self.recording = recording
+        self.samples = samples
+        self.answers = {}
+        self.create_subscription(JointState, COMMAND, self._on_command, 1000)
+        self.plant_publishers = {t: self.create_publisher(JointState, t, 1000)
+                                 for t in PLANT_TOPICS}
+
+    def _on_command(self, message):
+        self.answers[stamp_ns(message)] = (np.asarray(message.position),
+                                           np.asarray(message.effort))
+
+
+def replay(program, path, law, judge, timeout_s=2.0):
+    """Replay the bag at ``path`` into a controller running ``law``, as the node
+    ``replay_test`` (run_node); returns the exit status ``judge(result)`` gives for the
+    Result, 130 if a signal cut the replay short, or 2 and one error line."""
+    def make(argv):
+        bag = Bag(path)
+        return Harness(read_recording(bag, run_model(bag)), _samples(bag))
+
+    def run(harness, executor):
+        controller = subprocess.Popen([sys.executable, '-m', 'sus.nodes.controller',
+                                       '--ros-args', '-p', f'law:={law}'])
         try:
-            controller.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            controller.kill()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return _compare(recording, answers)
+            _wait_for(executor, lambda: harness.count_publishers(COMMAND) and any(
+                p.get_subscription_count() for p in harness.plant_publishers.values()),
+                      STARTUP_S, 'the controller node did not come up')
+            for stamp, messages in harness.samples:
+                if not running():
+                    break
+                for topic, data in messages:
+                    harness.plant_publishers[topic].publish(data)
+                _wait_for(executor, lambda stamp=stamp: stamp in harness.answers, timeout_s,
+                          None)
+        finally:
+            controller.send_signal(signal.SIGINT)
+            try:
+                controller.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                controller.kill()
+
+    def end(harness):
+        if signals_received():
+            return 130   # a part compared is no verdict; the status of sus's Ctrl-C
+        return judge(_compare(harness.recording, harness.answers))
+
+    return run_node(program, make, run, end=end, errors=(BagError, RuntimeError, ValueError))
 
 
 def _samples(bag):
@@ -100,16 +125,14 @@ def _samples(bag):
     return sorted(by_stamp.items())
 
 
-def _wait_for(node, condition, timeout_s, error):
-    import rclpy
-
+def _wait_for(executor, condition, timeout_s, error):
     deadline = time.monotonic() + timeout_s
-    while not condition():
+    while not condition() and running():
         if time.monotonic() > deadline:
             if error:
                 raise RuntimeError(error)
             return
-        rclpy.spin_once(node, timeout_sec=0.01)
+        executor.spin_once(timeout_sec=0.01)
 
 
 def _compare(recording, answers):

@@ -11,25 +11,12 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from sus.config import ConfigError
-from sus.nodes.interface import (
-    CLOCK_QOS,
-    CLOCK_TOPIC,
-    NS_PER_S,
-    ROAD_QOS,
-    ROAD_TOPIC,
-    WRITER_QOS,
-    Publications,
-    corner_message,
-    run_node,
-    set_stamp,
-    stamp_to_ns,
-    step_ns,
-    subscribed,
-)
-from sus.nodes.parameters import NodeParameters, config_defaults, factory_defaults
-from sus.nodes.realtime import serve
-from sus_road import ROADS, make_road
+from sus.nodes.interface import CLOCK_QOS, WRITER_QOS, Publications, corner_message, subscribed
+from sus.nodes.main import run_node
+from sus.nodes.pacing import Spinner
+from sus.nodes.parameters import NodeParameters
+from sus.topics import CLOCK_TOPIC, NS_PER_S, ROAD_TOPIC, set_stamp, stamp_to_ns, step_ns
+from sus_road import make_road
 
 
 class RoadNode(Node):
@@ -38,29 +25,13 @@ class RoadNode(Node):
     def __init__(self, argv=None):
         super().__init__('road')
         params = NodeParameters(self, argv)
-        self.profile = params.declare(
-            'profile', 'pitch_mode', read_only=True,
-            description=f'road profile, one of {", ".join(sorted(ROADS))}; its parameters are '
-                        'in the section of that name')
-        if self.profile not in ROADS:
-            raise ConfigError(f'{params.source("profile")}: profile: must be one of '
-                              f'{", ".join(sorted(ROADS))}, got {self.profile!r}')
-        vehicle = config_defaults('vehicle.yaml', 'vehicle')
-        self.axles = params.declare('vehicle.axle_positions_m', vehicle['axle_positions_m'],
-                                    read_only=True)
-        rate_hz = params.declare('plant.rate_hz',
-                                 config_defaults('vehicle.yaml', 'plant')['rate_hz'],
-                                 read_only=True)
-        self.lead = params.declare(
-            'lead_steps', 10, read_only=True, value_range=(1, ROAD_QOS.depth),
-            description='how many plant steps ahead of /clock the road is published [-]')
-        self.wait_for_node = params.declare(
-            'wait_for_node', '', read_only=True,
-            description='answer /clock only once the node of this name (e.g. a recorder) '
-                        'subscribes to the road; empty: do not wait')
-        defaults = {**factory_defaults(ROADS[self.profile], skip=1),
-                    **config_defaults('roads.yaml', self.profile)}
-        params.declare_section(self.profile, defaults, file_name='roads.yaml')
+        own = params.declare_own('road')
+        self.profile = own.profile
+        self.lead = own.lead_steps
+        self.wait_for_node = own.wait_for_node
+        self.axles = params.declare_section('vehicle', ['axle_positions_m'])['axle_positions_m']
+        rate_hz = params.declare_section('plant', ['rate_hz'])['rate_hz']
+        params.declare_section(self.profile)
         self.step_ns = params.build('plant', lambda rate_hz: step_ns(rate_hz),
                                     values={'rate_hz': rate_hz})
         self.step_s = self.step_ns / NS_PER_S
@@ -103,7 +74,7 @@ class RoadNode(Node):
 
 
 def main(args=None):
-    return run_node('road', RoadNode, lambda node, executor: serve(executor), args)
+    return run_node('road', RoadNode, lambda node, executor: Spinner(executor).serve(), args)
 
 
 if __name__ == '__main__':

@@ -12,8 +12,8 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 from sus.config import ConfigError
-from sus.nodes.interface import CORNER_NAMES, SENSOR_TOPICS, STATE_QOS, corner_message, stamp_to_ns
-from sus.nodes.parameters import config_defaults
+from sus.nodes.interface import STATE_QOS, corner_message
+from sus.topics import CORNER_NAMES, SENSOR_TOPICS, stamp_to_ns
 from sus_controller.estimator import ESTIMATED, VelocityEstimator
 from sus_plant import N_CORNERS
 from sus_plant.sensors import make_sensors
@@ -38,8 +38,7 @@ class SensorOutputs:
     """
 
     def __init__(self, node, params, plant, stamp, qos):
-        params.declare_section('sensors', config_defaults('sensors.yaml', 'sensors'),
-                               read_only=True, file_name='sensors.yaml')
+        params.declare_section('sensors')
         self.sensors = params.build('sensors', make_sensors, 1.0 / plant.step_s)
         self.plant = plant
         self.messages, self.readings = {}, {}
@@ -81,12 +80,8 @@ class SensorInput:
         if missing:
             raise ConfigError(f'{params.source("measurement")}: measurement: {law_name} reads '
                               f'{", ".join(missing)}, which the sensors do not give')
-        rate = config_defaults('vehicle.yaml', 'plant')['rate_hz']
-        params.declare_section('plant', {'rate_hz': rate}, read_only=True,
-                               file_name='vehicle.yaml')
-        params.declare_section('estimator', config_defaults('sensors.yaml', 'estimator'),
-                               read_only=True, file_name='sensors.yaml')
-        rate_hz = params.section('plant')['rate_hz']
+        rate_hz = params.declare_section('plant', ['rate_hz'])['rate_hz']
+        params.declare_section('estimator')
         self.estimator = params.build('estimator', VelocityEstimator, 1.0 / rate_hz)
         self.readings = {name: np.zeros(N_CORNERS) for name in ESTIMATOR_INPUTS}
         self.stamps = dict.fromkeys(ESTIMATOR_INPUTS, -1)

@@ -21,9 +21,6 @@ def make_law(name, damper, vehicle=None, **params):
     if name not in LAWS:
         raise ParameterError(f'law must be one of {sorted(LAWS)}, got {name!r}')
     law = LAWS[name]
-    unknown = sorted(set(params) - set(law.parameters))
-    if unknown:
-        raise ParameterError(f'unknown parameter(s) for {name}: {", ".join(unknown)}')
     if not law.needs_vehicle:
         return law(damper, **params)
     if vehicle is None:

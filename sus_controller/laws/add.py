@@ -8,15 +8,44 @@ filters well above the body resonance, skyhook around it; SH-ADD (Savaresi and S
 that needs no filter: a_s^2 - alpha^2 v_s^2 <= 0 where the motion is slower than alpha.
 """
 
+from dataclasses import dataclass
+
 from numba import njit
 
-from sus_controller.law import CORNER_ACCELERATION, CORNER_VELOCITY, DEFLECTION_RATE, DampingLaw
-from sus_plant.params import ParameterError
+from sus_controller.law import (
+    CORNER_ACCELERATION,
+    CORNER_VELOCITY,
+    DEFLECTION_RATE,
+    DampingLaw,
+    DampingRange,
+    kernel_indices,
+)
+from sus_plant.schema import parameter
+
+
+@dataclass(frozen=True, kw_only=True)
+class AddParameters(DampingRange):
+    pass
+
+
+@dataclass(frozen=True, kw_only=True)
+class SkyhookAddParameters(DampingRange):
+    # From below the body modes (1 Hz: 7 rad/s) to above the wheel hop (13 Hz: 80 rad/s)
+    # with a decade's margin each side.
+    switching_frequency_rad_per_s: float = parameter(
+        'rad/s', (0.1, 1000.0), 'sh_add: skyhook below it, ADD above', changeable=True)
+
+
+ADD_LOW, ADD_HIGH = kernel_indices(AddParameters, 'damping_min_N_s_per_m',
+                                   'damping_max_N_s_per_m')
+SH_ADD_ALPHA, SH_ADD_LOW, SH_ADD_HIGH = kernel_indices(
+    SkyhookAddParameters, 'switching_frequency_rad_per_s', 'damping_min_N_s_per_m',
+    'damping_max_N_s_per_m')
 
 
 @njit(cache=True)
 def add(measured, params, damping):
-    low, high = params[0], params[1]
+    low, high = params[ADD_LOW], params[ADD_HIGH]
     acceleration, rate = measured[CORNER_ACCELERATION], measured[DEFLECTION_RATE]
     for i in range(damping.shape[0]):
         damping[i] = high if acceleration[i] * rate[i] > 0.0 else low
@@ -24,7 +53,7 @@ def add(measured, params, damping):
 
 @njit(cache=True)
 def skyhook_add(measured, params, damping):
-    alpha, low, high = params[0], params[1], params[2]
+    alpha, low, high = params[SH_ADD_ALPHA], params[SH_ADD_LOW], params[SH_ADD_HIGH]
     velocity, acceleration = measured[CORNER_VELOCITY], measured[CORNER_ACCELERATION]
     rate = measured[DEFLECTION_RATE]
     for i in range(damping.shape[0]):
@@ -44,13 +73,9 @@ class Add(DampingLaw):
 
     name = 'add'
     reads = ('corner_acceleration', 'deflection_rate')
-    parameters = ('damping_min_N_s_per_m', 'damping_max_N_s_per_m')
+    Parameters = AddParameters
     ordered = (('damping_min_N_s_per_m', 'damping_max_N_s_per_m'),)
     kernel = staticmethod(add)
-
-    def __init__(self, damper, damping_min_N_s_per_m=1500.0, damping_max_N_s_per_m=44000.0):
-        super().__init__(damper, damping_min_N_s_per_m=damping_min_N_s_per_m,
-                         damping_max_N_s_per_m=damping_max_N_s_per_m)
 
 
 class SkyhookAdd(DampingLaw):
@@ -65,16 +90,6 @@ class SkyhookAdd(DampingLaw):
 
     name = 'sh_add'
     reads = ('corner_velocity', 'corner_acceleration', 'deflection_rate')
-    parameters = ('switching_frequency_rad_per_s', 'damping_min_N_s_per_m',
-                  'damping_max_N_s_per_m')
+    Parameters = SkyhookAddParameters
     ordered = (('damping_min_N_s_per_m', 'damping_max_N_s_per_m'),)
     kernel = staticmethod(skyhook_add)
-
-    def __init__(self, damper, switching_frequency_rad_per_s=7.0, damping_min_N_s_per_m=1500.0,
-                 damping_max_N_s_per_m=44000.0):
-        super().__init__(damper, switching_frequency_rad_per_s=switching_frequency_rad_per_s,
-                         damping_min_N_s_per_m=damping_min_N_s_per_m,
-                         damping_max_N_s_per_m=damping_max_N_s_per_m)
-        if not self.switching_frequency_rad_per_s > 0.0:
-            raise ParameterError(f'{self.name}.switching_frequency_rad_per_s must be > 0, got '
-                                 f'{switching_frequency_rad_per_s!r}')

@@ -1,20 +1,37 @@
 """Hybrid skyhook-groundhook: a blend of both ideal forces (Ahmadian and Koo)."""
 
+from dataclasses import dataclass
+
 from numba import njit
 
 from sus_controller.law import (
     CORNER_VELOCITY,
+    DAMPING_RANGE,
     DEFLECTION_RATE,
     WHEEL_VELOCITY,
     DampingLaw,
+    DampingRange,
+    kernel_indices,
     ratio_damping,
 )
-from sus_plant.params import ParameterError
+from sus_plant.schema import parameter
+
+
+@dataclass(frozen=True, kw_only=True)
+class HybridParameters(DampingRange):
+    alpha: float = parameter('-', (0.0, 1.0), 'blend: 1 is skyhook, 0 is groundhook',
+                             changeable=True)
+    gain_N_s_per_m: float = parameter('N s/m', DAMPING_RANGE, 'gain G of the blended '
+                                      'skyhook-groundhook demand', changeable=True)
+
+
+ALPHA, GAIN, LOW, HIGH = kernel_indices(HybridParameters, 'alpha', 'gain_N_s_per_m',
+                                        'damping_min_N_s_per_m', 'damping_max_N_s_per_m')
 
 
 @njit(cache=True)
 def hybrid(measured, params, damping):
-    alpha, gain, low, high = params[0], params[1], params[2], params[3]
+    alpha, gain, low, high = params[ALPHA], params[GAIN], params[LOW], params[HIGH]
     body, wheel = measured[CORNER_VELOCITY], measured[WHEEL_VELOCITY]
     for i in range(damping.shape[0]):
         rate = measured[DEFLECTION_RATE, i]
@@ -33,14 +50,6 @@ class Hybrid(DampingLaw):
 
     name = 'hybrid'
     reads = ('corner_velocity', 'wheel_velocity', 'deflection_rate')
-    parameters = ('alpha', 'gain_N_s_per_m', 'damping_min_N_s_per_m', 'damping_max_N_s_per_m')
+    Parameters = HybridParameters
     ordered = (('damping_min_N_s_per_m', 'damping_max_N_s_per_m'),)
     kernel = staticmethod(hybrid)
-
-    def __init__(self, damper, alpha=0.5, gain_N_s_per_m=44000.0, damping_min_N_s_per_m=1500.0,
-                 damping_max_N_s_per_m=44000.0):
-        super().__init__(damper, alpha=alpha, gain_N_s_per_m=gain_N_s_per_m,
-                         damping_min_N_s_per_m=damping_min_N_s_per_m,
-                         damping_max_N_s_per_m=damping_max_N_s_per_m)
-        if not 0.0 <= self.alpha <= 1.0:
-            raise ParameterError(f'{self.name}.alpha must be in [0, 1], got {alpha!r}')

@@ -18,6 +18,8 @@ Riccati solver takes it. The optimal force u = -K_x x is applied where the dampe
 c = clip(u / v_r, c_min, c_max) where u v_r > 0, else c_min (clipped-optimal, Dyke et al.).
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
 
@@ -28,13 +30,45 @@ from sus_controller.law import (
     WHEEL_DISPLACEMENT,
     WHEEL_VELOCITY,
     DampingLaw,
+    DampingRange,
     ratio_damping,
 )
-from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.params import N_CORNERS
+from sus_plant.schema import parameter
 
 #: The measurement rows the gain acts on, in the order of its middle axis.
 STATE_ROWS = (CORNER_DISPLACEMENT, WHEEL_DISPLACEMENT, CORNER_VELOCITY, WHEEL_VELOCITY)
 _N_DOF = 3 + N_CORNERS
+
+
+def _scale(unit, range, what):
+    return parameter(unit, range, f'lqr: {what} costing as much as force_scale_N',
+                     changeable=True)
+
+
+# The cost scales (Bryson's rule): a few decades either side of the sizes that matter on a
+# vehicle (1 m/s^2, 0.1 m travel, 10 kN), beyond which the Riccati equation is ill-conditioned.
+@dataclass(frozen=True, kw_only=True)
+class ClippedLqrParameters(DampingRange):
+    heave_acceleration_scale_m_per_s2: float = _scale('m/s^2', (1e-3, 1e3),
+                                                      'heave acceleration')
+    pitch_acceleration_scale_rad_per_s2: float = _scale('rad/s^2', (1e-3, 1e3),
+                                                        'pitch acceleration')
+    roll_acceleration_scale_rad_per_s2: float = _scale('rad/s^2', (1e-3, 1e3),
+                                                       'roll acceleration')
+    deflection_scale_m: float = _scale('m', (1e-4, 10.0), 'suspension deflection')
+    wheel_displacement_scale_m: float = _scale('m', (1e-4, 10.0), 'wheel displacement')
+    force_scale_N: float = parameter('N', (1.0, 1e7), "lqr: damper force of unit cost "
+                                     "(Bryson's rule)", changeable=True)
+
+
+#: The cost scales, in the order lqr_gain takes them.
+SCALES = ('heave_acceleration_scale_m_per_s2', 'pitch_acceleration_scale_rad_per_s2',
+          'roll_acceleration_scale_rad_per_s2', 'deflection_scale_m',
+          'wheel_displacement_scale_m')
+# Layout of the kernel's params, its own rather than the parameters' order: the damping
+# bounds, then the gain (8, 4, 8) flattened.
+LOW, HIGH, GAIN_START = range(3)
 
 
 def linear_model(vehicle):
@@ -101,14 +135,14 @@ def corner_gain(vehicle, state_gain):
 
 @njit(cache=True)
 def clipped_lqr(measured, params, damping):
-    low, high = params[0], params[1]
+    low, high = params[LOW], params[HIGH]
     n_corners = damping.shape[0]
     n_rows = 4
     rows = (CORNER_DISPLACEMENT, WHEEL_DISPLACEMENT, CORNER_VELOCITY, WHEEL_VELOCITY)
     for i in range(n_corners):
         demand = 0.0
         for r in range(n_rows):
-            start = 2 + (i * n_rows + r) * n_corners
+            start = GAIN_START + (i * n_rows + r) * n_corners
             row = rows[r]
             for j in range(n_corners):
                 demand -= params[start + j] * measured[row, j]
@@ -131,31 +165,16 @@ class ClippedLqr(DampingLaw):
     name = 'lqr'
     reads = ('corner_displacement', 'corner_velocity', 'wheel_displacement', 'wheel_velocity',
              'deflection_rate')
-    parameters = ('heave_acceleration_scale_m_per_s2', 'pitch_acceleration_scale_rad_per_s2',
-                  'roll_acceleration_scale_rad_per_s2', 'deflection_scale_m',
-                  'wheel_displacement_scale_m', 'force_scale_N', 'damping_min_N_s_per_m',
-                  'damping_max_N_s_per_m')
+    Parameters = ClippedLqrParameters
     ordered = (('damping_min_N_s_per_m', 'damping_max_N_s_per_m'),)
     needs_vehicle = True
     kernel = staticmethod(clipped_lqr)
 
-    def __init__(self, damper, vehicle, heave_acceleration_scale_m_per_s2=1.0,
-                 pitch_acceleration_scale_rad_per_s2=1.0, roll_acceleration_scale_rad_per_s2=1.0,
-                 deflection_scale_m=0.1, wheel_displacement_scale_m=0.05, force_scale_N=10000.0,
-                 damping_min_N_s_per_m=1500.0, damping_max_N_s_per_m=44000.0):
-        super().__init__(
-            damper, heave_acceleration_scale_m_per_s2=heave_acceleration_scale_m_per_s2,
-            pitch_acceleration_scale_rad_per_s2=pitch_acceleration_scale_rad_per_s2,
-            roll_acceleration_scale_rad_per_s2=roll_acceleration_scale_rad_per_s2,
-            deflection_scale_m=deflection_scale_m,
-            wheel_displacement_scale_m=wheel_displacement_scale_m, force_scale_N=force_scale_N,
-            damping_min_N_s_per_m=damping_min_N_s_per_m,
-            damping_max_N_s_per_m=damping_max_N_s_per_m)
-        scales = self.params[:6]
-        for key, value in zip(self.parameters[:6], scales, strict=True):
-            if not value > 0.0:
-                raise ParameterError(f'{self.name}.{key} must be > 0, got {value!r}')
+    def __init__(self, damper, vehicle, **values):
+        super().__init__(damper, **values)
         self.vehicle = vehicle
-        self.state_gain = lqr_gain(vehicle, scales[:5], scales[5])
+        self.state_gain = lqr_gain(vehicle, [getattr(self, key) for key in SCALES],
+                                   self.force_scale_N)
         self.gain = corner_gain(vehicle, self.state_gain)
-        self.params = np.concatenate([self.params[6:], self.gain.ravel()])
+        self.params = np.concatenate([[self.damping_min_N_s_per_m, self.damping_max_N_s_per_m],
+                                      self.gain.ravel()])

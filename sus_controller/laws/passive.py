@@ -1,14 +1,26 @@
 """A passive damper emulated by the MR damper."""
 
+from dataclasses import dataclass
+
 from numba import njit
 
-from sus_controller.law import DampingLaw
+from sus_controller.law import DAMPING_RANGE, DampingLaw, kernel_indices
+from sus_plant.schema import parameter
+
+
+@dataclass(frozen=True, kw_only=True)
+class PassiveParameters:
+    damping_N_s_per_m: float = parameter('N s/m', DAMPING_RANGE, 'constant damping of the '
+                                         'passive law', changeable=True)
+
+
+(DAMPING,) = kernel_indices(PassiveParameters, 'damping_N_s_per_m')
 
 
 @njit(cache=True)
 def passive(measured, params, damping):
     for i in range(damping.shape[0]):
-        damping[i] = params[0]
+        damping[i] = params[DAMPING]
 
 
 class Passive(DampingLaw):
@@ -16,8 +28,5 @@ class Passive(DampingLaw):
 
     name = 'passive'
     reads = ('deflection_rate',)
-    parameters = ('damping_N_s_per_m',)
+    Parameters = PassiveParameters
     kernel = staticmethod(passive)
-
-    def __init__(self, damper, damping_N_s_per_m=14500.0):
-        super().__init__(damper, damping_N_s_per_m=damping_N_s_per_m)

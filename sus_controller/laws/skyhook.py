@@ -5,14 +5,46 @@ the ideal skyhook force on the body is -c_sky v_s; the damper can give it only w
 v_s v_r > 0.
 """
 
+from dataclasses import dataclass
+
 from numba import njit
 
-from sus_controller.law import CORNER_VELOCITY, DEFLECTION_RATE, DampingLaw, ratio_damping
+from sus_controller.law import (
+    CORNER_VELOCITY,
+    DAMPING_RANGE,
+    DEFLECTION_RATE,
+    DampingLaw,
+    DampingRange,
+    kernel_indices,
+    ratio_damping,
+)
+from sus_plant.schema import parameter
+
+
+@dataclass(frozen=True, kw_only=True)
+class OnOffSkyhookParameters:
+    damping_high_N_s_per_m: float = parameter('N s/m', DAMPING_RANGE, 'damping where the '
+                                              'skyhook force can be made', changeable=True)
+    damping_low_N_s_per_m: float = parameter('N s/m', DAMPING_RANGE, 'damping elsewhere',
+                                             changeable=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ContinuousSkyhookParameters(DampingRange):
+    skyhook_gain_N_s_per_m: float = parameter('N s/m', DAMPING_RANGE, 'skyhook gain c_sky on '
+                                              'the body velocity', changeable=True)
+
+
+ONOFF_HIGH, ONOFF_LOW = kernel_indices(OnOffSkyhookParameters, 'damping_high_N_s_per_m',
+                                       'damping_low_N_s_per_m')
+SKYHOOK_GAIN, SKYHOOK_LOW, SKYHOOK_HIGH = kernel_indices(
+    ContinuousSkyhookParameters, 'skyhook_gain_N_s_per_m', 'damping_min_N_s_per_m',
+    'damping_max_N_s_per_m')
 
 
 @njit(cache=True)
 def onoff_skyhook(measured, params, damping):
-    high, low = params[0], params[1]
+    high, low = params[ONOFF_HIGH], params[ONOFF_LOW]
     velocity, rate = measured[CORNER_VELOCITY], measured[DEFLECTION_RATE]
     for i in range(damping.shape[0]):
         damping[i] = high if velocity[i] * rate[i] > 0.0 else low
@@ -20,7 +52,7 @@ def onoff_skyhook(measured, params, damping):
 
 @njit(cache=True)
 def continuous_skyhook(measured, params, damping):
-    gain, low, high = params[0], params[1], params[2]
+    gain, low, high = params[SKYHOOK_GAIN], params[SKYHOOK_LOW], params[SKYHOOK_HIGH]
     velocity, rate = measured[CORNER_VELOCITY], measured[DEFLECTION_RATE]
     for i in range(damping.shape[0]):
         damping[i] = ratio_damping(gain * velocity[i], rate[i], low, high)
@@ -31,13 +63,9 @@ class OnOffSkyhook(DampingLaw):
 
     name = 'onoff_skyhook'
     reads = ('corner_velocity', 'deflection_rate')
-    parameters = ('damping_high_N_s_per_m', 'damping_low_N_s_per_m')
+    Parameters = OnOffSkyhookParameters
     ordered = (('damping_low_N_s_per_m', 'damping_high_N_s_per_m'),)
     kernel = staticmethod(onoff_skyhook)
-
-    def __init__(self, damper, damping_high_N_s_per_m=29000.0, damping_low_N_s_per_m=1500.0):
-        super().__init__(damper, damping_high_N_s_per_m=damping_high_N_s_per_m,
-                         damping_low_N_s_per_m=damping_low_N_s_per_m)
 
 
 class ContinuousSkyhook(DampingLaw):
@@ -48,12 +76,6 @@ class ContinuousSkyhook(DampingLaw):
 
     name = 'continuous_skyhook'
     reads = ('corner_velocity', 'deflection_rate')
-    parameters = ('skyhook_gain_N_s_per_m', 'damping_min_N_s_per_m', 'damping_max_N_s_per_m')
+    Parameters = ContinuousSkyhookParameters
     ordered = (('damping_min_N_s_per_m', 'damping_max_N_s_per_m'),)
     kernel = staticmethod(continuous_skyhook)
-
-    def __init__(self, damper, skyhook_gain_N_s_per_m=44000.0, damping_min_N_s_per_m=1500.0,
-                 damping_max_N_s_per_m=44000.0):
-        super().__init__(damper, skyhook_gain_N_s_per_m=skyhook_gain_N_s_per_m,
-                         damping_min_N_s_per_m=damping_min_N_s_per_m,
-                         damping_max_N_s_per_m=damping_max_N_s_per_m)

@@ -1,0 +1,82 @@
+"""The nodes' own parameters: type, unit, range and meaning of each, without ROS.
+
+Their defaults are in config/nodes.yaml, one section per node name; the parameters of the
+core objects a node builds (vehicle.*, damper.*, a law's, a road's, ...) are in the schema
+beside those objects (sus.config.SECTIONS). sus.nodes.parameters declares both.
+"""
+
+from dataclasses import dataclass
+from math import inf
+
+from sus_controller.laws import LAWS
+from sus_plant.schema import parameter
+from sus_road import ROADS
+
+
+def _realtime_priority():
+    return parameter('-', (0, 99), 'SCHED_FIFO priority of the process, 0 to leave the '
+                     'scheduler alone; ignored where not permitted')
+
+
+def _wait_for_node(what):
+    return parameter(None, None, f'{what} only once the node of this name (e.g. a recorder) '
+                     'subscribes to its topics; empty: do not wait')
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantParameters:
+    mode: str = parameter(None, None, 'realtime: steps paced by the monotonic clock; '
+                          'lockstep: step k waits for the command answering state k',
+                          choices=('realtime', 'lockstep'))
+    duration_s: float = parameter('s', (0.0, inf), 'run length; 0 runs until stopped')
+    command_timeout_s: float = parameter(
+        's', (0.001, 3600.0), 'lockstep: longest wait for the command answering a step '
+        'before stepping with the last command (counted as a timeout)')
+    wait_for_controller: bool = parameter(
+        None, None, 'start only once a command answers state 0; if false, start at once, '
+        'at the fail-safe current')
+    wait_for_node: str = _wait_for_node('start')
+    realtime_priority: int = _realtime_priority()
+    # 100 000 steps: 100 s at 1 kHz.
+    watchdog_timeout_steps: int = parameter(
+        'steps', (1, 100_000), 'the fail-safe current is applied at a step whose newest '
+        'command answers a state more than this many steps back')
+    publish_sensors: bool = parameter(
+        None, None, "also publish what the vehicle's sensors read (sensors/*, parameters "
+        'sensors.* from sensors.yaml), right after the truth')
+    fail_safe_current_A: float = parameter(
+        'A', (0.0, inf), 'coil current of every damper while no controller commands (before '
+        'the first command, and when the watchdog trips); at most damper.current_max_A')
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerParameters:
+    law: str = parameter(None, None, 'control law; its parameters are in the section of that '
+                         'name', choices=tuple(sorted(LAWS)))
+    handover: str = parameter(
+        None, None, 'on activation, state: answer at once the newest state received while '
+        'inactive; hold: answer from the next state on, the plant holding the last command '
+        'meanwhile', choices=('state', 'hold'))
+    initial_state: str = parameter(None, None, 'lifecycle state the node brings itself to at '
+                                   'start-up', choices=('active', 'inactive', 'unconfigured'))
+    measurement: str = parameter(
+        None, None, "truth: read the plant's states; sensors: read only its sensor topics, "
+        'through the estimator (estimator.* from sensors.yaml)', choices=('truth', 'sensors'))
+    wait_for_node: str = _wait_for_node('answer states')
+    realtime_priority: int = _realtime_priority()
+    compute_delay_s: float = parameter('s', (0.0, 1.0), 'busy-wait before each command, to '
+                                       'emulate slower compute')
+
+
+@dataclass(frozen=True, kw_only=True)
+class RoadParameters:
+    profile: str = parameter(None, None, 'road profile; its parameters are in the section of '
+                             'that name', choices=tuple(sorted(ROADS)))
+    # At most the depth of the road topic's QoS (sus.nodes.interface.ROAD_QOS).
+    lead_steps: int = parameter('steps', (1, 100), 'how many plant steps ahead of /clock the '
+                                'road is published')
+    wait_for_node: str = _wait_for_node('answer /clock')
+
+
+#: Each node's own parameters, by its section in config/nodes.yaml.
+NODES = {'plant': PlantParameters, 'controller': ControllerParameters, 'road': RoadParameters}

@@ -1,0 +1,75 @@
+"""How every node process of sus starts and ends: ``run_node``.
+
+The road, plant and controller, the recorder (``sus record``, ``ros2 run sus recorder``),
+the player (``sus play``, ``ros2 run sus player``) and the replay harness (``sus
+replay-test``) all run through it, so that each ends alike on SIGINT or SIGTERM (see
+sus.nodes.stopping), says a user's mistake in one line and exits rather than hangs at its
+end.
+"""
+
+import faulthandler
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from sus.config import ConfigError
+from sus.nodes.stopping import note_signals
+
+# How long a node may take to end beyond its wait for acknowledgements [s], and to be torn
+# down after it: past it, it prints where it hangs and exits with status 1, rather than wait
+# to be killed without a word.
+END_MARGIN_S = 4.0
+
+
+def watch_end(patience_s=0.0):
+    """From now on, past ``patience_s`` + END_MARGIN_S, print where every thread is and
+    exit with status 1 (replaces the previous watch)."""
+    faulthandler.dump_traceback_later(patience_s + END_MARGIN_S, exit=True)
+
+
+def close_publications(node):
+    """The end of a node of the set: report the counts of ``node.publications`` and wait for
+    the acknowledgements (Publications.close), watched for their patience; returns 0."""
+    watch_end(node.publications.patience_ns / 1e9)
+    node.publications.close()
+    return 0
+
+
+def run_node(program, make_node, run, args=None, end=close_publications, errors=(ConfigError,)):
+    """What every node process does: build the node from the command line (``make_node(
+    argv)``), ``run(node, executor)`` until it is done or shut down (SIGINT and SIGTERM are
+    noted, not raised: the loops ask sus.nodes.stopping.running()), ``end(node)`` (it
+    watches itself with watch_end, if its length is bounded, and returns the exit status),
+    then tear the node down within END_MARGIN_S.
+
+    Returns the status of ``end``, 0 if the context was shut down from outside, or 2 and one
+    line (``program: error: <error>``) if one of ``errors``, a user's mistake (a bad
+    parameter, a bag that cannot be read), was raised.
+    """
+    # rclpy's own handlers shut the context down from another thread, racing the loop.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    note_signals()
+    node = executor = None
+    try:
+        node = make_node(sys.argv if args is None else args)
+        executor = EventsExecutor()
+        executor.add_node(node)
+        run(node, executor)
+        return end(node)
+    except errors as error:
+        print(f'{program}: error: {error}', file=sys.stderr)
+        return 2
+    except ExternalShutdownException:
+        return 0
+    finally:
+        watch_end()
+        # The executor lets go of the node's entities before they are destroyed.
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()

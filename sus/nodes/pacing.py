@@ -1,0 +1,157 @@
+"""How the nodes wait: serving their executor's callbacks until a deadline, a condition,
+a timeout or shutdown.
+
+``Spinner`` is the one strategy every wait here goes through (spin_once with timeouts, a
+busy-wait before a real-time deadline), so that changing it changes all of them. On it,
+``DeadlinePacer`` runs the plant's steps in real time and ``LockstepPacer`` in lockstep.
+"""
+
+import time
+
+from sus.nodes.stopping import running
+
+# Idle vCPUs wake up slowly and run slowly just after: spin the last 200 us before a
+# deadline instead of sleeping through them.
+BUSY_WAIT_NS = 200_000
+# Serve no callback in the last 50 us, so that none delays the deadline.
+QUIET_NS = 50_000
+SERVE_TIMEOUT_S = 0.1
+REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
+
+# What Spinner.wait_for found.
+READY = 'ready'
+TIMED_OUT = 'timed out'
+STOPPED = 'stopped'   # by a signal or shutdown
+
+
+class Spinner:
+    """Serves the callbacks of ``executor`` (rclpy) while a node waits.
+
+    EventsExecutor.spin() is avoided: it does not serve callbacks reliably in this rclpy;
+    spin_once with a timeout does.
+    """
+
+    def __init__(self, executor):
+        self.executor = executor
+
+    def serve(self):
+        """Spin until a signal or shutdown."""
+        while running():
+            self.executor.spin_once(timeout_sec=SERVE_TIMEOUT_S)
+
+    def spin_for(self, duration_ns, done):
+        """Serve callbacks for up to ``duration_ns`` or until ``done()``; False on shutdown."""
+        end = time.monotonic_ns() + duration_ns
+        while not done():
+            remaining = end - time.monotonic_ns()
+            if remaining <= 0:
+                break
+            self.executor.spin_once(timeout_sec=remaining * 1e-9)
+        return running()
+
+    def repeat_until(self, done, period_ns, *actions):
+        """Call each of ``actions`` every ``period_ns`` until ``done()``, serving callbacks
+        in between; False if a signal or shutdown came first."""
+        while not done():
+            for action in actions:
+                action()
+            if not self.spin_for(period_ns, done):
+                return False
+        return True
+
+    def wait_until(self, deadline_ns):
+        """Serve callbacks until ``deadline_ns`` on the monotonic clock; return just after it."""
+        executor = self.executor
+        while True:
+            remaining = deadline_ns - time.monotonic_ns()
+            if remaining <= BUSY_WAIT_NS:
+                break
+            executor.spin_once(timeout_sec=(remaining - BUSY_WAIT_NS) * 1e-9)
+        while deadline_ns - time.monotonic_ns() > QUIET_NS:
+            executor.spin_once(timeout_sec=0.0)
+        while time.monotonic_ns() < deadline_ns:
+            pass
+
+    def wait_for(self, ready, argument, end_ns):
+        """Serve callbacks until ``ready(argument)`` (no closure to make per call) or
+        ``end_ns`` on the monotonic clock: READY, TIMED_OUT or STOPPED."""
+        while not ready(argument):
+            if not running():
+                return STOPPED
+            remaining = end_ns - time.monotonic_ns()
+            if remaining <= 0:
+                return TIMED_OUT
+            self.executor.spin_once(timeout_sec=remaining * 1e-9)
+        return READY
+
+
+class DeadlinePacer:
+    """Real time: step k is due at start + k · ``period_ns`` on the monotonic clock, however
+    late the previous one ended, so that a run never drifts (lateness is counted, not
+    absorbed).
+    """
+
+    def __init__(self, spinner, period_ns):
+        self.spinner = spinner
+        self.period_ns = period_ns
+
+    def run(self, loop):
+        """Run ``loop``'s steps (see PlantNode) until its last or shutdown: at step k state k
+        goes out, then the model advances with the latest command, which answers state
+        k - 1 when the controller kept up: a one-step delay, as in a vehicle.
+        """
+        period = self.period_ns
+        counters, report = loop.report.counters, loop.report
+        start = time.monotonic_ns() + period
+        next_report = start + REPORT_NS
+        k = 0
+        while running():
+            deadline = start + k * period
+            self.spinner.wait_until(deadline)
+            counters.state_out(loop.publish_state(k) - deadline, period)
+            if k == loop.n_steps:
+                break
+            if k > 0:
+                counters.command_checked(loop.answered(k - 1))
+            loop.step(k)
+            end = time.monotonic_ns()
+            if end > deadline + period:
+                counters.overruns += 1
+            if end >= next_report:
+                report.each_second()
+                next_report += REPORT_NS
+            k += 1
+
+
+class LockstepPacer:
+    """Lockstep: step k waits until ``loop.ready(k)`` (its command and road sample are in),
+    for ``timeout_ns`` of wall time at most (a timeout, counted), then steps.
+    """
+
+    def __init__(self, spinner, timeout_ns):
+        self.spinner = spinner
+        self.timeout_ns = timeout_ns
+
+    def run(self, loop):
+        """Run ``loop``'s steps (see PlantNode) until its last or shutdown: the numbers of
+        sus.simulation.simulate."""
+        counters, report = loop.report.counters, loop.report
+        ready = loop.ready   # bound once: no method object made per step
+        next_report = time.monotonic_ns() + REPORT_NS
+        k = 0
+        while running():
+            loop.publish_state(k)
+            found = self.spinner.wait_for(ready, k, time.monotonic_ns() + self.timeout_ns)
+            if found == STOPPED:
+                break   # nothing counted
+            if found == TIMED_OUT:
+                counters.timed_out(k)
+            else:
+                counters.command_checked(True)
+            if k == loop.n_steps:
+                break
+            loop.step(k)
+            if time.monotonic_ns() >= next_report:
+                report.each_second()
+                next_report += REPORT_NS
+            k += 1

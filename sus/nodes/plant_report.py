@@ -1,0 +1,275 @@
+"""The plant's account of a run: the loop's counters, and what /diagnostics and the log
+say of them and of the arbiter's (docs/topics.md, "/diagnostics"): the ``plant: loop`` and
+``plant: controller`` statuses, the run summary, the arbiter's events and the faults counted
+since they were last logged. All of it outside the loop's step: a log call there would cost
+hundreds of microseconds.
+
+The keys are those sus.topics parses back (LoopStatus.KEYS, ControllerStatus.KEYS).
+"""
+
+import time
+from dataclasses import dataclass, field
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from sus.nodes.arbiter import RESUME, SWAP, TRIP
+from sus.nodes.realtime import Histogram
+from sus.topics import CONTROLLER, LOOP, NS_PER_S, ControllerStatus, LoopStatus, status_name
+
+LOOP_KEYS = LoopStatus.KEYS
+CONTROLLER_KEYS = ControllerStatus.KEYS
+STATUS_EVENTS = (SWAP, TRIP, RESUME)   # each published at once in the controller status
+MAX_EVENT_LINES = 20                   # logged each second
+
+
+@dataclass
+class LoopCounters:
+    """What the plant's loop counts over a run (the arbiter counts the commands); the
+    window is the last second's. Lateness (state k out after its deadline) and latency
+    (state k out to the command answering it received, Arbiter.latency_ns) in ns."""
+
+    lateness: Histogram = field(default_factory=Histogram)
+    lateness_window: Histogram = field(default_factory=Histogram)
+    latency: Histogram = field(default_factory=Histogram)
+    latency_window: Histogram = field(default_factory=Histogram)
+    window_steps: int = 0
+    steps: int = 0
+    overruns: int = 0
+    missed_steps: int = 0
+    commands_checked: int = 0
+    commands_in_time: int = 0
+    command_timeouts: int = 0
+    last_timeout_step: int = -1
+    road_late: int = 0
+    road_rejected: int = 0
+
+    def state_out(self, lateness_ns, period_ns):
+        """A state went out ``lateness_ns`` after its deadline."""
+        self.lateness.add(lateness_ns)
+        self.lateness_window.add(lateness_ns)
+        if lateness_ns >= period_ns:
+            self.missed_steps += 1
+
+    def answered(self, latency_ns):
+        """The command answering the newest state came ``latency_ns`` after it."""
+        self.latency.add(latency_ns)
+        self.latency_window.add(latency_ns)
+
+    def command_checked(self, in_time):
+        self.commands_checked += 1
+        self.commands_in_time += in_time
+
+    def timed_out(self, k):
+        """Lockstep: step ``k`` had no command within command_timeout_s."""
+        self.command_checked(False)
+        self.command_timeouts += 1
+        self.last_timeout_step = k
+
+    def stepped(self):
+        self.steps += 1
+        self.window_steps += 1
+
+    def clear_window(self):
+        self.lateness_window.clear()
+        self.latency_window.clear()
+        self.window_steps = 0
+
+
+def _percentiles(values):
+    return '/'.join(f'{v:.0f}' for v in values)
+
+
+def run_summary(mode, counters, arbiter, step_s, started_ns):
+    """The run's figures, as (key, value) strings: the ``plant: loop`` values but the
+    window's, and the run's last log line. ``started_ns``: monotonic start, None before."""
+    counts = arbiter.counts
+    keys = LOOP_KEYS
+    return [
+        (keys['mode'], mode),
+        (keys['sim_time_s'], f'{arbiter.state_step * step_s:.3f}'),
+        (keys['steps'], str(counters.steps)),
+        (keys['wall_time_s'], f'{(time.monotonic_ns() - started_ns) / NS_PER_S:.3f}'
+         if started_ns else '0'),
+        (keys['lateness_us'], _percentiles(counters.lateness.summary(50, 99, 99.9))),
+        (keys['overruns'], str(counters.overruns)),
+        (keys['missed_steps'], str(counters.missed_steps)),
+        (keys['latency_us'], _percentiles(counters.latency.summary(50, 99))),
+        (keys['commands_in_time_percent'],
+         f'{100.0 * counters.commands_in_time / max(counters.commands_checked, 1):.3f}'),
+        (keys['commands_received'], str(counts.received)),
+        (keys['commands_rejected'], str(counts.rejected)),
+        (keys['last_rejection'], counts.last_rejection),
+        (keys['commands_stale'], str(counts.stale)),
+        (keys['command_timeouts'], str(counters.command_timeouts)),
+        (keys['road_samples_late'], str(counters.road_late)),
+        (keys['road_samples_rejected'], str(counters.road_rejected)),
+    ]
+
+
+def loop_status(node, mode, counters, arbiter, step_s, started_ns):
+    """``<node>: loop``: the loop timing of the last second and of the whole run; WARN once
+    there are missed steps, command timeouts or rejected commands."""
+    rejected = arbiter.counts.rejected
+    problems = [f'{count} {what}' for count, what in (
+        (counters.missed_steps, 'missed steps'), (counters.command_timeouts, 'command timeouts'),
+        (rejected, 'commands rejected')) if count]
+    keys = LOOP_KEYS
+    values = [
+        (keys['window_steps'], str(counters.window_steps)),
+        (keys['window_lateness_us'], _percentiles(counters.lateness_window.summary(50, 99))),
+        (keys['window_latency_us'], _percentiles(counters.latency_window.summary(50, 99))),
+    ] + run_summary(mode, counters, arbiter, step_s, started_ns)
+    return DiagnosticStatus(
+        name=status_name(node, LOOP), hardware_id=node,
+        level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+        message=', '.join(problems) or 'ok',
+        values=[KeyValue(key=key, value=value) for key, value in values])
+
+
+def controller_status(node, arbiter):
+    """``<node>: controller``: which controller the plant follows, its swaps, and the
+    watchdog; ERROR while the fail-safe current is applied, WARN before the first controller
+    and after a fail-safe event."""
+    counts = arbiter.counts
+    fail_safe = f'fail-safe {arbiter.fail_safe_current[0]:g} A'
+    engaged = arbiter.fail_safe_since is not None
+    if engaged:
+        level = DiagnosticStatus.ERROR
+        message = f'{fail_safe} since step {arbiter.fail_safe_since}: {arbiter.fail_safe_cause}'
+    elif arbiter.source is None:
+        level, message = DiagnosticStatus.WARN, f'no controller yet: {fail_safe}'
+    elif counts.fail_safe_events:
+        level = DiagnosticStatus.WARN
+        message = f'following {arbiter.source}, after {counts.fail_safe_events} fail-safe events'
+    else:
+        level, message = DiagnosticStatus.OK, f'following {arbiter.source}'
+    keys = CONTROLLER_KEYS
+    values = [
+        (keys['controller'], arbiter.source or ''),
+        (keys['step'], str(arbiter.state_step)),
+        (keys['command_step'], str(arbiter.command_step)),
+        (keys['fail_safe'], 'engaged' if engaged else 'off'),
+        (keys['fail_safe_since_step'], str(arbiter.fail_safe_since) if engaged else ''),
+        (keys['fail_safe_current_A'], f'{arbiter.fail_safe_current[0]:g}'),
+        (keys['watchdog_timeout_steps'], str(arbiter.watchdog_steps)),
+        (keys['fail_safe_events'], str(counts.fail_safe_events)),
+        (keys['fail_safe_steps'], str(counts.fail_safe_steps)),
+        (keys['last_fail_safe'], counts.last_fail_safe),
+        (keys['swaps'], str(counts.swaps)),
+        (keys['last_swap'], counts.last_swap),
+        (keys['last_swap_gap_steps'], str(counts.swap_gap_last)),
+        (keys['last_swap_gap_before_first_command_steps'], str(counts.swap_gap_before_last)),
+        (keys['largest_swap_gap_steps'], str(counts.swap_gap_max)),
+        (keys['commands_late'], str(counts.late)),
+        (keys['commands_ignored'], str(counts.ignored)),
+    ]
+    return DiagnosticStatus(name=status_name(node, CONTROLLER), hardware_id=node, level=level,
+                            message=message,
+                            values=[KeyValue(key=key, value=value) for key, value in values])
+
+
+class FaultLog:
+    """The faults counted since the last ``news``, one line per kind, the latest of each:
+    logged outside the loop's step, at most as often as ``news`` is asked."""
+
+    def __init__(self):
+        self.logged = (0, 0, 0, 0)   # rejected, late, ignored commands, command timeouts
+
+    def news(self, counters, arbiter):
+        counts = arbiter.counts
+        now = (counts.rejected, counts.late, counts.ignored, counters.command_timeouts)
+        lines = [line for count, logged, line in zip(now, self.logged, (
+            f'command rejected: {counts.last_rejection}', counts.last_late, counts.last_ignored,
+            f'step {counters.last_timeout_step}: no command within command_timeout_s, '
+            'stepping with the last one'), strict=True) if count > logged]
+        self.logged = now
+        return lines
+
+
+class PlantReport:
+    """What the plant says of its run, on /diagnostics and in its log.
+
+    Parameters
+    ----------
+    node : rclpy Node (the plant): its name, its logger
+    publisher : its /diagnostics publisher
+    stamp : builtin_interfaces Time the statuses are stamped with (the newest state's)
+    mode : 'realtime' or 'lockstep'
+    step_s : the plant step [s]
+    arbiter : sus.nodes.arbiter.Arbiter of the plant
+
+    Attributes
+    ----------
+    counters : LoopCounters
+        The loop's, from ``start_run`` on.
+    started_ns : int or None
+        Monotonic time the run's steps started at.
+    """
+
+    def __init__(self, node, publisher, stamp, mode, step_s, arbiter):
+        self.name = node.get_name()
+        self.log = node.get_logger()
+        self.publisher = publisher
+        self.stamp = stamp
+        self.mode = mode
+        self.step_s = step_s
+        self.arbiter = arbiter
+        self.started_ns = None
+        self.logged_events = []   # taken from the arbiter, not logged yet
+        self.start_run()
+
+    def start_run(self):
+        """Count afresh (the arbiter too): nothing before the run is counted."""
+        self.counters = LoopCounters()
+        self.arbiter.start_run()
+        self.fault_log = FaultLog()
+
+    def events(self):
+        """Take the arbiter's events, to log with the next ``log``; publish the controller
+        status at once on each swap, trip and resumption."""
+        for event in self.arbiter.drain_events():
+            self.logged_events.append(event)
+            if event.kind in STATUS_EVENTS:
+                self._publish(controller_status(self.name, self.arbiter))
+
+    def log_events(self):
+        """Log the events (at most MAX_EVENT_LINES) and the faults counted since the last
+        call. Each line costs the loop most of a step: a watchdog tripping and resuming every
+        few steps must not make it later still."""
+        self.events()
+        for event in self.logged_events[:MAX_EVENT_LINES]:
+            # Two calls: rclpy fixes the severity of each call site at its first call.
+            if event.kind == TRIP:
+                self.log.error(event.text)
+            else:
+                self.log.info(event.text)
+        if len(self.logged_events) > MAX_EVENT_LINES:
+            self.log.warning(f'and {len(self.logged_events) - MAX_EVENT_LINES} more events '
+                             '(swaps, fail-safe events: see /diagnostics)')
+        self.logged_events.clear()
+        for line in self.fault_log.news(self.counters, self.arbiter):
+            self.log.warning(line)
+
+    def each_second(self):
+        """Loop timing of the last second and of the whole run, and the controller status,
+        on /diagnostics; then the log."""
+        self._publish(loop_status(self.name, self.mode, self.counters, self.arbiter,
+                                  self.step_s, self.started_ns),
+                      controller_status(self.name, self.arbiter))
+        self.counters.clear_window()
+        self.log_events()
+
+    def run_ended(self):
+        """The last statuses, and the run's figures in the log."""
+        self.each_second()
+        summary = run_summary(self.mode, self.counters, self.arbiter, self.step_s,
+                              self.started_ns)
+        self.log.info('run ended: ' + ', '.join(f'{key} {value}' for key, value in summary))
+        self.log.info('controllers: ' + ', '.join(
+            f'{pair.key} {pair.value}'
+            for pair in controller_status(self.name, self.arbiter).values))
+
+    def _publish(self, *statuses):
+        array = DiagnosticArray(status=list(statuses))
+        array.header.stamp = self.stamp
+        self.publisher.publish(array)

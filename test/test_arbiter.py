@@ -1,0 +1,484 @@
+"""The arbiter against the rules of docs/topics.md, one test (or more) per rule, without a
+node: commands are offered and steps selected as the plant node does.
+
+The rules, and the tests that hold each:
+
+"damper/command"
+  D1 the name must be the 8 corners once each, in any order .... test_names_in_any_order_*,
+                                                                 test_malformed_commands_*
+  D2 position: 8 currents, finite, in [0, current_max] ......... test_malformed_commands_*,
+                                                                 test_currents_at_the_bounds_*
+  D3 effort: empty or 8 finite values .......................... test_malformed_commands_*
+  D4 the stamp a step time and not ahead of the plant ........... test_malformed_commands_*
+  D5 rejected, counted (last reason kept), never integrated ..... test_a_rejected_command_*
+  D6 applied from the next step on, held until a newer one ...... test_a_command_is_held_*
+  D7 older than the one held: ignored, counted stale ............ test_an_older_command_*
+  D8 so old it would trip the watchdog: ignored, counted late ... test_a_late_command_*
+  D9 only the followed controller's applied, others ignored ..... test_a_second_controller_*
+"damper/applied"
+  A1 names whose command it is, fail_safe while the fail-safe ... test_before_the_first_command_*,
+                                                                 test_the_watchdog_trips_*
+"Controllers"
+  C1 none followed yet: the first sender is followed at once .... test_the_first_sender_*
+  C2 one that just started commanding (0.5 s quiet) takes over .. test_make_before_break_*
+  C3 reactivated within 0.5 s: not newly active, ignored ........ test_a_controller_back_within_*
+  C4 the followed one quiet past the watchdog: another takes over test_break_before_make_*
+  C5 ... but not one swapped away from .......................... test_the_one_swapped_away_from_*
+  C6 a second controller commanding all along is ignored ........ test_a_second_controller_*
+  C7 make before break: switch at the first command of the new
+     one answering the newest state, from the next step, for good test_make_before_break_*
+  C8 ... or where the new one's newest answers a later state ..... test_the_newer_command_*
+  C9 the new one's late first commands: not applied, it stays
+     the one taking over ........................................ test_late_first_commands_*
+  C10 the outgoing one ignored once the new one is followed ..... test_make_before_break_*
+  C11 no step mixes two controllers ............................. test_no_step_mixes_*
+  C12 break before make: the last command held, then the
+      fail-safe, until the new one commands ..................... test_break_before_make_*
+"Swap gap"
+  G1 a swap completes at the first step with a fresh command of
+     the new controller (previous state in real time, current
+     in lockstep) ............................................... test_make_before_break_*,
+                                                                 test_lockstep_swap_*
+  G2 its gap: the steps before it without a fresh command ....... test_break_before_make_*,
+                                                                 test_the_newer_command_*
+  G3 the part before the new one was first heard, apart ......... test_break_before_make_*,
+                                                                 test_the_newer_command_*
+  G4 swaps, last swap (/a -> /b at step k, gap g steps), largest  test_largest_swap_gap_*
+"Watchdog"
+  W1 the age of the newest command: 1 is normal in real time, 0
+     in lockstep ................................................ test_the_watchdog_trips_*,
+                                                                 test_lockstep_ages_*,
+                                                                 test_lockstep_commands_*
+  W2 above watchdog_timeout_steps the fail-safe current at once . test_the_watchdog_trips_*
+  W3 whatever the cause, given: no command, too late, rejected .. test_the_fail_safe_cause_*
+  W4 before the first command, the fail-safe current ............ test_before_the_first_command_*
+  W5 control resumes at the first step with a recent command,
+     from the followed one or one taking over .................. test_control_resumes_*,
+                                                                 test_break_before_make_*
+  W6 fail-safe events, steps and the last one counted ........... test_control_resumes_*
+"/diagnostics"
+  L1 latency: from state k out to the command answering it ...... test_latency_*
+  E1 each follow, swap, trip and resumption an event, not a log . test_events_*
+  N1 nothing before the run is counted .......................... test_start_run_*
+"""
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from sus.nodes.arbiter import (
+    APPLIED,
+    FOLLOW,
+    HANDOVER,
+    IGNORED,
+    LATE,
+    PENDING,
+    REJECTED,
+    RESUME,
+    STALE,
+    SWAP,
+    TRIP,
+    Arbiter,
+)
+from sus.topics import CORNER_NAMES, FAIL_SAFE_FRAME
+
+STEP_NS = 1_000_000
+WATCHDOG = 3
+FAIL_SAFE_A = 1.5
+A, B = '/a', '/b'
+QUIET_STEPS = 500   # 0.5 s at 1 kHz: a controller quiet this long is newly active after
+
+
+class Run:
+    """An arbiter driven as the plant node drives it: state k out, step k, then commands."""
+
+    def __init__(self, lockstep=False):
+        self.now_ns = 0
+        self.arbiter = Arbiter(STEP_NS, WATCHDOG, FAIL_SAFE_A, current_max_A=2.0,
+                               lockstep=lockstep, clock=lambda: self.now_ns)
+        self.k = -1
+        self.applied = {}   # {k: (source, first current)}
+
+    def state(self, k):
+        self.k = k
+        self.now_ns = 10 * STEP_NS + k * STEP_NS   # state k out at this time
+        self.arbiter.state_sent(k, self.now_ns)
+
+    def step(self):
+        current, source = self.arbiter.select(self.k)
+        self.applied[self.k] = (source, float(current[0]))
+        assert np.all(current == current[0])   # one whole command, never mixed
+        return source, float(current[0])
+
+    def offer(self, source, answers, value=None, names=CORNER_NAMES, currents=None,
+              efforts=(), stamp_ns=None):
+        if currents is None:
+            currents = [current(source, answers) if value is None else value] * 8
+        stamp_ns = answers * STEP_NS if stamp_ns is None else stamp_ns
+        return self.arbiter.offer(source, stamp_ns, list(names), currents, list(efforts))
+
+    def steps(self, first, last, answers=None):
+        """States first..last, each stepped, then answered as ``answers(k)`` says: a list of
+        (source, step answered)."""
+        outcomes = {}
+        for k in range(first, last + 1):
+            self.state(k)
+            self.step()
+            for source, step in (answers(k) if answers else ()):
+                outcomes[source, k] = self.offer(source, step)
+        return outcomes
+
+
+def current(source, step):
+    """The currents of ``source``'s answer to state ``step``: they say whose and which."""
+    return {A: 0.5, B: 1.0, '/c': 0.2}.get(source, 0.1) + 1e-4 * step
+
+
+def keeping_up(*sources):
+    return lambda k: [(source, k) for source in sources]
+
+
+@pytest.fixture
+def run():
+    return Run()
+
+
+# damper/command --------------------------------------------------------------------------
+
+def test_names_in_any_order_are_read_by_corner(run):
+    run.state(0)
+    values = [0.1 * i for i in range(8)]
+    assert run.offer(A, 0, names=CORNER_NAMES[::-1], currents=values[::-1]) == APPLIED
+    np.testing.assert_array_equal(run.arbiter.current, values)
+
+
+@pytest.mark.parametrize('fields, reason', [
+    (dict(names=CORNER_NAMES[:7]), 'name must list the 8 corners once each'),
+    (dict(names=CORNER_NAMES[:7] + ['axle5_left']), 'name must list the 8 corners'),
+    (dict(names=CORNER_NAMES[:7] + CORNER_NAMES[:1]), 'name must list the 8 corners'),
+    (dict(currents=[0.5] * 7), r'position \(coil current\) must have 8 values, got 7'),
+    (dict(currents=[math.nan] + [0.5] * 7), r'coil currents must be finite and in \[0, 2.0\] A'),
+    (dict(currents=[math.inf] * 8), 'coil currents must be finite'),
+    (dict(currents=[2.0001] * 8), 'coil currents must be finite'),
+    (dict(currents=[-0.1] * 8), 'coil currents must be finite'),
+    (dict(efforts=[0.0] * 3), r'effort \(force demand\) must be empty or 8 finite values'),
+    (dict(efforts=[math.nan] * 8), 'effort'),
+    (dict(stamp_ns=5 * STEP_NS + 1), f'stamp {5 * STEP_NS + 1} ns is not a plant step time'),
+    (dict(stamp_ns=6 * STEP_NS), f'stamp {6 * STEP_NS} ns is ahead of the plant \\(step 5\\)'),
+])
+def test_malformed_commands_are_rejected_with_the_reason(run, fields, reason):
+    run.state(5)
+    assert run.offer(A, 5, **fields) == REJECTED
+    counts = run.arbiter.counts
+    assert (counts.received, counts.rejected) == (1, 1)
+    assert re.match(reason, counts.last_rejection), counts.last_rejection
+
+
+def test_currents_at_the_bounds_and_force_demands_are_accepted(run):
+    run.state(0)
+    assert run.offer(A, 0, currents=[0.0] * 4 + [2.0] * 4, efforts=[100.0] * 8) == APPLIED
+    assert run.arbiter.counts.rejected == 0
+
+
+def test_a_rejected_command_is_never_integrated(run):
+    run.steps(0, 4, keeping_up(A))
+    held = run.arbiter.current.copy()
+    run.state(5)
+    assert run.offer(A, 5, currents=[math.nan] * 8) == REJECTED
+    np.testing.assert_array_equal(run.arbiter.current, held)
+    assert run.arbiter.command_step == 4
+    assert run.step() == (A, current(A, 4))
+
+
+def test_a_command_is_held_and_applied_from_the_next_step_on(run):
+    run.state(0)
+    assert run.step() == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
+    run.offer(A, 0)
+    for k in (1, 2):   # held: the watchdog allows 3 steps
+        run.state(k)
+        assert run.step() == (A, current(A, 0))
+    run.offer(A, 2)
+    run.state(3)
+    assert run.step() == (A, current(A, 2))
+
+
+def test_an_older_command_is_stale(run):
+    run.steps(0, 5, keeping_up(A))
+    assert run.offer(A, 4) == STALE
+    assert run.arbiter.counts.stale == 1
+    assert run.arbiter.command_step == 5
+
+
+def test_a_late_command_is_ignored_and_counted(run):
+    run.steps(0, 10, keeping_up(A))
+    run.state(11)
+    # Applied at step 12 it would answer a state 4 steps back: more than the watchdog.
+    assert run.offer(A, 8) == LATE
+    assert run.arbiter.counts.late == 1
+    assert run.arbiter.counts.last_late == 'command for step 8 arrived at step 11: too late, ' \
+                                           'ignored'
+
+
+@pytest.mark.parametrize('lockstep, oldest', [(False, 8), (True, 7)])
+def test_lockstep_ages_lack_the_real_time_delay(lockstep, oldest):
+    # At state 10 a command is applied at the next step in real time, at this one in
+    # lockstep: the oldest it may answer is one step older in lockstep.
+    run = Run(lockstep)
+    run.state(10)
+    assert run.offer(A, oldest - 1) == LATE
+    assert run.offer(A, oldest) == APPLIED
+
+
+def test_lockstep_commands_answering_the_current_state_are_fresh():
+    run = Run(lockstep=True)
+    for k in range(10):   # lockstep: state k, its answer, then step k
+        run.state(k)
+        run.offer(A, k)
+        assert run.step() == (A, current(A, k))
+    run.state(10)
+    run.step()
+    run.state(14)   # the last answer, for state 9, is now 5 steps old: trips
+    assert run.step() == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
+
+
+# damper/applied and the watchdog ---------------------------------------------------------
+
+def test_before_the_first_command_the_fail_safe_current_is_applied(run):
+    for k in range(20):
+        run.state(k)
+        assert run.step() == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
+    assert run.arbiter.counts.fail_safe_events == 0   # no trip: nothing to trip from
+    assert run.arbiter.source is None
+
+
+def test_the_watchdog_trips_at_the_first_step_above_the_timeout(run):
+    run.steps(0, 10, keeping_up(A))   # the last answer is for state 10
+    for k in range(11, 11 + WATCHDOG):
+        run.state(k)
+        assert run.step() == (A, current(A, 10)), k   # ages 1 (normal) to 3
+    run.state(11 + WATCHDOG)
+    assert run.step() == (FAIL_SAFE_FRAME, FAIL_SAFE_A)   # age 4
+    arbiter = run.arbiter
+    assert arbiter.fail_safe_since == 11 + WATCHDOG == arbiter.command_step + WATCHDOG + 1
+    assert arbiter.counts.fail_safe_events == 1
+
+
+@pytest.mark.parametrize('fault, cause', [
+    ('none', "no command from '/a'"),
+    ('late', "commands from '/a' arrive too late"),
+    ('rejected', "commands from '/a' rejected (stamp 13000001 ns is not a plant step time)"),
+])
+def test_the_fail_safe_cause_says_why(run, fault, cause):
+    run.steps(0, 10, keeping_up(A))
+    for k in range(11, 16):
+        run.state(k)
+        run.step()
+        if fault == 'late':
+            run.offer(A, k - 5)
+        elif fault == 'rejected':
+            run.offer(A, k, stamp_ns=k * STEP_NS + 1)
+    assert run.arbiter.fail_safe_cause == \
+        f'{cause} for more than {WATCHDOG} steps (newest answers step 10)'
+
+
+def test_control_resumes_at_the_first_step_with_a_recent_command(run):
+    run.steps(0, 10, keeping_up(A))
+    run.steps(11, 20)   # quiet: trips at 14
+    run.offer(A, 20)
+    run.state(21)
+    assert run.step() == (A, current(A, 20))
+    arbiter = run.arbiter
+    assert arbiter.fail_safe_since is None and arbiter.fail_safe_cause == ''
+    assert arbiter.counts.fail_safe_steps == 7   # steps 14..20
+    assert arbiter.counts.last_fail_safe == \
+        "steps 14..20: no command from '/a' for more than 3 steps (newest answers step 10)"
+
+
+# Controllers -----------------------------------------------------------------------------
+
+def test_the_first_sender_is_followed_at_once(run):
+    run.state(0)
+    assert run.offer('', 0) == APPLIED   # any frame_id, empty included
+    run.state(1)
+    assert run.step() == ('', current('', 0))
+    assert run.arbiter.source == ''
+
+
+def test_a_second_controller_commanding_all_along_is_ignored(run):
+    run.steps(0, 2, keeping_up(A))
+    outcomes = run.steps(3, 700, keeping_up(A, B))   # B starts later: it takes over
+    assert outcomes[B, 3] == APPLIED and run.arbiter.source == B
+    assert all(outcomes[A, k] == IGNORED for k in range(4, 701))
+    assert all(run.applied[k] == (B, current(B, k - 1)) for k in range(4, 701))
+    counts = run.arbiter.counts
+    assert counts.ignored == 697
+    assert counts.last_ignored == \
+        "ignoring commands from '/a': following '/b', which started commanding later"
+
+
+def test_make_before_break_swaps_at_the_first_answer_to_the_newest_state(run):
+    run.steps(0, 29, keeping_up(A))
+    run.state(30)
+    run.step()
+    assert run.offer(B, 29) == PENDING   # the state it held: behind A's
+    assert run.offer(A, 30) == APPLIED
+    assert run.offer(B, 30) == APPLIED   # the newest: B followed from the next step on
+    assert run.arbiter.source == B
+    outcomes = run.steps(31, 40, keeping_up(A, B))
+    assert all(outcomes[A, k] == IGNORED for k in range(31, 41))   # C10
+    assert all(run.applied[k] == (B, current(B, k - 1)) for k in range(31, 41))
+    counts = run.arbiter.counts
+    assert (counts.swaps, counts.last_swap) == (1, f'{A} -> {B} at step 31, gap 0 steps')
+    assert (counts.swap_gap_last, counts.swap_gap_before_last) == (0, 0)
+
+
+def test_the_newer_command_of_the_incoming_controller_is_applied_at_once(run):
+    run.steps(0, 18, keeping_up(A))   # A's last answer: state 18
+    run.state(19)
+    run.step()
+    run.state(20)
+    run.step()
+    assert run.offer(B, 19) == PENDING   # later than A's newest
+    run.state(21)
+    assert run.step() == (B, current(B, 19))   # taken at once
+    run.offer(B, 21)
+    run.state(22)
+    assert run.step() == (B, current(B, 21))
+    counts = run.arbiter.counts
+    # Steps 20 and 21 went without a fresh command; step 20 before B was first heard.
+    assert counts.last_swap == f'{A} -> {B} at step 22, gap 2 steps'
+    assert (counts.swap_gap_last, counts.swap_gap_before_last) == (2, 1)
+
+
+def test_late_first_commands_do_not_lock_the_new_controller_out(run):
+    run.steps(0, 19, keeping_up(A))
+    run.state(20)
+    run.step()
+    run.offer(A, 20)
+    assert run.offer(B, 12) == LATE
+    outcomes = run.steps(21, 24, lambda k: [(A, k), (B, k - 2)])
+    assert all(outcomes[B, k] == PENDING for k in range(21, 25))
+    run.steps(25, 30, keeping_up(A, B))
+    assert all(run.applied[k][0] == A for k in range(1, 26))
+    assert all(run.applied[k] == (B, current(B, k - 1)) for k in range(26, 31))
+    assert run.arbiter.counts.last_swap == f'{A} -> {B} at step 26, gap 0 steps'
+
+
+def test_no_step_mixes_two_controllers(run):
+    # A and B interleave their answers through a handover; Run.step checks that each step
+    # applies one command's currents, whole.
+    run.steps(0, 50, keeping_up(A))
+    run.steps(51, 80, lambda k: [(B, k - 1), (A, k), (B, k)])
+    sent = {(source, current(source, k)) for source in (A, B) for k in range(81)}
+    assert all(applied in sent for applied in run.applied.values()
+               if applied[0] != FAIL_SAFE_FRAME)
+    assert run.arbiter.source == B
+
+
+def test_break_before_make_fails_safe_until_the_new_controller_commands(run):
+    run.steps(0, 10, keeping_up(A))   # A deactivated after answering state 10
+    run.steps(11, 20)                 # the last command held until the watchdog trips
+    assert run.applied[13] == (A, current(A, 10))
+    assert run.applied[14] == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
+    assert run.offer(B, 20) == APPLIED   # takes over at once: failing over
+    run.state(21)
+    assert run.step() == (B, current(B, 20))
+    counts = run.arbiter.counts
+    # Steps 12..20 without a fresh command, all of them before B was first heard (during
+    # step 20).
+    assert counts.last_swap == f'{A} -> {B} at step 21, gap 9 steps'
+    assert (counts.swap_gap_last, counts.swap_gap_before_last) == (9, 9)
+    assert run.arbiter.fail_safe_since is None
+
+
+def test_the_one_swapped_away_from_does_not_take_back_over(run):
+    run.steps(0, 5, keeping_up(A))
+    run.steps(6, 10, keeping_up(A, B))    # B newly active at 6: swapped to
+    assert run.arbiter.source == B
+    run.steps(11, 20, keeping_up(A))      # B stops; A, still active a moment, commands on
+    assert run.applied[20] == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
+    assert run.arbiter.source == B
+    assert run.offer('/c', 20) == APPLIED   # a controller not swapped away from: followed
+    assert run.arbiter.source == '/c'
+
+
+def test_a_controller_back_within_half_a_second_is_not_newly_active(run):
+    run.steps(0, 5, keeping_up(A))
+    run.steps(6, 10, keeping_up(A, B))   # B takes over
+    run.steps(11, 100, keeping_up(B))    # A deactivated
+    outcomes = run.steps(101, 110, keeping_up(A, B))   # A reactivated 90 steps later
+    assert outcomes[A, 101] == IGNORED and run.arbiter.source == B
+    run.steps(111, 111 + QUIET_STEPS, keeping_up(B))   # A quiet for more than 0.5 s
+    k = 112 + QUIET_STEPS
+    outcomes = run.steps(k, k + 5, keeping_up(B, A))
+    assert outcomes[A, k] != IGNORED and run.arbiter.source == A
+
+
+def test_lockstep_swap_completes_at_the_first_answer_to_the_current_state():
+    run = Run(lockstep=True)
+    for k in range(10):
+        run.state(k)
+        run.offer(A, k)
+        run.step()
+    run.state(10)
+    assert run.offer(A, 10) == APPLIED
+    assert run.offer(B, 10) == APPLIED   # newly active, answering the current state
+    assert run.step() == (B, current(B, 10))
+    assert run.arbiter.counts.last_swap == f'{A} -> {B} at step 10, gap 0 steps'
+
+
+def test_largest_swap_gap_and_the_swaps_are_counted(run):
+    run.steps(0, 10, keeping_up(A))
+    run.steps(11, 20)
+    run.steps(21, 600, keeping_up(B))      # break before make: gap 10
+    run.steps(601, 605, keeping_up(B, A))  # A, quiet since step 10, newly active: gap 0
+    counts = run.arbiter.counts
+    assert counts.swaps == 2
+    assert counts.swap_gap_max == 10 and counts.swap_gap_last == 0
+    assert counts.last_swap == f'{B} -> {A} at step 602, gap 0 steps'
+
+
+# Latency, events, the start of a run -----------------------------------------------------
+
+def test_latency_is_measured_for_commands_answering_the_newest_state(run):
+    run.state(0)
+    run.now_ns += 250_000   # 250 us after state 0 went out
+    assert run.offer(A, 0) == APPLIED
+    assert run.arbiter.latency_ns == 250_000
+    run.state(1)
+    run.step()
+    assert run.offer(A, 0) == APPLIED   # again, no longer answering the newest state
+    assert run.arbiter.latency_ns is None
+
+
+def test_events_say_what_happened_and_are_drained(run):
+    run.steps(0, 10, keeping_up(A))
+    run.steps(11, 15)
+    run.steps(16, 16, keeping_up(B))
+    run.steps(17, 18, keeping_up(B))
+    events = run.arbiter.drain_events()
+    assert [(event.kind, event.step, event.text) for event in events] == [
+        (FOLLOW, 0, "step 0: following '/a'"),
+        (TRIP, 14, "step 14: fail-safe 1.5 A: no command from '/a' for more than 3 steps "
+                   '(newest answers step 10)'),
+        (HANDOVER, 16, "step 16: swapping from '/a' to '/b'"),
+        (RESUME, 17, "step 17: control resumed by '/b' after 3 steps of fail-safe"),
+        (SWAP, 17, f'swap {A} -> {B} at step 17, gap 5 steps'),
+    ]
+    assert run.arbiter.drain_events() == [] and run.arbiter.events == []
+
+
+def test_start_run_counts_afresh_but_keeps_the_controller_followed(run):
+    run.state(0)
+    run.offer(A, 0, currents=[math.nan] * 8)
+    run.offer(A, 0)
+    run.offer(B, 0)   # swapped to during the handshake: no swap counted
+    run.arbiter.start_run()
+    counts = run.arbiter.counts
+    assert (counts.received, counts.rejected, counts.swaps) == (0, 0, 0)
+    assert run.arbiter.source == B and run.arbiter.command_step == 0
+    run.state(1)
+    assert run.step() == (B, current(B, 0))
+    assert run.arbiter.counts.swaps == 0   # the handshake's swap is not completed later

@@ -102,3 +102,33 @@ def test_corrupt_chunk_fails_its_crc(tmp_path, capsys):
     assert main(['bag', 'info', str(path)]) == 1
     out = capsys.readouterr().out
     assert 'chunk fails its CRC at byte offset' in out and str(file) in out
+
+
+def test_a_failed_repair_leaves_the_original_and_a_retry_never_replaces_it(
+        killed_bag, monkeypatch, capsys):
+    import sus.bag.repair as repair
+
+    original = (killed_bag / 'killed_0.mcap').read_bytes()
+    real_rewrite = repair._rewrite
+
+    def disk_full(contents, path):
+        with open(path, 'wb') as stream:
+            stream.write(b'\x89MCAP')   # what a full disk leaves
+        raise OSError(28, 'No space left on device')
+
+    monkeypatch.setattr(repair, '_rewrite', disk_full)
+    for _ in range(2):   # the retry, on the same full disk
+        assert main(['bag', 'repair', str(killed_bag)]) == 2
+        err = capsys.readouterr().err
+        assert 'No space left on device' in err and 'original is left as it was' in err
+        assert (killed_bag / 'killed_0.mcap').read_bytes() == original
+        assert sorted(p.name for p in killed_bag.iterdir()) == ['killed_0.mcap']
+
+    monkeypatch.setattr(repair, '_rewrite', real_rewrite)
+    assert main(['bag', 'repair', str(killed_bag)]) == 0
+    assert (killed_bag / 'killed_0.mcap.damaged').read_bytes() == original
+    # The repaired file is complete now; were it damaged again, the kept original stays.
+    (killed_bag / 'killed_0.mcap').write_bytes(b'junk')
+    assert main(['bag', 'repair', str(killed_bag)]) == 2
+    assert 'already kept' in capsys.readouterr().err
+    assert (killed_bag / 'killed_0.mcap.damaged').read_bytes() == original

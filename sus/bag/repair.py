@@ -1,10 +1,14 @@
 """Repairing a bag whose writer was killed: complete each cut MCAP file, rewrite metadata.yaml.
 
 A damaged file is scanned up to the damage (sus.bag.records); its schemas, channels,
-metadata and complete messages are written to a new, complete file of the same name, and
-the original is kept beside it as ``<name>.mcap.damaged``. metadata.yaml is then rebuilt
-from all files, so that rosbag2, rosbags and sus read the bag again.
+metadata and complete messages are written to a new file beside it, which is read back
+and checked, and only then takes the original's name, the original being kept as
+``<name>.mcap.damaged``. A repair that fails (a full disk) leaves the original as it was,
+and one never replaces a kept original. metadata.yaml is then rebuilt from all files, so
+that rosbag2, rosbags and sus read the bag again.
 """
+
+import os
 
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,8 +72,7 @@ def repair(folder):
     for path in paths:
         contents = _Contents.of(path)
         if contents.damage is not None:
-            path.rename(path.with_name(path.name + '.damaged'))
-            _rewrite(contents, path)
+            _replace(contents, path)
         reports.append(FileReport(path, len(contents.messages), contents.damage))
         files.append(_file_entry(path, contents.messages))
         _count_topics(contents, topics)
@@ -77,6 +80,29 @@ def repair(folder):
                                  if m.name == metadata.CUSTOM_RECORD), {})
     metadata.write(folder, metadata.bag_information(files, list(topics.values()), custom))
     return reports
+
+
+def _replace(contents, path):
+    """Rewrite the damaged file ``path`` from ``contents``, keeping the original as
+    ``<name>.damaged``; BagError, the original untouched, if that cannot be done whole."""
+    kept = path.with_name(path.name + '.damaged')
+    if kept.exists():
+        raise BagError(f'{path}: damaged, and {kept.name} is already kept beside it: move '
+                       'one of them away first (repair never replaces a kept original)')
+    new = path.with_name(path.name + '.repairing')
+    try:
+        _rewrite(contents, new)
+        written = _Contents.of(new)
+        if written.damage is not None or len(written.messages) != len(contents.messages):
+            raise BagError(f'{new}: the rewritten file does not read back whole '
+                           f'({len(written.messages)} of {len(contents.messages)} messages)')
+        os.link(path, kept)
+        os.replace(new, path)
+    except OSError as error:
+        raise BagError(f'{path}: cannot write its repaired copy ({error.strerror}); the '
+                       'original is left as it was') from error
+    finally:
+        new.unlink(missing_ok=True)
 
 
 def _rewrite(contents, path):
@@ -95,6 +121,8 @@ def _rewrite(contents, path):
                 writer.add_message(channel_ids[message.channel_id], message.log_time,
                                    message.data, message.publish_time, message.sequence)
         writer.finish()
+        stream.flush()
+        os.fsync(stream.fileno())
 
 
 def _file_entry(path, messages):

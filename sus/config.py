@@ -34,6 +34,11 @@ SECTIONS = {
 }
 
 
+#: What a params file given to the offline tools may hold under ``/**``: the sections, and
+#: the parameter every ROS node has.
+KNOWN_SECTIONS = {*SECTIONS, 'use_sim_time'}
+
+
 class ConfigError(ValueError):
     """A params file is missing, malformed, or holds a bad value; the message names both."""
 
@@ -51,6 +56,8 @@ def read_yaml(path, what=''):
     ``what``, e.g. 'suite') if it cannot be read or is not YAML."""
     try:
         return yaml.safe_load(Path(path).read_text())
+    except UnicodeDecodeError as error:
+        raise ConfigError(f'{path}: not a text file (byte {error.start} is not UTF-8)') from None
     except OSError as error:
         raise ConfigError(f'{path}: cannot read{" " + what if what else ""}: '
                           f'{error.strerror}') from error
@@ -87,6 +94,9 @@ def load_params(paths, node_name=None):
     params = {}
     for path in paths:
         for name, value in load_params_file(path, node_name).items():
+            if node_name is None and name.split('.')[0] not in KNOWN_SECTIONS:
+                raise ConfigError(f'{path}: {name}: unknown section or parameter (known '
+                                  f'sections: {", ".join(sorted(SECTIONS))})')
             params[name] = (value, Path(path))
     return params
 

@@ -18,7 +18,8 @@ _N_X, _N_A, _N_B, _N_C, _A, _B, _C, _ROAD_START, _ROAD_MID, _ROAD_END = range(10
 class Stepping:
     """How the plant is stepped: the plant section of config/vehicle.yaml."""
 
-    rate_hz: float = parameter('Hz', (1.0, 1e5), 'plant step rate; stamps are multiples of '
+    # The ride metrics' Wk weighting needs samples above 200 Hz.
+    rate_hz: float = parameter('Hz', (250.0, 1e5), 'plant step rate; stamps are multiples of '
                                '1/rate')
     substeps: int = parameter('-', (1, 1000), 'integrator steps per plant step; bouc_wen '
                               'needs 8 (docs/model.md)')

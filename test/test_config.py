@@ -48,6 +48,12 @@ HEAD = '/**:\n  ros__parameters:\n'
     (HEAD + '    vehicle:\n      tyre_rate: 1.0\n', 'unknown parameter.*tyre_rate'),
     (HEAD + '    vehicle:\n      suspension_travel_limit_m: 0.0\n',
      'override.yaml.*vehicle: suspension_travel_limit_m must be finite and > 0'),
+    (HEAD + '    damper:\n      damping_max_N_s_per_m: .inf\n',
+     'override.yaml: damper: damping_max_N_s_per_m must be in'),
+    (HEAD + '    plant:\n      rate_hz: 3.0\n', r'override.yaml: plant: rate_hz must be in \[250'),
+    (HEAD + '    vehicel:\n      sprung_mass_kg: 1.0\n',
+     'override.yaml: vehicel.sprung_mass_kg: unknown section'),
+    (HEAD + '    sprung_mass_kg: 1.0\n', 'override.yaml: sprung_mass_kg: unknown section'),
 ])
 def test_bad_values_name_key_and_file(tmp_path, text, message):
     from sus.config import default_files
@@ -113,3 +119,10 @@ def test_bad_sensor_values_name_key_and_file(tmp_path, text, message):
     with pytest.raises(ConfigError, match=message):
         load_sensors(1000.0, files)
         load_estimator(0.001, files)
+
+
+def test_a_binary_params_file_is_one_error(tmp_path):
+    path = tmp_path / 'binary.yaml'
+    path.write_bytes(b'\x00\xab\xff' * 40)
+    with pytest.raises(ConfigError, match='binary.yaml: not a text file'):
+        load_model([path])

@@ -26,6 +26,8 @@ from sus_plant import ParameterError
 from sus_plant.schema import schema
 
 NODES_FILE = 'nodes.yaml'
+#: The parameters every ROS node has.
+ROS_PARAMETERS = {'use_sim_time'}
 #: The ROS type of a parameter declared without a value, by its schema type.
 UNSET_TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER,
                bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
@@ -49,6 +51,22 @@ def descriptor(entry):
             result.floating_point_range = [
                 FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
     return result
+
+
+def check_params_files(argv, node_name):
+    """Refuse the ``--params-file`` files of ``argv`` that cannot be read, are not params
+    files (an empty one included) or name a parameter no sus schema knows: one ConfigError
+    naming the file and the key, before ROS reads them (rcl would raise a traceback, or
+    ignore an unknown key).
+    """
+    for path in _ros_arguments(argv)[0]:
+        for name in load_params_file(path, node_name):
+            prefix, _, key = name.partition('.')
+            known = key in SECTIONS[prefix][1] if prefix in SECTIONS \
+                else any(name in schema(own) for own in NODES.values()) \
+                or name in ROS_PARAMETERS
+            if not known:
+                raise ConfigError(f'{path}: {name}: unknown parameter')
 
 
 class NodeParameters:

@@ -1,0 +1,55 @@
+"""A node's --params-file files are checked before ROS reads them: one line naming file and
+key for a file that is missing, binary, empty, not a params file, or that names a parameter
+no sus schema knows; a file of known parameters, for any node, passes."""
+
+import pytest
+
+from sus.config import ConfigError, config_dir
+from sus.nodes.parameters import check_params_files
+
+HEAD = '/**:\n  ros__parameters:\n'
+
+
+def argv(path):
+    return ['plant', '--ros-args', '-p', 'mode:=lockstep', '--params-file', str(path)]
+
+
+@pytest.mark.parametrize('text, message', [
+    ('', 'empty.yaml: expected a mapping'),
+    ('just words\n', 'empty.yaml: expected a mapping'),
+    ('{unclosed: [\n', 'empty.yaml: not valid YAML'),
+    (HEAD + '    vehicle:\n      sprung_mas_kg: 1.0\n',
+     'empty.yaml: vehicle.sprung_mas_kg: unknown parameter'),
+    (HEAD + '    vehicel:\n      sprung_mass_kg: 1.0\n',
+     'empty.yaml: vehicel.sprung_mass_kg: unknown parameter'),
+    ('plant:\n  ros__parameters:\n    watchdog_timeout_step: 3\n',
+     'empty.yaml: watchdog_timeout_step: unknown parameter'),
+])
+def test_a_bad_params_file_is_one_error(tmp_path, text, message):
+    path = tmp_path / 'empty.yaml'
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        check_params_files(argv(path), 'plant')
+
+
+def test_a_missing_or_binary_file_is_one_error(tmp_path):
+    with pytest.raises(ConfigError, match='missing.yaml: cannot read'):
+        check_params_files(argv(tmp_path / 'missing.yaml'), 'plant')
+    binary = tmp_path / 'binary.yaml'
+    binary.write_bytes(b'\x00\xab\xff' * 40)
+    with pytest.raises(ConfigError, match='binary.yaml: not a text file'):
+        check_params_files(argv(binary), 'plant')
+
+
+@pytest.mark.parametrize('name', ['vehicle', 'controllers', 'roads', 'sensors', 'nodes'])
+def test_the_projects_own_files_pass(name):
+    for node in ('plant', 'road', 'controller'):
+        check_params_files(argv(config_dir() / f'{name}.yaml'), node)
+
+
+def test_parameters_of_other_nodes_and_ros_pass(tmp_path):
+    path = tmp_path / 'shared.yaml'
+    path.write_text(HEAD + '    use_sim_time: true\n    law: passive\n    vehicle:\n'
+                           '      sprung_mass_kg: 21000.0\n    sensors:\n'
+                           '      corner_accelerometer:\n        rate_hz: 500.0\n')
+    check_params_files(argv(path), 'road')

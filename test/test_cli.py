@@ -49,8 +49,15 @@ def test_user_mistakes_are_one_line_and_exit_2(capsys, argv, message):
     assert err.count('\n') == 1 and message in err
 
 
-def test_bad_duration_is_rejected_by_the_parser(capsys):
+@pytest.mark.parametrize('duration, message', [
+    ('-1', 'is not in the valid range (finite, > 0.0)'),
+    ('inf', 'is not in the valid range (finite, > 0.0)'),
+    ('nan', 'is not in the valid range (finite, > 0.0)'),
+    ('1e12', 'is not in the valid range (<= 3600 s'),
+])
+def test_bad_duration_is_rejected_by_the_parser(capsys, duration, message):
     with pytest.raises(SystemExit) as stop:
-        main(['simulate', '--road', 'step', '--controller', 'passive', '--duration', '-1'])
+        main(['simulate', '--road', 'step', '--controller', 'passive', '--duration', duration])
     assert stop.value.code == 2
-    assert 'is not in the valid range (> 0.0)' in capsys.readouterr().err
+    # argparse's usage, then one error line.
+    assert message in capsys.readouterr().err.splitlines()[-1]

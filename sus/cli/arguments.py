@@ -1,6 +1,11 @@
 """Argument types shared by the verbs; they raise ArgumentTypeError with the valid range."""
 
 import argparse
+import math
+
+# An offline run keeps every output of every step: about 1 kB a step at 1 kHz, so an
+# hour holds 3.5 GB.
+MAX_SIMULATED_S = 3600.0
 
 
 def positive_float(text):
@@ -8,8 +13,18 @@ def positive_float(text):
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not value > 0.0:
-        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (> 0.0)')
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (finite, > 0.0)')
+    return value
+
+
+def simulated_duration(text):
+    """A positive duration [s] of an offline run, at most MAX_SIMULATED_S."""
+    value = positive_float(text)
+    if value > MAX_SIMULATED_S:
+        raise argparse.ArgumentTypeError(
+            f'{text!r} is not in the valid range (<= {MAX_SIMULATED_S:g} s: an offline run '
+            'keeps every step in memory)')
     return value
 
 

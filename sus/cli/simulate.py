@@ -3,13 +3,13 @@
 import json
 from pathlib import Path
 
-from sus.cli.arguments import key_value, positive_float
+from sus.cli.arguments import key_value, simulated_duration
 
 
 def add_arguments(parser):
     parser.add_argument('--road', required=True, help='road profile (config/roads.yaml)')
     parser.add_argument('--controller', required=True, help='control law (config/controllers.yaml)')
-    parser.add_argument('--duration', type=positive_float, default=10.0,
+    parser.add_argument('--duration', type=simulated_duration, default=10.0,
                         help='simulated time [s] (default: %(default)s)')
     parser.add_argument('--set', dest='road_params', type=key_value, action='append', default=[],
                         metavar='NAME=VALUE',

@@ -132,3 +132,18 @@ def test_a_failed_repair_leaves_the_original_and_a_retry_never_replaces_it(
     assert main(['bag', 'repair', str(killed_bag)]) == 2
     assert 'already kept' in capsys.readouterr().err
     assert (killed_bag / 'killed_0.mcap.damaged').read_bytes() == original
+
+
+def test_playing_a_file_without_messages_fails(tmp_path):
+    import subprocess
+    import sys
+
+    from node_processes import ros_environment
+
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(b'not a bag' * 100)
+    result = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'play', str(junk)],
+                            env=ros_environment(190), capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 1
+    assert result.stderr.splitlines()[-1] == f'sus play: error: {junk}: no message to play'

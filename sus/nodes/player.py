@@ -152,7 +152,7 @@ def play_bag(program, path, rate=1.0, topics=None, start_offset_s=0.0, clock_hz=
         player._sleep_until(time.perf_counter_ns() + int(delay_s * 1e9))
         while running():
             player.play()
-            if not loop:
+            if not loop or not player.published:
                 break
 
     def end(player):
@@ -160,6 +160,10 @@ def play_bag(program, path, rate=1.0, topics=None, start_offset_s=0.0, clock_hz=
         player.wait_for_readers()
         for error in player.bag.damage:
             print(f'{program}: warning: {error}', file=sys.stderr)
+        if not player.published:
+            print(f'{program}: error: {path}: no message to play'
+                  f'{" on " + ", ".join(topics) if topics else ""}', file=sys.stderr)
+            return 1
         print(f'published {player.published} messages')
         return 0
 

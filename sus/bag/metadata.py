@@ -19,9 +19,15 @@ CUSTOM_RECORD = 'sus'
 
 def encode_custom(custom):
     """{key: any YAML-able value} -> {key: str}, as custom_data and MCAP metadata need."""
-    return {str(key): value if isinstance(value, str)
-            else yaml.safe_dump(value, default_flow_style=True, sort_keys=False).strip()
+    return {str(key): value if isinstance(value, str) else _flow_yaml(value)
             for key, value in custom.items()}
+
+
+def _flow_yaml(value):
+    """``value`` as one line of YAML, without the end-of-document marker YAML puts after a
+    lone scalar ('5.0', not '5.0\\n...', which a user would see in Foxglove)."""
+    text = yaml.safe_dump(value, default_flow_style=True, sort_keys=False).strip()
+    return text.removesuffix('\n...')
 
 
 def decode_custom(strings):

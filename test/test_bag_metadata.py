@@ -1,4 +1,5 @@
-"""The run description a bag carries: custom data as plain YAML strings, read back whole."""
+"""What a bag says of itself: the run description as plain YAML strings, read back whole;
+its topics, those without a message too."""
 
 from sus.bag.metadata import decode_custom, encode_custom
 
@@ -16,3 +17,20 @@ def test_custom_data_holds_no_yaml_document_markers():
 
 def test_custom_data_reads_back_as_it_was():
     assert decode_custom(encode_custom(DESCRIPTION)) == DESCRIPTION
+
+
+def test_bag_info_lists_a_topic_without_messages(tmp_path, capsys):
+    from sus.bag.writer import BagWriter
+    from sus.cli.main import main
+
+    writer = BagWriter(tmp_path / 'bag', custom={})
+    writer.add_topic('/silent', 'std_msgs/msg/Empty')
+    talking = writer.add_topic('/talking', 'std_msgs/msg/Empty')
+    for i in range(3):
+        writer.write(talking, 10**18 + i * 10**6, bytes([0, 1, 0, 0]))
+    writer.close()
+    assert main(['bag', 'info', str(tmp_path / 'bag')]) == 0
+    rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()
+            if line.startswith('/')}
+    assert rows['/silent'][1:3] == ['std_msgs/msg/Empty', '0']
+    assert rows['/talking'][1:3] == ['std_msgs/msg/Empty', '3']

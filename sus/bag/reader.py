@@ -50,6 +50,8 @@ class Bag:
         self.damage = []
         #: Full ros2msg definition of each type seen so far, by type name.
         self.definitions = {}
+        #: {topic: type} of every channel read so far, those without a message included.
+        self.topics = {}
         self._schemas = {}
         self._custom = None
 
@@ -116,6 +118,7 @@ class Bag:
             raise BagError(f'{path}: channel {channel.topic} is {channel.message_encoding!r}, '
                            f'not cdr')
         self.definitions[schema.name] = schema.data.decode()
+        self.topics[channel.topic] = schema.name
         return channel.topic, schema.name
 
     def typestore(self):

@@ -43,14 +43,15 @@ def _info(path):
     from sus.bag.stats import TopicStats, table
 
     bag = Bag(path)
-    stats, types = {}, {}
+    stats = {}
     for message in bag.messages(tolerate_damage=True):
         stats.setdefault(message.topic, TopicStats()).add(message.log_time_ns,
                                                           len(message.data))
-        types[message.topic] = message.type
+    for topic in bag.topics:   # a topic recorded without a message is listed too
+        stats.setdefault(topic, TopicStats())
     print(f'bag: {bag.path} ({len(bag.files)} file(s), '
           f'{"with" if bag.information else "without"} metadata.yaml)')
-    print(table(stats, types))
+    print(table(stats, bag.topics))
     counts = compare(bag)
     if counts:
         print('published (as the nodes reported on /diagnostics) and recorded:')

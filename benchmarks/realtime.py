@@ -1,11 +1,16 @@
 """Real-time figures of road + plant + continuous skyhook as separate processes over DDS.
 
 Runs the set in real time for --duration seconds (60 by default), then in lockstep, and
-prints the plant's step lateness, missed steps, state-to-command latency, the share of
-commands in time, the CPU of each process and the lockstep speed. It prints figures and
-checks nothing: the machine's load decides them (run it on a quiet machine).
+prints the plant's step lateness, missed steps, road samples late, state-to-command
+latency, the share of commands in time, the CPU of each process and of each kind of its
+threads (its loop, its DDS threads, the others), and the lockstep speed. It prints figures
+and checks nothing: the machine's load decides them (run it on a quiet machine).
 
-    python benchmarks/realtime.py [--duration S] [--domain-id N]
+With --load N, N busy processes at ordinary priority run beside the real-time run, as the
+rest of a loaded machine would: what they take and what the loops keep shows whether the
+node set's priorities hold.
+
+    python benchmarks/realtime.py [--duration S] [--load N] [--domain-id N]
 """
 
 import argparse
@@ -22,13 +27,79 @@ GOALS = """goals: lateness p99 < 50 us, 0 missed steps, latency p99 < 600 us,
        >= 99.9 % commands in time, lockstep >= 4x real time"""
 NODES = ('road', 'controller', 'plant')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
+THREAD_KINDS = ('loop', 'DDS', 'other')
+# Fast DDS names its threads dds.<what> (dds.ev.0, dds.udp.7001, dds.shm.wdog, ...).
+DDS_THREAD_PREFIX = 'dds.'
+# A busy process of --load ends by itself this long after the real-time run should have,
+# should this script be killed before it stops them.
+LOAD_MARGIN_S = 60.0
 
 
 def cpu_seconds(pid):
     """User + system CPU time of process ``pid`` [s] (Linux /proc)."""
     with open(f'/proc/{pid}/stat') as stat:
-        fields = stat.read().rpartition(')')[2].split()
+        return _stat_cpu_seconds(stat.read())
+
+
+def _stat_cpu_seconds(stat):
+    fields = stat.rpartition(')')[2].split()
     return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
+
+
+def thread_kind(pid, tid, name):
+    """'loop' for the main thread (the node's loop runs there), 'DDS' for Fast DDS's,
+    'other' for the rest (rclpy's, numba's, ...)."""
+    if tid == pid:
+        return 'loop'
+    return 'DDS' if name.startswith(DDS_THREAD_PREFIX) else 'other'
+
+
+def thread_cpu_seconds(pid):
+    """{tid: (kind, user + system CPU time [s])} of the threads of process ``pid``."""
+    threads = {}
+    for task in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{task}/comm') as comm, \
+                    open(f'/proc/{pid}/task/{task}/stat') as stat:
+                name, seconds = comm.read().strip(), _stat_cpu_seconds(stat.read())
+        except OSError:
+            continue   # it ended meanwhile
+        threads[int(task)] = (thread_kind(pid, int(task), name), seconds)
+    return threads
+
+
+def kind_shares(before, after, elapsed_s):
+    """{kind: CPU share of one core} between two thread_cpu_seconds; a thread started in
+    between counts from zero."""
+    shares = dict.fromkeys(THREAD_KINDS, 0.0)
+    for tid, (kind, seconds) in after.items():
+        shares[kind] += (seconds - before.get(tid, (kind, 0.0))[1]) / elapsed_s
+    return shares
+
+
+def scheduling(tid):
+    """How thread ``tid`` is scheduled: 'FIFO 50', 'other' (SCHED_OTHER and the rest), or
+    '?' if it ended."""
+    try:
+        if os.sched_getscheduler(tid) == os.SCHED_FIFO:
+            return f'FIFO {os.sched_getparam(tid).sched_priority}'
+    except OSError:
+        return '?'
+    return 'other'
+
+
+def start_load(n, duration_s):
+    """``n`` busy processes at ordinary priority, each ending by itself after ``duration_s``."""
+    busy = f'import time\nend = time.monotonic() + {duration_s!r}\n' \
+           'while time.monotonic() < end:\n    pass\n'
+    return [subprocess.Popen([sys.executable, '-c', busy], start_new_session=True)
+            for _ in range(n)]
+
+
+def stop_load(load):
+    for process in load:
+        process.kill()
+        process.wait()
 
 
 def start(mode, duration_s, env):
@@ -55,9 +126,12 @@ def stop(processes):
             process.wait()
 
 
-def run(mode, duration_s, env, listener):
-    """Run the set; (the plant's last LoopStatus, {node: CPU share of one core})."""
+def run(mode, duration_s, env, listener, load=()):
+    """Run the set beside the ``load`` processes; (the plant's last LoopStatus, {process:
+    CPU share of one core}, {node: {thread kind: CPU share}}, {node: {thread kind: its
+    threads' scheduling}})."""
     processes = start(mode, duration_s, env)
+    measured = {**processes, **{f'load {i + 1}': p for i, p in enumerate(load)}}
     try:
         listener.reset()
         # CPU is measured from the first diagnostics (the run is under way) to the end.
@@ -65,22 +139,48 @@ def run(mode, duration_s, env, listener):
             listener.spin(0.1)
         first = listener.last
         started = time.monotonic()
-        cpu_start = {node: cpu_seconds(p.pid) for node, p in processes.items()}
-        cpu = None
+        cpu_start = {name: cpu_seconds(p.pid) for name, p in measured.items()}
+        threads_start = {node: thread_cpu_seconds(p.pid) for node, p in processes.items()}
+        policies = {node: kind_scheduling(threads) for node, threads in threads_start.items()}
+        # A node's DDS threads end before it does: each thread's last reading is kept.
+        threads_end = {node: dict(threads) for node, threads in threads_start.items()}
+        cpu, threads = {}, {}
         while processes['plant'].poll() is None:
             listener.spin(0.1)
             if listener.last is not first and all(p.poll() is None
-                                                  for p in processes.values()):
+                                                  for p in measured.values()):
                 elapsed = time.monotonic() - started
-                cpu = {node: (cpu_seconds(p.pid) - cpu_start[node]) / elapsed
-                       for node, p in processes.items()}
+                cpu = {name: (cpu_seconds(p.pid) - cpu_start[name]) / elapsed
+                       for name, p in measured.items()}
+                for node, p in processes.items():
+                    threads_end[node].update(thread_cpu_seconds(p.pid))
+                threads = {node: kind_shares(threads_start[node], threads_end[node], elapsed)
+                           for node in processes}
         listener.spin(0.5)
         if processes['plant'].returncode != 0 or listener.last is None:
             sys.exit(f'benchmark: the {mode} run failed (plant status '
                      f'{processes["plant"].returncode})')
-        return listener.last, cpu or {}
+        return listener.last, cpu, threads, policies
     finally:
         stop(processes)
+
+
+def kind_scheduling(threads):
+    """{thread kind: how its threads are scheduled, 'FIFO 49', or 'FIFO 49/other' if mixed}
+    of a thread_cpu_seconds."""
+    found = {kind: set() for kind in THREAD_KINDS}
+    for tid, (kind, _) in threads.items():
+        found[kind].add(scheduling(tid))
+    return {kind: '/'.join(sorted(policies)) for kind, policies in found.items()}
+
+
+def print_cpu(cpu, threads, policies):
+    print('  CPU (share of one core): ' + ', '.join(f'{name} {100 * share:.0f} %'
+                                                   for name, share in cpu.items()))
+    for node, shares in threads.items():
+        print(f'    {node} threads: ' + ', '.join(
+            f'{kind} {100 * share:.0f} % ({policies[node][kind]})'
+            for kind, share in shares.items()))
 
 
 class Listener:
@@ -121,6 +221,9 @@ def main():
                         help='real-time run length [s] (default: %(default)s)')
     parser.add_argument('--lockstep-duration', type=float, default=10.0, metavar='S',
                         help='simulated length of the lockstep run [s] (default: %(default)s)')
+    parser.add_argument('--load', type=int, default=0, metavar='N',
+                        help='busy processes at ordinary priority beside the real-time run '
+                             '(default: %(default)s)')
     parser.add_argument('--domain-id', type=int, default=230, metavar='N')
     args = parser.parse_args()
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id), PYTHONUNBUFFERED='1')
@@ -129,8 +232,12 @@ def main():
     listener = Listener(args.domain_id)
 
     print(f'real time: {args.duration:g} s of road + plant + continuous_skyhook, '
-          f'{os.cpu_count()} CPUs')
-    realtime, cpu = run('realtime', args.duration, env, listener)
+          f'{os.cpu_count()} CPUs, {args.load} busy processes beside')
+    load = start_load(args.load, args.duration + LOAD_MARGIN_S)
+    try:
+        realtime, cpu, threads, policies = run('realtime', args.duration, env, listener, load)
+    finally:
+        stop_load(load)
     lateness = '/'.join(f'{v:.0f}' for v in realtime.lateness_us)
     p50, p99, latency_max = realtime.latency_us
     print(f'  plant step lateness p50/p99/p99.9/max: {lateness} us')
@@ -139,16 +246,14 @@ def main():
     print(f'  state -> command latency p50/p99: {p50:.0f}/{p99:.0f} us (max {latency_max:.0f})')
     print(f'  commands answering the previous state: {realtime.commands_in_time_percent:.3f} %')
     print(f'  run wall time: {realtime.wall_time_s:.3f} s for {realtime.sim_time_s:.3f} s')
-    print('  CPU (share of one core): ' + ', '.join(f'{node} {100 * share:.0f} %'
-                                                   for node, share in cpu.items()))
+    print_cpu(cpu, threads, policies)
 
-    lockstep, cpu = run('lockstep', args.lockstep_duration, env, listener)
+    lockstep, cpu, threads, policies = run('lockstep', args.lockstep_duration, env, listener)
     steps_per_s = lockstep.steps / lockstep.wall_time_s
     print(f'lockstep: {lockstep.steps} steps in {lockstep.wall_time_s:.3f} s = '
           f'{steps_per_s:.0f} steps/s = {steps_per_s / 1000:.2f}x real time '
           f'(timeouts {lockstep.command_timeouts})')
-    print('  CPU (share of one core): ' + ', '.join(f'{node} {100 * share:.0f} %'
-                                                   for node, share in cpu.items()))
+    print_cpu(cpu, threads, policies)
     print(GOALS)
 
 

@@ -27,3 +27,4 @@ road:
     profile: pitch_mode
     lead_steps: 10
     wait_for_node: ''
+    realtime_priority: 45              # below the plant and the controller, above a recorder

@@ -76,6 +76,7 @@ class RoadParameters:
     lead_steps: int = parameter('steps', (1, 100), 'how many plant steps ahead of /clock the '
                                 'road is published')
     wait_for_node: str = _wait_for_node('answer /clock')
+    realtime_priority: int = _realtime_priority()
 
 
 #: Each node's own parameters, by its section in config/nodes.yaml.

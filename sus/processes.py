@@ -23,8 +23,8 @@ RECORDED_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in TYPES.items
 # What the plant's emulated sensors publish (publish_sensors), recorded in sensor mode.
 RECORDED_SENSOR_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in SENSOR_TYPES.items())
 RECORDER_NODE = 'recorder'
-# Below the plant's and the controller's (50), above every ordinary process: a recorder
-# starved of CPU for seconds would need more than the writers keep.
+# Below the plant's and the controller's (50) and the road's (45), above every ordinary
+# process: a recorder starved of CPU for seconds would need more than the writers keep.
 RECORDER_PRIORITY = 40
 
 

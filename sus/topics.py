@@ -174,6 +174,7 @@ class LoopStatus(Status):
     window_steps: int = _value('window steps', int)
     window_lateness_us: tuple = _value('window lateness p50/p99/max [us]', percentiles)
     window_latency_us: tuple = _value('window latency p50/p99/max [us]', percentiles)
+    window_road_samples_late: int = _value('window road samples late', int)
     mode: str = _value('mode')
     sim_time_s: float = _value('sim time [s]', float)
     steps: int = _value('steps', int)

@@ -49,6 +49,7 @@ TIMING_ROWS = (
     Row('commands_in_time_percent', 'commands in time', '%', 'higher'),
     Row('commands_rejected', 'commands rejected', '-', 'lower'),
     Row('fail_safe_events', 'fail-safe events', '-', 'lower'),
+    Row('road_samples_late', 'road samples late', '-', 'lower'),
 )
 SCORE_KEYS = {row.key: row for row in RIDE_ROWS + TIMING_ROWS}
 
@@ -109,6 +110,7 @@ def timing_values(outcome):
         'commands_in_time_percent': in_time,
         'commands_rejected': loop.commands_rejected,
         'fail_safe_events': controller.fail_safe_events if controller is not None else 0,
+        'road_samples_late': loop.road_samples_late,
     }
 
 
@@ -129,6 +131,10 @@ def score(outcome, reference, thresholds):
     if result.values.get('fail_safe_events'):
         result.problems.append(f'{result.values["fail_safe_events"]} fail-safe events '
                                f'(last: {outcome.controller_status.last_fail_safe or ""})')
+    if result.values.get('road_samples_late'):
+        # The plant held the last road sample: it integrated a road other than the scenario's.
+        result.problems.append(f'{result.values["road_samples_late"]} road samples late: the '
+                               f'plant stepped on a stale road')
     not_finite = [key for key, value in result.values.items() if not math.isfinite(value)]
     if not_finite:
         result.problems.append('non-finite figures: ' + ', '.join(not_finite))

@@ -148,7 +148,10 @@ def main(args):
 
 
 def loop_line(status):
-    """The progress line of the plant's LoopStatus ``status``; ? for a value it lacks."""
+    """The progress line of the plant's LoopStatus ``status``; ? for a value it lacks. It
+    ends with the status's message: ``ok``, or what makes it WARN, each with its count
+    (missed steps, command timeouts, commands rejected, road samples late in the last
+    second)."""
     def shown(value, spec=''):
         if value is None:
             return '?'

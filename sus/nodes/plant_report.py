@@ -41,6 +41,7 @@ class LoopCounters:
     command_timeouts: int = 0
     last_timeout_step: int = -1
     road_late: int = 0
+    road_late_before_window: int = 0   # road_late when the window began
     road_rejected: int = 0
 
     def state_out(self, lateness_ns, period_ns):
@@ -69,10 +70,16 @@ class LoopCounters:
         self.steps += 1
         self.window_steps += 1
 
+    @property
+    def window_road_late(self):
+        """Steps of the window taken on a stale road (the sample for their end missing)."""
+        return self.road_late - self.road_late_before_window
+
     def clear_window(self):
         self.lateness_window.clear()
         self.latency_window.clear()
         self.window_steps = 0
+        self.road_late_before_window = self.road_late
 
 
 def _percentiles(values):
@@ -108,16 +115,19 @@ def run_summary(mode, counters, arbiter, step_s, started_ns):
 
 def loop_status(node, mode, counters, arbiter, step_s, started_ns):
     """``<node>: loop``: the loop timing of the last second and of the whole run; WARN once
-    there are missed steps, command timeouts or rejected commands."""
+    there are missed steps, command timeouts or rejected commands, and while road samples
+    come late (in the last second), the message naming each with its count."""
     rejected = arbiter.counts.rejected
     problems = [f'{count} {what}' for count, what in (
         (counters.missed_steps, 'missed steps'), (counters.command_timeouts, 'command timeouts'),
-        (rejected, 'commands rejected')) if count]
+        (rejected, 'commands rejected'),
+        (counters.window_road_late, 'road samples late in the last second')) if count]
     keys = LOOP_KEYS
     values = [
         (keys['window_steps'], str(counters.window_steps)),
         (keys['window_lateness_us'], _percentiles(counters.lateness_window.summary(50, 99))),
         (keys['window_latency_us'], _percentiles(counters.latency_window.summary(50, 99))),
+        (keys['window_road_samples_late'], str(counters.window_road_late)),
     ] + run_summary(mode, counters, arbiter, step_s, started_ns)
     return DiagnosticStatus(
         name=status_name(node, LOOP), hardware_id=node,

@@ -15,6 +15,7 @@ from sus.nodes.interface import CLOCK_QOS, WRITER_QOS, Publications, corner_mess
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
+from sus.nodes.realtime import freeze_heap, tune_process
 from sus.topics import CLOCK_TOPIC, NS_PER_S, ROAD_TOPIC, set_stamp, stamp_to_ns, step_ns
 from sus_road import make_road
 
@@ -29,6 +30,7 @@ class RoadNode(Node):
         self.profile = own.profile
         self.lead = own.lead_steps
         self.wait_for_node = own.wait_for_node
+        self.priority = own.realtime_priority
         self.axles = params.declare_section('vehicle', ['axle_positions_m'])['axle_positions_m']
         rate_hz = params.declare_section('plant', ['rate_hz'])['rate_hz']
         params.declare_section(self.profile)
@@ -73,8 +75,16 @@ class RoadNode(Node):
             self.published = j
 
 
+def run(node, executor):
+    # A sample is due lead_steps after the tick asking for it: at ordinary priority beside
+    # the real-time plant and controller the road starved, the plant stepping on stale ones.
+    tune_process(node.priority)
+    freeze_heap()
+    Spinner(executor).serve()
+
+
 def main(args=None):
-    return run_node('road', RoadNode, lambda node, executor: Spinner(executor).serve(), args)
+    return run_node('road', RoadNode, run, args)
 
 
 if __name__ == '__main__':

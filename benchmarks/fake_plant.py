@@ -40,7 +40,7 @@ def main():
     from rosbags.typesys import Stores, get_typestore
     from sensor_msgs.msg import JointState
 
-    from sus.bag.topics import ALL_TOPICS, BODY_NAMES
+    from sus.bag.topics import ALL_TOPICS
     from sus_plant import CORNERS
 
     rclpy.init()
@@ -48,7 +48,7 @@ def main():
     publishers = {t: node.create_publisher(JointState, t, QoSProfile(depth=1000))
                   for t in ALL_TOPICS}
     store = get_typestore(Stores.ROS2_JAZZY)
-    names = {t: BODY_NAMES if t == '/plant/body' else CORNERS for t in ALL_TOPICS}
+    names = dict.fromkeys(ALL_TOPICS, CORNERS)
     deadline = time.monotonic() + args.wait
     while time.monotonic() < deadline and not all(
             p.get_subscription_count() for p in publishers.values()):

@@ -9,7 +9,6 @@ that rosbag2, rosbags and sus read the bag again.
 """
 
 import os
-
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -68,7 +68,10 @@ def test_kill_and_hang(start_node, recorder):
     plant = start_node('plant', DOMAIN_ID, '-p', f'watchdog_timeout_steps:={WATCHDOG_STEPS}',
                        '-p', f'fail_safe_current_A:={FAIL_SAFE_A}')
     record.wait_for_publishers([APPLIED_TOPIC])
-    start_node('road', DOMAIN_ID)
+    # At its default SCHED_FIFO 45 the road, beside the plant and the controller, left this
+    # test's ordinary-priority recorder and the restarted controller's start-up short of CPU:
+    # the takeover below was not seen within 30 s in about half the runs (not root-caused).
+    start_node('road', DOMAIN_ID, '-p', 'realtime_priority:=0')
     assert record.spin_until(lambda: applied.first_after(0.0, '/controller'), 30.0), plant.output()
     record.spin_until(lambda: False, 1.0)
     figures = {}
@@ -91,7 +94,8 @@ def test_kill_and_hang(start_node, recorder):
     # A new controller of the same name takes over.
     controller = start_node('controller', DOMAIN_ID)
     restarted_at = time.monotonic()
-    assert record.spin_until(lambda: applied.first_after(restarted_at, '/controller'), 30.0)
+    assert record.spin_until(lambda: applied.first_after(restarted_at, '/controller'), 30.0), \
+        plant.output() + controller.output()
     record.spin_until(lambda: False, 1.0)
 
     # Hung: stopped, then continued.

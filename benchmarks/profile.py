@@ -14,11 +14,12 @@ with the most samples, by self and by total; stops everything by PID.
 import argparse
 import collections
 import os
-import signal
 import subprocess
 import sys
 import tempfile
 import time
+
+from sus.processes import stop
 
 NODES = ('road', 'controller', 'plant')
 NODE_ARGS = {
@@ -41,18 +42,6 @@ def start(env, log_dir):
                 [sys.executable, '-m', f'sus.nodes.{node}', '--ros-args', *NODE_ARGS[node]],
                 env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     return processes
-
-
-def stop(processes):
-    for process in processes.values():
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-    for process in processes.values():
-        try:
-            process.wait(10.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
 
 
 def wait_until_running(processes, log_dir):

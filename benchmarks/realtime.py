@@ -15,12 +15,12 @@ node set's priorities hold.
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import time
 
 from sus.diagnostics import StatusWatcher
+from sus.processes import stop
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
 
 GOALS = """goals: lateness p99 < 50 us, 0 missed steps, latency p99 < 600 us,
@@ -112,18 +112,6 @@ def start(mode, duration_s, env):
                                     *node_args[node]], env=env, stdout=subprocess.DEVNULL,
                                    stderr=subprocess.DEVNULL, start_new_session=True)
             for node in NODES}
-
-
-def stop(processes):
-    for process in processes.values():
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-    for process in processes.values():
-        try:
-            process.wait(10.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
 
 
 def run(mode, duration_s, env, listener, load=()):

@@ -5,7 +5,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from sus_plant.damper import bingham_current_for_damping
 from sus_plant.params import N_CORNERS, ParameterError
 from sus_plant.schema import parameter, schema
 
@@ -153,33 +152,22 @@ class DampingLaw:
                                      f'{self.name}.{high} ({values[high]!r})')
         self.params = np.array([values[key] for key in parameters], dtype=float)
         self._measured = np.empty((N_FIELDS, N_CORNERS))
-        self._damping = np.empty(N_CORNERS)
 
     def reset(self):
         """Forget any internal state (none for memoryless laws)."""
 
-    def damping(self, measurement, out=None):
-        """Damping coefficient per corner [N s/m] for this measurement (into ``out``, an
-        array of 8, if given)."""
-        if out is None:
-            out = np.empty(N_CORNERS)
+    def damping(self, measurement):
+        """Damping coefficient per corner [N s/m] for this measurement."""
+        out = np.empty(N_CORNERS)
         self.kernel(measurement.as_array(self._measured), self.params, out)
         return out
 
-    def update(self, measurement, out=None):
-        """Command for this measurement.
-
-        With ``out`` (a Command of float arrays of 8) the command is written into it and
-        nothing is allocated, as a 1 kHz loop needs.
-        """
-        if out is None:
-            out = Command(current_A=np.empty(N_CORNERS), force_N=np.empty(N_CORNERS))
+    def update(self, measurement):
+        """Command for this measurement."""
         rate = np.asarray(measurement.deflection_rate, float)
-        damping = self.damping(measurement, self._damping)
-        # The damper's nominal inverse, as the offline loop (sus.simulation) calls it.
-        bingham_current_for_damping(damping, rate, self.damper.kernel_params, out.current_A)
-        np.multiply(damping, rate, out=out.force_N)
-        return out
+        damping = self.damping(measurement)
+        return Command(current_A=self.damper.current_for_damping(damping, rate),
+                       force_N=damping * rate)
 
 
 @njit(cache=True)

@@ -236,17 +236,11 @@ class Arbiter:
             return f'name must list the {N_CORNERS} corners once each, got {list(names)}'
         if len(currents) != N_CORNERS:
             return f'position (coil current) must have {N_CORNERS} values, got {len(currents)}'
-        # Plain loops: no generator made per command.
-        current_max = self.current_max_A
-        for current in currents:
-            if not 0.0 <= current <= current_max:
-                return f'coil currents must be finite and in [0, {current_max}] A, ' \
-                       f'got {list(currents)}'
-        if len(efforts) not in (0, N_CORNERS):
+        if not all(0.0 <= current <= self.current_max_A for current in currents):
+            return f'coil currents must be finite and in [0, {self.current_max_A}] A, ' \
+                   f'got {list(currents)}'
+        if len(efforts) not in (0, N_CORNERS) or not all(map(math.isfinite, efforts)):
             return f'effort (force demand) must be empty or {N_CORNERS} finite values'
-        for effort in efforts:
-            if not math.isfinite(effort):
-                return f'effort (force demand) must be empty or {N_CORNERS} finite values'
         if stamp_ns % self.step_ns:
             return f'stamp {stamp_ns} ns is not a plant step time'
         if stamp_ns // self.step_ns > self.state_step:

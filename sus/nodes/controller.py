@@ -30,7 +30,7 @@ from sus.topics import (
     set_stamp,
     stamp_to_ns,
 )
-from sus_controller import LAWS, Command, Measurement, make_law
+from sus_controller import LAWS, Measurement, make_law
 from sus_plant import N_CORNERS, VehicleParams, make_damper
 
 # The (topic, JointState field) that carries each Measurement field (docs/topics.md).
@@ -44,7 +44,6 @@ FIELD_SOURCES = {
     'deflection_rate': (SUSPENSION_TOPIC, 'velocity'),
 }
 SUCCESS = TransitionCallbackReturn.SUCCESS
-REPORT_PERIOD_S = 1.0   # states ignored are logged at most this often, off the state path
 
 
 class ControllerNode(LifecycleNode):
@@ -90,11 +89,6 @@ class ControllerNode(LifecycleNode):
             if own.measurement == 'sensors' else None
         self.law = None
         self.publications = Publications(self)
-        # Malformed states are counted where they come and logged by the report timer: a
-        # log call inspects its caller's frame, too slow for a 1 kHz callback.
-        self.states_ignored = {topic: 0 for topic in self.sources}
-        self.states_ignored_logged = dict(self.states_ignored)
-        self.create_timer(REPORT_PERIOD_S, self._report_ignored)
 
     def start(self):
         """Bring the node to ``initial_state``, as a lifecycle manager would."""
@@ -109,15 +103,12 @@ class ControllerNode(LifecycleNode):
         self.law = self.build_law(self.params.section(self.law_name))
         # Fields the law does not read stay NaN (see Measurement).
         self.measurement = Measurement()
-        self.stamps = dict.fromkeys(self.sources, -1)
-        self.answered = -1    # stamp [ns] of the last state answered
-        self.command, current, force = corner_message('position', 'effort')
-        # The law writes its command straight into the message.
-        self.law_command = Command(current_A=current, force_N=force)
         # A throw-away update: loading the law's compiled kernel takes a few hundred ms,
         # which the first command after activation must not wait for.
-        self.law.update(Measurement(**{field: np.zeros(N_CORNERS) for field in FIELD_SOURCES}),
-                        self.law_command)
+        self.law.update(Measurement(**{field: np.zeros(N_CORNERS) for field in FIELD_SOURCES}))
+        self.stamps = dict.fromkeys(self.sources, -1)
+        self.answered = -1    # stamp [ns] of the last state answered
+        self.command, self.current, self.force = corner_message('position', 'effort')
         self.command.header.frame_id = self.get_fully_qualified_name()
         self.publisher = self.publications.track(
             self.create_lifecycle_publisher(JointState, COMMAND_TOPIC, WRITER_QOS))
@@ -178,13 +169,12 @@ class ControllerNode(LifecycleNode):
 
     def on_state(self, topic, message):
         fields = self.sources[topic]
-        if message.name != CORNER_NAMES:
-            self.states_ignored[topic] += 1
+        if message.name != CORNER_NAMES or any(
+                len(getattr(message, source)) != N_CORNERS for source, _ in fields):
+            self.get_logger().warning(
+                f'ignoring a state on {topic} without the {N_CORNERS} corners in order '
+                f'in {", ".join(source for source, _ in fields)}', throttle_duration_sec=1.0)
             return
-        for source, _ in fields:
-            if len(getattr(message, source)) != N_CORNERS:
-                self.states_ignored[topic] += 1
-                return
         # Inactive, the measurement is still kept current: the handover 'state' answers it.
         for source, field in fields:
             getattr(self.measurement, field)[:] = getattr(message, source)
@@ -215,23 +205,15 @@ class ControllerNode(LifecycleNode):
                 return
         if stamp_ns < self.answered:
             self.law.reset()   # time went back: a new run
-        self.law.update(self.measurement, self.law_command)
-        if self.compute_delay_ns:
-            end = time.monotonic_ns() + self.compute_delay_ns
-            while time.monotonic_ns() < end:   # emulated compute: the CPU stays busy
-                pass
+        command = self.law.update(self.measurement)
+        end = time.monotonic_ns() + self.compute_delay_ns
+        while time.monotonic_ns() < end:   # emulated compute: the CPU stays busy
+            pass
+        self.current[:] = command.current_A
+        self.force[:] = command.force_N
         set_stamp(self.command.header.stamp, stamp_ns)
         self.publisher.publish(self.command)
         self.answered = stamp_ns
-
-    def _report_ignored(self):
-        for topic, count in self.states_ignored.items():
-            if count > self.states_ignored_logged[topic]:
-                fields = ', '.join(source for source, _ in self.sources[topic])
-                self.get_logger().warning(
-                    f'ignored {count - self.states_ignored_logged[topic]} states on {topic} '
-                    f'without the {N_CORNERS} corners in order in {fields} (run total {count})')
-                self.states_ignored_logged[topic] = count
 
 
 def run(node, executor):

@@ -1,8 +1,8 @@
 """How the nodes wait: serving their executor's callbacks until a deadline, a condition,
 a timeout or shutdown.
 
-``Spinner`` is the one strategy every wait here goes through (spin_once with timeouts,
-blocked in the executor between callbacks), so that changing it changes all of them. On it,
+``Spinner`` is the one strategy every wait here goes through (spin_once with timeouts, a
+busy-wait before a real-time deadline), so that changing it changes all of them. On it,
 ``DeadlinePacer`` runs the plant's steps in real time and ``LockstepPacer`` in lockstep.
 """
 
@@ -10,6 +10,11 @@ import time
 
 from sus.nodes.stopping import running
 
+# Idle vCPUs wake up slowly and run slowly just after: spin the last 200 us before a
+# deadline instead of sleeping through them.
+BUSY_WAIT_NS = 200_000
+# Serve no callback in the last 50 us, so that none delays the deadline.
+QUIET_NS = 50_000
 SERVE_TIMEOUT_S = 0.1
 REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
 
@@ -55,17 +60,17 @@ class Spinner:
         return True
 
     def wait_until(self, deadline_ns):
-        """Serve callbacks as they come until ``deadline_ns`` on the monotonic clock; return
-        just after it.
-
-        Blocked in the executor in between: a wake-up per callback and one at the deadline,
-        none spent polling. The state then goes out some 30 us after its deadline (an idle
-        vCPU wakes slowly) where polling and a busy-wait before it gave 4 us, for about 13 %
-        of a core more (docs/deployment.md, "Where the CPU goes").
-        """
+        """Serve callbacks until ``deadline_ns`` on the monotonic clock; return just after it."""
         executor = self.executor
-        while (remaining := deadline_ns - time.monotonic_ns()) > 0:
-            executor.spin_once(timeout_sec=remaining * 1e-9)
+        while True:
+            remaining = deadline_ns - time.monotonic_ns()
+            if remaining <= BUSY_WAIT_NS:
+                break
+            executor.spin_once(timeout_sec=(remaining - BUSY_WAIT_NS) * 1e-9)
+        while deadline_ns - time.monotonic_ns() > QUIET_NS:
+            executor.spin_once(timeout_sec=0.0)
+        while time.monotonic_ns() < deadline_ns:
+            pass
 
     def wait_for(self, ready, argument, end_ns):
         """Serve callbacks until ``ready(argument)`` (no closure to make per call) or

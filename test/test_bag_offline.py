@@ -120,3 +120,33 @@ def test_analyze_of_a_missing_bag_is_one_line(tmp_path, capsys):
     assert main(['analyze', str(tmp_path / 'nope')]) == 2
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and 'nope' in err
+
+
+@pytest.fixture(scope='module')
+def gappy_bag(run, tmp_path_factory):
+    """The bag of ``run`` with 20 states lost after 0.5 s, as a recorder short of CPU loses
+    them."""
+    from sus.simulation import Run
+
+    keep = np.r_[0:500, 520:run.time_s.size]
+    gappy = Run(run.time_s[keep], run.road_m[keep], {k: v[keep] for k, v in run.outputs.items()},
+                run.current_A[keep], run.force_N[keep])
+    path = tmp_path_factory.mktemp('gappy') / 'lost_states'
+    write_run_bag(gappy, path, describe('offline', 'pitch_mode', law='continuous_skyhook'))
+    return path
+
+
+def test_analyze_of_a_bag_that_lost_states_is_one_line_naming_it(gappy_bag, capsys):
+    assert main(['analyze', str(gappy_bag)]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1
+    assert f'{gappy_bag}: run.time_s must be evenly spaced' in err and '21 ms after 0.499 s' in err
+
+
+def test_the_bench_fails_a_scenario_whose_recording_lost_states(gappy_bag):
+    from sus.bench.run import Outcome, _read_bag
+
+    outcome = Outcome('pitch', gappy_bag, 'realtime', 1.5)
+    _read_bag(outcome, 1.5)
+    assert outcome.recording is None
+    assert [p for p in outcome.problems if p.startswith('the recording lost plant states: ')]

@@ -152,6 +152,16 @@ def test_run_with_a_single_sample_is_rejected():
         ride_metrics(short)
 
 
+def test_a_run_that_lost_samples_is_refused_naming_the_gap():
+    run = synthetic_run()
+    keep = np.r_[0:1000, 1033:run.time_s.size]      # 33 samples lost after 0.999 s
+    gappy = Run(run.time_s[keep], run.road_m[keep], {k: v[keep] for k, v in run.outputs.items()},
+                run.current_A[keep], run.force_N[keep])
+    with pytest.raises(ValueError, match=r'evenly spaced: 1 of 29966 steps differ from the '
+                                         r'median 1 ms, the worst 34 ms after 0\.999 s'):
+        ride_metrics(gappy)
+
+
 def test_rms_of_known_arrays():
     assert rms([3.0, -4.0]) == pytest.approx(np.sqrt(12.5), rel=1e-15)
     assert rms(np.full((5, 8), -2.0)) == pytest.approx(2.0, rel=1e-15)

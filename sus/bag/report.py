@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from sus.metrics import ride_metrics, weighted
+from sus.metrics import even_step, ride_metrics, weighted
 
 
 def metrics_by_segment(recording, **options):
@@ -20,7 +20,7 @@ def psd_plot(segments, path):
 
     figure, axis = plt.subplots(figsize=(8, 4))
     for label, run in segments.items():
-        fs_hz = 1.0 / (run.time_s[1] - run.time_s[0])
+        fs_hz = 1.0 / even_step(run.time_s)
         acceleration = run['body_acceleration'][:, 0]
         f_hz, psd = welch(acceleration, fs_hz, nperseg=min(len(acceleration), int(4 * fs_hz)))
         axis.loglog(f_hz[1:], psd[1:], label=label, linewidth=0.9)
@@ -40,7 +40,7 @@ def weighted_plot(segments, path):
 
     figure, axis = plt.subplots(figsize=(8, 3.5))
     for label, run in segments.items():
-        fs_hz = 1.0 / (run.time_s[1] - run.time_s[0])
+        fs_hz = 1.0 / even_step(run.time_s)
         axis.plot(run.time_s, weighted(run['body_acceleration'][:, 0], fs_hz), label=label,
                   linewidth=0.8)
     axis.set_xlabel('time [s]')

@@ -207,6 +207,7 @@ def _read_bag(outcome, duration_s):
     from sus.bag.analyze import read_recording, run_model
     from sus.bag.errors import BagError
     from sus.bag.reader import Bag
+    from sus.metrics import even_step
 
     try:
         bag = Bag(outcome.bag)
@@ -229,6 +230,11 @@ def _read_bag(outcome, duration_s):
                          for error in dict.fromkeys(map(str, bag.damage))]
     if len(recording.run.time_s) < 2 or not np.all(np.isfinite(recording.run.time_s)):
         outcome.problems.append('the recording holds fewer than 2 plant states')
+        return
+    try:
+        even_step(recording.run.time_s)
+    except ValueError as error:
+        outcome.problems.append(f'the recording lost plant states: {error}')
         return
     end_s = recording.run.time_s[-1]
     if not outcome.problems and end_s < duration_s - 1e-6:

@@ -44,8 +44,11 @@ def analyse(path, out=None, allow_damaged=False):
     recording = read_recording(bag, model, allow_damaged)
     for error in bag.damage:
         print(f'sus analyze: warning: {error}', file=sys.stderr)
-    metrics = report.metrics_by_segment(
-        recording, travel_limit_m=model.vehicle.suspension_travel_limit_m)
+    try:
+        metrics = report.metrics_by_segment(
+            recording, travel_limit_m=model.vehicle.suspension_travel_limit_m)
+    except ValueError as error:
+        raise ValueError(f'{path}: {error}') from None
     if out is not None:
         name = Path(path).name
         figures = report.write_figures(recording, out, name)

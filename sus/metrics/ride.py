@@ -8,7 +8,10 @@ from sus.metrics.iso2631 import crest_factor, rms, vdv, weighted
 from sus.metrics.suspension import coil_power, travel_limit_fraction, tyre_lift_fraction
 from sus_plant.model import HEAVE
 
-__all__ = ['ride_metrics', 'rms']
+__all__ = ['even_step', 'ride_metrics']
+
+#: Relative tolerance on a constant time step: stamps in integer nanoseconds at 1 kHz.
+_STEP_RTOL = 1e-6
 
 
 def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None):
@@ -66,7 +69,7 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
     if not keep.any():
         raise ValueError(f'start_s must not be later than the last sample at {time_s[-1]:g} s, '
                          f'got {start_s!r}')
-    fs_hz = 1.0 / (time_s[1] - time_s[0])
+    fs_hz = 1.0 / even_step(time_s)
     heave, pitch, roll = np.asarray(run['body_position'], dtype=float)[keep].T
     _, pitch_rate, roll_rate = np.asarray(run['body_velocity'], dtype=float)[keep].T
     acceleration = np.asarray(run['body_acceleration'], dtype=float)
@@ -111,3 +114,20 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
 
 def _peak(x):
     return float(np.max(np.abs(x)))
+
+
+def even_step(time_s):
+    """The constant step [s] of ``time_s``; ValueError naming the gaps if it has any.
+
+    The Wk and absorbed-power filters are defined at one sampling rate: a record that lost
+    samples (a recorder short of CPU) would be filtered at a wrong rate across each gap.
+    """
+    steps = np.diff(time_s)
+    step = float(np.median(steps))
+    uneven = np.flatnonzero(np.abs(steps - step) > _STEP_RTOL * step)
+    if step <= 0.0 or uneven.size:
+        worst = uneven[np.argmax(np.abs(steps[uneven] - step))] if uneven.size else 0
+        raise ValueError(f'run.time_s must be evenly spaced: {uneven.size} of {steps.size} '
+                         f'steps differ from the median {step * 1e3:g} ms, the worst '
+                         f'{steps[worst] * 1e3:g} ms after {time_s[worst]:.6g} s')
+    return step

@@ -17,6 +17,8 @@ REQUIRES = [
     'mcap>=1.1,<2',
     'rosbags>=0.10,<0.12',
     'mcap-ros2-support>=0.5,<1',
+    # How an installed sus finds its share/sus (config/), as ROS finds a package's files.
+    'ros-ament-index-python>=1.8,<2',
 ]
 EXTRAS = {
     'ros': ['ros-jazzy-rclpy[fastrtps]>=7.1,<8', 'ros-jazzy-common-interfaces>=5,<6'],

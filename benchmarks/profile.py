@@ -14,10 +14,12 @@ with the most samples, by self and by total; stops everything by PID.
 import argparse
 import collections
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from sus.processes import stop
 
@@ -92,6 +94,12 @@ def cpu_shares(processes, duration_s):
             for node in processes}
 
 
+def py_spy():
+    """The py-spy installed beside this interpreter (a venv not activated), else on PATH."""
+    beside = Path(sys.executable).parent / 'py-spy'
+    return str(beside) if beside.is_file() else shutil.which('py-spy') or 'py-spy'
+
+
 def record(processes, duration_s, out_dir):
     """py-spy on every node at once; {node: collapsed-stacks file}.
 
@@ -103,7 +111,7 @@ def record(processes, duration_s, out_dir):
     except OSError:
         print('profile: py-spy runs at ordinary priority: its samples lean to idle moments')
     files = {node: os.path.join(out_dir, f'{node}.txt') for node in processes}
-    spies = [subprocess.Popen(['py-spy', 'record', '--native', '--idle', '--pid',
+    spies = [subprocess.Popen([py_spy(), 'record', '--native', '--idle', '--pid',
                                str(p.pid), '--duration', str(round(duration_s)),
                                '--rate', str(SAMPLES_PER_S), '--format', 'raw', '--output',
                                files[node]], stdout=subprocess.DEVNULL,

@@ -138,19 +138,20 @@ def wait_until(deadline_ns):
 
 def publisher(args):
     import rclpy
-    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from sus.nodes.interface import corner_message
+    from sus.cdr import joint_state_frame
     from sus.nodes.realtime import Histogram, tune_process
     from sus.nodes.stopping import note_signals, running
-    from sus.topics import set_stamp
+    from sus.topics import CORNER_NAMES, set_stamp
 
     rclpy.init()
     note_signals()   # SIGINT from the benchmark ends the loop, not a teardown half done
     node = rclpy.create_node('transport_publisher')
     writer = node.create_publisher(JointState, TOPIC, qos(args.reliability, args.depth))
-    message, *_ = corner_message('position', 'velocity', 'effort')
+    zeros = [0.0] * len(CORNER_NAMES)
+    message = JointState(name=CORNER_NAMES, position=zeros, velocity=zeros, effort=zeros)
+    frame = joint_state_frame(CORNER_NAMES)   # the same message as CDR bytes, as the plant's
     fifo = tune_process(PRIORITY)
     end = time.monotonic() + MATCH_TIMEOUT_S
     while args.subscribed and writer.get_subscription_count() < 1 and time.monotonic() < end:
@@ -159,8 +160,6 @@ def publisher(args):
     for _ in range(int(SETTLE_S * 100)):
         writer.publish(message)
         time.sleep(0.01)
-    # CDR: a 4-byte encapsulation header, then the stamp (int32 sec, uint32 nanosec).
-    serialized = bytearray(serialize_message(message))
     cost = Histogram()
     n = int(args.duration * 1000)
     print('START', flush=True)
@@ -172,9 +171,8 @@ def publisher(args):
         wait_until(deadline)
         sent = time.monotonic_ns()
         if args.serialized:
-            serialized[4:12] = (sent // 1_000_000_000).to_bytes(4, 'little') + \
-                (sent % 1_000_000_000).to_bytes(4, 'little')
-            payload = bytes(serialized)
+            frame.set_stamp(sent)
+            payload = frame.data()
             before = time.monotonic_ns()
             writer.publish(payload)
         else:

@@ -13,6 +13,7 @@ plant:
     watchdog_timeout_steps: 3          # 3 ms at 1 kHz
     publish_sensors: false
     fail_safe_current_A: 1.0           # half the current limit: medium damping
+    owner: ''                          # the first controller to command
 controller:
   ros__parameters:
     law: continuous_skyhook

@@ -28,6 +28,6 @@ def generate_launch_description():
              parameters=[{'law': controller, 'use_sim_time': True}]),
         # The plant ends the run: when it exits, so does the launch.
         Node(package='sus', executable='plant', name='plant', on_exit=Shutdown(),
-             parameters=[{'mode': mode,
+             parameters=[{'mode': mode, 'owner': '/controller',
                           'duration_s': ParameterValue(duration, value_type=float)}]),
     ])

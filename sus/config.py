@@ -6,7 +6,8 @@ through ``--ros-args --params-file``. Every value is checked by the core object 
 and against the range of its schema entry (SECTIONS).
 """
 
-import sys
+import functools
+import os
 from pathlib import Path
 
 import yaml
@@ -43,12 +44,24 @@ class ConfigError(ValueError):
     """A params file is missing, malformed, or holds a bad value; the message names both."""
 
 
+@functools.cache
 def config_dir():
-    """Folder of the default params files: the source tree's, else the installed share/sus."""
+    """Folder of the default params files: a source checkout's config/ (the files its user
+    edits; a colcon --symlink-install links to them too), else the installed package's
+    share/sus/config, found through ament_index (AMENT_PREFIX_PATH) as ROS finds packages.
+    """
     source = Path(__file__).resolve().parents[1] / 'config'
     if (source / 'vehicle.yaml').is_file():
         return source
-    return Path(sys.prefix) / 'share' / 'sus' / 'config'
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        return Path(get_package_share_directory('sus')) / 'config'
+    except PackageNotFoundError:
+        raise ConfigError(f'no config/ of sus: none in a source tree ({source}), and no '
+                          f'package sus on AMENT_PREFIX_PATH '
+                          f'({os.environ.get("AMENT_PREFIX_PATH", "unset")}); source the '
+                          f"workspace's install/setup.bash") from None
 
 
 def read_yaml(path, what=''):

@@ -47,6 +47,11 @@ class PlantParameters:
     fail_safe_current_A: float = parameter(
         'A', (0.0, inf), 'coil current of every damper while no controller commands (before '
         'the first command, and when the watchdog trips); at most damper.current_max_A')
+    owner: str = parameter(
+        None, None, "the controller owning the dampers, as its commands' frame_id names it "
+        "(our controllers: their node name, e.g. /controller): only its commands are applied. "
+        'Empty: the first controller to command. Set at run time to hand the dampers over '
+        '(sus switch does), make before break', changeable=True)
 
 
 @dataclass(frozen=True, kw_only=True)

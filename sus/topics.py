@@ -97,6 +97,10 @@ LOCKSTEP_DEPTH = 100_000
 # sent again (with 5000 kept, a controller starved of CPU under load answered 109 of
 # 600 000 states, its readers never acknowledging the plant's).
 STATE_DEPTH = 1
+# The plant's command reader: deep enough that another writer's commands (a second
+# controller during a swap, a stray publisher) cannot push the owner's out before the plant
+# takes them; the arbiter drops the stale ones.
+COMMAND_READER_DEPTH = 10
 # The road runs ahead of the plant; the reader keeps every sample until it is due.
 ROAD_READER_DEPTH = 100
 # /clock drives the road in real time: shallow, as the states.
@@ -200,6 +204,7 @@ class ControllerStatus(Status):
     controller the plant follows (None before the first), its swaps and the watchdog."""
 
     controller: str = _value('controller')
+    owner: str = _value('owner')   # the dampers' owner; '' until one is named or commands
     step: int = _value('step', int)
     command_step: int = _value('newest command answers step', int)
     fail_safe: str = _value('fail-safe')   # 'engaged' or 'off'
@@ -217,6 +222,8 @@ class ControllerStatus(Status):
     largest_swap_gap_steps: int = _value('largest swap gap [steps]', int)
     commands_late: int = _value('commands late', int)
     commands_ignored: int = _value('commands ignored', int)
+    commands_duplicated: int = _value('commands duplicated', int)
+    last_duplicate: str = _value('last duplicate')
 
 
 @_with_keys

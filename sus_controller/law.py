@@ -152,22 +152,32 @@ class DampingLaw:
                                      f'{self.name}.{high} ({values[high]!r})')
         self.params = np.array([values[key] for key in parameters], dtype=float)
         self._measured = np.empty((N_FIELDS, N_CORNERS))
+        self._damping = np.empty(N_CORNERS)
 
     def reset(self):
         """Forget any internal state (none for memoryless laws)."""
 
-    def damping(self, measurement):
-        """Damping coefficient per corner [N s/m] for this measurement."""
-        out = np.empty(N_CORNERS)
+    def damping(self, measurement, out=None):
+        """Damping coefficient per corner [N s/m] for this measurement (into ``out``, an
+        array of 8, if given)."""
+        if out is None:
+            out = np.empty(N_CORNERS)
         self.kernel(measurement.as_array(self._measured), self.params, out)
         return out
 
-    def update(self, measurement):
-        """Command for this measurement."""
+    def update(self, measurement, out=None):
+        """Command for this measurement.
+
+        With ``out`` (a Command of float arrays of 8) the command is written into it and
+        nothing is allocated, as a 1 kHz loop needs.
+        """
+        if out is None:
+            out = Command(current_A=np.empty(N_CORNERS), force_N=np.empty(N_CORNERS))
         rate = np.asarray(measurement.deflection_rate, float)
-        damping = self.damping(measurement)
-        return Command(current_A=self.damper.current_for_damping(damping, rate),
-                       force_N=damping * rate)
+        damping = self.damping(measurement, self._damping)
+        self.damper.current_for_damping(damping, rate, out.current_A)
+        np.multiply(damping, rate, out=out.force_N)
+        return out
 
 
 @njit(cache=True)

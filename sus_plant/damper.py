@@ -188,13 +188,14 @@ class BinghamDamper(BinghamKeys):
         return np.array([steady_force(c, f, v, self.yield_velocity_m_per_s)
                          for c, f, v in zip(damping, yield_force, velocity, strict=True)])
 
-    def current_for_damping(self, damping, velocity):
-        """Current [A] that makes f_ss equal ``damping * velocity``, clipped to [0, I_max].
+    def current_for_damping(self, damping, velocity, out=None):
+        """Current [A] that makes f_ss equal ``damping * velocity``, clipped to [0, I_max]
+        (into ``out``, an array of 8, if given: nothing allocated).
 
         Well defined at v = 0 (the limit v -> 0 is taken), so laws that decide a damping
         coefficient never divide by the velocity.
         """
-        current = np.empty(N_CORNERS)
+        current = np.empty(N_CORNERS) if out is None else out
         bingham_current_for_damping(np.asarray(damping, dtype=float),
                                     np.asarray(velocity, dtype=float), self.kernel_params, current)
         return current
@@ -298,9 +299,9 @@ class BoucWenDamper(BinghamKeys):
         return np.array([bouc_wen_force(i, z, v, self.kernel_params)
                          for i, z, v in zip(current, hysteresis, velocity, strict=True)])
 
-    def current_for_damping(self, damping, velocity):
+    def current_for_damping(self, damping, velocity, out=None):
         """The nominal (Bingham) inverse: see BinghamDamper.current_for_damping."""
-        return self.nominal.current_for_damping(damping, velocity)
+        return self.nominal.current_for_damping(damping, velocity, out)
 
     def current_for_force(self, force, velocity):
         """The nominal (Bingham) inverse: see BinghamDamper.current_for_force."""

@@ -14,26 +14,28 @@ The rules, and the tests that hold each:
   D6 applied from the next step on, held until a newer one ...... test_a_command_is_held_*
   D7 older than the one held: ignored, counted stale ............ test_an_older_command_*
   D8 so old it would trip the watchdog: ignored, counted late ... test_a_late_command_*
-  D9 only the followed controller's applied, others ignored ..... test_a_second_controller_*
+  D9 only the owner's applied, others ignored ................... test_a_stranger_*
 "damper/applied"
   A1 names whose command it is, fail_safe while the fail-safe ... test_before_the_first_command_*,
                                                                  test_the_watchdog_trips_*
 "Controllers"
-  C1 none followed yet: the first sender is followed at once .... test_the_first_sender_*
-  C2 one that just started commanding (0.5 s quiet) takes over .. test_make_before_break_*
-  C3 reactivated within 0.5 s: not newly active, ignored ........ test_a_controller_back_within_*
-  C4 the followed one quiet past the watchdog: another takes over test_break_before_make_*
-  C5 ... but not one swapped away from .......................... test_the_one_swapped_away_from_*
-  C6 a second controller commanding all along is ignored ........ test_a_second_controller_*
-  C7 make before break: switch at the first command of the new
-     one answering the newest state, from the next step, for good test_make_before_break_*
-  C8 ... or where the new one's newest answers a later state ..... test_the_newer_command_*
-  C9 the new one's late first commands: not applied, it stays
-     the one taking over ........................................ test_late_first_commands_*
-  C10 the outgoing one ignored once the new one is followed ..... test_make_before_break_*
-  C11 no step mixes two controllers ............................. test_no_step_mixes_*
-  C12 break before make: the last command held, then the
-      fail-safe, until the new one commands ..................... test_break_before_make_*
+  O1 none named: the first sender owns the dampers, followed at once test_the_first_sender_*
+  O2 anyone else is ignored, counted, never applied: starting later,
+     or while the fail-safe is applied ......................... test_a_stranger_*
+  O3 a named owner: only its commands, whoever sends first ...... test_a_named_owner_*
+  O4 handed over: make before break, the new owner followed at its
+     first command answering the newest state, from the next step test_make_before_break_*
+  O5 ... or where its newest answers a later state .............. test_the_newer_command_*
+  O6 its late first commands: not applied, it stays pending ..... test_late_first_commands_*
+  O7 the outgoing owner ignored once the new one is followed .... test_make_before_break_*
+  O8 no step mixes two controllers .............................. test_no_step_mixes_*
+  O9 break before make: the last command held, then the
+     fail-safe, until the new owner commands .................... test_break_before_make_*
+  O10 after a fail-safe, control goes back to the owner alone ... test_a_stranger_*,
+                                                                 test_control_resumes_*
+  O11 a second writer under the owner's name: its command for a
+      state already answered is not applied, counted, an event;
+      the same answer again is stale ............................ test_a_second_writer_*
 "Swap gap"
   G1 a swap completes at the first step with a fresh command of
      the new controller (previous state in real time, current
@@ -53,7 +55,7 @@ The rules, and the tests that hold each:
   W3 whatever the cause, given: no command, too late, rejected .. test_the_fail_safe_cause_*
   W4 before the first command, the fail-safe current ............ test_before_the_first_command_*
   W5 control resumes at the first step with a recent command,
-     from the followed one or one taking over .................. test_control_resumes_*,
+     from the one followed or the owner taking over ............ test_control_resumes_*,
                                                                  test_break_before_make_*
   W6 fail-safe events, steps and the last one counted ........... test_control_resumes_*
 "/diagnostics"
@@ -70,13 +72,16 @@ import pytest
 
 from sus.nodes.arbiter import (
     APPLIED,
+    DUPLICATE,
     FOLLOW,
     HANDOVER,
     IGNORED,
     LATE,
+    OWNER,
     PENDING,
     REJECTED,
     RESUME,
+    SPOOFED,
     STALE,
     SWAP,
     TRIP,
@@ -88,16 +93,15 @@ STEP_NS = 1_000_000
 WATCHDOG = 3
 FAIL_SAFE_A = 1.5
 A, B = '/a', '/b'
-QUIET_STEPS = 500   # 0.5 s at 1 kHz: a controller quiet this long is newly active after
 
 
 class Run:
     """An arbiter driven as the plant node drives it: state k out, step k, then commands."""
 
-    def __init__(self, lockstep=False):
+    def __init__(self, lockstep=False, owner=''):
         self.now_ns = 0
         self.arbiter = Arbiter(STEP_NS, WATCHDOG, FAIL_SAFE_A, current_max_A=2.0,
-                               lockstep=lockstep, clock=lambda: self.now_ns)
+                               lockstep=lockstep, owner=owner, clock=lambda: self.now_ns)
         self.k = -1
         self.applied = {}   # {k: (source, first current)}
 
@@ -306,36 +310,75 @@ def test_the_first_sender_is_followed_at_once(run):
     assert run.arbiter.source == ''
 
 
-def test_a_second_controller_commanding_all_along_is_ignored(run):
+def test_a_stranger_is_ignored_starting_later_and_through_a_fail_safe(run):
     run.steps(0, 2, keeping_up(A))
-    outcomes = run.steps(3, 700, keeping_up(A, B))   # B starts later: it takes over
-    assert outcomes[B, 3] == APPLIED and run.arbiter.source == B
-    assert all(outcomes[A, k] == IGNORED for k in range(4, 701))
-    assert all(run.applied[k] == (B, current(B, k - 1)) for k in range(4, 701))
+    outcomes = run.steps(3, 700, keeping_up(A, B))   # B starts later
+    assert all(outcomes[B, k] == IGNORED for k in range(3, 701))
+    assert all(run.applied[k] == (A, current(A, k - 1)) for k in range(3, 701))
+    run.steps(701, 720, keeping_up(B))    # A stops: B alone, never applied
+    assert run.applied[704] == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
+    assert all(run.applied[k][0] == FAIL_SAFE_FRAME for k in range(704, 721))
+    run.steps(721, 722, keeping_up(A, B))   # A back: control goes back to it alone
+    assert run.applied[722] == (A, current(A, 721))
     counts = run.arbiter.counts
-    assert counts.ignored == 697
-    assert counts.last_ignored == \
-        "ignoring commands from '/a': following '/b', which started commanding later"
+    assert (counts.ignored, counts.swaps) == (698 + 20 + 2, 0)
+    assert counts.last_ignored == "ignoring commands from '/b': the dampers are owned by '/a'"
+    assert run.arbiter.source == run.arbiter.owner == A
+
+
+def test_a_named_owner_is_the_only_one_applied_whoever_sends_first():
+    run = Run(owner=B)
+    outcomes = run.steps(0, 5, keeping_up(A))
+    assert set(outcomes.values()) == {IGNORED} and run.arbiter.source is None
+    assert all(run.applied[k] == (FAIL_SAFE_FRAME, FAIL_SAFE_A) for k in range(6))
+    run.steps(6, 8, keeping_up(A, B))
+    assert run.applied[8] == (B, current(B, 7))
+
+
+def test_a_second_writer_under_the_owners_name_is_caught(run):
+    run.steps(0, 10, keeping_up(A))
+    run.state(11)
+    run.step()
+    assert run.offer(A, 11) == APPLIED
+    assert run.offer(A, 11) == STALE   # the same answer again: harmless
+    assert run.offer(A, 11, value=0.0) == DUPLICATE   # another one for the same state
+    run.state(12)
+    assert run.step() == (A, current(A, 11))   # the first one kept
+    counts = run.arbiter.counts
+    assert counts.duplicates == 1
+    assert counts.last_duplicate == "two commands from '/a' answer step 11: a second " \
+                                    "writer under its name; the first one kept"
+    assert [e.kind for e in run.arbiter.drain_events()] == [FOLLOW, SPOOFED]
 
 
 def test_make_before_break_swaps_at_the_first_answer_to_the_newest_state(run):
     run.steps(0, 29, keeping_up(A))
     run.state(30)
     run.step()
+    run.arbiter.hand_over(B)
     assert run.offer(B, 29) == PENDING   # the state it held: behind A's
     assert run.offer(A, 30) == APPLIED
     assert run.offer(B, 30) == APPLIED   # the newest: B followed from the next step on
     assert run.arbiter.source == B
     outcomes = run.steps(31, 40, keeping_up(A, B))
-    assert all(outcomes[A, k] == IGNORED for k in range(31, 41))   # C10
+    assert all(outcomes[A, k] == IGNORED for k in range(31, 41))   # O7
     assert all(run.applied[k] == (B, current(B, k - 1)) for k in range(31, 41))
     counts = run.arbiter.counts
     assert (counts.swaps, counts.last_swap) == (1, f'{A} -> {B} at step 31, gap 0 steps')
     assert (counts.swap_gap_last, counts.swap_gap_before_last) == (0, 0)
 
 
-def test_the_newer_command_of_the_incoming_controller_is_applied_at_once(run):
+def test_a_new_owner_that_never_commands_leaves_the_dampers_to_the_old_one(run):
+    run.steps(0, 9, keeping_up(A))
+    run.arbiter.hand_over(B)
+    run.steps(10, 100, keeping_up(A))
+    assert all(run.applied[k] == (A, current(A, k - 1)) for k in range(10, 101))
+    assert run.arbiter.source == A and run.arbiter.owner == B
+
+
+def test_the_newer_command_of_the_incoming_owner_is_applied_at_once(run):
     run.steps(0, 18, keeping_up(A))   # A's last answer: state 18
+    run.arbiter.hand_over(B)
     run.state(19)
     run.step()
     run.state(20)
@@ -352,8 +395,9 @@ def test_the_newer_command_of_the_incoming_controller_is_applied_at_once(run):
     assert (counts.swap_gap_last, counts.swap_gap_before_last) == (2, 1)
 
 
-def test_late_first_commands_do_not_lock_the_new_controller_out(run):
+def test_late_first_commands_do_not_lock_the_new_owner_out(run):
     run.steps(0, 19, keeping_up(A))
+    run.arbiter.hand_over(B)
     run.state(20)
     run.step()
     run.offer(A, 20)
@@ -370,6 +414,7 @@ def test_no_step_mixes_two_controllers(run):
     # A and B interleave their answers through a handover; Run.step checks that each step
     # applies one command's currents, whole.
     run.steps(0, 50, keeping_up(A))
+    run.arbiter.hand_over(B)
     run.steps(51, 80, lambda k: [(B, k - 1), (A, k), (B, k)])
     sent = {(source, current(source, k)) for source in (A, B) for k in range(81)}
     assert all(applied in sent for applied in run.applied.values()
@@ -377,12 +422,13 @@ def test_no_step_mixes_two_controllers(run):
     assert run.arbiter.source == B
 
 
-def test_break_before_make_fails_safe_until_the_new_controller_commands(run):
+def test_break_before_make_fails_safe_until_the_new_owner_commands(run):
     run.steps(0, 10, keeping_up(A))   # A deactivated after answering state 10
+    run.arbiter.hand_over(B)
     run.steps(11, 20)                 # the last command held until the watchdog trips
     assert run.applied[13] == (A, current(A, 10))
     assert run.applied[14] == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
-    assert run.offer(B, 20) == APPLIED   # takes over at once: failing over
+    assert run.offer(B, 20) == APPLIED   # followed at once: the fail-safe is applied
     run.state(21)
     assert run.step() == (B, current(B, 20))
     counts = run.arbiter.counts
@@ -393,29 +439,6 @@ def test_break_before_make_fails_safe_until_the_new_controller_commands(run):
     assert run.arbiter.fail_safe_since is None
 
 
-def test_the_one_swapped_away_from_does_not_take_back_over(run):
-    run.steps(0, 5, keeping_up(A))
-    run.steps(6, 10, keeping_up(A, B))    # B newly active at 6: swapped to
-    assert run.arbiter.source == B
-    run.steps(11, 20, keeping_up(A))      # B stops; A, still active a moment, commands on
-    assert run.applied[20] == (FAIL_SAFE_FRAME, FAIL_SAFE_A)
-    assert run.arbiter.source == B
-    assert run.offer('/c', 20) == APPLIED   # a controller not swapped away from: followed
-    assert run.arbiter.source == '/c'
-
-
-def test_a_controller_back_within_half_a_second_is_not_newly_active(run):
-    run.steps(0, 5, keeping_up(A))
-    run.steps(6, 10, keeping_up(A, B))   # B takes over
-    run.steps(11, 100, keeping_up(B))    # A deactivated
-    outcomes = run.steps(101, 110, keeping_up(A, B))   # A reactivated 90 steps later
-    assert outcomes[A, 101] == IGNORED and run.arbiter.source == B
-    run.steps(111, 111 + QUIET_STEPS, keeping_up(B))   # A quiet for more than 0.5 s
-    k = 112 + QUIET_STEPS
-    outcomes = run.steps(k, k + 5, keeping_up(B, A))
-    assert outcomes[A, k] != IGNORED and run.arbiter.source == A
-
-
 def test_lockstep_swap_completes_at_the_first_answer_to_the_current_state():
     run = Run(lockstep=True)
     for k in range(10):
@@ -423,17 +446,20 @@ def test_lockstep_swap_completes_at_the_first_answer_to_the_current_state():
         run.offer(A, k)
         run.step()
     run.state(10)
+    run.arbiter.hand_over(B)
     assert run.offer(A, 10) == APPLIED
-    assert run.offer(B, 10) == APPLIED   # newly active, answering the current state
+    assert run.offer(B, 10) == APPLIED   # answering the current state
     assert run.step() == (B, current(B, 10))
     assert run.arbiter.counts.last_swap == f'{A} -> {B} at step 10, gap 0 steps'
 
 
 def test_largest_swap_gap_and_the_swaps_are_counted(run):
     run.steps(0, 10, keeping_up(A))
+    run.arbiter.hand_over(B)
     run.steps(11, 20)
     run.steps(21, 600, keeping_up(B))      # break before make: gap 10
-    run.steps(601, 605, keeping_up(B, A))  # A, quiet since step 10, newly active: gap 0
+    run.arbiter.hand_over(A)
+    run.steps(601, 605, keeping_up(B, A))  # make before break: gap 0
     counts = run.arbiter.counts
     assert counts.swaps == 2
     assert counts.swap_gap_max == 10 and counts.swap_gap_last == 0
@@ -449,13 +475,16 @@ def test_latency_is_measured_for_commands_answering_the_newest_state(run):
     assert run.arbiter.latency_ns == 250_000
     run.state(1)
     run.step()
-    assert run.offer(A, 0) == APPLIED   # again, no longer answering the newest state
+    run.state(2)
+    run.step()
+    assert run.offer(A, 1) == APPLIED   # no longer answering the newest state
     assert run.arbiter.latency_ns is None
 
 
 def test_events_say_what_happened_and_are_drained(run):
     run.steps(0, 10, keeping_up(A))
     run.steps(11, 15)
+    run.arbiter.hand_over(B)
     run.steps(16, 16, keeping_up(B))
     run.steps(17, 18, keeping_up(B))
     events = run.arbiter.drain_events()
@@ -463,6 +492,7 @@ def test_events_say_what_happened_and_are_drained(run):
         (FOLLOW, 0, "step 0: following '/a'"),
         (TRIP, 14, "step 14: fail-safe 1.5 A: no command from '/a' for more than 3 steps "
                    '(newest answers step 10)'),
+        (OWNER, 15, "step 15: '/b' owns the dampers from now on (was '/a')"),
         (HANDOVER, 16, "step 16: swapping from '/a' to '/b'"),
         (RESUME, 17, "step 17: control resumed by '/b' after 3 steps of fail-safe"),
         (SWAP, 17, f'swap {A} -> {B} at step 17, gap 5 steps'),
@@ -474,7 +504,8 @@ def test_start_run_counts_afresh_but_keeps_the_controller_followed(run):
     run.state(0)
     run.offer(A, 0, currents=[math.nan] * 8)
     run.offer(A, 0)
-    run.offer(B, 0)   # swapped to during the handshake: no swap counted
+    run.arbiter.hand_over(B)
+    run.offer(B, 0)   # handed over during the handshake: no swap counted
     run.arbiter.start_run()
     counts = run.arbiter.counts
     assert (counts.received, counts.rejected, counts.swaps) == (0, 0, 0)

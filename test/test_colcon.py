@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from sus.processes import stop
+
 ROOT = Path(__file__).resolve().parents[1]
 EXECUTABLES = ('sus', 'road', 'plant', 'controller', 'recorder', 'player')
 
@@ -54,3 +56,49 @@ def test_installed_executable_runs(install):
                             env={**os.environ, 'PYTHONPATH': str(site)})
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith('sus ')
+
+
+def workspace_environment(install, domain_id):
+    """What sourcing install/setup.bash gives a node of the workspace, in an interpreter
+    where sus is importable only from the workspace: no site initialisation (so no
+    editable install of sus), the ROS Python packages on the path, the workspace first."""
+    prefix = install / 'sus'
+    site = next(prefix.glob('lib/python3*/site-packages'))
+    ros_site = Path(sys.prefix) / 'lib' / f'python{sys.version_info[0]}.{sys.version_info[1]}' \
+        / 'site-packages'
+    libraries = [str(Path(sys.prefix) / 'lib'), *map(str, ros_site.glob('ros_*.libs'))]
+    return {'PATH': os.environ['PATH'], 'HOME': os.environ.get('HOME', '/'),
+            'PYTHONPATH': f'{site}:{ros_site}', 'PYTHONNOUSERSITE': '1',
+            'LD_LIBRARY_PATH': ':'.join(libraries), '_ROS_WHEELS_BOOTSTRAP_COMPLETE': '1',
+            'AMENT_PREFIX_PATH': f'{prefix}:{sys.prefix}', 'ROS_DOMAIN_ID': str(domain_id),
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+
+
+def test_the_installed_nodes_run_a_lockstep_run_without_sus_installed(install, tmp_path):
+    """install/sus/lib/sus/{road,plant,controller}, what ros2 run executes, find their
+    package and its config through the workspace alone."""
+    env = workspace_environment(install, domain_id=145)
+    lib = install / 'sus' / 'lib' / 'sus'
+    python = [sys.executable, '-S']   # the interpreter of the scripts' shebang, without site
+    where = subprocess.run([*python, '-c', 'import sus.config as c; print(c.__file__); '
+                            'print(c.config_dir())'], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=60)
+    assert where.returncode == 0, where.stderr
+    module, config = where.stdout.split()
+    assert Path(module).is_relative_to(install) and Path(config) == \
+        install / 'sus' / 'share' / 'sus' / 'config', where.stdout
+    nodes = {node: subprocess.Popen([*python, str(lib / node), '--ros-args',
+                                     '-p', 'realtime_priority:=0'],
+                                    cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL, start_new_session=True)
+             for node in ('road', 'controller')}
+    try:
+        plant = subprocess.run([*python, str(lib / 'plant'), '--ros-args', '-p', 'mode:=lockstep',
+                                '-p', 'duration_s:=0.5', '-p', 'realtime_priority:=0'],
+                               cwd=tmp_path, env=env, capture_output=True, text=True,
+                               timeout=120)
+    finally:
+        stop(nodes)
+    assert plant.returncode == 0, plant.stdout + plant.stderr
+    assert 'run ended: mode lockstep, sim time [s] 0.500, steps 500' in plant.stderr, \
+        plant.stderr

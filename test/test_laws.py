@@ -53,6 +53,32 @@ def test_a_law_reads_its_fields_and_no_other(name):
             field
 
 
+@pytest.mark.parametrize('damper_model', ['bingham', 'bouc_wen'])
+@pytest.mark.parametrize('name', sorted(LAWS))
+def test_an_update_into_a_given_command_is_the_same_command(name, damper_model):
+    """What the controller node does (the command's own arrays filled) against what the
+    offline tools do (a new Command each time), bit for bit, with the damper the node
+    builds of either model."""
+    from sus.config import build_model
+    from sus_controller import Command
+
+    params = load_params(default_files('vehicle'))
+    params['damper.model'] = (damper_model, 'test')
+    damper = build_model(params)[0].damper
+    defaults = {key: value for key, (value, _) in section(CONTROLLERS, name).items()}
+    law = make_law(name, damper, VEHICLE, **defaults)
+    rng = np.random.default_rng(11)
+    out = Command(current_A=np.empty(8), force_N=np.empty(8))
+    for _ in range(20):
+        sample = Measurement(**{field: rng.normal(0.0, 0.3, 8) for field in FIELDS})
+        expected = law.update(sample)
+        assert law.update(sample, out) is out
+        np.testing.assert_array_equal(out.current_A, expected.current_A)
+        np.testing.assert_array_equal(out.force_N, expected.force_N)
+    np.testing.assert_array_equal(
+        expected.current_A, damper.current_for_damping(law.damping(sample), sample.deflection_rate))
+
+
 def test_measurement_array_rows_follow_fields():
     values = {field: np.full(8, float(row)) for row, field in enumerate(FIELDS)}
     np.testing.assert_array_equal(Measurement(**values).as_array(),

@@ -14,7 +14,7 @@ from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from node_processes import GAP_LIMIT_STEPS, plant_statuses, ros_environment
 from sensor_msgs.msg import JointState
 
-from sus.cli.switch import Switcher
+from sus.cli.switch import PLANT_COMMAND_TOPIC, Switcher
 from sus.topics import (
     APPLIED_TOPIC,
     COMMAND_TOPIC,
@@ -141,6 +141,7 @@ def test_hold_handover_holds_the_last_command(start_node, recorder):
 
     switcher.transition('/continuous_skyhook', Transition.TRANSITION_DEACTIVATE, 'inactive')
     record.spin_until(lambda: False, 0.1)
+    switcher.hand_over('/passive', PLANT_COMMAND_TOPIC)
     switcher.transition('/passive', Transition.TRANSITION_ACTIVATE, 'active')
     assert record.spin_while(plant, timeout=60.0) == 0, plant.output()
     record.spin_until(lambda: False, 0.2)

@@ -53,3 +53,17 @@ def test_parameters_of_other_nodes_and_ros_pass(tmp_path):
                            '      sprung_mass_kg: 21000.0\n    sensors:\n'
                            '      corner_accelerometer:\n        rate_hz: 500.0\n')
     check_params_files(argv(path), 'road')
+
+
+@pytest.mark.parametrize('node', ['plant', 'road', 'controller'])
+def test_a_node_refuses_a_bad_params_file_before_ros_reads_it(tmp_path, node):
+    import subprocess
+    import sys
+
+    path = tmp_path / 'typo.yaml'
+    path.write_text(HEAD + '    vehicle:\n      sprung_mas_kg: 1.0\n')
+    result = subprocess.run([sys.executable, '-m', f'sus.nodes.{node}', '--ros-args',
+                             '--params-file', str(path)], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2
+    assert result.stderr == f'{node}: error: {path}: vehicle.sprung_mas_kg: unknown parameter\n'

@@ -26,6 +26,7 @@ def currents(source, step):
 def run(arbiter, first, last, answers):
     """Steps ``first``..``last``; ``answers[k]``: the commands arriving during step k, as
     (source, step answered). Returns {k: (source, currents)} of what each step applied.
+    The dampers are handed over to B as it is activated, as sus switch does.
     """
     applied = {}
     for k in range(first, last + 1):
@@ -33,6 +34,8 @@ def run(arbiter, first, last, answers):
         current, source = arbiter.select(k)
         applied[k] = (source, float(current[0]))
         for source, step in answers.get(k, ()):
+            if source == B:
+                arbiter.hand_over(B)
             arbiter.offer(source, step * STEP_NS, CORNER_NAMES, currents(source, step), [])
     return applied
 

@@ -103,7 +103,7 @@ def type_hash(type_name):
 def starts_with_stamp(type_name):
     """Whether ``type_name`` leads with a stamp: a Header (or is one) or a Time first field.
 
-    Its CDR then holds the stamp right after the encapsulation (sus.bag.cdr).
+    Its CDR then holds the stamp right after the encapsulation (sus.cdr).
     """
     if split_type(type_name) == ('std_msgs', 'msg', 'Header'):
         return True

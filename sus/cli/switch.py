@@ -1,12 +1,14 @@
-"""Swap the controller driving the plant, while it runs: activate one, deactivate the others.
+"""Swap the controller driving the plant, while it runs: activate one, hand it the dampers,
+deactivate the others.
 
-Make before break: the named controller is activated first (configured before, if it was
-not); the plant, which follows the controller that started commanding last, takes it over
-once it has a fresh command of it; only when the plant reports that swap on /diagnostics
-(or after HANDOVER_TIMEOUT_S, if no plant reports one) is every other active controller on
-the command topic deactivated. Only the standard lifecycle services are used
-(``<node>/change_state``, ``<node>/get_state``), as ``ros2 lifecycle set`` does. Prints the
-swap the plant reports, with its gap in steps.
+Make before break: the named controller is made the owner of the dampers (the plant's
+``owner`` parameter), then activated (configured before, if it was not); the plant takes it
+over once it has a fresh command of it; only when the plant reports that swap on
+/diagnostics (or after HANDOVER_TIMEOUT_S) is every other active controller on the command
+topic deactivated. Only standard services are used (``<node>/change_state``,
+``<node>/get_state``, ``<plant>/set_parameters``), as ``ros2 lifecycle set`` and ``ros2
+param set`` do. Prints the swap the plant reports, with its gap in steps; exits 1 if no
+plant reports it.
 """
 
 import os
@@ -15,6 +17,8 @@ import time
 
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 
 from sus.diagnostics import StatusWatcher
 from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, resolved
@@ -76,20 +80,57 @@ class Switcher:
                 return f'{plant}: swap {status.last_swap}'
         return None
 
-    def connect(self, name):
-        """The lifecycle service clients of node ``name``, once both services are ready.
+    def connect(self, name, services=(('get_state', GetState), ('change_state', ChangeState))):
+        """The clients of ``services`` ((name, type) pairs) of node ``name``, once all are
+        ready (default: the lifecycle services).
 
-        Both are made at the first contact: a client made later, in the middle of a swap,
+        All are made at the first contact: a client made later, in the middle of a swap,
         would wait for discovery again.
         """
         if name not in self.clients:
-            self.clients[name] = {
-                'get_state': self.node.create_client(GetState, f'{name}/get_state'),
-                'change_state': self.node.create_client(ChangeState, f'{name}/change_state')}
+            self.clients[name] = {service: self.node.create_client(kind, f'{name}/{service}')
+                                  for service, kind in services}
         clients = self.clients[name]
         if not self.spin_until(lambda: all(c.service_is_ready() for c in clients.values())):
-            raise RuntimeError(f'no lifecycle services of {name} within {self.timeout_s:g} s')
+            raise RuntimeError(f'no {", ".join(clients)} service of {name} within '
+                               f'{self.timeout_s:g} s')
         return clients
+
+    def plants_on(self, topic):
+        """Fully qualified names of the plants commanded on ``topic`` (its subscribers that
+        report a controller status on /diagnostics, at 1 Hz), their parameter service
+        connected."""
+        def found():
+            return sorted(f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+                          for info in self.node.get_subscriptions_info_by_topic(topic)
+                          if info.node_name in self.plants)
+
+        if not self.spin_until(found):
+            raise RuntimeError(f'no plant subscribes to {topic} and reports on '
+                               f'{DIAGNOSTICS_TOPIC} within {self.timeout_s:g} s')
+        plants = found()
+        for plant in plants:
+            self.connect(plant, (('set_parameters', SetParameters),))
+        return plants
+
+    def hand_over(self, target, topic):
+        """Make ``target`` the owner of the dampers of every plant on ``topic``."""
+        owner = Parameter(name='owner', value=ParameterValue(
+            type=ParameterType.PARAMETER_STRING, string_value=target))
+        request = SetParameters.Request(parameters=[owner])
+        for plant in self.plants_on(topic):
+            # Asked again each RESEND_S, as ``state`` asks: setting the same owner twice is
+            # setting it once.
+            end = time.monotonic() + self.timeout_s
+            answer = None
+            while answer is None and (remaining := end - time.monotonic()) > 0:
+                answer = self._call(plant, 'set_parameters', request, min(remaining, RESEND_S))
+            if answer is None:
+                raise RuntimeError(f'{plant}/set_parameters: no answer within '
+                                   f'{self.timeout_s:g} s')
+            if not answer.results[0].successful:
+                raise RuntimeError(f'{plant}: owner {target} refused: '
+                                   f'{answer.results[0].reason}')
 
     def _call(self, name, service, request, timeout_s):
         """The answer of ``name``'s ``service`` to ``request``, or None after ``timeout_s``."""
@@ -160,6 +201,7 @@ class Switcher:
         controllers on ``topic``). Returns the names deactivated.
         """
         target = node_name(target)
+        self.plants_on(topic)   # discovered before the swap, so that it waits for nothing
         state = self.state(target)
         if outgoing is None:
             if state != 'unconfigured':   # it has a publisher: once that is discovered,
@@ -171,13 +213,16 @@ class Switcher:
         if state == 'unconfigured':
             self.transition(target, Transition.TRANSITION_CONFIGURE, 'inactive')
             state = 'inactive'
+        if state not in ('inactive', 'active'):
+            raise RuntimeError(f'{target} is {state}: cannot be activated')
         since = dict(self.plants)
+        # Handed over first: the plant follows the outgoing controller until the new owner
+        # answers in time, and takes the new one's first command in time at once.
+        self.hand_over(target, topic)
         if state == 'inactive':
             self.transition(target, Transition.TRANSITION_ACTIVATE, 'active')
-            if outgoing:
-                self.spin_until(lambda: self.swap_to(target, since), HANDOVER_TIMEOUT_S)
-        elif state != 'active':
-            raise RuntimeError(f'{target} is {state}: cannot be activated')
+        if outgoing:
+            self.spin_until(lambda: self.swap_to(target, since), HANDOVER_TIMEOUT_S)
         for name in outgoing:
             self.transition(name, Transition.TRANSITION_DEACTIVATE, 'inactive')
         return outgoing
@@ -204,11 +249,11 @@ def main(args):
         outgoing = switcher.switch(target, args.outgoing, args.command_topic)
         print(f'sus switch: {target} active'
               + (f', {", ".join(outgoing)} inactive' if outgoing else ''))
-        if switcher.spin_until(lambda: switcher.swap_to(target, since), HANDOVER_TIMEOUT_S):
-            print(switcher.swap_to(target, since))
-        else:
-            print(f'sus switch: no plant reported a swap to {target} within '
-                  f'{HANDOVER_TIMEOUT_S:g} s')
+        if not switcher.spin_until(lambda: switcher.swap_to(target, since),
+                                   HANDOVER_TIMEOUT_S):
+            raise RuntimeError(f'no plant reported a swap to {target} within '
+                               f'{HANDOVER_TIMEOUT_S:g} s')
+        print(switcher.swap_to(target, since))
         return 0
     except RuntimeError as error:
         print(f'sus switch: error: {error}', file=sys.stderr)

@@ -74,7 +74,9 @@ def node_commands(args):
         'road': ['-p', f'profile:={args.road}', *sim_time],
         'controller': ['-p', f'law:={args.controller}', '-p',
                        f'measurement:={args.measurement}', *sim_time],
+        # The controller runs under its default name: the dampers are its.
         'plant': ['-p', f'mode:={args.mode}', '-p', f'duration_s:={args.duration}',
+                  '-p', 'owner:=/controller',
                   '-p', f'publish_sensors:={"true" if args.measurement == "sensors" else "false"}'],
     }
     if args.record:

@@ -1,6 +1,6 @@
 """Which controller's currents the plant steps with: the checks of a damper command, the
-controller followed and the handover between two, the watchdog and its fail-safe current
-(docs/topics.md, "damper/command", "Controllers" and "Watchdog").
+dampers' owner and the handover from one owner to the next, the watchdog and its fail-safe
+current (docs/topics.md, "damper/command", "Controllers" and "Watchdog").
 
 No ROS here: the plant node hands over each command's fields (its sender, stamp, names,
 currents, force demands) and asks, at each step, for the currents to step with. Nothing is
@@ -20,22 +20,21 @@ from sus.topics import CORNER_NAMES, FAIL_SAFE_FRAME
 from sus_plant import N_CORNERS
 
 CORNER_SET = frozenset(CORNER_NAMES)
-# A controller whose commands start after this long without any is newly active: it takes
-# over (make before break). Long enough that a controller lagging behind is not mistaken
-# for one.
-NEW_SILENCE_NS = 500_000_000
 
 # What became of a command offered (Arbiter.offer).
 APPLIED = 'applied'     # the newest command: held, and applied from the next step on
-PENDING = 'pending'     # from the controller taking over, kept until it may be applied
+PENDING = 'pending'     # from the owner taking over, kept until it may be applied
 STALE = 'stale'         # older than the one held: ignored
 LATE = 'late'           # so old that, applied, it would trip the watchdog: ignored
-IGNORED = 'ignored'     # from a controller not followed
+IGNORED = 'ignored'     # from a controller that does not own the dampers
+DUPLICATE = 'duplicate'  # a second command of the owner's name for one state: ignored
 REJECTED = 'rejected'   # malformed: never applied (Counts.last_rejection says why)
 
 # Kinds of Event.
 FOLLOW = 'follow'       # the first controller is followed
-HANDOVER = 'handover'   # another controller is followed from now on
+OWNER = 'owner'         # the dampers were handed over to another owner
+HANDOVER = 'handover'   # the new owner is followed from now on
+SPOOFED = 'spoofed'     # two writers command under the owner's name
 SWAP = 'swap'           # ... and a swap completed, with its gap
 TRIP = 'trip'           # the watchdog tripped: the fail-safe current is applied
 RESUME = 'resume'       # control resumed after the fail-safe
@@ -61,6 +60,8 @@ class Counts:
     last_late: str = ''
     ignored: int = 0
     last_ignored: str = ''
+    duplicates: int = 0
+    last_duplicate: str = ''
     swaps: int = 0
     last_swap: str = ''
     swap_gap_last: int = 0
@@ -87,13 +88,18 @@ class Arbiter:
         Largest coil current a command may ask for [A].
     lockstep : bool
         At step k the command answers state k in lockstep, k - 1 in real time.
+    owner : str
+        The controller owning the dampers (its ``frame_id``); empty: the first to command.
     clock : callable
         Monotonic time [ns], for ``latency_ns``.
 
     Attributes
     ----------
+    owner : str or None
+        The controller owning the dampers, None until one is named or commands.
     source : str or None
-        The controller followed (its ``frame_id``), None before the first.
+        The controller followed (its ``frame_id``), None before the first: the owner, or
+        during a handover the previous owner until the new one answers in time.
     command_step : int
         Step of the state the newest command held answers, -1 before the first.
     state_step : int
@@ -111,24 +117,23 @@ class Arbiter:
         What happened since ``drain_events`` last took them.
     """
 
-    def __init__(self, step_ns, watchdog_steps, fail_safe_A, current_max_A, lockstep,
+    def __init__(self, step_ns, watchdog_steps, fail_safe_A, current_max_A, lockstep, owner='',
                  clock=time.monotonic_ns):
         self.step_ns = step_ns
         self.watchdog_steps = watchdog_steps
         self.fail_safe_current = np.full(N_CORNERS, fail_safe_A)
         self.current_max_A = current_max_A
         self._normal_age = 0 if lockstep else 1
-        self._new_silence_steps = round(NEW_SILENCE_NS / step_ns)
         self._clock = clock
         self.current = np.zeros(N_CORNERS)   # the newest valid command, held until the next
         self.command_step = -1
         self.command_source = None           # the controller that sent it
+        self.owner = owner or None
         self.source = None
-        self._heard = {}                     # {frame_id: step of its latest valid command}
-        self._superseded = set()             # controllers swapped away from
-        self._candidate = None               # one taking over, not yet answering in time,
-        self._candidate_step = -1            # the step its newest command answers,
-        self._candidate_current = np.zeros(N_CORNERS)   # and that command
+        self._owner_heard = False            # since it was handed the dampers
+        self._candidate_step = -1            # the step the new owner's newest command
+        self._candidate_current = np.zeros(N_CORNERS)   # answers, not yet applied, and it
+        self._offered = np.zeros(N_CORNERS)
         self.state_step = 0
         self.state_sent_ns = 0               # when state_step went out, 0 before any
         self.latency_ns = None
@@ -157,13 +162,25 @@ class Arbiter:
         events, self.events = self.events, []
         return events
 
+    def hand_over(self, owner):
+        """Make ``owner`` (a controller's ``frame_id``) the dampers' owner. The one followed
+        keeps them until the new owner answers in time (make before break); from then on
+        only the new owner's commands are applied."""
+        if owner == self.owner:
+            return
+        self._event(OWNER, f'{owner!r} owns the dampers from now on (was {self.owner!r})')
+        self.owner = owner
+        self._owner_heard = False
+        self._candidate_step = -1
+
     # Commands ------------------------------------------------------------------------------
 
     def offer(self, source, stamp_ns, names, currents, efforts):
         """A command from ``source`` (its ``frame_id``) answering the state stamped
         ``stamp_ns``: ``currents`` [A] and ``efforts`` [N] in the order of ``names``.
 
-        Returns what became of it: APPLIED, PENDING, STALE, LATE, IGNORED or REJECTED.
+        Returns what became of it: APPLIED, PENDING, STALE, LATE, IGNORED, DUPLICATE or
+        REJECTED.
         """
         counts = self.counts
         counts.received += 1
@@ -174,25 +191,41 @@ class Arbiter:
             return REJECTED
         k = stamp_ns // self.step_ns
         now = self.state_step
-        newly_active = now - self._heard.get(source, -self._new_silence_steps - 1) \
-            > self._new_silence_steps
-        self._heard[source] = now
-        if newly_active and self.source not in (None, source):
-            # Its first commands may come late (it has just been activated): it stays the
-            # one taking over until one comes in time.
-            self._candidate, self._candidate_step = source, -1
+        if self.owner is None:
+            self.owner = source   # none named: the first to command owns the dampers
+        if source not in (self.owner, self.source):
+            counts.ignored += 1
+            counts.last_ignored = f'ignoring commands from {source!r}: the dampers are ' \
+                                  f'owned by {self.owner!r}'
+            return IGNORED
+        if source == self.owner and not self._owner_heard:
+            self._owner_heard = True
             self._incoming_since = now
         if now + self._normal_age - k > self.watchdog_steps:
             counts.late += 1
             counts.last_late = f'command for step {k} arrived at step {now}: too late, ignored'
             return LATE
         if source != self.source:
-            outcome = self._admit(source, k, newly_active, names, currents)
+            outcome = self._admit(source, k, names, currents)
             if outcome is not None:
                 return outcome
         if k < self.command_step:
             counts.stale += 1
             return STALE
+        if k == self.command_step and source == self.command_source:
+            # A controller answers each state once; the same answer again is harmless (a
+            # repeated state 0, the plant waiting to start), another one is a second writer
+            # under its name.
+            _read_currents(names, currents, self._offered)
+            if np.array_equal(self._offered, self.current):
+                counts.stale += 1
+                return STALE
+            counts.duplicates += 1
+            counts.last_duplicate = f'two commands from {source!r} answer step {k}: a ' \
+                                    f'second writer under its name; the first one kept'
+            if counts.duplicates == 1:
+                self._event(SPOOFED, counts.last_duplicate)
+            return DUPLICATE
         _read_currents(names, currents, self.current)
         self.command_step = k
         self.command_source = source
@@ -200,34 +233,21 @@ class Arbiter:
             if k == now and self.state_sent_ns else None
         return APPLIED
 
-    def _admit(self, source, k, newly_active, names, currents):
-        """A valid command answering state ``k`` from ``source``, not the one followed:
-        None if ``source`` is followed from now on, else what became of the command.
+    def _admit(self, owner, k, names, currents):
+        """A valid command answering state ``k`` from the owner, not yet followed: None if
+        it is followed from now on, else what became of the command.
 
-        A controller takes over if none is followed, if it has just started commanding (as
-        one just activated has), or if the one followed has gone quiet for longer than the
-        watchdog allows and it is not one swapped away from (still active for a moment while
-        a swap completes). Else it is a second active controller: ignored.
+        Make before break: the controller followed keeps the plant until the owner answers
+        the newest state, or until a step where the owner's command is the fresher (the
+        old one falling behind during the handover): the handover itself costs no step. With
+        none followed, or the fail-safe applied, the owner is followed at once.
         """
-        failing_over = self.fail_safe_since is not None and source not in self._superseded
-        if not (self.source is None or newly_active or failing_over
-                or source == self._candidate):
-            self.counts.ignored += 1
-            self.counts.last_ignored = f'ignoring commands from {source!r}: following ' \
-                                       f'{self.source!r}, which started commanding later'
-            return IGNORED
-        if self.source is not None and not failing_over and k < self.state_step:
-            # Make before break: the controller followed keeps the plant until the new one
-            # answers the newest state, or until a step where the new one's command is the
-            # fresher (the old one falling behind during the handover): the handover itself
-            # costs no step.
-            if source != self._candidate or k > self._candidate_step:
-                self._candidate = source
+        if self.source is not None and self.fail_safe_since is None and k < self.state_step:
+            if k > self._candidate_step:
                 self._candidate_step = k
                 _read_currents(names, currents, self._candidate_current)
             return PENDING
-        self._candidate = None
-        self._follow(source)
+        self._follow(owner)
         return None
 
     def check(self, names, currents, efforts, stamp_ns):
@@ -248,9 +268,8 @@ class Arbiter:
         return ''
 
     def _follow(self, name):
-        self._superseded.discard(name)
+        self._candidate_step = -1
         if self.source is not None:
-            self._superseded.add(self.source)
             self._swap_from = self.source
             self._event(HANDOVER, f'swapping from {self.source!r} to {name!r}')
         else:
@@ -258,13 +277,12 @@ class Arbiter:
         self.source = name
 
     def _take_over(self):
-        """Follow the candidate from its newest command on."""
-        name = self._candidate
-        self._candidate = None
-        self._follow(name)
+        """Follow the owner from its newest command on."""
+        step = self._candidate_step
+        self._follow(self.owner)
         self.current[:] = self._candidate_current
-        self.command_step = self._candidate_step
-        self.command_source = name
+        self.command_step = step
+        self.command_source = self.owner
 
     # Steps ---------------------------------------------------------------------------------
 
@@ -273,8 +291,8 @@ class Arbiter:
         FAIL_SAFE_FRAME): the newest command, or the fail-safe current if there is none yet
         or the watchdog trips. The array returned is the arbiter's own: read, do not keep.
         """
-        if self._candidate is not None and self._candidate_step > self.command_step:
-            self._take_over()   # the followed one fell behind it
+        if self.owner != self.source and self._candidate_step > self.command_step:
+            self._take_over()   # the followed one fell behind the owner
         counts = self.counts
         age = k - self.command_step
         if self.command_step < 0:

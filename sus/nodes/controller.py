@@ -14,8 +14,9 @@ import numpy as np
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 
+from sus.cdr import joint_state_frame
 from sus.config import ConfigError
-from sus.nodes.interface import STATE_QOS, WRITER_QOS, Publications, corner_message, subscribed
+from sus.nodes.interface import STATE_QOS, WRITER_QOS, Publications, subscribed
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
@@ -27,10 +28,9 @@ from sus.topics import (
     CORNER_NAMES,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
-    set_stamp,
     stamp_to_ns,
 )
-from sus_controller import LAWS, Measurement, make_law
+from sus_controller import LAWS, Command, Measurement, make_law
 from sus_plant import N_CORNERS, VehicleParams, make_damper
 
 # The (topic, JointState field) that carries each Measurement field (docs/topics.md).
@@ -108,8 +108,10 @@ class ControllerNode(LifecycleNode):
         self.law.update(Measurement(**{field: np.zeros(N_CORNERS) for field in FIELD_SOURCES}))
         self.stamps = dict.fromkeys(self.sources, -1)
         self.answered = -1    # stamp [ns] of the last state answered
-        self.command, self.current, self.force = corner_message('position', 'effort')
-        self.command.header.frame_id = self.get_fully_qualified_name()
+        self.command = joint_state_frame(CORNER_NAMES, self.get_fully_qualified_name(),
+                                         ('position', 'effort'))
+        self.out = Command(current_A=self.command.views['position'],
+                           force_N=self.command.views['effort'])
         self.publisher = self.publications.track(
             self.create_lifecycle_publisher(JointState, COMMAND_TOPIC, WRITER_QOS))
         if self.sensing is not None:
@@ -205,14 +207,12 @@ class ControllerNode(LifecycleNode):
                 return
         if stamp_ns < self.answered:
             self.law.reset()   # time went back: a new run
-        command = self.law.update(self.measurement)
+        self.law.update(self.measurement, self.out)   # into the command's bytes
         end = time.monotonic_ns() + self.compute_delay_ns
         while time.monotonic_ns() < end:   # emulated compute: the CPU stays busy
             pass
-        self.current[:] = command.current_A
-        self.force[:] = command.force_N
-        set_stamp(self.command.header.stamp, stamp_ns)
-        self.publisher.publish(self.command)
+        self.command.set_stamp(stamp_ns)
+        self.publisher.publish(self.command.data())
         self.answered = stamp_ns
 
 

@@ -1,20 +1,17 @@
 """The topic contract of docs/topics.md in rclpy: the QoS profiles of sus.topics' depths,
-per-corner messages, the nodes' counted publications."""
+the nodes' counted publications."""
 
-import array
 import time
 from collections import Counter
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 
 from sus.topics import (
     ACK_PATIENCE_S,
     CLOCK_DEPTH,
-    CORNER_NAMES,
+    COMMAND_READER_DEPTH,
     DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
     DURABILITY,
@@ -42,22 +39,9 @@ WRITER_QOS = _reliable(WRITER_DEPTH)
 LOCKSTEP_STATE_QOS = _reliable(LOCKSTEP_DEPTH)
 STATE_QOS = _reliable(STATE_DEPTH)
 ROAD_QOS = _reliable(ROAD_READER_DEPTH)
+COMMAND_READER_QOS = _reliable(COMMAND_READER_DEPTH)
 CLOCK_QOS = _reliable(CLOCK_DEPTH)
 DIAGNOSTICS_QOS = _reliable(DIAGNOSTICS_DEPTH)
-
-def corner_message(*fields):
-    """A JointState over the 8 corners with 8 zeros in each of ``fields``.
-
-    Returns the message and, per field, a numpy view on its storage: writing the view
-    refills the message without allocating.
-    """
-    message = JointState(name=CORNER_NAMES)
-    views = []
-    for field in fields:
-        setattr(message, field, array.array('d', bytes(8 * len(CORNER_NAMES))))
-        views.append(np.frombuffer(getattr(message, field), dtype=float))
-    return (message, *views)
-
 
 def subscribed(node, publisher, subscriber_node):
     """True once ``subscriber_node`` subscribes to ``publisher``'s topic and every

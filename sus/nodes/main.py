@@ -16,6 +16,8 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from sus.config import ConfigError
+from sus.node_parameters import NODES
+from sus.nodes.parameters import check_params_files
 from sus.nodes.stopping import note_signals
 
 # How long a node may take to end beyond its wait for acknowledgements [s], and to be torn
@@ -49,12 +51,21 @@ def run_node(program, make_node, run, args=None, end=close_publications, errors=
     line (``program: error: <error>``) if one of ``errors``, a user's mistake (a bad
     parameter, a bag that cannot be read), was raised.
     """
+    argv = sys.argv if args is None else args
+    if program in NODES:
+        # rcl reads the --params-file files in rclpy.init: a traceback for one it cannot
+        # read, silence for a key no sus node has.
+        try:
+            check_params_files(argv, program)
+        except ConfigError as error:
+            print(f'{program}: error: {error}', file=sys.stderr)
+            return 2
     # rclpy's own handlers shut the context down from another thread, racing the loop.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     note_signals()
     node = executor = None
     try:
-        node = make_node(sys.argv if args is None else args)
+        node = make_node(argv)
         executor = EventsExecutor()
         executor.add_node(node)
         run(node, executor)

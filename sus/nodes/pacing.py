@@ -1,8 +1,9 @@
 """How the nodes wait: serving their executor's callbacks until a deadline, a condition,
 a timeout or shutdown.
 
-``Spinner`` is the one strategy every wait here goes through (spin_once with timeouts, a
-busy-wait before a real-time deadline), so that changing it changes all of them. On it,
+``Spinner`` is the one strategy every wait here goes through (spin_once with timeouts,
+blocked in the executor between callbacks; a short spin on the clock before a real-time
+deadline), so that changing it changes all of them. On it,
 ``DeadlinePacer`` runs the plant's steps in real time and ``LockstepPacer`` in lockstep.
 """
 
@@ -10,11 +11,9 @@ import time
 
 from sus.nodes.stopping import running
 
-# Idle vCPUs wake up slowly and run slowly just after: spin the last 200 us before a
-# deadline instead of sleeping through them.
-BUSY_WAIT_NS = 200_000
-# Serve no callback in the last 50 us, so that none delays the deadline.
-QUIET_NS = 50_000
+# An idle vCPU wakes some 30 us after its timer (more under load): a real-time wait blocks
+# until this long before its deadline and spins on the clock for the rest, serving nothing.
+WAKE_EARLY_NS = 40_000
 SERVE_TIMEOUT_S = 0.1
 REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
 
@@ -60,15 +59,16 @@ class Spinner:
         return True
 
     def wait_until(self, deadline_ns):
-        """Serve callbacks until ``deadline_ns`` on the monotonic clock; return just after it."""
+        """Serve callbacks as they come until ``deadline_ns`` on the monotonic clock; return
+        just after it.
+
+        Blocked in the executor until WAKE_EARLY_NS before it (a wake-up per callback and
+        one for the deadline, none spent polling), then spinning on the clock alone: a
+        callback due in those last microseconds waits for the next step's wait.
+        """
         executor = self.executor
-        while True:
-            remaining = deadline_ns - time.monotonic_ns()
-            if remaining <= BUSY_WAIT_NS:
-                break
-            executor.spin_once(timeout_sec=(remaining - BUSY_WAIT_NS) * 1e-9)
-        while deadline_ns - time.monotonic_ns() > QUIET_NS:
-            executor.spin_once(timeout_sec=0.0)
+        while (remaining := deadline_ns - WAKE_EARLY_NS - time.monotonic_ns()) > 0:
+            executor.spin_once(timeout_sec=remaining * 1e-9)
         while time.monotonic_ns() < deadline_ns:
             pass
 

@@ -78,7 +78,8 @@ class NodeParameters:
     def __init__(self, node, argv):
         self.node = node
         self.files, self.assigned = _ros_arguments(argv)
-        self._watched = {}
+        self._watched = {}          # {prefix: (build, apply)}
+        self._watched_values = {}   # {name: (check, apply)}
         self._pending = []
 
     def declare(self, name, default, entry):
@@ -164,13 +165,30 @@ class NodeParameters:
         """Check each run-time change under ``prefix.`` by ``build(values)`` before it is made,
         then hand the built object to ``apply``. Call after declaring everything.
         """
-        if not self._watched:
+        self._listen()
+        self._watched[prefix] = (build, apply)
+
+    def watch_value(self, name, check, apply):
+        """Check each run-time change of the parameter ``name`` by ``check(value)`` (why it
+        is refused, '' if it is not) before it is made, then hand the value to ``apply``."""
+        self._listen()
+        self._watched_values[name] = (check, apply)
+
+    def _listen(self):
+        if not (self._watched or self._watched_values):
             self.node.add_on_set_parameters_callback(self._check)
             self.node.add_post_set_parameters_callback(self._apply)
-        self._watched[prefix] = (build, apply)
 
     def _check(self, parameters):
         self._pending = []
+        for parameter in parameters:
+            if parameter.name in self._watched_values:
+                check, apply = self._watched_values[parameter.name]
+                reason = check(parameter.value)
+                if reason:
+                    return SetParametersResult(successful=False,
+                                               reason=f'{parameter.name}: {reason}')
+                self._pending.append((apply, parameter.value))
         for prefix, (build, apply) in self._watched.items():
             start = prefix + '.'
             changes = {p.name[len(start):]: p.value for p in parameters

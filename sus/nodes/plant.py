@@ -20,6 +20,7 @@ from sus.config import ConfigError
 from sus.nodes.arbiter import APPLIED, Arbiter
 from sus.nodes.interface import (
     CLOCK_QOS,
+    COMMAND_READER_QOS,
     LOCKSTEP_STATE_QOS,
     ROAD_QOS,
     STATE_QOS,
@@ -46,7 +47,6 @@ from sus.topics import (
     ROAD_TOPIC,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
-    set_stamp,
     stamp_to_ns,
     step_ns,
 )
@@ -74,7 +74,9 @@ class PlantNode(Node):
             VehicleModel(vehicle, damper), None, self.step_s, substeps))
         self.n_steps = round(self.duration_s / self.step_s) if self.duration_s > 0.0 else None
         self.arbiter = Arbiter(self.step_ns, self.watchdog_steps, self.fail_safe_A,
-                               damper.current_max_A, lockstep=self.mode == 'lockstep')
+                               damper.current_max_A, lockstep=self.mode == 'lockstep',
+                               owner=self.owner)
+        params.watch_value('owner', _refuse_no_owner, self.arbiter.hand_over)
         self.road = RoadSamples(self.step_ns)
         self.messages = StateMessages()
         self._make_topics(params, publish_sensors)
@@ -94,6 +96,7 @@ class PlantNode(Node):
         self.priority = own.realtime_priority
         self.watchdog_steps = own.watchdog_timeout_steps
         self.fail_safe_A = own.fail_safe_current_A
+        self.owner = own.owner
         return params, own.publish_sensors
 
     def _make_topics(self, params, publish_sensors):
@@ -124,9 +127,10 @@ class PlantNode(Node):
         self.applied_pub = publisher(JointState, APPLIED_TOPIC, WRITER_QOS)
         # Not among the outputs a recorder waits for (sus up --record need not record them).
         self.sensor_outputs = SensorOutputs(
-            self, params, self.plant, self.messages.stamp,
+            self, params, self.plant,
             STATE_QOS if realtime else LOCKSTEP_STATE_QOS) if publish_sensors else None
-        self.create_subscription(JointState, COMMAND_TOPIC, self.on_command, STATE_QOS)
+        self.create_subscription(JointState, COMMAND_TOPIC, self.on_command,
+                                 COMMAND_READER_QOS)
         self.create_subscription(JointState, ROAD_TOPIC, self.on_road, ROAD_QOS)
 
     # Subscriptions ---------------------------------------------------------------------
@@ -174,7 +178,7 @@ class PlantNode(Node):
                 return False
         log.info(f'waiting for the road on {self.resolve_topic_name(ROAD_TOPIC)}')
         if not spinner.repeat_until(lambda: self.road.has(0), RETRY_NS,
-                                    partial(self.clock_pub.publish, self.messages.clock), report):
+                                    self._publish_clock, report):
             return False
         self.road.advance(0)
         self.plant.reset(self.road.now)
@@ -205,14 +209,17 @@ class PlantNode(Node):
     def publish_state(self, k):
         """Publish state k, the per-corner states first, as controllers wait for them;
         returns when it went out (monotonic, ns)."""
-        set_stamp(self.messages.stamp, k * self.step_ns)
+        self.messages.set_stamp(k * self.step_ns)
         sent_ns = time.monotonic_ns()
         self.arbiter.state_sent(k, sent_ns)
-        for publisher, message in self.state_publishers:
-            publisher.publish(message)
+        for publisher, frame in self.state_publishers:
+            publisher.publish(frame.data())
         if self.sensor_outputs is not None:
             self.sensor_outputs.publish(k)
         return sent_ns
+
+    def _publish_clock(self):
+        self.clock_pub.publish(self.messages.clock.data())
 
     def step(self, k):
         """Advance from t_k to t_{k+1} with the arbiter's currents and the road sample at
@@ -221,16 +228,17 @@ class PlantNode(Node):
         if not self.road.advance(k + 1):
             counters.road_late += 1   # the last road sample is held
         current, source = self.arbiter.select(k)
-        applied = self.messages.applied
-        self.messages.applied_current[:] = current
-        if applied.header.frame_id != source:
-            applied.header.frame_id = source
-        self.applied_pub.publish(applied)
+        self.messages.set_applied(current, source)
+        self.applied_pub.publish(self.messages.applied.data())
         self.plant.step(current, self.road.now)
         self.messages.fill(self.plant.outputs())
         counters.stepped()
         if self.arbiter.events:
             self.report.events()
+
+
+def _refuse_no_owner(owner):
+    return '' if owner else 'name the controller to hand the dampers to'
 
 
 def main(args=None):

@@ -1,18 +1,15 @@
 """What the plant node sends and receives, kept allocation-free for its 1 kHz loop: the
-messages of its state, made once and refilled each step (the IMU and odometry in REP 103
-axes), and the road samples it holds, by step (docs/topics.md).
+messages of its state as CDR frames (sus.cdr), made once and refilled each step (the IMU and
+odometry in REP 103 axes), and the road samples it holds, by step (docs/topics.md).
 """
 
 import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu
 
-from sus.nodes.interface import corner_message
-from sus.topics import BODY_FRAME, CORNER_NAMES, ODOMETRY_FRAME
+from sus.cdr import clock_frame, imu_frame, joint_state_frame, odometry_frame
+from sus.topics import BODY_FRAME, CORNER_NAMES, NS_PER_S, ODOMETRY_FRAME
 from sus_plant import N_CORNERS
 from sus_plant.params import STANDARD_GRAVITY_M_PER_S2
 
@@ -20,32 +17,48 @@ ROAD_SLOTS = 256   # road samples kept; the road runs at most this far ahead
 
 
 class StateMessages:
-    """The messages the plant publishes, sharing one header stamp: assigning ``stamp``
-    (set_stamp) restamps them all.
+    """The messages the plant publishes, all stamped together by ``set_stamp``.
 
     ``suspension``, ``body``, ``wheel`` (JointState), ``imu``, ``odometry`` and ``clock`` carry
-    the state; ``applied`` the currents stepped with, written through ``applied_current``.
+    the state; ``applied`` (JointState) the currents stepped with and, in its frame_id, whose
+    they are (``set_applied``). ``stamp`` (a builtin_interfaces Time) is the same stamp for
+    the plant's other messages (diagnostics, sensors).
     """
 
     def __init__(self):
         self.stamp = Time()
-        self.suspension, self.deflection, self.deflection_rate, self.damper_force = \
-            corner_message('position', 'velocity', 'effort')
-        self.body, self.corner_position, self.corner_velocity, self.corner_acceleration = \
-            corner_message('position', 'velocity', 'effort')
-        self.wheel, self.wheel_position, self.wheel_velocity, self.tyre_force = \
-            corner_message('position', 'velocity', 'effort')
-        self.applied, self.applied_current = corner_message('position')
-        self.imu = Imu()
-        self.imu.header.frame_id = BODY_FRAME
-        self.odometry = Odometry()
-        self.odometry.header.frame_id = ODOMETRY_FRAME
-        self.odometry.child_frame_id = BODY_FRAME
-        self.clock = Clock()
-        for message in (self.suspension, self.body, self.wheel, self.applied, self.imu,
-                        self.odometry):
-            message.header.stamp = self.stamp
-        self.clock.clock = self.stamp
+        self.suspension = joint_state_frame(CORNER_NAMES)
+        self.body = joint_state_frame(CORNER_NAMES)
+        self.wheel = joint_state_frame(CORNER_NAMES)
+        self.imu = imu_frame(BODY_FRAME)
+        self.odometry = odometry_frame(ODOMETRY_FRAME, BODY_FRAME)
+        self.clock = clock_frame()
+        self.applied = joint_state_frame(CORNER_NAMES, fields=('position',))
+        self.applied_source = ''
+        self.deflection, self.deflection_rate, self.damper_force = _fields(self.suspension)
+        self.corner_position, self.corner_velocity, self.corner_acceleration = \
+            _fields(self.body)
+        self.wheel_position, self.wheel_velocity, self.tyre_force = _fields(self.wheel)
+        self._stamped = [self.suspension, self.body, self.wheel, self.imu, self.odometry,
+                         self.clock, self.applied]
+
+    def set_stamp(self, ns):
+        """Stamp every message ``ns`` [ns]."""
+        self.stamp.sec, self.stamp.nanosec = divmod(ns, NS_PER_S)
+        for frame in self._stamped:
+            frame.set_stamp(ns)
+
+    def set_applied(self, current, source):
+        """The currents stepped with and whose they are: a controller's name or fail_safe."""
+        if source != self.applied_source:
+            # A new text changes the layout: a new frame, at a handover only.
+            stamp = self.applied.buffer[4:12]
+            self._stamped.remove(self.applied)
+            self.applied = joint_state_frame(CORNER_NAMES, source, fields=('position',))
+            self.applied.buffer[4:12] = stamp
+            self._stamped.append(self.applied)
+            self.applied_source = source
+        self.applied.views['position'][:] = current
 
     def fill(self, out):
         """Fill the messages of the plant's outputs ``out`` (sus_plant Outputs)."""
@@ -72,21 +85,22 @@ class StateMessages:
         rate_x, rate_y, rate_z = phi_rate, cos_roll * pitch_rate, -sin_roll * pitch_rate
         half_cr, half_sr = math.cos(phi / 2.0), math.sin(phi / 2.0)
         half_cp, half_sp = math.cos(pitch / 2.0), math.sin(pitch / 2.0)
-        qw, qx, qy, qz = half_cr * half_cp, half_sr * half_cp, half_cr * half_sp, \
-            -half_sr * half_sp
+        # (x, y, z, w), the order of geometry_msgs/Quaternion.
+        orientation = (half_sr * half_cp, half_cr * half_sp, -half_sr * half_sp,
+                       half_cr * half_cp)
 
         # Accelerometers measure specific force: heave acceleration plus gravity, up.
         specific_force = float(out.body_acceleration[0]) + STANDARD_GRAVITY_M_PER_S2
-        imu = self.imu
-        _set_quaternion(imu.orientation, qw, qx, qy, qz)
-        _set_vector(imu.angular_velocity, rate_x, rate_y, rate_z)
-        _set_vector(imu.linear_acceleration, specific_force * up_x, specific_force * up_y,
-                    specific_force * up_z)
-        pose, twist = self.odometry.pose.pose, self.odometry.twist.twist
-        pose.position.z = heave
-        _set_quaternion(pose.orientation, qw, qx, qy, qz)
-        _set_vector(twist.linear, heave_rate * up_x, heave_rate * up_y, heave_rate * up_z)
-        _set_vector(twist.angular, rate_x, rate_y, rate_z)
+        imu = self.imu.views
+        imu['orientation'][:] = orientation
+        imu['angular_velocity'][:] = (rate_x, rate_y, rate_z)
+        imu['linear_acceleration'][:] = (specific_force * up_x, specific_force * up_y,
+                                         specific_force * up_z)
+        odometry = self.odometry.views
+        odometry['position'][2] = heave
+        odometry['orientation'][:] = orientation
+        odometry['linear'][:] = (heave_rate * up_x, heave_rate * up_y, heave_rate * up_z)
+        odometry['angular'][:] = (rate_x, rate_y, rate_z)
 
 
 class RoadSamples:
@@ -123,9 +137,6 @@ class RoadSamples:
         return True
 
 
-def _set_vector(vector, x, y, z):
-    vector.x, vector.y, vector.z = x, y, z
-
-
-def _set_quaternion(quaternion, w, x, y, z):
-    quaternion.w, quaternion.x, quaternion.y, quaternion.z = w, x, y, z
+def _fields(joint_state):
+    views = joint_state.views
+    return views['position'], views['velocity'], views['effort']

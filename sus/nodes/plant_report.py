@@ -12,13 +12,14 @@ from dataclasses import dataclass, field
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from sus.nodes.arbiter import RESUME, SWAP, TRIP
+from sus.nodes.arbiter import OWNER, RESUME, SPOOFED, SWAP, TRIP
 from sus.nodes.realtime import Histogram
 from sus.topics import CONTROLLER, LOOP, NS_PER_S, ControllerStatus, LoopStatus, status_name
 
 LOOP_KEYS = LoopStatus.KEYS
 CONTROLLER_KEYS = ControllerStatus.KEYS
-STATUS_EVENTS = (SWAP, TRIP, RESUME)   # each published at once in the controller status
+# Each published at once in the controller status.
+STATUS_EVENTS = (OWNER, SWAP, TRIP, RESUME, SPOOFED)
 MAX_EVENT_LINES = 20                   # logged each second
 
 
@@ -138,14 +139,16 @@ def loop_status(node, mode, counters, arbiter, step_s, started_ns):
 
 def controller_status(node, arbiter):
     """``<node>: controller``: which controller the plant follows, its swaps, and the
-    watchdog; ERROR while the fail-safe current is applied, WARN before the first controller
-    and after a fail-safe event."""
+    watchdog; ERROR while the fail-safe current is applied or once a second writer commanded
+    under the owner's name, WARN before the first controller and after a fail-safe event."""
     counts = arbiter.counts
     fail_safe = f'fail-safe {arbiter.fail_safe_current[0]:g} A'
     engaged = arbiter.fail_safe_since is not None
     if engaged:
         level = DiagnosticStatus.ERROR
         message = f'{fail_safe} since step {arbiter.fail_safe_since}: {arbiter.fail_safe_cause}'
+    elif counts.duplicates:
+        level, message = DiagnosticStatus.ERROR, counts.last_duplicate
     elif arbiter.source is None:
         level, message = DiagnosticStatus.WARN, f'no controller yet: {fail_safe}'
     elif counts.fail_safe_events:
@@ -156,6 +159,7 @@ def controller_status(node, arbiter):
     keys = CONTROLLER_KEYS
     values = [
         (keys['controller'], arbiter.source or ''),
+        (keys['owner'], arbiter.owner or ''),
         (keys['step'], str(arbiter.state_step)),
         (keys['command_step'], str(arbiter.command_step)),
         (keys['fail_safe'], 'engaged' if engaged else 'off'),
@@ -172,6 +176,8 @@ def controller_status(node, arbiter):
         (keys['largest_swap_gap_steps'], str(counts.swap_gap_max)),
         (keys['commands_late'], str(counts.late)),
         (keys['commands_ignored'], str(counts.ignored)),
+        (keys['commands_duplicated'], str(counts.duplicates)),
+        (keys['last_duplicate'], counts.last_duplicate),
     ]
     return DiagnosticStatus(name=status_name(node, CONTROLLER), hardware_id=node, level=level,
                             message=message,
@@ -249,7 +255,7 @@ class PlantReport:
         self.events()
         for event in self.logged_events[:MAX_EVENT_LINES]:
             # Two calls: rclpy fixes the severity of each call site at its first call.
-            if event.kind == TRIP:
+            if event.kind in (TRIP, SPOOFED):
                 self.log.error(event.text)
             else:
                 self.log.info(event.text)

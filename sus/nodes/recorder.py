@@ -24,10 +24,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from sus.bag import qos, schema
-from sus.bag.cdr import header_stamp_ns
 from sus.bag.errors import BagError
 from sus.bag.stats import TopicStats, table
 from sus.bag.writer import BagWriter
+from sus.cdr import header_stamp_ns
 from sus.nodes.main import run_node
 from sus.nodes.stopping import running, signals_received
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, RecorderStatus, status_name

@@ -16,10 +16,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from sus.bag.analyze import read_recording, run_model
-from sus.bag.cdr import header_stamp_ns
 from sus.bag.errors import BagError
 from sus.bag.reader import Bag
 from sus.bag.topics import COMMAND, PLANT_TOPICS, stamp_ns
+from sus.cdr import header_stamp_ns
 from sus.nodes.main import run_node
 from sus.nodes.stopping import running, signals_received
 from sus_plant import CORNERS

@@ -11,12 +11,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from sus.nodes.interface import CLOCK_QOS, WRITER_QOS, Publications, corner_message, subscribed
+from sus.cdr import joint_state_frame
+from sus.nodes.interface import CLOCK_QOS, WRITER_QOS, Publications, subscribed
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.realtime import freeze_heap, tune_process
-from sus.topics import CLOCK_TOPIC, NS_PER_S, ROAD_TOPIC, set_stamp, stamp_to_ns, step_ns
+from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC, stamp_to_ns, step_ns
 from sus_road import make_road
 
 
@@ -44,7 +45,8 @@ class RoadNode(Node):
         self.road = build(params.section(self.profile))
         params.watch(self.profile, build, self._use_road)
 
-        self.message, self.heights = corner_message('position')
+        self.sample = joint_state_frame(CORNER_NAMES, fields=('position',))
+        self.heights = self.sample.views['position']
         self.published = -1   # last step sent
         self.last_tick = -1
         self.publications = Publications(self)
@@ -70,8 +72,8 @@ class RoadNode(Node):
         self.last_tick = k
         for j in range(max(self.published + 1, k), k + self.lead + 1):
             self.heights[:] = self.road.heights(j * self.step_s)
-            set_stamp(self.message.header.stamp, j * self.step_ns)
-            self.publisher.publish(self.message)
+            self.sample.set_stamp(j * self.step_ns)
+            self.publisher.publish(self.sample.data())
             self.published = j
 
 

@@ -11,9 +11,10 @@ matches number for number. docs/sensors.md and docs/topics.md ("Sensors") give t
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from sus.cdr import joint_state_frame
 from sus.config import ConfigError
-from sus.nodes.interface import STATE_QOS, corner_message
-from sus.topics import CORNER_NAMES, SENSOR_TOPICS, stamp_to_ns
+from sus.nodes.interface import STATE_QOS
+from sus.topics import CORNER_NAMES, NS_PER_S, SENSOR_TOPICS, stamp_to_ns
 from sus_controller.estimator import ESTIMATED, VelocityEstimator
 from sus_plant import N_CORNERS
 from sus_plant.sensors import make_sensors
@@ -33,18 +34,16 @@ class SensorOutputs:
     node : rclpy Node (the plant)
     params : sus.nodes.parameters.NodeParameters of that node
     plant : sus_plant.Plant the sensors read
-    stamp : builtin_interfaces Time shared by the plant's headers
     qos : QoS of the plant's state topics
     """
 
-    def __init__(self, node, params, plant, stamp, qos):
+    def __init__(self, node, params, plant, qos):
         params.declare_section('sensors')
         self.sensors = params.build('sensors', make_sensors, 1.0 / plant.step_s)
         self.plant = plant
-        self.messages, self.readings = {}, {}
-        for name in SENSOR_TOPICS:
-            self.messages[name], self.readings[name] = corner_message('position')
-            self.messages[name].header.stamp = stamp
+        self.frames = {name: joint_state_frame(CORNER_NAMES, fields=('position',))
+                       for name in SENSOR_TOPICS}
+        self.step_ns = round(plant.step_s * NS_PER_S)
         self.publishers = tuple(
             node.publications.track(node.create_publisher(JointState, SENSOR_TOPICS[name], qos))
             for name in SENSOR_TOPICS)
@@ -55,10 +54,11 @@ class SensorOutputs:
         times its state is published (the plant repeats state 0 until it starts)."""
         if k != self.step:
             for name, reading in self.sensors.read(self.plant.outputs()).items():
-                self.readings[name][:] = reading
+                self.frames[name].views['position'][:] = reading
             self.step = k
-        for publisher, message in zip(self.publishers, self.messages.values(), strict=True):
-            publisher.publish(message)
+        for publisher, frame in zip(self.publishers, self.frames.values(), strict=True):
+            frame.set_stamp(k * self.step_ns)
+            publisher.publish(frame.data())
 
 
 class SensorInput:

@@ -1,0 +1,124 @@
+"""CDR bytes (XCDR1, little-endian, as rmw_fastrtps serialises) of the messages the plant
+sends each step, written in place: a ``Frame`` holds one message's bytes, with numpy views
+on its numbers, so that a 1 kHz loop refills and publishes it (``Publisher.publish`` takes
+bytes) with no message object to convert. Its text (frame ids, joint names) is fixed when
+it is made. Also: the header stamp read straight from any stamped message's bytes.
+"""
+
+import struct
+
+import numpy as np
+
+from sus.topics import NS_PER_S
+
+ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR, little-endian, no options
+_ORIGIN = len(ENCAPSULATION)          # alignment counts from after the encapsulation
+_STAMP = struct.Struct('<iI')
+# By the encapsulation's byte 1: 1 little-endian, 0 big-endian.
+_STAMP_BY_ENDIANNESS = {1: _STAMP, 0: struct.Struct('>iI')}
+
+
+def header_stamp_ns(data):
+    """Stamp [ns] of a CDR message that starts with one (sus.bag.schema.starts_with_stamp)."""
+    sec, nanosec = _STAMP_BY_ENDIANNESS[data[1] & 1].unpack_from(data, 4)
+    return sec * NS_PER_S + nanosec
+
+
+class Frame:
+    """One message's CDR bytes: a stamp first, then ``fields`` in the message's order.
+
+    Each field is a tuple: ``('string', text)``, ``('strings', texts)`` (a sequence),
+    ``('doubles', name, n)`` (an array of n float64) or ``('sequence', name, n)`` (a
+    sequence of n float64). Each named one is a writable float64 view, ``frame.views[name]``.
+    """
+
+    def __init__(self, *fields):
+        writer = _Writer()
+        writer.put(bytes(8))   # the stamp: sec, nanosec
+        offsets = {}
+        for kind, *what in fields:
+            if kind == 'string':
+                writer.string(what[0])
+            elif kind == 'strings':
+                writer.count(len(what[0]))
+                for text in what[0]:
+                    writer.string(text)
+            elif kind in ('doubles', 'sequence'):
+                name, n = what
+                if kind == 'sequence':
+                    writer.count(n)
+                if n:
+                    writer.align(8)   # as Fast CDR does: an empty sequence is not aligned
+                offsets[name] = (writer.size, n)
+                writer.put(bytes(8 * n))
+            else:
+                raise ValueError(f'unknown field kind {kind!r}')
+        self.buffer = bytearray(writer.data)
+        self.views = {name: np.frombuffer(self.buffer, '<f8', n, offset)
+                      for name, (offset, n) in offsets.items()}
+
+    def set_stamp(self, ns):
+        """Stamp the message ``ns`` [ns]."""
+        _STAMP.pack_into(self.buffer, _ORIGIN, *divmod(ns, NS_PER_S))
+
+    def data(self):
+        """The message's bytes as they are now."""
+        return bytes(self.buffer)
+
+
+def joint_state_frame(names, frame_id='', fields=('position', 'velocity', 'effort')):
+    """A sensor_msgs/JointState over ``names``, each of ``fields`` holding one value per
+    name (the others empty)."""
+    return Frame(('string', frame_id), ('strings', names),
+                 *(('sequence', field, len(names) if field in fields else 0)
+                   for field in ('position', 'velocity', 'effort')))
+
+
+def clock_frame():
+    """A rosgraph_msgs/Clock: its stamp alone."""
+    return Frame()
+
+
+def imu_frame(frame_id):
+    """A sensor_msgs/Imu with views orientation (x, y, z, w), angular_velocity and
+    linear_acceleration; covariances zero (unknown)."""
+    return Frame(('string', frame_id), ('doubles', 'orientation', 4),
+                 ('doubles', 'orientation_covariance', 9), ('doubles', 'angular_velocity', 3),
+                 ('doubles', 'angular_velocity_covariance', 9),
+                 ('doubles', 'linear_acceleration', 3),
+                 ('doubles', 'linear_acceleration_covariance', 9))
+
+
+def odometry_frame(frame_id, child_frame_id):
+    """A nav_msgs/Odometry with views position, orientation (x, y, z, w), linear and
+    angular (the twist); covariances zero."""
+    return Frame(('string', frame_id), ('string', child_frame_id),
+                 ('doubles', 'position', 3), ('doubles', 'orientation', 4),
+                 ('doubles', 'pose_covariance', 36), ('doubles', 'linear', 3),
+                 ('doubles', 'angular', 3), ('doubles', 'twist_covariance', 36))
+
+
+class _Writer:
+    def __init__(self):
+        self.data = bytearray(ENCAPSULATION)
+
+    @property
+    def size(self):
+        return len(self.data)
+
+    def align(self, n):
+        self.data += bytes(-(len(self.data) - _ORIGIN) % n)
+
+    def put(self, data):
+        self.data += data
+
+    def count(self, n):
+        self.align(4)
+        self.data += struct.pack('<I', n)
+
+    def string(self, text):
+        encoded = text.encode()
+        if b'\x00' in encoded:
+            raise ValueError(f'a CDR string cannot hold a NUL: {text!r}')
+        self.count(len(encoded) + 1)
+        self.data += encoded + b'\x00'

@@ -28,7 +28,8 @@ class PlantParameters:
     mode: str = parameter(None, None, 'realtime: steps paced by the monotonic clock; '
                           'lockstep: step k waits for the command answering state k',
                           choices=('realtime', 'lockstep'))
-    duration_s: float = parameter('s', (0.0, inf), 'run length; 0 runs until stopped')
+    # 1e7 s: 116 days of steps, counted in int64 nanoseconds with room to spare.
+    duration_s: float = parameter('s', (0.0, 1e7), 'run length; 0 runs until stopped')
     command_timeout_s: float = parameter(
         's', (0.001, 3600.0), 'lockstep: longest wait for the command answering a step '
         'before stepping with the last command (counted as a timeout)')

@@ -61,3 +61,27 @@ def test_bad_duration_is_rejected_by_the_parser(capsys, duration, message):
     assert stop.value.code == 2
     # argparse's usage, then one error line.
     assert message in capsys.readouterr().err.splitlines()[-1]
+
+
+@pytest.mark.parametrize('duration', ['-1', 'inf', 'nan', '1e12'])
+def test_a_run_length_the_plant_cannot_take_is_refused_by_sus_up(capsys, duration):
+    with pytest.raises(SystemExit) as stop:
+        main(['up', '--duration', duration])
+    assert stop.value.code == 2
+    assert "is not in the valid range (0 to 1e+07 s; 0 runs until stopped)" in \
+        capsys.readouterr().err.splitlines()[-1]
+
+
+@pytest.mark.parametrize('existing', ['file', 'folder with a file'])
+def test_sus_up_refuses_a_bag_folder_it_cannot_record_to_before_starting(
+        capsys, tmp_path, existing):
+    bag = tmp_path / 'bag'
+    if existing == 'file':
+        bag.write_text('mine')
+    else:
+        bag.mkdir()
+        (bag / 'notes.txt').write_text('mine')
+    assert main(['up', '--record', str(bag), '--duration', '1']) == 2
+    assert capsys.readouterr().err == \
+        f'sus up: error: --record: {bag}: exists already and is not an empty folder\n'
+    assert (bag.read_text() if existing == 'file' else (bag / 'notes.txt').read_text()) == 'mine'

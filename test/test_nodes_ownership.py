@@ -20,7 +20,7 @@ from sus.topics import (
 )
 from sus_plant import CORNERS
 
-DOMAIN_ID = 139
+DOMAIN_ID = 171
 OWNER, STRAY = '/controller', '/stray'
 
 

@@ -188,9 +188,11 @@ def test_handover_policy(handover, answered):
     """
     import rclpy
 
+    from sensor_msgs.msg import JointState
+
+    from sus.cdr import header_stamp_ns
     from sus.nodes.controller import ControllerNode
-    from sus.nodes.interface import corner_message
-    from sus.topics import set_stamp, stamp_to_ns
+    from sus.topics import CORNER_NAMES, set_stamp
 
     argv = ['controller', '--ros-args', '-p', 'law:=passive', '-p', 'initial_state:=inactive',
             '-p', f'handover:={handover}', '-p', 'realtime_priority:=0']
@@ -201,12 +203,11 @@ def test_handover_policy(handover, answered):
         commands = []
         publisher = node.publisher.publisher   # the rclpy publisher the node's counts wrap
         publish = publisher.publish
-        publisher.publish = lambda message: (
-            commands.append(stamp_to_ns(message.header.stamp) // 1_000_000), publish(message))
+        publisher.publish = lambda data: (   # the command's CDR bytes
+            commands.append(header_stamp_ns(data) // 1_000_000), publish(data))
 
         def state(step):
-            message, velocity = corner_message('velocity')
-            velocity[:] = 0.1 * step
+            message = JointState(name=CORNER_NAMES, velocity=[0.1 * step] * len(CORNER_NAMES))
             set_stamp(message.header.stamp, step * 1_000_000)
             for topic in node.sources:
                 node.on_state(topic, message)

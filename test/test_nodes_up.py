@@ -52,8 +52,9 @@ def test_ctrl_c_stops_every_node(run):
     assert 'did not stop' not in output
 
 
-def node_processes(domain_id):
-    """PIDs of the sus node processes running on ROS domain ``domain_id``."""
+def node_processes(domain_id, recorder=False):
+    """PIDs of the sus node processes (or of the recorder) running on ROS domain
+    ``domain_id``."""
     found = []
     for entry in Path('/proc').iterdir():
         try:
@@ -61,8 +62,9 @@ def node_processes(domain_id):
             environment = (entry / 'environ').read_bytes().split(b'\0')
         except OSError:
             continue   # not a process, or it ended meanwhile
-        if any(word.startswith(b'sus.nodes.') for word in command) and \
-                f'ROS_DOMAIN_ID={domain_id}'.encode() in environment:
+        ours = command[2:4] == [b'sus.cli.main', b'record'] if recorder \
+            else any(word.startswith(b'sus.nodes.') for word in command)
+        if ours and f'ROS_DOMAIN_ID={domain_id}'.encode() in environment:
             found.append(int(entry.name))
     return found
 
@@ -92,3 +94,22 @@ def test_a_failing_node_fails_the_run(run, tmp_path):
     assert process.returncode == 1, output
     assert 'plant: error:' in output and 'track_width_m' in output
     assert 'sus up: error: plant exited with status 2' in output
+
+
+def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
+    bag = tmp_path / 'bag'
+    process = run(172, '--record', str(bag), '--road', 'bump')   # until stopped
+    end = time.monotonic() + 60.0
+    while not list(bag.glob('*.mcap')) and time.monotonic() < end:
+        time.sleep(0.1)
+    time.sleep(2.0)
+    recorders = node_processes(172, recorder=True)
+    assert len(recorders) == 1, recorders
+    os.kill(recorders[0], signal.SIGKILL)
+    killed = time.monotonic()
+    output, _ = process.communicate(timeout=30)
+    assert time.monotonic() - killed < 10.0
+    assert process.returncode == 1, output
+    assert f'sus up: error: the recorder ended during the run (status -9); {bag} holds what ' \
+           f'it wrote until then' in output
+    assert node_processes(172) == []

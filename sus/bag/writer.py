@@ -40,6 +40,19 @@ class _FileStats:
     end_ns: int = 0
 
 
+def make_bag_folder(folder):
+    """Make the folder of a new bag (an empty one may exist already); returns it as a Path.
+    BagError if it exists and is not an empty folder, or cannot be made."""
+    folder = Path(folder)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise BagError(f'{folder}: exists already and is not an empty folder')
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise BagError(f'{folder}: cannot make the bag folder: {error.strerror}') from None
+    return folder
+
+
 class BagWriter:
     """A new bag in ``folder`` (which must not exist yet, or be empty).
 
@@ -61,10 +74,7 @@ class BagWriter:
 
     def __init__(self, folder, custom=None, max_duration_s=None, max_size_bytes=None,
                  flush_period_s=0.5, compression=True):
-        self.folder = Path(folder)
-        if self.folder.exists() and (not self.folder.is_dir() or any(self.folder.iterdir())):
-            raise BagError(f'{self.folder}: exists already and is not an empty folder')
-        self.folder.mkdir(parents=True, exist_ok=True)
+        self.folder = make_bag_folder(folder)
         self.custom = metadata.encode_custom(custom or {})
         self.max_duration_ns = None if max_duration_s is None else int(max_duration_s * 1e9)
         self.max_size_bytes = max_size_bytes

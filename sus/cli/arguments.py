@@ -36,3 +36,20 @@ def key_value(text):
     if not sep or not name:
         raise argparse.ArgumentTypeError(f'{text!r} is not of the form name=value')
     return name, yaml.safe_load(value)
+
+
+def run_duration(text):
+    """A node set's run length [s]: 0 (until stopped) up to what the plant's duration_s
+    allows (sus.node_parameters)."""
+    from sus.node_parameters import PlantParameters
+    from sus_plant.schema import schema
+
+    low, high = schema(PlantParameters)['duration_s'].range
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range ({low:g} to '
+                                         f'{high:g} s; 0 runs until stopped)')
+    return value

@@ -18,6 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from sus.cli.arguments import run_duration
 from sus.diagnostics import StatusWatcher
 from sus.processes import (
     RECORDED_SENSOR_TOPICS,
@@ -52,7 +53,7 @@ def add_arguments(parser):
     parser.add_argument('--mode', default='realtime', choices=('realtime', 'lockstep'),
                         help='realtime: paced by the clock; lockstep: as fast as the '
                              'controller answers (default: %(default)s)')
-    parser.add_argument('--duration', type=float, default=0.0, metavar='S',
+    parser.add_argument('--duration', type=run_duration, default=0.0, metavar='S',
                         help='simulated run length [s]; 0 runs until Ctrl-C (default)')
     parser.add_argument('--measurement', default='truth', choices=('truth', 'sensors'),
                         help='what the controller reads: the plant\'s true states, or its '
@@ -105,11 +106,18 @@ def describe_run(args, path):
 
 
 def main(args):
+    from sus.bag.errors import BagError
+    from sus.bag.writer import make_bag_folder
     from sus.nodes.stopping import note_signals, signals_received
 
-    if args.duration < 0.0:
-        print('sus up: error: --duration must be >= 0', file=sys.stderr)
-        return 2
+    if args.record:
+        # Refused before anything starts: a recorder that cannot write would leave the
+        # nodes waiting for it.
+        try:
+            make_bag_folder(args.record)
+        except BagError as error:
+            print(f'sus up: error: --record: {error}', file=sys.stderr)
+            return 2
     env = ros_environment(args.domain_id)
     recorder, processes, progress, description = {}, {}, None, None
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
@@ -133,6 +141,12 @@ def main(args):
             progress.show(POLL_S)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
             if 'plant' in ended or any(code != 0 for code in ended.values()):
+                break
+            if recorder and recorder['recorder'].poll() is not None:
+                # Nothing more is recorded: the run stops at once, not at its end.
+                print(f'sus up: error: the recorder ended during the run (status '
+                      f'{recorder["recorder"].returncode}); {args.record} holds what it '
+                      f'wrote until then (sus bag info, sus bag repair)', file=sys.stderr)
                 break
     finally:
         if signals_received():

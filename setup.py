@@ -37,6 +37,8 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/config/suites', glob('config/suites/*.yaml')),
+        ('share/' + PACKAGE + '/config/foxglove', glob('config/foxglove/*.json')),
+        ('share/' + PACKAGE + '/config/plotjuggler', glob('config/plotjuggler/*.xml')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.py')),
     ],
     install_requires=REQUIRES,

@@ -17,6 +17,7 @@ REQUIRES = [
     'mcap>=1.1,<2',
     'rosbags>=0.10,<0.12',
     'mcap-ros2-support>=0.5,<1',
+    'Markdown>=3.5,<4',
     # How an installed sus finds its share/sus (config/), as ROS finds a package's files.
     'ros-ament-index-python>=1.8,<2',
 ]

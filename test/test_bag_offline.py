@@ -114,6 +114,29 @@ def test_analyze_verb_writes_report_and_plots(bag, tmp_path, capsys):
                 'travel_limit_fraction'):
         assert f'| {key} |' in report, key
     assert 'pitch' in capsys.readouterr().out
+    assert_a_page_with_its_images(tmp_path / f'{name}.html', 2)   # messages, metrics
+
+
+def assert_a_page_with_its_images(page, tables):
+    """``page`` is HTML that parses, with ``tables`` tables and every image it shows beside
+    it."""
+    from html.parser import HTMLParser
+
+    class Page(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.tags, self.images = [], []
+
+        def handle_starttag(self, tag, attrs):
+            self.tags.append(tag)
+            if tag == 'img':
+                self.images.append(dict(attrs)['src'])
+
+    parsed = Page()
+    parsed.feed(page.read_text())
+    parsed.close()
+    assert parsed.tags.count('table') == tables and 'h1' in parsed.tags
+    assert parsed.images and all((page.parent / src).is_file() for src in parsed.images)
 
 
 def test_analyze_of_a_missing_bag_is_one_line(tmp_path, capsys):

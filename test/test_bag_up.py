@@ -14,7 +14,16 @@ from sus.bag.reader import Bag
 from sus.config import load_law, load_model, load_road
 from sus.processes import RECORDED_TOPICS
 from sus.simulation import simulate
-from sus.topics import APPLIED_TOPIC, COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC, resolved
+from sus.topics import (
+    APPLIED_TOPIC,
+    COMMAND_TOPIC,
+    CONTROLLER_STATUS,
+    DIAGNOSTICS_TOPIC,
+    LOOP_STATUS,
+    ROAD_TOPIC,
+    SUSPENSION_TOPIC,
+    resolved,
+)
 
 DURATION_S = 2.0
 LAW = 'continuous_skyhook'
@@ -141,3 +150,82 @@ def test_a_run_on_sensors_records_the_sensors_and_their_parameters(tmp_path):
                               load_estimator(options['step_s']), **options)
     recording = read_recording(recorded, run_model(recorded))
     np.testing.assert_array_equal(recording.run.current_A[:-1], run.current_A[:-1])
+
+
+# The views a user opens at once (config/foxglove, config/plotjuggler) ------------------
+
+ROTATION = {'roll', 'pitch', 'yaw'}   # what either tool adds beside a quaternion
+
+
+def resolves(message, segments):
+    """Whether ``segments`` (field names, ``name[i]``, ``@rpy``) name a number, a string or
+    a quaternion's roll / pitch / yaw in ``message``."""
+    value = message
+    for i, segment in enumerate(segments):
+        if segment == '@rpy' or (segment in ROTATION and i == len(segments) - 1
+                                 and hasattr(value, 'w')):
+            if not all(hasattr(value, axis) for axis in 'xyzw'):
+                return False
+            if segment == '@rpy':
+                return segments[i + 1:] in ([axis] for axis in ROTATION)
+            return True
+        field, _, index = segment.partition('[')
+        if not hasattr(value, field):
+            return False
+        value = getattr(value, field)
+        if index:
+            if int(index.rstrip(']')) >= len(value):
+                return False
+            value = value[int(index.rstrip(']'))]
+    return isinstance(value, (int, float, str, np.number))
+
+
+def newest(bag):
+    return {message.topic: decoded for message, decoded in Bag(bag).decoded()}
+
+
+def test_every_path_of_the_foxglove_layout_is_in_a_recorded_bag(bag):
+    import json
+
+    from sus.config import config_dir
+
+    messages = newest(bag)
+    layout = json.loads((config_dir() / 'foxglove' / 'sus.json').read_text())
+    paths = [path['value'] for panel in layout['configById'].values()
+             for path in panel.get('paths', [])]
+    topics = [panel['topicToRender'] for panel in layout['configById'].values()
+              if 'topicToRender' in panel]
+    assert len(paths) >= 26 and topics
+    for path in paths:
+        topic, *segments = path.split('.')
+        assert topic in messages and resolves(messages[topic], segments), path
+    assert set(topics) <= set(messages)
+    # The diagnostics panels show statuses the plant publishes, by name and hardware id.
+    panels = [p for p in layout['configById'].values() if 'selectedName' in p]
+    assert {p['selectedName'] for p in panels} == {LOOP_STATUS, CONTROLLER_STATUS}
+    published = {(status.hardware_id, status.name)
+                 for _, diagnostics in Bag(bag).decoded([DIAGNOSTICS_TOPIC])
+                 for status in diagnostics.status}
+    assert all((p['selectedHardwareId'], p['selectedName']) in published for p in panels)
+
+
+def test_every_curve_of_the_plotjuggler_layout_is_in_a_recorded_bag(bag):
+    import xml.etree.ElementTree as ElementTree
+
+    from sus.config import config_dir
+
+    messages = newest(bag)
+    curves = [curve.get('name') for curve in ElementTree.parse(
+        config_dir() / 'plotjuggler' / 'sus.xml').iter('curve')]
+    assert len(curves) >= 35
+    for curve in curves:
+        topic = max((t for t in messages if curve.startswith(t + '/')), key=len, default=None)
+        assert topic is not None, curve
+        segments = curve[len(topic) + 1:].split('/')
+        message = messages[topic]
+        if hasattr(message, 'name') and segments[0] in list(message.name):
+            # A JointState: its series are /topic/<joint>/<field>.
+            joint, field = segments
+            assert len(getattr(message, field)) == len(message.name), curve
+        else:
+            assert resolves(message, segments), curve

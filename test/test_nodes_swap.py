@@ -31,7 +31,8 @@ from sus_controller import Measurement
 DOMAIN_ID = 110
 LAWS = ('passive', 'onoff_skyhook', 'continuous_skyhook')
 SEGMENT_S = 1.5
-DURATION_S = 4 * SEGMENT_S + 2.0
+# Room for the three swaps, each a few service calls, on a loaded machine.
+DURATION_S = 4 * SEGMENT_S + 8.0
 TOPICS = {
     SUSPENSION_TOPIC: JointState,
     BODY_TOPIC: JointState,

@@ -187,7 +187,6 @@ def test_handover_policy(handover, answered):
     ``hold`` answers from the next state on. Inactive, neither answers.
     """
     import rclpy
-
     from sensor_msgs.msg import JointState
 
     from sus.cdr import header_stamp_ns

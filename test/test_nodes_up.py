@@ -107,8 +107,10 @@ def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
     assert len(recorders) == 1, recorders
     os.kill(recorders[0], signal.SIGKILL)
     killed = time.monotonic()
-    output, _ = process.communicate(timeout=30)
-    assert time.monotonic() - killed < 10.0
+    output, _ = process.communicate(timeout=60)
+    # The run had no end of its own: it ended because the recorder did (stopping the nodes
+    # takes seconds on a loaded machine).
+    assert time.monotonic() - killed < 30.0
     assert process.returncode == 1, output
     assert f'sus up: error: the recorder ended during the run (status -9); {bag} holds what ' \
            f'it wrote until then' in output

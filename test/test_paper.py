@@ -1,4 +1,6 @@
 import json
+import shutil
+import subprocess
 
 import pytest
 
@@ -62,3 +64,26 @@ def test_recorded_paper_bags_analyse_to_the_same_table(tmp_path, capsys):
         for law, value in by_law.items():
             metrics = analysed[str(tmp_path / f'{scenario}_{law}')][law]
             assert metrics['cg_acceleration_rms_m_per_s2'] == pytest.approx(value, rel=1e-9)
+
+
+def test_the_report_is_also_a_page_with_its_plots(tmp_path, capsys):
+    from test_bag_offline import assert_a_page_with_its_images
+
+    assert main(['paper', '--out', str(tmp_path)]) == 0
+    assert f'wrote {tmp_path / "report.md"} and {tmp_path / "report.html"}' in \
+        capsys.readouterr().out
+    assert_a_page_with_its_images(tmp_path / 'report.html', 0)   # the table is preformatted
+
+
+@pytest.mark.skipif(shutil.which('chromium') is None, reason="Debian's chromium is not installed")
+def test_the_page_renders_in_a_headless_browser_without_console_errors(tmp_path):
+    assert main(['paper', '--out', str(tmp_path)]) == 0
+    result = subprocess.run(['chromium', '--headless', '--no-sandbox', '--disable-gpu',
+                             '--enable-logging=stderr', '--dump-dom',
+                             (tmp_path / 'report.html').as_uri()],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.count('<img') == 3
+    console = [line for line in result.stderr.splitlines() if 'CONSOLE' in line
+               or 'Failed to load resource' in line]
+    assert console == []

@@ -38,6 +38,7 @@ def analyse(path, out=None, allow_damaged=False):
     from sus.bag import report
     from sus.bag.analyze import read_recording, run_model
     from sus.bag.reader import Bag
+    from sus.html import write_html
 
     bag = Bag(path)
     model = run_model(bag)
@@ -52,8 +53,9 @@ def analyse(path, out=None, allow_damaged=False):
     if out is not None:
         name = Path(path).name
         figures = report.write_figures(recording, out, name)
-        (out / f'{name}.md').write_text(report.markdown(bag, recording, metrics, figures))
-        print(f'wrote {out / f"{name}.md"}')
+        page = out / f'{name}.md'
+        page.write_text(report.markdown(bag, recording, metrics, figures))
+        print(f'wrote {page} and {write_html(page)}')
     return metrics, bag.custom
 
 

@@ -26,6 +26,7 @@ def add_arguments(parser):
 def main(args):
     # Imported here so that building the parser (sus --help) stays fast.
     from sus import paper, plots
+    from sus.html import write_html
 
     runs = paper.run_paper(args.vehicle)
     computed = paper.comparison(runs)
@@ -52,7 +53,7 @@ def main(args):
         print(f'wrote {path}')
     report = args.out / 'report.md'
     report.write_text(report_markdown(table, difference, figures, args.nodes))
-    print(f'wrote {report}')
+    print(f'wrote {report} and {write_html(report)}')
     return 0 if difference is None or difference < 1e-9 else 1
 
 

@@ -49,7 +49,13 @@ def test_a_wait_blocks_between_callbacks_instead_of_polling():
     assert executor.calls <= 5
 
 
-def test_a_deadline_already_past_returns_at_once():
-    executor = Executor([])
-    Spinner(executor).wait_until(time.monotonic_ns() - 1)
-    assert executor.calls == 0
+def test_a_wait_called_late_still_takes_what_has_arrived():
+    # A loop fallen behind its deadlines must still take its commands and road samples.
+    now = time.monotonic_ns()
+    executor = Executor([now - 3_000_000, now - 2_000_000, now - 1_000_000, now + 50_000_000])
+    started = time.monotonic_ns()
+    Spinner(executor).wait_until(now - 500_000)
+    assert time.monotonic_ns() - started < 20_000_000   # returned, not waiting for more
+    assert [ready for ready, _ in executor.served_at] == \
+        [now - 3_000_000, now - 2_000_000, now - 1_000_000]
+    assert executor.pending == [now + 50_000_000]

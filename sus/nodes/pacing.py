@@ -13,7 +13,11 @@ from sus.nodes.stopping import running
 
 # An idle vCPU wakes some 30 us after its timer (more under load): a real-time wait blocks
 # until this long before its deadline and spins on the clock for the rest, serving nothing.
-WAKE_EARLY_NS = 40_000
+WAKE_EARLY_NS = 80_000
+# A wait that starts that late still takes up to this many callbacks already in (a step
+# brings a command and a road sample): a loop fallen behind would otherwise never again
+# hear from its controller.
+LATE_SERVES = 3
 SERVE_TIMEOUT_S = 0.1
 REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
 
@@ -64,9 +68,13 @@ class Spinner:
 
         Blocked in the executor until WAKE_EARLY_NS before it (a wake-up per callback and
         one for the deadline, none spent polling), then spinning on the clock alone: a
-        callback due in those last microseconds waits for the next step's wait.
+        callback due in those last microseconds waits for the next step's wait. Called
+        late, it takes the callbacks already in (up to LATE_SERVES) and returns.
         """
         executor = self.executor
+        if deadline_ns - WAKE_EARLY_NS <= time.monotonic_ns():
+            for _ in range(LATE_SERVES):
+                executor.spin_once(timeout_sec=0.0)
         while (remaining := deadline_ns - WAKE_EARLY_NS - time.monotonic_ns()) > 0:
             executor.spin_once(timeout_sec=remaining * 1e-9)
         while time.monotonic_ns() < deadline_ns:

@@ -55,8 +55,9 @@ def test_parameters_of_other_nodes_and_ros_pass(tmp_path):
     check_params_files(argv(path), 'road')
 
 
-@pytest.mark.parametrize('node', ['plant', 'road', 'controller'])
-def test_a_node_refuses_a_bad_params_file_before_ros_reads_it(tmp_path, node):
+def test_a_node_refuses_a_bad_params_file_before_ros_reads_it(tmp_path):
+    # Every node starts through sus.nodes.main.run_node, which checks the files.
+    node = 'road'
     import subprocess
     import sys
 

@@ -26,6 +26,7 @@ CORE = {
     'sus.simulation': ('sus_plant', 'sus_controller'),
     'sus.topics': ('sus_plant',),
     'sus.diagnostics': ('sus.topics',),
+    'sus.cdr': ('sus.topics',),
     'sus.node_parameters': ('sus_plant', 'sus_controller', 'sus_road'),
     'sus.nodes.arbiter': ('sus_plant', 'sus.topics'),
 }

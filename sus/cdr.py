@@ -20,7 +20,7 @@ _STAMP_BY_ENDIANNESS = {1: _STAMP, 0: struct.Struct('>iI')}
 
 def header_stamp_ns(data):
     """Stamp [ns] of a CDR message that starts with one (sus.bag.schema.starts_with_stamp)."""
-    sec, nanosec = _STAMP_BY_ENDIANNESS[data[1] & 1].unpack_from(data, 4)
+    sec, nanosec = _STAMP_BY_ENDIANNESS[data[1] & 1].unpack_from(data, _ORIGIN)
     return sec * NS_PER_S + nanosec
 
 

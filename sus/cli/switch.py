@@ -119,15 +119,8 @@ class Switcher:
             type=ParameterType.PARAMETER_STRING, string_value=target))
         request = SetParameters.Request(parameters=[owner])
         for plant in self.plants_on(topic):
-            # Asked again each RESEND_S, as ``state`` asks: setting the same owner twice is
-            # setting it once.
-            end = time.monotonic() + self.timeout_s
-            answer = None
-            while answer is None and (remaining := end - time.monotonic()) > 0:
-                answer = self._call(plant, 'set_parameters', request, min(remaining, RESEND_S))
-            if answer is None:
-                raise RuntimeError(f'{plant}/set_parameters: no answer within '
-                                   f'{self.timeout_s:g} s')
+            # Setting the same owner twice is setting it once: it may be asked again.
+            answer = self._ask(plant, 'set_parameters', request)
             if not answer.results[0].successful:
                 raise RuntimeError(f'{plant}: owner {target} refused: '
                                    f'{answer.results[0].reason}')
@@ -150,19 +143,22 @@ class Switcher:
             self.executor.spin_once(timeout_sec=min(remaining, 0.05))
         return True
 
-    def state(self, name):
-        """Lifecycle state label of ``name``: unconfigured, inactive, active, ...
-
-        Asked again each RESEND_S: a service drops its answer to a client whose reply reader
-        it has not matched yet (Fast DDS's rmw waits 100 ms for it), which a loaded machine
-        can take longer to discover.
+    def _ask(self, name, service, request):
+        """The answer of ``name``'s ``service`` to an idempotent ``request``, asked again
+        each RESEND_S: a service drops its answer to a client whose reply reader it has not
+        matched yet (Fast DDS's rmw waits 100 ms for it), which a loaded machine can take
+        longer to discover. RuntimeError if none comes within the timeout.
         """
         end = time.monotonic() + self.timeout_s
         while (remaining := end - time.monotonic()) > 0:
-            answer = self._call(name, 'get_state', GetState.Request(), min(remaining, RESEND_S))
+            answer = self._call(name, service, request, min(remaining, RESEND_S))
             if answer is not None:
-                return answer.current_state.label
-        raise RuntimeError(f'{name}/get_state: no answer within {self.timeout_s:g} s')
+                return answer
+        raise RuntimeError(f'{name}/{service}: no answer within {self.timeout_s:g} s')
+
+    def state(self, name):
+        """Lifecycle state label of ``name``: unconfigured, inactive, active, ..."""
+        return self._ask(name, 'get_state', GetState.Request()).current_state.label
 
     def transition(self, name, transition_id, goal):
         """Take ``name`` through ``transition_id`` to the state labelled ``goal``.

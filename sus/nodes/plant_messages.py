@@ -9,7 +9,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 
 from sus.cdr import clock_frame, imu_frame, joint_state_frame, odometry_frame
-from sus.topics import BODY_FRAME, CORNER_NAMES, NS_PER_S, ODOMETRY_FRAME
+from sus.topics import BODY_FRAME, CORNER_NAMES, NS_PER_S, ODOMETRY_FRAME, stamp_to_ns
 from sus_plant import N_CORNERS
 from sus_plant.params import STANDARD_GRAVITY_M_PER_S2
 
@@ -52,10 +52,9 @@ class StateMessages:
         """The currents stepped with and whose they are: a controller's name or fail_safe."""
         if source != self.applied_source:
             # A new text changes the layout: a new frame, at a handover only.
-            stamp = self.applied.buffer[4:12]
             self._stamped.remove(self.applied)
             self.applied = joint_state_frame(CORNER_NAMES, source, fields=('position',))
-            self.applied.buffer[4:12] = stamp
+            self.applied.set_stamp(stamp_to_ns(self.stamp))
             self._stamped.append(self.applied)
             self.applied_source = source
         self.applied.views['position'][:] = current

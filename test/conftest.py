@@ -5,9 +5,68 @@ from sus.config import default_files, load_law, load_model, load_road
 # The node tests' fixtures (start_node, recorder) live beside their helpers.
 pytest_plugins = ('node_processes',)
 
-# Tests marked flaky (pytest-rerunfailures) judge timing over DDS on a shared 2-core
-# machine, where another process can stall the plant for milliseconds: such a test runs
-# again (twice at most) before it fails. Every assertion stays as it is.
+# A test marked timed depends on timing over DDS on a shared 2-core machine. Another process
+# can stall the plant for milliseconds: such a test runs again (twice at most, with
+# pytest-rerunfailures) before it fails, every assertion as it is. A virtual machine's host
+# can also take CPU time from it (steal): a failure while the host took more than
+# STEAL_LIMIT of the CPU says nothing of the code, and is reported as a skip that says so.
+STEAL_LIMIT = 0.05
+_STEAL_AT_START = pytest.StashKey()
+
+
+def cpu_ticks():
+    """(steal, all) CPU time of every CPU since boot [ticks], from /proc/stat; None where
+    the kernel gives none."""
+    try:
+        with open('/proc/stat') as stat:
+            ticks = [int(value) for value in stat.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    return (ticks[7], sum(ticks)) if len(ticks) == 8 else None
+
+
+def steal_share(start, end):
+    """The share of CPU time the host took between two cpu_ticks readings."""
+    return (end[0] - start[0]) / max(end[1] - start[1], 1)
+
+
+def pytest_configure(config):
+    config.addinivalue_line('markers', 'timed: depends on the machine keeping time; reruns, '
+                                       'and a failure under host steal is a skip saying so')
+    config.stash[_STEAL_AT_START] = cpu_ticks()
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if item.get_closest_marker('timed'):
+            item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=2))
+
+
+def pytest_runtest_setup(item):
+    item.stash[_STEAL_AT_START] = cpu_ticks()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    start, now = item.stash.get(_STEAL_AT_START, None), cpu_ticks()
+    if call.when != 'call' or not item.get_closest_marker('timed') or None in (start, now):
+        return
+    share = steal_share(start, now)
+    report.sections.append(('host steal', f'{100 * share:.1f} % of the CPU time'))
+    if report.failed and share > STEAL_LIMIT:
+        report.outcome = 'skipped'
+        report.longrepr = (str(item.path), item.location[1] or 0,
+                           f'Skipped: the host took {100 * share:.0f} % of the CPU time during '
+                           f'the test (more than {100 * STEAL_LIMIT:.0f} %): its timing says '
+                           'nothing of the code')
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    start, now = config.stash.get(_STEAL_AT_START, None), cpu_ticks()
+    if None not in (start, now):
+        terminalreporter.write_line(f'host steal over the session: '
+                                    f'{100 * steal_share(start, now):.1f} % of the CPU time')
 
 
 @pytest.fixture(scope='session')

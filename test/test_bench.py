@@ -135,7 +135,7 @@ def laws(tmp_path_factory):
     return cards
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_the_benched_laws_order_as_the_core_predicts(laws):
     ratios = {}
     for law, (code, card) in laws.items():
@@ -148,7 +148,7 @@ def test_the_benched_laws_order_as_the_core_predicts(laws):
                 < ratios['passive'][key]), key
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_the_scorecard_holds_every_measured_row_and_its_files(laws):
     _, card = laws['continuous_skyhook']
     values = card['scenarios']['pitch']['values']
@@ -162,7 +162,7 @@ def test_the_scorecard_holds_every_measured_row_and_its_files(laws):
     assert (out / 'ratios.png').stat().st_size > 0 and (out / 'pitch_time.png').is_file()
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_a_controller_written_from_the_topic_contract_is_benched(tmp_path):
     result, card = bench(23, tmp_path, '--controller', f'{sys.executable} {ACME}')
     assert result.returncode == 0, result.stdout + result.stderr
@@ -172,7 +172,7 @@ def test_a_controller_written_from_the_topic_contract_is_benched(tmp_path):
     assert pitch['ratio_to_passive']['cg_acceleration_rms_m_per_s2'] < 1.0
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_a_controller_sending_nan_is_caught_and_failed(tmp_path):
     result, card = bench(24, tmp_path, '--controller', f'{sys.executable} {ACME} --nan-after 0.3',
                          suite=NAN_SUITE)
@@ -186,7 +186,7 @@ def test_a_controller_sending_nan_is_caught_and_failed(tmp_path):
     assert pitch['values']['deadline_misses'] >= 650
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_a_stalled_controller_is_stopped_and_failed(tmp_path):
     result, card = bench(25, tmp_path, '--controller',
                          f'{sys.executable} {ACME} --stall-after 0.3', suite=STALL_SUITE)
@@ -226,7 +226,7 @@ def test_a_cpu_share_limits_the_processes_it_starts():
     assert float(result.stdout) < 0.2 * 2.5 + 0.1
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_the_budget_sweep_runs_in_real_time_and_shows_a_late_controller(tmp_path):
     suite = SUITE + ('budget:\n  scenario: pitch\n  cpu_shares: [0.5]\n'
                      '  compute_delays_s: [0.002]\n')

@@ -2,8 +2,9 @@
 
 The road and the plant run in one namespace, the controller in the other; they discover
 each other over DDS across the link (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, and each told
-the other's address in ROS_STATIC_PEERS). With tc netem on the link, the latency the plant
-measures shows the delay, and loss beyond what the watchdog tolerates brings the fail-safe.
+the other's address in ROS_STATIC_PEERS). The closed loop runs in lockstep; with tc netem
+on the link, real-time runs show the delay in the latency the plant measures, and loss
+beyond what the watchdog tolerates brings the fail-safe.
 
 Needs root, iproute2 (``ip``, ``tc``) and, for the netem tests, a kernel with sch_netem;
 skipped, saying which is missing, where they are not. Traffic stays on the veth pair.
@@ -103,10 +104,11 @@ def link():
         made.delete()
 
 
-def run_loop(link, start_node):
-    """A real-time run across the link; the plant's summary as {key: value}."""
+def run_loop(link, start_node, mode='realtime'):
+    """A run across the link; the plant's summary as {key: value}."""
     link.node(start_node, 'controller', 'controller', '-p', 'law:=continuous_skyhook')
-    plant = link.node(start_node, 'plant', 'plant', '-p', f'duration_s:={DURATION_S}',
+    plant = link.node(start_node, 'plant', 'plant', '-p', f'mode:={mode}',
+                      '-p', f'duration_s:={DURATION_S}',
                       '-p', f'watchdog_timeout_steps:={WATCHDOG_STEPS}')
     link.node(start_node, 'plant', 'road')
     assert plant.wait(90.0) == 0, plant.output()
@@ -123,16 +125,20 @@ def latency_p50_us(summary):
     return float(summary[LOOP_KEYS['latency_us']].split('/')[0])
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_closed_loop_across_namespaces(link, start_node):
-    summary, output = run_loop(link, start_node)
+    # In lockstep, every step's state and command cross the link, however loaded the
+    # machine; the real-time runs below are the ones that judge timing.
+    summary, output = run_loop(link, start_node, 'lockstep')
     n = round(DURATION_S * 1000)
-    assert int(summary[LOOP_KEYS['commands_received']]) > 0.8 * n, output
+    assert int(summary[LOOP_KEYS['steps']]) == n, output
+    assert int(summary[LOOP_KEYS['command_timeouts']]) == 0, output
+    assert int(summary[LOOP_KEYS['commands_received']]) >= n, output
     assert summary[CONTROLLER_KEYS['controller']] == '/controller', output
     print(f'latency across the veth: {summary[LOOP_KEYS["latency_us"]]} us')
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_netem_delay_shows_in_the_latency(link, start_node):
     link.netem('delay', '1ms')   # each way
     summary, output = run_loop(link, start_node)
@@ -140,7 +146,7 @@ def test_netem_delay_shows_in_the_latency(link, start_node):
     print(f'latency with 1 ms each way: {summary[LOOP_KEYS["latency_us"]]} us')
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_netem_loss_brings_the_fail_safe(link, start_node):
     # 30 % each way: three answers in a row are lost many times a second.
     link.netem('loss', '30%')

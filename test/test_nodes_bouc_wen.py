@@ -16,7 +16,7 @@ TOPICS = {SUSPENSION_TOPIC: JointState, COMMAND_TOPIC: JointState,
           ROAD_TOPIC: JointState}
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_lockstep_with_bouc_wen_matches_simulate(start_node, recorder):
     domain_id = 200
     bouc_wen = ('--params-file', str(config_dir() / 'bouc_wen.yaml'))

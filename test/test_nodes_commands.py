@@ -29,7 +29,7 @@ BAD_COMMANDS = {
 GOOD_COMMAND = dict(name=list(reversed(CORNERS)), position=[1.0] * 8, effort=[0.0] * 8)
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_bad_commands_are_rejected_and_counted(start_node, recorder):
     record = recorder(DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray,
                                   SUSPENSION_TOPIC: JointState})

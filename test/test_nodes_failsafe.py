@@ -3,6 +3,7 @@ damper at the fail-safe current within the timeout; the plant runs on, /diagnost
 ERROR with the cause, and control resumes once a controller is back and active.
 """
 
+import bisect
 import signal
 import time
 
@@ -31,6 +32,7 @@ class Applied:
     def __init__(self, record):
         self.record = record
         self.seen = []   # (arrival, frame_id, currents, step)
+        self.arrivals = {}   # {frame_id: [arrival]}, in order
         self.clock_offset = float('inf')   # monotonic time of step 0, plus the least latency
 
     def update(self):
@@ -41,26 +43,35 @@ class Applied:
                                  strict=True):
             message = deserialize_message(data, JointState)
             step = message.header.stamp.sec * 1000 + message.header.stamp.nanosec // 1_000_000
-            self.seen.append((arrival, message.header.frame_id, list(message.position), step))
+            frame = message.header.frame_id
+            self.seen.append((arrival, frame, list(message.position), step))
+            self.arrivals.setdefault(frame, []).append(arrival)
             self.clock_offset = min(self.clock_offset, arrival - step * 1e-3)
 
     def first_after(self, t, frame_id):
-        """Arrival time of the first message from ``frame_id`` that arrived after ``t``."""
+        """Arrival time of the first message from ``frame_id`` that arrived after ``t``.
+
+        Asked after each message the recorder takes: a search, not a scan, or the recorder
+        falls behind the plant for good.
+        """
         self.update()
-        return next((arrival for arrival, frame, *_ in self.seen
-                     if arrival > t and frame == frame_id), None)
+        arrivals = self.arrivals.get(frame_id, [])
+        i = bisect.bisect_right(arrivals, t)
+        return arrivals[i] if i < len(arrivals) else None
 
     def delay_to_fail_safe(self, t):
         """From ``t`` to the first step after it that applied the fail-safe current, by the
-        plant's clock (each step is due at step 0 + k ms): the recorder's lag drops out.
+        plant's clock (each step is due at step 0 + k ms), so that the recorder's lag drops
+        out; by the arrival, an upper bound, where the plant ran late and that clock lags.
         """
         self.update()
-        due = [self.clock_offset + step * 1e-3 for _, frame, _, step in self.seen
-               if frame == FAIL_SAFE_FRAME]
-        return min(d for d in due if d > t) - t
+        fail_safe = [(arrival, self.clock_offset + step * 1e-3)
+                     for arrival, frame, _, step in self.seen if frame == FAIL_SAFE_FRAME]
+        arrival, due = next((arrival, due) for arrival, due in fail_safe if arrival > t)
+        return (due if due > t else arrival) - t
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_kill_and_hang(start_node, recorder):
     record = recorder(DOMAIN_ID, TOPICS)
     applied = Applied(record)

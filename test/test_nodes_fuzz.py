@@ -24,7 +24,10 @@ from sus_plant import CORNERS
 
 DOMAIN_ID = 112
 EXAMPLES = 300
-STEP_NS = 1_000_000
+# A quarter of the usual rate (the least the plant takes): the command path is the same,
+# and a plant that keeps its deadlines on a loaded machine reads every command sent.
+RATE_HZ = 250.0
+STEP_NS = round(1e9 / RATE_HZ)
 
 names = st.one_of(
     st.just(list(CORNERS)),
@@ -52,8 +55,9 @@ def test_fuzzed_commands_keep_the_state_finite(start_node, recorder):
         lambda m: latest.update(step=(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
                                 // STEP_NS), 10)
     publisher = record.node.create_publisher(JointState, COMMAND_TOPIC, 1000)
-    start_node('road', DOMAIN_ID)
-    plant = start_node('plant', DOMAIN_ID, '-p', 'wait_for_controller:=false')
+    rate = ('-p', f'plant.rate_hz:={RATE_HZ}')
+    start_node('road', DOMAIN_ID, *rate)
+    plant = start_node('plant', DOMAIN_ID, '-p', 'wait_for_controller:=false', *rate)
     record.wait_for_publishers([SUSPENSION_TOPIC, DIAGNOSTICS_TOPIC])
     assert record.spin_until(lambda: publisher.get_subscription_count() > 0, 30.0)
     assert record.spin_until(lambda: latest['step'] > 0, 30.0), plant.output()
@@ -73,9 +77,11 @@ def test_fuzzed_commands_keep_the_state_finite(start_node, recorder):
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(ns, 10**9)
         else:
             message.header.stamp.sec, message.header.stamp.nanosec = first, second
+        step = latest['step']
         publisher.publish(message)
         sent += 1
-        record.spin_until(lambda: False, 0.002)
+        # Paced by the plant: one command per step at most.
+        record.spin_until(lambda: latest['step'] > step, 5.0)
 
     publish()
     record.raw[DIAGNOSTICS_TOPIC].clear()
@@ -83,7 +89,7 @@ def test_fuzzed_commands_keep_the_state_finite(start_node, recorder):
     assert plant.process.poll() is None, plant.output()
 
     states = record.messages(SUSPENSION_TOPIC)
-    assert len(states) > 1000
+    assert len(states) > 0.9 * EXAMPLES   # a state per command sent, at least
     assert all(math.isfinite(x) for m in states for x in (*m.position, *m.velocity, *m.effort))
     loop = plant_statuses(record, LoopStatus)[-1]
     # The plant keeps the newest command only: one may replace another before it is read.

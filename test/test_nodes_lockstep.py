@@ -55,7 +55,7 @@ def body_states(odometry):
             [heave_rate, -angular.y / math.cos(roll), angular.x])
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 @pytest.mark.parametrize('law,domain_id', [('passive', 121), ('onoff_skyhook', 122),
                                            ('continuous_skyhook', 123), ('sh_add', 195),
                                            ('lqr', 196)])

@@ -31,7 +31,7 @@ def command(frame_id, stamp_ns, current_A):
     return message
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_a_stray_publisher_cannot_take_the_dampers_and_a_spoofer_is_reported(start_node,
                                                                                recorder):
     """Lockstep, the owner's part played here: each state is answered by the owner (0.5 A),

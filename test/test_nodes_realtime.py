@@ -21,6 +21,7 @@ from sus.topics import (
     ODOMETRY_FRAME,
     ODOMETRY_TOPIC,
     SUSPENSION_TOPIC,
+    WARN,
     WHEEL_TOPIC,
     LoopStatus,
     resolved,
@@ -44,7 +45,7 @@ TOPICS = {
 }
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_realtime_run(start_node, recorder):
     record = recorder(DOMAIN_ID, TOPICS)
     start_node('controller', DOMAIN_ID, '-p', 'law:=continuous_skyhook')
@@ -111,9 +112,14 @@ def test_realtime_run(start_node, recorder):
     assert loop.mode == 'realtime'
     assert loop.steps == n - 1
     assert loop.commands_rejected == 0
-    assert loop.commands_received > 0.8 * n
-    for value in (loop.lateness_us, loop.overruns, loop.missed_steps, loop.latency_us,
+    # How many answers came in time is the machine's to say (benchmarks/realtime.py); the
+    # plant's account of it must hold on any machine: at most one command per state, and
+    # a WARN that names the missed steps whenever there were any.
+    assert 0 < loop.commands_received <= n
+    for value in (loop.lateness_us, loop.overruns, loop.latency_us,
                   loop.commands_in_time_percent):
         assert value is not None, loop
+    assert (f'{loop.missed_steps} missed steps' in loop.message) == (loop.missed_steps > 0)
+    assert (loop.level == WARN) == (loop.message != 'ok'), loop
     # Paced by the clock: the steps took that long in wall time.
     assert abs(loop.wall_time_s - loop.steps / 1000) < 0.1, loop

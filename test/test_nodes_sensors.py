@@ -24,7 +24,7 @@ TOPICS = {topic: JointState for topic in
           (SUSPENSION_TOPIC, COMMAND_TOPIC, *READINGS)}
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 @pytest.mark.parametrize('law,domain_id', [('onoff_skyhook', 205), ('continuous_skyhook', 206)])
 def test_lockstep_on_sensors_matches_simulate_on_sensors(law, domain_id, start_node, recorder):
     record = recorder(domain_id, TOPICS)

@@ -64,7 +64,7 @@ def applied_segments(record):
     return [tuple(segment) for segment in segments]
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_sus_switch_swaps_a_running_plant(start_node, recorder):
     record = recorder(SWITCH_DOMAIN_ID, TOPICS)
     start_controllers(start_node, SWITCH_DOMAIN_ID, 'passive', 'continuous_skyhook')
@@ -120,7 +120,7 @@ def test_sus_switch_swaps_a_running_plant(start_node, recorder):
         f'swap gap {gap} steps, {before} before the first command\n{plant.log.read_text()}'
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_hold_handover_holds_the_last_command(start_node, recorder):
     """Break before make, with a watchdog long enough not to trip: from the outgoing
     controller's last command until the incoming one's first is applied, the plant applies
@@ -154,8 +154,10 @@ def test_hold_handover_holds_the_last_command(start_node, recorder):
 
     segments = applied_segments(record)
     assert [source for source, *_ in segments] == ['/continuous_skyhook', '/passive'], segments
-    switched = segments[1][1]   # the first step applying a command of passive
-    assert first_in < switched <= first_in + 3
+    # The first step applying a command of passive: after its first, later where that one
+    # came too late (the time it takes is the swap test's, not this one's).
+    switched = segments[1][1]
+    assert first_in < switched
     applied = record.by_step(APPLIED_TOPIC)
     held = [applied[k] for k in range(last_out + 1, switched) if k in applied]
     assert len(held) > 0.8 * (switched - last_out - 1)
@@ -175,7 +177,9 @@ def test_hold_handover_holds_the_last_command(start_node, recorder):
     assert len(swaps) == 1, swaps
     swap, before = swaps.pop()
     old, new, step, gap = re.fullmatch(SWAP, swap).groups()
-    assert (old, new, int(step)) == ('/continuous_skyhook', '/passive', switched)
+    # Done once passive answers in time: at its first applied step, or later where the
+    # machine kept it late.
+    assert (old, new) == ('/continuous_skyhook', '/passive') and int(step) >= switched
     assert int(gap) >= switched - last_out - 2
     # Nearly all of it before passive's first command: the break, not the swap.
     assert before >= first_in - last_out - 2

@@ -16,7 +16,7 @@ STOPPED_S = 0.5
 LEAD_STEPS = 10   # config/nodes.yaml: the road is this far ahead when it stops
 
 
-@pytest.mark.flaky(reruns=2, reruns_delay=2)
+@pytest.mark.timed
 def test_a_stopped_road_turns_the_loop_status_to_warn(start_node, recorder):
     record = recorder(DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray})
     start_node('controller', DOMAIN_ID)

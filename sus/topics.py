@@ -195,6 +195,7 @@ class LoopStatus(Status):
     command_timeouts: int = _value('command timeouts', int)
     road_samples_late: int = _value('road samples late', int)
     road_samples_rejected: int = _value('road samples rejected', int)
+    other_runs: str = _value('other runs')   # '' unless another run shares the domain
 
 
 @_with_keys

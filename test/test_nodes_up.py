@@ -115,3 +115,26 @@ def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
     assert f'sus up: error: the recorder ended during the run (status -9); {bag} holds what ' \
            f'it wrote until then' in output
     assert node_processes(172) == []
+
+
+def test_a_domain_with_a_run_on_it_is_refused(run, start_node):
+    # A plant waiting for its road: on the graph, publishing nothing yet.
+    start_node('plant', 225, '-p', 'realtime_priority:=0')
+    time.sleep(1.0)
+    process = run(225, '--duration', '2')
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    assert output.splitlines() == [
+        'sus up: error: ROS domain 225 has a run on it already (suspension/state is published '
+        'by /plant): give this one a --domain-id of its own, or stop that one']
+
+
+def test_a_run_stops_at_once_when_another_comes_onto_its_domain(run, start_node):
+    process = run(226, '--quiet')   # until stopped
+    time.sleep(8.0)
+    assert process.poll() is None, process.communicate()[0]
+    start_node('plant', 226, '-p', 'realtime_priority:=0', '-p', 'wait_for_controller:=false')
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert 'sus up: error: another run came onto ROS domain 226 (suspension/state is ' \
+           'published by /plant, /plant); this one stopped' in output, output

@@ -4,15 +4,16 @@ WARN and what its message says."""
 from sus.cli.up import loop_line
 from sus.nodes.arbiter import Arbiter
 from sus.nodes.plant_report import LoopCounters, loop_status
-from sus.topics import OK, WARN, parse
+from sus.topics import ERROR, OK, WARN, parse
 
 STEP_NS = 1_000_000
 
 
-def status_of(counters):
+def status_of(counters, other_runs=''):
     """The LoopStatus the plant would publish with ``counters``, parsed back."""
     arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False)
-    return parse(loop_status('plant', 'realtime', counters, arbiter, STEP_NS / 1e9, None))
+    return parse(loop_status('plant', 'realtime', counters, arbiter, STEP_NS / 1e9, None,
+                             other_runs))
 
 
 def test_a_run_without_faults_is_ok():
@@ -56,3 +57,14 @@ def test_sus_up_shows_what_makes_the_status_warn():
     counters = LoopCounters()
     counters.road_late = 12
     assert loop_line(status_of(counters)).endswith(': 12 road samples late in the last second')
+
+
+def test_another_run_on_the_domain_is_an_error_named_first():
+    counters = LoopCounters()
+    counters.missed_steps = 2
+    status = status_of(counters, 'suspension/state is published by /plant, /plant')
+    assert status.level == ERROR
+    assert status.message == ('another run on this ROS domain: suspension/state is published '
+                              'by /plant, /plant, 2 missed steps')
+    assert status.other_runs == 'suspension/state is published by /plant, /plant'
+    assert status_of(counters).other_runs is None   # the key is there, empty

@@ -43,6 +43,9 @@ from sus_road import ROADS
 
 NODES = ('road', 'controller', 'plant')
 POLL_S = 0.2
+# How long the graph is listened to before a run starts: the other run's nodes announce
+# themselves within it (about 0.3 s on an idle machine, 2 s seen under load).
+DISCOVERY_S = 2.5
 
 
 def add_arguments(parser):
@@ -120,10 +123,19 @@ def main(args):
             return 2
     env = ros_environment(args.domain_id)
     recorder, processes, progress, description = {}, {}, None, None
+    fault = ''   # why the run failed where no exit status says so
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
     # process a Ctrl-C came in the middle of starting included.
     note_signals()
     try:
+        progress = Progress(env, args.quiet)
+        # Before anything starts: runs that share a domain take each other's messages.
+        other_runs = progress.other_runs_before()
+        if other_runs:
+            print(f'sus up: error: ROS domain {progress.domain_id} has a run on it already '
+                  f'({other_runs}): give this one a --domain-id of its own, or stop that one',
+                  file=sys.stderr)
+            return 2
         if args.record:
             # The recorder subscribes to its fixed topics before any node publishes.
             description = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
@@ -136,11 +148,15 @@ def main(args):
         # Own sessions: a Ctrl-C reaches this process only, which stops the nodes in order.
         for node, command in node_commands(args).items():
             processes[node] = start(command, env)
-        progress = Progress(env, args.quiet)
         while not signals_received():
             progress.show(POLL_S)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
             if 'plant' in ended or any(code != 0 for code in ended.values()):
+                break
+            if progress.other_runs:
+                # Nothing of this run can be trusted from here on: it stops at once.
+                fault = f'another run came onto ROS domain {progress.domain_id} ' \
+                        f'({progress.other_runs}); this one stopped'
                 break
             if recorder and recorder['recorder'].poll() is not None:
                 # Nothing more is recorded: the run stops at once, not at its end.
@@ -157,10 +173,12 @@ def main(args):
         codes.update(stop(recorder, RECORDER_STOP_TIMEOUT_S, program='sus up'))
         if description is not None:
             os.unlink(description.name)
+    if fault:
+        print(f'sus up: error: {fault}', file=sys.stderr)
     failed = [node for node, code in codes.items() if code not in (0, -signal.SIGINT)]
     for node in failed:
         print(f'sus up: error: {node} exited with status {codes[node]}', file=sys.stderr)
-    return 1 if failed else 0
+    return 1 if failed or fault else 0
 
 
 def loop_line(status):
@@ -199,13 +217,23 @@ class Progress:
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
+        self.domain_id = self.context.get_domain_id()
         self.node = rclpy.create_node('sus_up', context=self.context)
+        self.started_ns = time.monotonic_ns()
+        self.other_runs = ''   # what the plant said of other runs on the domain
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics,
                                       DIAGNOSTICS_DEPTH)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.watcher = StatusWatcher()
         self.quiet = quiet
+
+    def other_runs_before(self):
+        """What the graph shows of another run on the domain ('' if nothing), once this
+        node has listened for DISCOVERY_S."""
+        from sus.nodes import graph
+        self.show(DISCOVERY_S - (time.monotonic_ns() - self.started_ns) * 1e-9)
+        return graph.other_runs(graph.writers(self.node), graph.BEFORE_A_RUN)
 
     def show(self, duration_s):
         end = time.monotonic() + duration_s
@@ -214,7 +242,11 @@ class Progress:
 
     def on_diagnostics(self, message):
         for status in self.watcher.feed(message):
-            if self.quiet or status.node != PLANT_NODE:
+            if status.node != PLANT_NODE:
+                continue
+            if isinstance(status, LoopStatus) and status.other_runs:
+                self.other_runs = status.other_runs
+            if self.quiet:
                 continue
             if isinstance(status, ControllerStatus):
                 # Swaps and the watchdog: a line when something changes.

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from sus.nodes import graph
 from sus.nodes.arbiter import OWNER, RESUME, SPOOFED, SWAP, TRIP
 from sus.nodes.realtime import Histogram
 from sus.topics import CONTROLLER, LOOP, NS_PER_S, ControllerStatus, LoopStatus, status_name
@@ -114,25 +115,31 @@ def run_summary(mode, counters, arbiter, step_s, started_ns):
     ]
 
 
-def loop_status(node, mode, counters, arbiter, step_s, started_ns):
+def loop_status(node, mode, counters, arbiter, step_s, started_ns, other_runs=''):
     """``<node>: loop``: the loop timing of the last second and of the whole run; WARN once
     there are missed steps, command timeouts or rejected commands, and while road samples
-    come late (in the last second), the message naming each with its count."""
+    come late (in the last second), the message naming each with its count; ERROR while
+    ``other_runs`` (sus.nodes.graph) says another run shares the domain, the message first."""
     rejected = arbiter.counts.rejected
     problems = [f'{count} {what}' for count, what in (
         (counters.missed_steps, 'missed steps'), (counters.command_timeouts, 'command timeouts'),
         (rejected, 'commands rejected'),
         (counters.window_road_late, 'road samples late in the last second')) if count]
+    if other_runs:
+        problems.insert(0, f'another run on this ROS domain: {other_runs}')
     keys = LOOP_KEYS
     values = [
         (keys['window_steps'], str(counters.window_steps)),
         (keys['window_lateness_us'], _percentiles(counters.lateness_window.summary(50, 99))),
         (keys['window_latency_us'], _percentiles(counters.latency_window.summary(50, 99))),
         (keys['window_road_samples_late'], str(counters.window_road_late)),
-    ] + run_summary(mode, counters, arbiter, step_s, started_ns)
+    ] + run_summary(mode, counters, arbiter, step_s, started_ns) + [
+        (keys['other_runs'], other_runs),
+    ]
+    level = DiagnosticStatus.ERROR if other_runs else \
+        DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
     return DiagnosticStatus(
-        name=status_name(node, LOOP), hardware_id=node,
-        level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+        name=status_name(node, LOOP), hardware_id=node, level=level,
         message=', '.join(problems) or 'ok',
         values=[KeyValue(key=key, value=value) for key, value in values])
 
@@ -223,6 +230,7 @@ class PlantReport:
     """
 
     def __init__(self, node, publisher, stamp, mode, step_s, arbiter):
+        self.node = node
         self.name = node.get_name()
         self.log = node.get_logger()
         self.publisher = publisher
@@ -231,6 +239,7 @@ class PlantReport:
         self.step_s = step_s
         self.arbiter = arbiter
         self.started_ns = None
+        self.other_runs = ''       # what the graph said of other runs, last time asked
         self.logged_events = []   # taken from the arbiter, not logged yet
         self.start_run()
 
@@ -268,9 +277,14 @@ class PlantReport:
 
     def each_second(self):
         """Loop timing of the last second and of the whole run, and the controller status,
-        on /diagnostics; then the log."""
+        on /diagnostics, with what the graph says of other runs on the domain; then the
+        log."""
+        other_runs = graph.other_runs(graph.writers(self.node), graph.IN_A_RUN)
+        if other_runs and other_runs != self.other_runs:
+            self.log.error(f'another run on this ROS domain: {other_runs}')
+        self.other_runs = other_runs
         self._publish(loop_status(self.name, self.mode, self.counters, self.arbiter,
-                                  self.step_s, self.started_ns),
+                                  self.step_s, self.started_ns, other_runs),
                       controller_status(self.name, self.arbiter))
         self.counters.clear_window()
         self.log_events()

@@ -1,0 +1,43 @@
+"""What the ROS graph says of another run on the domain (sus.nodes.graph.other_runs), from
+the publishers' names alone."""
+
+from sus.nodes.graph import BEFORE_A_RUN, IN_A_RUN, other_runs
+from sus.topics import COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC
+
+
+def graph(plants=('/plant',), roads=('/road',), controllers=('/controller',)):
+    return {SUSPENSION_TOPIC: list(plants), ROAD_TOPIC: list(roads),
+            COMMAND_TOPIC: list(controllers)}
+
+
+def test_one_run_with_several_controllers_is_alone():
+    assert other_runs(graph(controllers=('/passive', '/continuous_skyhook')), IN_A_RUN) == ''
+    assert other_runs(graph(roads=()), IN_A_RUN) == ''   # a road not started yet
+
+
+def test_a_second_plant_or_road_is_another_run():
+    assert other_runs(graph(plants=('/plant', '/plant')), IN_A_RUN) == \
+        'suspension/state is published by /plant, /plant'
+    assert other_runs(graph(roads=('/road', '/vehicle2/road')), IN_A_RUN) == \
+        'road/heights is published by /road, /vehicle2/road'
+
+
+def test_two_controllers_of_one_name_are_another_run():
+    found = graph(controllers=('/controller', '/passive', '/controller'))
+    assert other_runs(found, IN_A_RUN) == \
+        'damper/command is published by 2 nodes named /controller'
+
+
+def test_every_finding_is_named_in_one_line():
+    found = graph(plants=('/plant', '/plant'), controllers=('/controller', '/controller'))
+    assert other_runs(found, IN_A_RUN) == (
+        'suspension/state is published by /plant, /plant; '
+        'damper/command is published by 2 nodes named /controller')
+
+
+def test_before_a_run_any_publisher_is_another_run():
+    assert other_runs(graph(plants=(), roads=(), controllers=()), BEFORE_A_RUN) == ''
+    assert other_runs(graph(plants=(), roads=()), BEFORE_A_RUN) == \
+        'damper/command is published by /controller'
+    assert other_runs(graph(roads=(), controllers=()), BEFORE_A_RUN) == \
+        'suspension/state is published by /plant'

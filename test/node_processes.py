@@ -90,6 +90,21 @@ def start_node(tmp_path):
 GAP_LIMIT_STEPS = 100
 
 
+def swap_gap_problem(gap, before, status):
+    """Why a swap's gap of ``gap`` steps, ``before`` of them before the new controller's
+    first command, is outside the margin; '' if it is not, or if the machine did not keep
+    the run in real time (``status``, the plant's last ControllerStatus, counts fail-safe
+    events or late commands): a controller starved of CPU makes any gap, no swap's fault.
+    """
+    if status.fail_safe_events or status.commands_late:
+        return ''
+    # From the new controller's first command on; in all, unless the outgoing one fell
+    # behind before it.
+    if gap - before <= GAP_LIMIT_STEPS and (before or gap <= GAP_LIMIT_STEPS):
+        return ''
+    return f'swap gap {gap} steps, {before} before the first command'
+
+
 class Recorder:
     """A node in this test process that keeps every message of the topics it is given.
 

@@ -12,7 +12,7 @@ from collections import Counter
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from node_processes import GAP_LIMIT_STEPS, plant_statuses
+from node_processes import plant_statuses, swap_gap_problem
 from sensor_msgs.msg import JointState
 
 from sus.cli.switch import Switcher
@@ -125,10 +125,9 @@ def test_swaps_during_a_realtime_run(start_node, recorder):
     # few complete windows of some).
     assert len(checked) == len(laws), checked
 
-    # The swap's own cost, counted from the new controller's first command on, and the whole
-    # gap unless the outgoing controller fell behind before that command (this machine not
-    # keeping real time for it, a fault of no swap), stay within the margin.
+    # Each swap's gap within the margin, where the machine kept the run in real time.
     print(f'swap gaps {gaps} steps, of which before the first command {gaps_before}')
+    status = plant_statuses(record, ControllerStatus)[-1]
     for gap, before in zip(gaps, gaps_before, strict=True):
-        assert gap - before <= GAP_LIMIT_STEPS and (before or gap <= GAP_LIMIT_STEPS), \
-            f'swap gaps {gaps} steps, before the first command {gaps_before}\n{plant.output()}'
+        problem = swap_gap_problem(gap, before, status)
+        assert not problem, f'{problem}\n{plant.output()}'

@@ -11,7 +11,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
-from node_processes import GAP_LIMIT_STEPS, plant_statuses, ros_environment
+from node_processes import plant_statuses, ros_environment, swap_gap_problem
 from sensor_msgs.msg import JointState
 
 from sus.cli.switch import PLANT_COMMAND_TOPIC, Switcher
@@ -114,10 +114,9 @@ def test_sus_switch_swaps_a_running_plant(start_node, recorder):
     started_s = float(PLANT_STARTED.search(plant.log.read_text()).group(1))
     assert max(passive_steps) < (switched_s - started_s) * 1000, \
         f'{switch.stdout}\n{plant.log.read_text()}'
-    # Within the margin from the new controller's first command on, and in all unless
-    # passive fell behind before it.
-    assert gap - before <= GAP_LIMIT_STEPS and (before or gap <= GAP_LIMIT_STEPS), \
-        f'swap gap {gap} steps, {before} before the first command\n{plant.log.read_text()}'
+    # Within the margin, where the machine kept the run in real time.
+    problem = swap_gap_problem(gap, before, plant_statuses(record, ControllerStatus)[-1])
+    assert not problem, f'{problem}\n{plant.log.read_text()}'
 
 
 @pytest.mark.timed

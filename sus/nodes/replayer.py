@@ -26,6 +26,7 @@ from sus_plant import CORNERS
 
 #: Time for the controller process to start and match our endpoints [s].
 STARTUP_S = 20.0
+REPEAT_S = 0.1   # the first sample is sent again this often until answered
 
 
 @dataclass
@@ -74,6 +75,11 @@ class Harness(Node):
         self.plant_publishers = {t: self.create_publisher(JointState, t, 1000)
                                  for t in PLANT_TOPICS}
 
+    def publish(self, messages):
+        """Publish one sample's messages, [(topic, bytes)]."""
+        for topic, data in messages:
+            self.plant_publishers[topic].publish(data)
+
     def _on_command(self, message):
         self.answers[stamp_ns(message)] = (np.asarray(message.position),
                                            np.asarray(message.effort))
@@ -94,11 +100,20 @@ def replay(program, path, law, judge, timeout_s=2.0):
             _wait_for(executor, lambda: harness.count_publishers(COMMAND) and any(
                 p.get_subscription_count() for p in harness.plant_publishers.values()),
                       STARTUP_S, 'the controller node did not come up')
-            for stamp, messages in harness.samples:
+            # The first sample again until it is answered, as the plant repeats state 0: the
+            # controller may not read every topic or be active yet (it answers a state once).
+            first, _ = harness.samples[0] if harness.samples else (None, None)
+            give_up = time.monotonic() + STARTUP_S
+            while first is not None and first not in harness.answers and running():
+                if time.monotonic() > give_up:
+                    raise RuntimeError('the controller did not answer the first sample '
+                                       f'within {STARTUP_S:g} s')
+                harness.publish(harness.samples[0][1])
+                _wait_for(executor, lambda: first in harness.answers, REPEAT_S, None)
+            for stamp, messages in harness.samples[1:]:
                 if not running():
                     break
-                for topic, data in messages:
-                    harness.plant_publishers[topic].publish(data)
+                harness.publish(messages)
                 _wait_for(executor, lambda stamp=stamp: stamp in harness.answers, timeout_s,
                           None)
         finally:

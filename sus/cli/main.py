@@ -10,36 +10,48 @@ import sys
 
 import sus
 from sus import __version__
-from sus.config import ConfigError
-from sus.paper import NodeRunFailed
-from sus_plant import ParameterError
 
 VERBS = ('paper', 'laws', 'simulate', 'record', 'play', 'replay-test', 'analyze', 'bag', 'up',
          'switch', 'bench')
 
 
-def build_parser():
+def build_parser(verbs=VERBS):
+    """The parser of ``sus`` with the subcommands ``verbs`` (each one's module imported)."""
     parser = argparse.ArgumentParser(prog='sus', description=sus.__doc__.strip())
     parser.add_argument('--version', action='version', version=f'sus {__version__}')
-    verbs = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
-    for name in VERBS:
+    subparsers = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
+    for name in verbs:
         module = importlib.import_module(f'sus.cli.{name.replace("-", "_")}')
         help_text = module.__doc__.strip().splitlines()[0]
-        verb = verbs.add_parser(name, help=help_text, description=help_text)
+        verb = subparsers.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(verb)
         verb.set_defaults(run=module.main)
     return parser
 
 
+def user_errors():
+    """The errors that are a user's mistake, told in one line."""
+    from sus.config import ConfigError
+    from sus.paper import NodeRunFailed
+    from sus_plant import ParameterError
+    return ConfigError, ParameterError, FileNotFoundError, NodeRunFailed
+
+
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    # Only the verb asked for is imported: some verbs talk to a running node set, on a
+    # machine whose real-time nodes leave an ordinary process little CPU.
+    verb = next((word for word in argv if not word.startswith('-')), None)
+    args = build_parser([verb] if verb in VERBS else VERBS).parse_args(argv)
     try:
         return args.run(args)
-    except (ConfigError, ParameterError, FileNotFoundError, NodeRunFailed) as error:
-        print(f'sus {args.verb}: error: {error}', file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         return 130
+    except Exception as error:
+        if not isinstance(error, user_errors()):
+            raise
+        print(f'sus {args.verb}: error: {error}', file=sys.stderr)
+        return 2
 
 
 if __name__ == '__main__':

@@ -74,6 +74,19 @@ def test_the_bag_holds_every_message_each_node_published(bag):
         assert count.recorded == count.published, topic
 
 
+def test_the_bag_says_what_the_publishers_offered(bag):
+    import yaml
+    # The recorder subscribed before any node published: the metadata has, as rosbag2
+    # writes them, the profiles the graph gives of each publisher (DDS does not tell their
+    # history and depth), not the recorder's own request (keep last 100 000).
+    information = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    offered = {entry['topic_metadata']['name']: entry['topic_metadata']['offered_qos_profiles']
+               for entry in information['rosbag2_bagfile_information']['topics_with_message_count']}
+    assert [(p['history'], p['depth'], p['reliability'], p['durability'])
+            for p in offered[resolved(ROAD_TOPIC)]] == [('unknown', 0, 'reliable', 'volatile')]
+    assert len(offered[DIAGNOSTICS_TOPIC]) == 4   # road, plant, controller and the recorder
+
+
 def test_replay_test_passes_for_the_recorded_law_and_fails_for_another(bag):
     same = sus(161, 'replay-test', str(bag), '--controller', LAW)
     assert same.returncode == 0, same.stdout + same.stderr

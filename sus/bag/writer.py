@@ -106,6 +106,12 @@ class BagWriter:
         self._channels.append(self._register(topic))
         return len(self.topics) - 1
 
+    def offered(self, handle, qos_profiles):
+        """The profiles the publishers of topic ``handle`` offer, learnt after it was added
+        (a recorder that subscribed before they came): metadata.yaml and the rosbag2 record
+        say them; the file's channel keeps what it was added with."""
+        self.topics[handle].qos = list(qos_profiles)
+
     def write(self, handle, log_time_ns, data, publish_time_ns=None, sequence=0):
         """Append one serialized (CDR) message of topic ``handle`` received at ``log_time_ns``."""
         current = self.files[-1]

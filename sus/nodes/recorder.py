@@ -64,6 +64,7 @@ class Recorder(Node):
         self._queue = collections.deque()
         self._handles = {}
         self._stamped = {}
+        self._offers = {}   # {topic: publishers whose offered QoS the bag has}
         self.received = 0
         self._running = True
         self._thread = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
@@ -94,7 +95,13 @@ class Recorder(Node):
     # -- subscribing ---------------------------------------------------------------------
 
     def discover(self):
-        """Subscribe to the wanted topics that have appeared in the graph since last time."""
+        """Subscribe to the wanted topics that have appeared in the graph since last time;
+        keep the offered QoS of each topic's publishers, more of whom may come."""
+        for name, known in self._offers.items():
+            offers = self.get_publishers_info_by_topic(name)
+            if len(offers) > known:
+                self.writer.offered(self._handles[name], [_profile(o.qos_profile) for o in offers])
+                self._offers[name] = len(offers)
         for name, types in self.get_topic_names_and_types():
             if name in self.types or name in self.skipped:
                 continue
@@ -119,6 +126,7 @@ class Recorder(Node):
         self.types[name] = type_name
         self.stats[name] = TopicStats()
         self._handles[name] = handle
+        self._offers[name] = len(offers)   # none: what it requested stands in for them
         self._stamped[name] = schema.starts_with_stamp(type_name)
         queue = self._queue
 

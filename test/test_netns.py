@@ -6,8 +6,10 @@ the other's address in ROS_STATIC_PEERS). The closed loop runs in lockstep; with
 on the link, real-time runs show the delay in the latency the plant measures, and loss
 beyond what the watchdog tolerates brings the fail-safe.
 
-Needs root, iproute2 (``ip``, ``tc``) and, for the netem tests, a kernel with sch_netem;
-skipped, saying which is missing, where they are not. Traffic stays on the veth pair.
+Without netem, a token bucket (tc tbf) that the link's traffic overflows drops what a
+saturated link drops. Needs root, iproute2 (``ip``, ``tc``) and, for the netem tests, a
+kernel with sch_netem; skipped, saying which is missing, where they are not. Traffic stays
+on the veth pair.
 """
 
 import os
@@ -71,6 +73,12 @@ class Link:
     def delete(self):
         for namespace in self.namespaces.values():
             ip('netns', 'del', namespace, check=False)   # takes its end of the veth along
+
+    def shape(self, side, *qdisc):
+        """Give the end of ``side`` the root qdisc ``qdisc`` (``tc qdisc add ... root``)."""
+        subprocess.run(['ip', 'netns', 'exec', self.namespaces[side], 'tc', 'qdisc', 'add',
+                        'dev', self.devices[side], 'root', *qdisc], check=True,
+                       capture_output=True, text=True)
 
     def netem(self, *options):
         """Apply ``tc qdisc ... netem options`` to both ends; pytest.skip if unsupported."""
@@ -154,4 +162,19 @@ def test_netem_loss_brings_the_fail_safe(link, start_node):
     events = summary[CONTROLLER_KEYS['fail_safe_events']]
     assert int(events) > 0, output
     print(f'with 30 % loss each way: {events} fail-safe events, '
+          f'{summary[CONTROLLER_KEYS["fail_safe_steps"]]} steps in fail-safe')
+
+
+@pytest.mark.timed
+def test_a_saturated_link_brings_the_fail_safe(link, start_node):
+    # No netem needed: a token bucket of 1 Mbit/s on the plant's end passes a fraction of
+    # the states (some 7 Mbit/s) and drops the rest, as a saturated link does; the
+    # controller answers what reaches it, the watchdog trips on the gaps.
+    link.shape('plant', 'tbf', 'rate', '1mbit', 'burst', '8kb', 'latency', '5ms')
+    summary, output = run_loop(link, start_node)
+    events = int(summary[CONTROLLER_KEYS['fail_safe_events']])
+    received = int(summary[LOOP_KEYS['commands_received']])
+    assert events > 0 and 0 < received < 0.9 * DURATION_S * 1000, output
+    assert int(summary[LOOP_KEYS['steps']]) == round(DURATION_S * 1000), output
+    print(f'through 1 Mbit/s: {received} commands received, {events} fail-safe events, '
           f'{summary[CONTROLLER_KEYS["fail_safe_steps"]]} steps in fail-safe')

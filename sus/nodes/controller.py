@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 
 from sus.cdr import joint_state_frame
 from sus.config import ConfigError
-from sus.nodes.interface import STATE_QOS, WRITER_QOS, Publications, subscribed
+from sus.nodes.interface import ANY_MODE_WRITER_QOS, STATE_QOS, Publications, subscribed
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
@@ -113,7 +113,7 @@ class ControllerNode(LifecycleNode):
         self.out = Command(current_A=self.command.views['position'],
                            force_N=self.command.views['effort'])
         self.publisher = self.publications.track(
-            self.create_lifecycle_publisher(JointState, COMMAND_TOPIC, WRITER_QOS))
+            self.create_lifecycle_publisher(JointState, COMMAND_TOPIC, ANY_MODE_WRITER_QOS))
         if self.sensing is not None:
             self.state_subscriptions = self.sensing.subscribe(self, self.on_estimate)
         else:

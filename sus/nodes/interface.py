@@ -36,7 +36,10 @@ def _reliable(depth):
 
 # The profiles of the depths sus.topics gives and explains.
 WRITER_QOS = _reliable(WRITER_DEPTH)
-LOCKSTEP_STATE_QOS = _reliable(LOCKSTEP_DEPTH)
+LOCKSTEP_QOS = _reliable(LOCKSTEP_DEPTH)
+# The road and the controller do not know the mode: their writers keep as much as the
+# plant's in lockstep, a run that can outpace a recorder by seconds of samples.
+ANY_MODE_WRITER_QOS = LOCKSTEP_QOS
 STATE_QOS = _reliable(STATE_DEPTH)
 ROAD_QOS = _reliable(ROAD_READER_DEPTH)
 COMMAND_READER_QOS = _reliable(COMMAND_READER_DEPTH)

@@ -21,7 +21,7 @@ from sus.nodes.arbiter import APPLIED, Arbiter
 from sus.nodes.interface import (
     CLOCK_QOS,
     COMMAND_READER_QOS,
-    LOCKSTEP_STATE_QOS,
+    LOCKSTEP_QOS,
     ROAD_QOS,
     STATE_QOS,
     WRITER_QOS,
@@ -108,7 +108,7 @@ class PlantNode(Node):
 
         def publisher(message_type, topic, realtime_qos):
             return self.publications.track(self.create_publisher(
-                message_type, topic, realtime_qos if realtime else LOCKSTEP_STATE_QOS))
+                message_type, topic, realtime_qos if realtime else LOCKSTEP_QOS))
 
         # In real time, what a loop reads (states: controllers; /clock: the road) is kept
         # shallow, so that a reader that missed a sample skips it instead of waiting for
@@ -128,7 +128,7 @@ class PlantNode(Node):
         # Not among the outputs a recorder waits for (sus up --record need not record them).
         self.sensor_outputs = SensorOutputs(
             self, params, self.plant,
-            STATE_QOS if realtime else LOCKSTEP_STATE_QOS) if publish_sensors else None
+            STATE_QOS if realtime else LOCKSTEP_QOS) if publish_sensors else None
         self.create_subscription(JointState, COMMAND_TOPIC, self.on_command,
                                  COMMAND_READER_QOS)
         self.create_subscription(JointState, ROAD_TOPIC, self.on_road, ROAD_QOS)

@@ -12,7 +12,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from sus.cdr import joint_state_frame
-from sus.nodes.interface import CLOCK_QOS, WRITER_QOS, Publications, subscribed
+from sus.nodes.interface import ANY_MODE_WRITER_QOS, CLOCK_QOS, Publications, subscribed
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
@@ -51,7 +51,7 @@ class RoadNode(Node):
         self.last_tick = -1
         self.publications = Publications(self)
         self.publisher = self.publications.track(
-            self.create_publisher(JointState, ROAD_TOPIC, WRITER_QOS))
+            self.create_publisher(JointState, ROAD_TOPIC, ANY_MODE_WRITER_QOS))
         self.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, CLOCK_QOS)
 
     def _use_road(self, road):

@@ -43,14 +43,17 @@ def pytest_collection_modifyitems(items):
 
 
 def pytest_runtest_setup(item):
-    item.stash[_STEAL_AT_START] = cpu_ticks()
+    if item.get_closest_marker('timed'):
+        item.stash[_STEAL_AT_START] = cpu_ticks()
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     report = (yield).get_result()
+    if call.when != 'call' or not item.get_closest_marker('timed'):
+        return
     start, now = item.stash.get(_STEAL_AT_START, None), cpu_ticks()
-    if call.when != 'call' or not item.get_closest_marker('timed') or None in (start, now):
+    if None in (start, now):
         return
     share = steal_share(start, now)
     report.sections.append(('host steal', f'{100 * share:.1f} % of the CPU time'))

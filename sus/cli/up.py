@@ -123,7 +123,7 @@ def main(args):
             return 2
     env = ros_environment(args.domain_id)
     recorder, processes, progress, description = {}, {}, None, None
-    fault = ''   # why the run failed where no exit status says so
+    fault = ''   # why the run was stopped before its end
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
     # process a Ctrl-C came in the middle of starting included.
     note_signals()
@@ -153,16 +153,18 @@ def main(args):
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
             if 'plant' in ended or any(code != 0 for code in ended.values()):
                 break
+            # Either fault stops the run at once, said at once, not at its end.
             if progress.other_runs:
-                # Nothing of this run can be trusted from here on: it stops at once.
+                # Nothing of this run can be trusted from here on.
                 fault = f'another run came onto ROS domain {progress.domain_id} ' \
                         f'({progress.other_runs}); this one stopped'
-                break
-            if recorder and recorder['recorder'].poll() is not None:
-                # Nothing more is recorded: the run stops at once, not at its end.
-                print(f'sus up: error: the recorder ended during the run (status '
-                      f'{recorder["recorder"].returncode}); {args.record} holds what it '
-                      f'wrote until then (sus bag info, sus bag repair)', file=sys.stderr)
+            elif recorder and recorder['recorder'].poll() is not None:
+                # Nothing more is recorded.
+                fault = f'the recorder ended during the run (status ' \
+                        f'{recorder["recorder"].returncode}); {args.record} holds what it ' \
+                        f'wrote until then (sus bag info, sus bag repair)'
+            if fault:
+                print(f'sus up: error: {fault}', file=sys.stderr)
                 break
     finally:
         if signals_received():
@@ -173,8 +175,6 @@ def main(args):
         codes.update(stop(recorder, RECORDER_STOP_TIMEOUT_S, program='sus up'))
         if description is not None:
             os.unlink(description.name)
-    if fault:
-        print(f'sus up: error: {fault}', file=sys.stderr)
     failed = [node for node, code in codes.items() if code not in (0, -signal.SIGINT)]
     for node in failed:
         print(f'sus up: error: {node} exited with status {codes[node]}', file=sys.stderr)

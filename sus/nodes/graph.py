@@ -39,7 +39,6 @@ def other_runs(found, allowed):
         if limit is not None and len(names) > limit:
             problems.append(f'{topic} is published by {", ".join(sorted(names))}')
             continue
-        twice = sorted(name for name, count in Counter(names).items() if count > 1)
-        problems += [f'{topic} is published by {Counter(names)[name]} nodes named {name}'
-                     for name in twice]
+        problems += [f'{topic} is published by {count} nodes named {name}'
+                     for name, count in sorted(Counter(names).items()) if count > 1]
     return '; '.join(problems)

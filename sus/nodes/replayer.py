@@ -102,13 +102,13 @@ def replay(program, path, law, judge, timeout_s=2.0):
                       STARTUP_S, 'the controller node did not come up')
             # The first sample again until it is answered, as the plant repeats state 0: the
             # controller may not read every topic or be active yet (it answers a state once).
-            first, _ = harness.samples[0] if harness.samples else (None, None)
+            first, messages = harness.samples[0] if harness.samples else (None, [])
             give_up = time.monotonic() + STARTUP_S
-            while first is not None and first not in harness.answers and running():
+            while messages and first not in harness.answers and running():
                 if time.monotonic() > give_up:
                     raise RuntimeError('the controller did not answer the first sample '
                                        f'within {STARTUP_S:g} s')
-                harness.publish(harness.samples[0][1])
+                harness.publish(messages)
                 _wait_for(executor, lambda: first in harness.answers, REPEAT_S, None)
             for stamp, messages in harness.samples[1:]:
                 if not running():

@@ -1,6 +1,7 @@
 """``sus up``: starts the three nodes, ends with the run or on Ctrl-C, reports failures."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -9,6 +10,9 @@ from pathlib import Path
 
 import pytest
 from node_processes import ros_environment
+from sensor_msgs.msg import JointState
+
+from sus.topics import SUSPENSION_TOPIC
 
 
 def sus_up(domain_id, *args):
@@ -117,10 +121,12 @@ def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
     assert node_processes(172) == []
 
 
-def test_a_domain_with_a_run_on_it_is_refused(run, start_node):
-    # A plant waiting for its road: on the graph, publishing nothing yet.
+def test_a_domain_with_a_run_on_it_is_refused(run, start_node, recorder):
+    # A plant waiting for its road: on the graph, publishing nothing yet. Its start takes
+    # seconds on a loaded machine, so the test waits until it is seen.
     start_node('plant', 225, '-p', 'realtime_priority:=0')
-    time.sleep(1.0)
+    looking = recorder(225, {SUSPENSION_TOPIC: JointState})
+    looking.wait_for_publishers([SUSPENSION_TOPIC])
     process = run(225, '--duration', '2')
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 2, output
@@ -136,5 +142,7 @@ def test_a_run_stops_at_once_when_another_comes_onto_its_domain(run, start_node)
     start_node('plant', 226, '-p', 'realtime_priority:=0', '-p', 'wait_for_controller:=false')
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
-    assert 'sus up: error: another run came onto ROS domain 226 (suspension/state is ' \
-           'published by /plant, /plant); this one stopped' in output, output
+    # The newcomer may be seen before its name is.
+    assert re.search(r'^sus up: error: another run came onto ROS domain 226 \(suspension/state '
+                     r'is published by /plant, (/plant|a node not yet named)\); this one stopped$',
+                     output, re.MULTILINE), output

@@ -1,7 +1,9 @@
 """What the ROS graph says of another run on the domain (sus.nodes.graph.other_runs), from
 the publishers' names alone."""
 
-from sus.nodes.graph import BEFORE_A_RUN, IN_A_RUN, other_runs
+from types import SimpleNamespace
+
+from sus.nodes.graph import BEFORE_A_RUN, IN_A_RUN, UNNAMED, other_runs, writers
 from sus.topics import COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC
 
 
@@ -41,3 +43,18 @@ def test_before_a_run_any_publisher_is_another_run():
         'damper/command is published by /controller'
     assert other_runs(graph(roads=(), controllers=()), BEFORE_A_RUN) == \
         'suspension/state is published by /plant'
+
+
+def test_writers_not_yet_named_are_counted_but_never_share_a_name():
+    # Until a participant's node names are discovered the rmw names its writers
+    # '_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_': two controllers starting together.
+    unknown = SimpleNamespace(node_namespace='_NODE_NAMESPACE_UNKNOWN_',
+                              node_name='_NODE_NAME_UNKNOWN_')
+    named = SimpleNamespace(node_namespace='/', node_name='plant')
+    node = SimpleNamespace(resolve_topic_name=lambda topic: '/' + topic,
+                           get_publishers_info_by_topic=lambda topic: [named, unknown])
+    found = writers(node, [SUSPENSION_TOPIC])
+    assert found == {SUSPENSION_TOPIC: ['/plant', UNNAMED]}
+    assert other_runs(found, IN_A_RUN) == \
+        f'suspension/state is published by /plant, {UNNAMED}'
+    assert other_runs(graph(controllers=(UNNAMED, UNNAMED)), IN_A_RUN) == ''

@@ -17,6 +17,10 @@ WATCHED_TOPICS = SINGLE_WRITER_TOPICS + NAMED_WRITER_TOPICS
 #: The writers a running plant sees of its own run; before a run, none.
 IN_A_RUN = {SUSPENSION_TOPIC: 1, ROAD_TOPIC: 1}
 BEFORE_A_RUN = {topic: 0 for topic in WATCHED_TOPICS}
+#: How a writer is named whose node's name has not been discovered yet (the rmw answers
+#: with placeholders until it has).
+UNNAMED = 'a node not yet named'
+_UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 
 
 def writers(node, topics=WATCHED_TOPICS):
@@ -25,14 +29,16 @@ def writers(node, topics=WATCHED_TOPICS):
     found = {}
     for topic in topics:
         infos = node.get_publishers_info_by_topic(node.resolve_topic_name(topic))
-        found[topic] = [f'{info.node_namespace.rstrip("/")}/{info.node_name}' for info in infos]
+        found[topic] = [UNNAMED if info.node_name == _UNKNOWN_NAME
+                        else f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+                        for info in infos]
     return found
 
 
 def other_runs(found, allowed):
     """What in ``found`` ({topic: [node names]}) says another run shares the domain, in one
     line ('' if nothing): more writers of a topic than ``allowed`` ({topic: count}), or two
-    writers under one name."""
+    writers under one name (writers not yet named may be any)."""
     problems = []
     for topic, names in found.items():
         limit = allowed.get(topic)
@@ -40,5 +46,6 @@ def other_runs(found, allowed):
             problems.append(f'{topic} is published by {", ".join(sorted(names))}')
             continue
         problems += [f'{topic} is published by {count} nodes named {name}'
-                     for name, count in sorted(Counter(names).items()) if count > 1]
+                     for name, count in sorted(Counter(names).items())
+                     if count > 1 and name != UNNAMED]
     return '; '.join(problems)

@@ -23,6 +23,8 @@ REQUIRES = [
 ]
 EXTRAS = {
     'ros': ['ros-jazzy-rclpy[fastrtps]>=7.1,<8', 'ros-jazzy-common-interfaces>=5,<6'],
+    # Parquet tables and a dask.distributed cluster for ``sus sweep``.
+    'study': ['pyarrow>=14', 'distributed>=2024.1'],
     'test': ['pytest>=8,<10', 'pytest-rerunfailures>=14,<17', 'hypothesis>=6,<7',
              'colcon-common-extensions>=0.3,<1', 'colcon-ros>=0.5,<1'],
 }
@@ -38,6 +40,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + PACKAGE + '/config/suites', glob('config/suites/*.yaml')),
+        ('share/' + PACKAGE + '/config/studies', glob('config/studies/*.yaml')),
         ('share/' + PACKAGE + '/config/foxglove', glob('config/foxglove/*.json')),
         ('share/' + PACKAGE + '/config/plotjuggler', glob('config/plotjuggler/*.xml')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.py')),

@@ -3,12 +3,12 @@
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof, types
 
 from sus_controller.law import DEFLECTION_RATE, FIELDS, OUTPUT_OF_FIELD
 from sus_plant import Plant
 from sus_plant.damper import bingham_current_for_damping
-from sus_plant.model import N_OUTPUTS, OUTPUT_SLICES, Outputs, outputs
+from sus_plant.model import N_OUTPUTS, OUTPUT_SLICES, ModelArrays, Outputs, outputs
 from sus_plant.plant import advance
 
 # Where each row of a law's measurement array is in the flat output vector: (N_FIELDS, 8).
@@ -100,9 +100,21 @@ def _timeline(road, duration_s, step_s):
     return time_s, np.ascontiguousarray(road.heights(time_s), dtype=float)
 
 
-# Not cached: numba cannot reliably reload a cached function that takes another compiled
-# function (the law) as an argument; it compiles once per law and process (about 1 s).
-@njit
+_MATRIX = types.float64[:, ::1]
+_VECTOR = types.float64[::1]
+#: A law's kernel as the loop calls it (sus_controller.law.DampingLaw): any law, through a
+#: function pointer, so that the loop is compiled once for every law and cached on disk.
+#: Passed to the loop as its dispatcher, each kernel is compiled (or loaded) for this
+#: signature; its other uses keep their own.
+LAW_KERNEL = types.FunctionType(types.none(_MATRIX, _VECTOR, _VECTOR))
+_CLOSED_LOOP = types.none(
+    _VECTOR, _MATRIX, types.int64, _MATRIX,
+    typeof(ModelArrays(np.empty((1, 1)), np.empty(1), 0.0, 0.0, 0.0, np.empty(1))),
+    types.Array(types.float64, 1, 'C', readonly=True), LAW_KERNEL, _VECTOR,
+    types.int64[:, ::1], _MATRIX, _MATRIX, _MATRIX, _MATRIX)
+
+
+@njit(_CLOSED_LOOP, cache=True)
 def _closed_loop(x, road, substeps, coefficients, m, damper_params, law, law_params,
                  measured_outputs, record, current, force, work):
     """The loop of ``simulate``, compiled: what Plant.step and DampingLaw.update do, per step."""

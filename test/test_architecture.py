@@ -29,6 +29,9 @@ CORE = {
     'sus.cdr': ('sus.topics',),
     'sus.node_parameters': ('sus_plant', 'sus_controller', 'sus_road'),
     'sus.nodes.arbiter': ('sus_plant', 'sus.topics'),
+    'sus.html': (),
+    'sus.study': ('sus_plant', 'sus_controller', 'sus_road', 'sus.config', 'sus.metrics',
+                  'sus.simulation', 'sus.html'),
 }
 
 

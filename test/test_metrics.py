@@ -68,6 +68,7 @@ def expected_metrics():
         'pitch_rate_rms_rad_per_s': PITCH_RATE / np.sqrt(2.0),
         'roll_rate_rms_rad_per_s': ROLL_RATE / np.sqrt(2.0),
         'peak_body_displacement_m': HEAVE_M,
+        'peak_cg_acceleration_m_per_s2': CG_M_PER_S2,
         'peak_pitch_rad': PITCH_RAD,
         'peak_roll_rad': ROLL_RAD,
         # the extremes over all wheels, on different wheels

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from sus.config import load_law, load_model, load_road
-from sus.metrics import ride_metrics
+from sus.metrics import vehicle_ride_metrics
 from sus.simulation import simulate
 
 REFERENCE_LAW = 'passive'
@@ -85,12 +85,6 @@ def reference_metrics(scenario, vehicle_files=None, controller_files=None):
     run = simulate(model, load_law(REFERENCE_LAW, model.damper, controller_files), road,
                    scenario.duration_s, **options)
     return vehicle_ride_metrics(run, model)
-
-
-def vehicle_ride_metrics(run, model):
-    """ride_metrics of ``run`` with the travel limit and coil resistance of ``model``."""
-    return ride_metrics(run, travel_limit_m=model.vehicle.suspension_travel_limit_m,
-                        coil_resistance_ohm=model.damper.coil_resistance_ohm)
 
 
 def timing_values(outcome):

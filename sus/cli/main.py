@@ -12,7 +12,7 @@ import sus
 from sus import __version__
 
 VERBS = ('paper', 'laws', 'simulate', 'record', 'play', 'replay-test', 'analyze', 'bag', 'up',
-         'switch', 'bench')
+         'switch', 'bench', 'sweep')
 
 
 def build_parser(verbs=VERBS):

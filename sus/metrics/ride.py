@@ -8,7 +8,7 @@ from sus.metrics.iso2631 import crest_factor, rms, vdv, weighted
 from sus.metrics.suspension import coil_power, travel_limit_fraction, tyre_lift_fraction
 from sus_plant.model import HEAVE
 
-__all__ = ['even_step', 'ride_metrics']
+__all__ = ['even_step', 'ride_metrics', 'vehicle_ride_metrics']
 
 #: Relative tolerance on a constant time step: stamps in integer nanoseconds at 1 kHz.
 _STEP_RTOL = 1e-6
@@ -47,6 +47,7 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
             pitch_rate_rms_rad_per_s             rms pitch rate
             roll_rate_rms_rad_per_s              rms roll rate
             peak_body_displacement_m             max |z| of the CG
+            peak_cg_acceleration_m_per_s2        max |z''| of the CG (NRMM's 2.5 g)
             peak_pitch_rad, peak_roll_rad        max |theta|, max |phi|
             ntf_min, ntf_max, ntf_range          normalised tyre force over all wheels [-]
             suspension_travel_max_m              max |deflection| over all corners
@@ -87,6 +88,7 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
         'pitch_rate_rms_rad_per_s': rms(pitch_rate),
         'roll_rate_rms_rad_per_s': rms(roll_rate),
         'peak_body_displacement_m': _peak(heave),
+        'peak_cg_acceleration_m_per_s2': _peak(cg),
         'peak_pitch_rad': _peak(pitch),
         'peak_roll_rad': _peak(roll),
         'ntf_min': float(ntf.min()),
@@ -110,6 +112,13 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
                              f'after start_s = {start_s!r}')
         metrics['coil_power_W'] = coil_power(current[known], coil_resistance_ohm)
     return metrics
+
+
+def vehicle_ride_metrics(run, model, start_s=0.0):
+    """``ride_metrics`` of ``run`` with the travel limit and coil resistance of ``model``
+    (sus_plant.VehicleModel)."""
+    return ride_metrics(run, start_s, travel_limit_m=model.vehicle.suspension_travel_limit_m,
+                        coil_resistance_ohm=model.damper.coil_resistance_ohm)
 
 
 def _peak(x):

@@ -1,0 +1,71 @@
+"""Run a design study (a study file's grid, ranges and draws) offline and write its table,
+plots and summary."""
+
+import sys
+import time
+from pathlib import Path
+
+
+def add_arguments(parser):
+    parser.add_argument('study', help='study file, or a name in config/studies/ '
+                                      '(skyhook_gain, ride_limited_speed)')
+    parser.add_argument('--out', type=Path,
+                        help='folder for the results (default: sweep_<study name>); a study '
+                             'stopped half way goes on from what it holds')
+    parser.add_argument('--workers', type=int, default=1,
+                        help='local worker processes (default: %(default)s)')
+    parser.add_argument('--scheduler', metavar='ADDRESS',
+                        help='run on the dask.distributed cluster of this scheduler '
+                             '(tcp://host:8786) instead of local processes')
+    parser.add_argument('--quiet', action='store_true', help='no progress line')
+
+
+class Progress:
+    """``done/total runs``, the share and the time left, on one line of ``stream``: rewritten
+    in place on a terminal, else printed at most every ``every_s``."""
+
+    def __init__(self, stream=sys.stderr, every_s=10.0):
+        self.stream = stream
+        self.every_s = every_s
+        self.start = time.monotonic()
+        self.first_done = None
+        self.printed = -every_s
+
+    def __call__(self, done, total):
+        now = time.monotonic() - self.start
+        if self.first_done is None:
+            self.first_done = done   # runs already on disk take no time
+        ran = done - self.first_done
+        left = f', about {_clock(now / ran * (total - done))} left' if 0 < ran < total - \
+            self.first_done else ''
+        line = f'sus sweep: {done}/{total} runs ({100 * done / max(total, 1):.0f} %), ' \
+               f'{_clock(now)}{left}'
+        if self.stream.isatty():
+            print(f'\r{line}', end='\n' if done == total else '', file=self.stream, flush=True)
+        elif done == total or now - self.printed >= self.every_s:
+            print(line, file=self.stream, flush=True)
+            self.printed = now
+
+
+def _clock(seconds):
+    minutes, seconds = divmod(int(seconds), 60)
+    return f'{minutes // 60}:{minutes % 60:02d}:{seconds:02d}'
+
+
+def main(args):
+    from sus.config import ConfigError
+    from sus.study.report import write_report
+    from sus.study.run import run_study
+    from sus.study.spec import load_study
+
+    if args.workers < 1:
+        raise ConfigError(f'--workers must be at least 1, got {args.workers}')
+    study = load_study(args.study)
+    out = args.out or Path(f'sweep_{study.path.stem}')
+    print(f'{study.path}: {study.kind}, {len(study.cases)} runs', file=sys.stderr)
+    start = time.monotonic()
+    rows = run_study(study, out, args.workers, args.scheduler,
+                     None if args.quiet else Progress())
+    for path in write_report(study, rows, out, time.monotonic() - start):
+        print(f'wrote {path}')
+    return 0

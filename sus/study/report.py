@@ -1,0 +1,258 @@
+"""A study's results: the table (CSV, and Parquet where pyarrow is installed), its plots, and
+a Markdown summary with its HTML page (docs/studies.md)."""
+
+import csv
+import math
+
+import numpy as np
+
+from sus.html import write_html
+
+#: The Pareto front's objectives, all lower-better: comfort, road holding, travel.
+OBJECTIVES = ('wk_rms_m_per_s2', 'ntf_range', 'suspension_travel_max_m')
+#: The metrics plotted against each numeric axis of a grid study.
+PLOTTED = OBJECTIVES + ('absorbed_power_W',)
+INPUTS = ('case', 'law', 'road', 'draw')
+
+
+def columns(study, rows):
+    """The table's columns: the inputs, each axis, then the metrics in their order."""
+    axes = list(study.axes) + list(study.random_axes)
+    names = [*INPUTS, *axes]
+    for row in rows:
+        names += [name for name in row if name not in names]
+    return names
+
+
+def write_table(study, rows, out):
+    """results.csv (and results.parquet if pyarrow is there); the paths written."""
+    names = columns(study, rows)
+    path = out / 'results.csv'
+    with path.open('w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(names)
+        for row in rows:
+            writer.writerow(['' if row.get(name) is None else _text(row[name])
+                             for name in names])
+    written = [path]
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        return written
+    table = pyarrow.table({name: [row.get(name) for row in rows] for name in names})
+    pyarrow.parquet.write_table(table, out / 'results.parquet')
+    return written + [out / 'results.parquet']
+
+
+def _text(value):
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def design_axes(study):
+    """The axes a design is made of: the laws' parameters and the vehicle's grid axes. The
+    roads' axes and the random draws are the conditions a design is judged over."""
+    return [name for name in study.axes
+            if name.split('.')[0] in (*study.laws, 'vehicle', 'damper', 'plant')]
+
+
+def designs(study, rows, metrics=OBJECTIVES):
+    """One row per design (a law and its design axes' values) with each metric's mean over
+    the conditions it ran in (roads, their axes, draws), in the order first run."""
+    names = design_axes(study)
+    found = {}
+    for row in rows:
+        key = (row['law'], *(row.get(name) for name in names))
+        found.setdefault(key, []).append(row)
+    table = []
+    for (law, *values), mine in found.items():
+        design = {'law': law, **{n: v for n, v in zip(names, values, strict=True)
+                                 if v is not None}, 'runs': len(mine)}
+        design.update({m: float(np.mean([row[m] for row in mine])) for m in metrics})
+        table.append(design)
+    return table
+
+
+def pareto_front(rows, objectives=OBJECTIVES):
+    """The rows no other row beats on every objective (all lower-better), in their order."""
+    points = np.array([[row[name] for name in objectives] for row in rows], dtype=float)
+    front = []
+    for i, point in enumerate(points):
+        if not np.isfinite(point).all():
+            continue
+        beaten = np.all(points <= point, axis=1) & np.any(points < point, axis=1)
+        if not beaten.any():
+            front.append(rows[i])
+    return front
+
+
+def label(design):
+    """A design's name in a plot: its law and design axes' values."""
+    values = [f'{name.split(".")[-1]}={_cell(value)}' for name, value in design.items()
+              if '.' in name]
+    return ' '.join([design['law'], *values])
+
+
+def numeric_axes(study):
+    """The axes with more than one numeric value: those a metric is plotted against."""
+    found = [name for name, values in study.axes.items()
+             if len(values) > 1 and all(isinstance(v, (int, float)) for v in values)]
+    return found + list(study.random_axes)
+
+
+def plot_axis(rows, axis, path, metrics=PLOTTED):
+    """One panel per metric against ``axis``, a line per law and road: the median over the
+    other axes and draws, their range shaded. A law the axis does not apply to (passive,
+    against a skyhook gain) is a dashed line at its median on the same road."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    groups = sorted({(row['law'], row['road']) for row in rows})
+    roads = {road for _, road in groups}
+    x_all = sorted({row[axis] for row in rows if row.get(axis) is not None})
+    figure, panels = plt.subplots(len(metrics), 1, figsize=(7, 2.3 * len(metrics)),
+                                  sharex=True)
+    for panel, metric in zip(panels, metrics, strict=True):
+        for law, road in groups:
+            mine = [row for row in rows if row['law'] == law and row['road'] == road]
+            name = law if len(roads) == 1 else f'{law}, {road}'
+            if all(row.get(axis) is None for row in mine):
+                level = float(np.median([row[metric] for row in mine]))
+                panel.plot([x_all[0], x_all[-1]], [level, level], linestyle='--', label=name)
+                continue
+            by_value = {}
+            for row in mine:
+                by_value.setdefault(row[axis], []).append(row[metric])
+            x = sorted(by_value)
+            values = [np.array(by_value[v], dtype=float) for v in x]
+            panel.plot(x, [np.median(v) for v in values], marker='o', label=name)
+            panel.fill_between(x, [v.min() for v in values], [v.max() for v in values],
+                               alpha=0.15)
+        panel.set_ylabel(metric, fontsize=8)
+        panel.grid(True, alpha=0.3)
+    panels[0].legend(fontsize=7)
+    panels[-1].set_xlabel(axis)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+
+
+def plot_pareto(table, front, path):
+    """Comfort against road holding, each design a point (its means over the conditions),
+    the front's designs ringed with their name and travel."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    comfort, holding, travel = OBJECTIVES
+    figure, axis = plt.subplots(figsize=(7, 5))
+    for law in sorted({design['law'] for design in table}):
+        mine = [design for design in table if design['law'] == law]
+        axis.scatter([d[comfort] for d in mine], [d[holding] for d in mine], s=18, label=law)
+    axis.scatter([d[comfort] for d in front], [d[holding] for d in front], s=90,
+                 facecolors='none', edgecolors='black', label='Pareto front')
+    for design in front:
+        axis.annotate(f'{label(design)}, {1e3 * design[travel]:.0f} mm',
+                      (design[comfort], design[holding]), fontsize=7, xytext=(4, 4),
+                      textcoords='offset points')
+    axis.set_xlabel(f'mean {comfort} (comfort)')
+    axis.set_ylabel(f'mean {holding} (road holding)')
+    axis.set_title('designs, and the front over comfort, road holding and travel',
+                   fontsize=10)
+    axis.grid(True, alpha=0.3)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+
+
+def plot_speeds(rows, path):
+    """Ride-limited speed per law against road class (absorbed power) and bump height (peak
+    acceleration); the median over the other axes and draws."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    kinds = [(road, key, label) for road, key, label in (
+        ('iso8608', 'iso8608.road_class', 'ISO 8608 road class (absorbed power)'),
+        ('bump', 'bump.height_m', 'bump height [m] (peak acceleration)'))
+        if any(row['road'] == road for row in rows)]
+    figure, panels = plt.subplots(1, len(kinds), figsize=(5.5 * len(kinds), 4), squeeze=False)
+    for panel, (road, key, label) in zip(panels[0], kinds, strict=True):
+        for law in sorted({row['law'] for row in rows}):
+            by_value = {}
+            for row in rows:
+                if row['law'] == law and row['road'] == road:
+                    by_value.setdefault(row[key], []).append(row['ride_limited_speed_m_per_s'])
+            x = sorted(by_value)
+            panel.plot([str(v) for v in x], [np.nanmedian(by_value[v]) if any(
+                math.isfinite(s) for s in by_value[v]) else math.nan for v in x],
+                marker='o', label=law)
+        panel.set_xlabel(label)
+        panel.set_ylabel('ride-limited speed [m/s]')
+        panel.grid(True, alpha=0.3)
+        panel.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+
+
+def write_report(study, rows, out, elapsed_s):
+    """The table, the plots and summary.md / summary.html in ``out``; the paths written."""
+    written = write_table(study, rows, out)
+    lines = [f'# Study {study.path.stem}', '',
+             f'{study.kind}: {len(rows)} runs of {", ".join(study.laws)} on '
+             f'{", ".join(study.roads)}; {elapsed_s:.0f} s of wall time. Table: '
+             f'[results.csv](results.csv).', '']
+    if study.speed is None:
+        table = designs(study, rows)
+        front = pareto_front(table)
+        plot_pareto(table, front, out / 'pareto.png')
+        lines += ['## Designs', '',
+                  f'Each design (a law and its values of '
+                  f'{", ".join(design_axes(study)) or "no axis"}) with its metrics averaged '
+                  f'over the conditions it ran in (roads, their axes, draws); those on the '
+                  f'Pareto front of comfort, road holding and travel (all lower-better) are '
+                  f'marked.', '', '![Pareto front](pareto.png)', '',
+                  _designs_table(table, front), '']
+        for axis in numeric_axes(study):
+            name = f'against_{axis.replace(".", "_")}.png'
+            plot_axis(rows, axis, out / name)
+            lines += [f'## Against {axis}', '', f'![{axis}]({name})', '']
+            written.append(out / name)
+        written.append(out / 'pareto.png')
+    else:
+        plot_speeds(rows, out / 'speeds.png')
+        written.append(out / 'speeds.png')
+        lines += ['## Ride-limited speed', '', '![ride-limited speed](speeds.png)', '',
+                  _table(study, rows, ('ride_limited_speed_m_per_s', 'criterion',
+                                       'criterion_value', 'search')), '']
+    summary = out / 'summary.md'
+    summary.write_text('\n'.join(lines))
+    return written + [summary, write_html(summary)]
+
+
+def _table(study, rows, metrics):
+    names = ['case', 'law', 'road', *[a for a in (*study.axes, *study.random_axes)
+                                      if any(row.get(a) is not None for row in rows)], *metrics]
+    lines = ['| ' + ' | '.join(names) + ' |', '|' + ' --- |' * len(names)]
+    for row in rows:
+        lines.append('| ' + ' | '.join(_cell(row.get(name)) for name in names) + ' |')
+    return '\n'.join(lines)
+
+
+def _designs_table(table, front):
+    names = list(dict.fromkeys(name for design in table for name in design))
+    names.sort(key=lambda name: (name != 'law', '.' not in name))   # law, axes, metrics
+    lines = ['| ' + ' | '.join([*names, 'front']) + ' |', '|' + ' --- |' * (len(names) + 1)]
+    for design in table:
+        cells = [_cell(design.get(name)) for name in names]
+        lines.append('| ' + ' | '.join([*cells, 'yes' if design in front else '']) + ' |')
+    return '\n'.join(lines)
+
+
+def _cell(value):
+    if value is None:
+        return ''
+    return f'{value:.4g}' if isinstance(value, float) else str(value)

@@ -1,0 +1,253 @@
+"""Running a study's cases: each one as ``sus simulate`` would run it, in chunks on local
+processes or a dask.distributed cluster, each chunk's rows kept on disk as it ends so that a
+study stopped half way goes on where it stopped (docs/studies.md).
+"""
+
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import get_context
+from pathlib import Path
+
+from sus.config import ConfigError, build, build_model, section
+from sus.metrics import vehicle_ride_metrics
+from sus.simulation import simulate
+from sus.study.spec import STANDARD_GRAVITY
+from sus_controller.laws import make_law
+from sus_road import make_road
+
+#: Runs per chunk, the unit of work sent to a worker and kept on disk: small enough that a
+#: stopped study loses little and that chunks spread over the workers, large enough that
+#: sending one costs nothing beside its runs (a 10 s run takes about a second).
+CHUNK_RUNS = 4
+#: How long a scheduler named by --scheduler has to answer.
+SCHEDULER_TIMEOUT_S = 10.0
+#: A bump run goes on this long after the last axle has left the bump, for the body to answer.
+BUMP_SETTLE_S = 1.5
+
+
+def chunks(cases, size=CHUNK_RUNS):
+    """The cases in chunks of at most ``size``, each of one law (a worker compiles each
+    law's loop once)."""
+    found, current = [], []
+    for case in cases:
+        if current and (len(current) == size or current[-1].law != case.law):
+            found.append(current)
+            current = []
+        current.append(case)
+    if current:
+        found.append(current)
+    return found
+
+
+def case_params(study, case, **extra):
+    """The parameters of ``case`` ({dotted name: (value, source)}): the study's base, its
+    axis values, then ``extra`` ({dotted name: value})."""
+    params = dict(study.base)
+    source = Path(f'{study.path} (case {case.index})')
+    params.update({name: (value, source) for name, value in {**case.values, **extra}.items()})
+    return params
+
+
+def build_case(params, law_name, road_name):
+    """(model, options, law, road) of parameters as case_params gives them."""
+    model, options = build_model(params)
+    law = build(section(params, law_name), law_name, make_law, law_name, model.damper,
+                model.vehicle)
+    road = build(section(params, road_name), road_name, make_road, road_name,
+                 model.vehicle.axle_positions_m)
+    return model, options, law, road
+
+
+def check(study):
+    """Build every distinct vehicle, law and road of the study once: a combination the
+    core refuses (damping_min above damping_max) is a ConfigError before anything runs."""
+    seen = set()
+    for case in study.cases:
+        extra = {} if study.speed is None else {
+            f'{case.road}.speed_m_per_s': study.speed.speeds_m_per_s[0]}
+        key = (case.law, case.road, repr(sorted({**case.values, **extra}.items())))
+        if key not in seen:
+            seen.add(key)
+            build_case(case_params(study, case, **extra), case.law, case.road)
+
+
+def run_case(study, case):
+    """The row of ``case``: its inputs and its metrics."""
+    row = {'case': case.index, 'law': case.law, 'road': case.road, 'draw': case.draw,
+           **case.values}
+    if study.speed is None:
+        model, options, law, road = build_case(case_params(study, case), case.law, case.road)
+        run = simulate(model, law, road, study.duration_s, **options)
+        row.update(vehicle_ride_metrics(run, model, study.start_s))
+    else:
+        row.update(ride_limited_speed(study, case))
+    return row
+
+
+def run_chunk(study, cases):
+    """[row of each case of ``cases``]: the unit of work of a worker."""
+    return [run_case(study, case) for case in cases]
+
+
+def ride_limited_speed(study, case):
+    """The highest speed in the study's range at which ``case``'s criterion holds, found by
+    bisection: absorbed power on a random road (over ``distance_m``), peak vertical CG
+    acceleration on a bump. Assumes the criterion grows with speed, as NRMM does."""
+    search = study.speed
+    random_road = case.road == 'iso8608'
+    criterion, limit = ('absorbed_power_W', search.absorbed_power_limit_W) if random_road \
+        else ('peak_cg_acceleration_g', search.peak_acceleration_limit_g)
+    runs = 0
+
+    def value_at(speed):
+        nonlocal runs
+        runs += 1
+        params = case_params(study, case, **{f'{case.road}.speed_m_per_s': speed})
+        model, options, law, road = build_case(params, case.law, case.road)
+        if random_road:
+            duration = search.distance_m / speed
+        else:
+            axles = model.vehicle.axle_positions_m
+            span = max(axles) - min(axles)
+            bump = section(params, 'bump')
+            duration = (bump['start_m'][0] + span + bump['length_m'][0]) / speed \
+                + BUMP_SETTLE_S
+        metrics = vehicle_ride_metrics(simulate(model, law, road, duration, **options), model,
+                                       min(study.start_s, duration / 2))
+        if random_road:
+            return metrics['absorbed_power_W']
+        return metrics['peak_cg_acceleration_m_per_s2'] / STANDARD_GRAVITY
+
+    low, high = search.speeds_m_per_s
+    at_high = value_at(high)
+    if at_high <= limit:
+        speed, value, found = high, at_high, 'at or above the range'
+    else:
+        at_low = value_at(low)
+        if at_low > limit:
+            speed, value, found = math.nan, at_low, 'below the range'
+        else:
+            value, found = at_low, 'found'
+            while high - low > search.tolerance_m_per_s:
+                middle = 0.5 * (low + high)
+                at_middle = value_at(middle)
+                if at_middle <= limit:
+                    low, value = middle, at_middle
+                else:
+                    high = middle
+            speed = low
+    return {'ride_limited_speed_m_per_s': speed, 'criterion': criterion, 'limit': limit,
+            'criterion_value': value, 'search': found, 'runs': runs}
+
+
+class Parts:
+    """The study's folder: its description and each finished chunk's rows, one JSON file a
+    chunk, written whole or not at all."""
+
+    def __init__(self, out, study):
+        self.folder = Path(out) / 'parts'
+        description = json.dumps(study.description(), sort_keys=True, default=str)
+        marker = Path(out) / 'study.json'
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            if marker.exists():
+                if marker.read_text() != description:
+                    raise ConfigError(f'{out}: holds the results of another study (its '
+                                      f'study.json differs): give another --out, or remove '
+                                      f'{out} to start again')
+            else:
+                _write(marker, description)
+        except OSError as error:
+            raise ConfigError(f'{out}: cannot write the study: {error.strerror}') from error
+
+    def path(self, number):
+        return self.folder / f'chunk-{number:05d}.json'
+
+    def done(self, number):
+        return self.path(number).exists()
+
+    def save(self, number, rows):
+        try:
+            _write(self.path(number), json.dumps(rows, allow_nan=True))
+        except OSError as error:
+            raise ConfigError(f'{self.path(number)}: cannot keep the chunk: {error.strerror};'
+                              f' the chunks before it are kept, run the study again to go '
+                              f'on') from error
+
+    def rows(self, count):
+        """Every row of chunks 0..count-1, in case order."""
+        rows = []
+        for number in range(count):
+            rows += json.loads(self.path(number).read_text())
+        return sorted(rows, key=lambda row: row['case'])
+
+
+def _write(path, text):
+    temporary = path.with_name(path.name + '.tmp')
+    temporary.write_text(text)
+    os.replace(temporary, path)
+
+
+def run_study(study, out, workers=1, scheduler=None, progress=None):
+    """Run every case of ``study`` not already in ``out`` and return all its rows.
+
+    ``workers`` local processes (1: this one), or the dask.distributed scheduler at
+    ``scheduler`` (an address such as tcp://host:8786). ``progress(done, total)`` is called
+    as chunks end.
+    """
+    check(study)
+    parts = Parts(out, study)
+    all_chunks = chunks(study.cases)
+    todo = [number for number in range(len(all_chunks)) if not parts.done(number)]
+    done = sum(len(all_chunks[n]) for n in range(len(all_chunks)) if parts.done(n))
+    total = len(study.cases)
+    if progress:
+        progress(done, total)
+    for number, rows in _completed(study, all_chunks, todo, workers, scheduler):
+        parts.save(number, rows)
+        done += len(rows)
+        if progress:
+            progress(done, total)
+    return parts.rows(len(all_chunks))
+
+
+def _completed(study, all_chunks, todo, workers, scheduler):
+    """(chunk number, rows) of each chunk of ``todo`` as it ends."""
+    if scheduler is not None:
+        yield from _on_cluster(study, all_chunks, todo, scheduler)
+    elif workers == 1:
+        for number in todo:
+            yield number, run_chunk(study, all_chunks[number])
+    else:
+        # spawn: a worker starts clean, without the threads or state of this process.
+        pool = ProcessPoolExecutor(workers, mp_context=get_context('spawn'))
+        try:
+            futures = {pool.submit(run_chunk, study, all_chunks[n]): n for n in todo}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        except BrokenProcessPool:
+            raise ConfigError('a worker process died (killed, or out of memory); the chunks '
+                              'that ended are kept, run the study again to go on') from None
+        finally:
+            # Stopped (Ctrl-C, an error): the chunks not started are dropped, not run.
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _on_cluster(study, all_chunks, todo, scheduler):
+    try:
+        from distributed import Client
+        from distributed import as_completed as completed
+    except ImportError:
+        raise ConfigError('--scheduler needs dask.distributed: pip install "sus[study]"') \
+            from None
+    try:
+        client = Client(scheduler, timeout=f'{SCHEDULER_TIMEOUT_S}s')
+    except OSError as error:
+        raise ConfigError(f'--scheduler {scheduler}: cannot reach it: {error}') from None
+    with client:
+        futures = {client.submit(run_chunk, study, all_chunks[n], pure=False): n for n in todo}
+        for future in completed(futures):
+            yield futures[future], future.result()

@@ -1,0 +1,353 @@
+"""Design studies (sus.study, ``sus sweep``): study files checked key by key, expanded into
+cases, each case the run ``sus simulate`` makes, and a study's table the same however it
+is run: at once or resumed, on one process, two, or a dask cluster."""
+
+import errno
+import io
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from sus.cli.sweep import Progress
+from sus.config import ConfigError, default_files, load_law, load_model, load_road
+from sus.metrics import vehicle_ride_metrics
+from sus.simulation import simulate
+from sus.study.report import design_axes, designs, pareto_front
+from sus.study.run import Parts, chunks, run_case, run_study
+from sus.study.spec import load_study
+
+GAIN = 'continuous_skyhook.skyhook_gain_N_s_per_m'
+MASS = 'vehicle.sprung_mass_kg'
+SMALL = {
+    'laws': ['passive', 'continuous_skyhook'],
+    'roads': ['iso8608'],
+    'duration_s': 1.0,
+    'start_s': 0.2,
+    'axes': {GAIN: [10000.0, 44000.0], 'iso8608.road_class': ['C', 'D'],
+             MASS: {'normal': [22000.0, 1500.0]}},
+    'draws': 2,
+    'seed': 3,
+}
+
+
+def write(tmp_path, document, name='study.yaml'):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def study_of(tmp_path, **changes):
+    return load_study(str(write(tmp_path, {**SMALL, **changes})))
+
+
+def test_an_axis_applies_only_to_its_law_and_road(tmp_path):
+    study = study_of(tmp_path)
+    passive = [case for case in study.cases if case.law == 'passive']
+    skyhook = [case for case in study.cases if case.law == 'continuous_skyhook']
+    # passive: 2 classes x 2 draws; the skyhook: 2 gains besides
+    assert len(passive) == 4 and len(skyhook) == 8
+    assert all(GAIN not in case.values for case in passive)
+    assert [case.index for case in study.cases] == list(range(12))
+
+
+def test_each_draw_is_the_same_vehicle_in_every_case(tmp_path):
+    study = study_of(tmp_path)
+    by_draw = {}
+    for case in study.cases:
+        by_draw.setdefault(case.draw, set()).add(case.values[MASS])
+    assert sorted(by_draw) == [0, 1]
+    assert all(len(masses) == 1 for masses in by_draw.values())
+    assert by_draw[0] != by_draw[1]
+    # Another axis leaves the draws of this one as they were; another seed changes them.
+    more = study_of(tmp_path, axes={**SMALL['axes'],
+                                    'vehicle.tyre_stiffness_N_per_m': {'uniform': [8e5, 1e6]}})
+    assert {case.values[MASS] for case in more.cases} == by_draw[0] | by_draw[1]
+    reseeded = study_of(tmp_path, seed=4)
+    assert not {case.values[MASS] for case in reseeded.cases} & (by_draw[0] | by_draw[1])
+
+
+def test_ranges_expand_as_written(tmp_path):
+    study = study_of(tmp_path, axes={GAIN: {'linspace': [1e4, 3e4, 3]},
+                                     'iso8608.speed_m_per_s': {'arange': [5.0, 20.0, 5.0]}},
+                     draws=1)
+    assert study.axes[GAIN] == [1e4, 2e4, 3e4]
+    assert study.axes['iso8608.speed_m_per_s'] == [5.0, 10.0, 15.0, 20.0]
+
+
+@pytest.mark.parametrize('changes, message', [
+    ({'lwas': ['passive']}, 'lwas: unknown key of a grid study'),
+    ({'laws': ['skyhook']}, "laws: unknown 'skyhook'; known:"),
+    ({'laws': []}, 'laws: expected a list of names'),
+    ({'roads': ['iso8608', 'iso8608']}, 'roads: a name is given twice'),
+    ({'duration_s': 0}, 'duration_s: must be a number > 0'),
+    ({'duration_s': float('inf')}, 'duration_s: must be a number > 0'),
+    ({'start_s': 1.0}, 'start_s: 1 s leaves nothing of a 1 s run to score'),
+    ({'kind': 'monte_carlo'}, 'kind: must be one of grid, ride_limited_speed'),
+    ({'draws': 0}, 'draws: must be an integer >= 1'),
+    ({'axes': {'vehicel.sprung_mass_kg': [1.0]}}, "axes: vehicel.sprung_mass_kg: unknown "
+                                                  "section 'vehicel'"),
+    ({'axes': {'vehicle.sprung_mas_kg': [1.0]}}, 'axes: vehicle.sprung_mas_kg: unknown '
+                                                 'parameter of vehicle'),
+    ({'axes': {MASS: [-1.0]}}, f'axes: {MASS}: must be in'),
+    ({'axes': {MASS: ['heavy']}}, f'axes: {MASS}: must be a number'),
+    ({'axes': {MASS: []}}, f'axes: {MASS}: no values'),
+    ({'axes': {MASS: [2e4, 2e4]}}, f'axes: {MASS}: a value is given twice'),
+    ({'axes': {'iso8608.road_class': ['Z']}}, 'axes: iso8608.road_class: must be one of'),
+    ({'axes': {MASS: {'linspace': [1e4, 2e4]}}}, f'axes: {MASS}: linspace takes'),
+    ({'axes': {MASS: {'arange': [2e4, 1e4, 1e3]}}}, f'axes: {MASS}: arange: the step'),
+    ({'axes': {MASS: {'normal': [2e4, 0.0]}}}, f'axes: {MASS}: normal: the standard'),
+    ({'axes': {MASS: {'gauss': [2e4, 1.0]}}}, f'axes: {MASS}: expected a list of values'),
+    ({'axes': {MASS: {'normal': [2e4, 3e4]}}, 'draws': 5}, f'axes: {MASS}: draw 4 must be in'),
+    ({'axes': {'iso8608.road_class': {'uniform': [0, 1]}}},
+     'axes: iso8608.road_class: a random axis needs a real parameter'),
+    ({'axes': {GAIN: [1e4]}}, 'draws: 2 draws of a study without a random axis'),
+    ({'axes': {MASS: {'normal': [2e4, 1e3]}}, 'draws': None},
+     'draws: missing: a study with random axes'),
+])
+def test_a_bad_study_is_refused_naming_file_and_key(tmp_path, changes, message):
+    document = {**SMALL, **changes}
+    document = {key: value for key, value in document.items() if value is not None}
+    path = write(tmp_path, document)
+    with pytest.raises(ConfigError) as error:
+        load_study(str(path))
+    assert str(error.value).startswith(f'{path}: {message}'), error.value
+
+
+def test_a_combination_the_core_refuses_stops_the_study_before_any_run(tmp_path):
+    # Each value is in range; together the skyhook's bounds cross.
+    study = study_of(tmp_path, axes={'continuous_skyhook.damping_min_N_s_per_m': [5e4]},
+                     draws=1)
+    out = tmp_path / 'out'
+    with pytest.raises(ConfigError, match=r'study.yaml \(case 1\), \S+controllers.yaml: '
+                                          r'continuous_skyhook: \S+damping_min_N_s_per_m '
+                                          r'\(50000.0\) must not exceed'):
+        run_study(study, out)
+    assert not out.exists()
+
+
+def test_a_case_is_the_run_sus_simulate_makes(tmp_path):
+    study = study_of(tmp_path)
+    case = next(case for case in study.cases if case.law == 'continuous_skyhook'
+                and case.values['iso8608.road_class'] == 'D' and case.draw == 1)
+    row = run_case(study, case)
+    # The same run through the config loaders, the mass given in a params file.
+    vehicle = tmp_path / 'vehicle.yaml'
+    vehicle.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'vehicle': {
+        'sprung_mass_kg': case.values[MASS]}}}}))
+    model, options = load_model(default_files('vehicle') + [vehicle])
+    law = load_law('continuous_skyhook', model.damper,
+                   paths=default_files('controllers') + [_law_file(tmp_path, case)])
+    road = load_road('iso8608', model.vehicle.axle_positions_m, overrides={'road_class': 'D'})
+    expected = vehicle_ride_metrics(simulate(model, law, road, 1.0, **options), model, 0.2)
+    assert {key: row[key] for key in expected} == expected   # bit for bit
+    assert row['case'] == case.index and row['draw'] == 1 and row[GAIN] == case.values[GAIN]
+
+
+def _law_file(tmp_path, case):
+    path = tmp_path / 'controllers.yaml'
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'continuous_skyhook': {
+        'skyhook_gain_N_s_per_m': case.values[GAIN]}}}}))
+    return path
+
+
+def test_chunks_hold_one_law_each():
+    class Case:
+        def __init__(self, law):
+            self.law = law
+    found = chunks([Case(law) for law in 'aaaaaabbc'], size=4)
+    assert [[case.law for case in chunk] for chunk in found] == \
+        [['a'] * 4, ['a'] * 2, ['b'] * 2, ['c']]
+
+
+@pytest.fixture(scope='module')
+def whole(tmp_path_factory):
+    """(study, out, results.csv text) of the small study run at once, in this process."""
+    tmp_path = tmp_path_factory.mktemp('whole')
+    study = study_of(tmp_path)
+    out = tmp_path / 'out'
+    rows = run_study(study, out)
+    from sus.study.report import write_table
+    write_table(study, rows, out)
+    return study, out, (out / 'results.csv').read_text()
+
+
+def table_of(study, out, **how):
+    from sus.study.report import write_table
+    rows = run_study(study, out, **how)
+    write_table(study, rows, out)
+    return (out / 'results.csv').read_text()
+
+
+def test_a_stopped_study_goes_on_where_it_stopped(whole, tmp_path):
+    study, _, expected = whole
+    out = tmp_path / 'out'
+    seen = []
+
+    def stop_after_the_first_chunk(done, total):
+        seen.append(done)
+        if done > 0:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, out, progress=stop_after_the_first_chunk)
+    kept = sorted(path.name for path in (out / 'parts').iterdir())
+    assert kept == ['chunk-00000.json'] and seen == [0, 4]
+    seen.clear()
+    assert table_of(study, out, progress=lambda done, total: seen.append(done)) == expected
+    assert seen[0] == 4 and seen[-1] == len(study.cases)
+
+
+def test_two_workers_give_the_same_table(whole, tmp_path):
+    study, _, expected = whole
+    assert table_of(study, tmp_path / 'out', workers=2) == expected
+
+
+def test_a_dask_cluster_gives_the_same_table(whole, tmp_path):
+    distributed = pytest.importorskip('distributed')
+    study, _, expected = whole
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert table_of(study, tmp_path / 'out', scheduler=cluster.scheduler_address) \
+            == expected
+
+
+def test_an_unreachable_scheduler_is_one_line(whole, tmp_path, monkeypatch):
+    pytest.importorskip('distributed')
+    monkeypatch.setattr('sus.study.run.SCHEDULER_TIMEOUT_S', 1.0)
+    study, _, _ = whole
+    with pytest.raises(ConfigError, match='--scheduler tcp://127.0.0.1:9: cannot reach it'):
+        run_study(study, tmp_path / 'out', scheduler='tcp://127.0.0.1:9')
+
+
+def test_a_folder_of_another_study_is_refused(whole, tmp_path):
+    study, out, _ = whole
+    other = study_of(tmp_path, seed=9)
+    with pytest.raises(ConfigError, match='holds the results of another study'):
+        Parts(out, other)
+
+
+def test_the_parquet_table_holds_the_csv_rows(whole):
+    parquet = pytest.importorskip('pyarrow.parquet')
+    study, out, text = whole
+    table = parquet.read_table(out / 'results.parquet').to_pylist()
+    lines = text.splitlines()
+    assert len(table) == len(lines) - 1
+    header = lines[0].split(',')
+    for row, line in zip(table, lines[1:], strict=True):
+        assert list(row) == header
+        for value, cell in zip(row.values(), line.split(','), strict=True):
+            assert ('' if value is None else (repr(value) if isinstance(value, float)
+                                               else str(value))) == cell
+
+
+def test_designs_are_judged_over_their_conditions(whole):
+    study, out, _ = whole
+    rows = json.loads(json.dumps(run_study(study, out)))   # from the parts: no run
+    assert design_axes(study) == [GAIN]
+    table = designs(study, rows)
+    assert [(d['law'], d.get(GAIN), d['runs']) for d in table] == \
+        [('passive', None, 4), ('continuous_skyhook', 1e4, 4), ('continuous_skyhook', 4.4e4, 4)]
+    passive = [row['wk_rms_m_per_s2'] for row in rows if row['law'] == 'passive']
+    assert table[0]['wk_rms_m_per_s2'] == pytest.approx(sum(passive) / 4, rel=1e-15)
+
+
+def test_the_pareto_front_keeps_what_nothing_beats():
+    rows = [{'a': 1.0, 'b': 5.0, 'c': 0.0}, {'a': 2.0, 'b': 2.0, 'c': 0.0},
+            {'a': 3.0, 'b': 3.0, 'c': 0.0},               # beaten by the second
+            {'a': 2.0, 'b': 2.0, 'c': 0.0},               # equal to the second: kept
+            {'a': math.nan, 'b': 0.0, 'c': 0.0}]          # unknown: left out
+    assert pareto_front(rows, ('a', 'b', 'c')) == [rows[0], rows[1], rows[3]]
+
+
+def test_the_ride_limited_speed_is_the_fastest_that_meets_the_limit(tmp_path):
+    study = load_study(str(write(tmp_path, {
+        'kind': 'ride_limited_speed', 'laws': ['passive'], 'bump_heights_m': [0.3],
+        'speeds_m_per_s': [1.0, 30.0], 'tolerance_m_per_s': 1.0,
+        'peak_acceleration_limit_g': 0.5})))
+    row = run_case(study, study.cases[0])
+    assert row['search'] == 'found' and row['criterion'] == 'peak_cg_acceleration_g'
+    speed = row['ride_limited_speed_m_per_s']
+    assert 1.0 <= speed < 30.0 and row['criterion_value'] <= 0.5
+    # One tolerance faster, the limit is broken.
+    faster = load_study(str(write(tmp_path, {
+        'kind': 'ride_limited_speed', 'laws': ['passive'], 'bump_heights_m': [0.3],
+        'speeds_m_per_s': [speed + 1.0, 30.0], 'tolerance_m_per_s': 1.0,
+        'peak_acceleration_limit_g': 0.5}, 'faster.yaml')))
+    assert run_case(faster, faster.cases[0])['search'] == 'below the range'
+
+
+def test_a_ride_limited_speed_study_refuses_a_speed_axis(tmp_path):
+    path = write(tmp_path, {'kind': 'ride_limited_speed', 'laws': ['passive'],
+                            'road_classes': ['C'],
+                            'axes': {'iso8608.speed_m_per_s': [5.0, 10.0]}})
+    with pytest.raises(ConfigError, match='the speed is what a ride-limited-speed study finds'):
+        load_study(str(path))
+
+
+def test_progress_says_what_is_done_and_what_is_left():
+    stream = io.StringIO()
+    progress = Progress(stream, every_s=0.0)
+    progress(4, 12)     # 4 runs on disk already
+    progress(8, 12)
+    progress(12, 12)
+    lines = stream.getvalue().splitlines()
+    assert lines[0] == 'sus sweep: 4/12 runs (33 %), 0:00:00'
+    assert lines[1].startswith('sus sweep: 8/12 runs (67 %), 0:00:00, about 0:00:0')
+    assert lines[2].startswith('sus sweep: 12/12 runs (100 %)') and 'left' not in lines[2]
+
+
+def test_sus_sweep_writes_its_table_plots_and_summary(tmp_path):
+    path = write(tmp_path, {**SMALL, 'draws': 1, 'axes': {GAIN: [1e4, 4.4e4],
+                                                          MASS: {'normal': [2.2e4, 1e3]}}})
+    out = tmp_path / 'out'
+    done = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--out',
+                           str(out)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    names = {p.name for p in out.iterdir()}
+    assert {'results.csv', 'summary.md', 'summary.html', 'pareto.png', 'study.json',
+            f'against_{GAIN.replace(".", "_")}.png'} <= names
+    assert done.stderr.splitlines()[-1] == 'sus sweep: 3/3 runs (100 %), 0:00:0' + \
+        done.stderr.splitlines()[-1][-1]
+    bad = write(tmp_path, {**SMALL, 'axes': {'vehicle.mass': [1.0]}}, 'bad.yaml')
+    refused = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'sweep', str(bad)],
+                             capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert refused.returncode == 2
+    assert refused.stderr.splitlines() == [
+        f'sus sweep: error: {bad}: axes: vehicle.mass: unknown parameter of vehicle (known: '
+        + refused.stderr.split('(known: ')[1].strip()]
+    assert not (tmp_path / 'sweep_bad').exists()
+
+
+def test_a_killed_worker_is_one_line_and_keeps_what_ended(whole, tmp_path):
+    study, _, expected = whole
+    out = tmp_path / 'out'
+
+    def kill_a_worker(done, total):
+        if done > 0:
+            import multiprocessing
+            for child in multiprocessing.active_children():
+                os.kill(child.pid, signal.SIGKILL)
+
+    with pytest.raises(ConfigError, match='a worker process died'):
+        run_study(study, out, workers=2, progress=kill_a_worker)
+    assert table_of(study, out) == expected
+
+
+def test_a_chunk_that_cannot_be_kept_is_one_line(whole, tmp_path, monkeypatch):
+    study, _, _ = whole
+    out = tmp_path / 'out'
+    Parts(out, study)
+
+    def disk_full(path, text):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr('sus.study.run._write', disk_full)
+    with pytest.raises(ConfigError, match='chunk-00000.json: cannot keep the chunk: No space '
+                                          'left on device; the chunks before it are kept'):
+        run_study(study, out)

@@ -53,7 +53,7 @@ def simulate(model, law, road, duration_s, step_s=0.001, substeps=2):
     record = np.empty((n_steps + 1, N_OUTPUTS))
     current = np.empty_like(road_m)
     force = np.empty_like(road_m)
-    _closed_loop(plant.state, road_m, substeps, plant.coefficients, model.arrays,
+    _compiled_loop()(plant.state, road_m, substeps, plant.coefficients, model.arrays,
                  model.damper.kernel_params, law.kernel, law.params, _MEASURED_OUTPUTS, record,
                  current, force, plant.work)
     return Run.from_record(time_s, road_m, record, current, force)
@@ -114,7 +114,17 @@ _CLOSED_LOOP = types.none(
     types.int64[:, ::1], _MATRIX, _MATRIX, _MATRIX, _MATRIX)
 
 
-@njit(_CLOSED_LOOP, cache=True)
+def _compiled_loop():
+    """_closed_loop for every law (LAW_KERNEL), compiled or loaded from numba's cache on the
+    first run of a process, not on import: loading it takes most of a second, which the
+    bag tools, importing Run, need not pay."""
+    if not _closed_loop.signatures:
+        _closed_loop.compile(_CLOSED_LOOP)
+        _closed_loop.disable_compile()   # a law's dispatcher must not make a loop of its own
+    return _closed_loop
+
+
+@njit(cache=True)
 def _closed_loop(x, road, substeps, coefficients, m, damper_params, law, law_params,
                  measured_outputs, record, current, force, work):
     """The loop of ``simulate``, compiled: what Plant.step and DampingLaw.update do, per step."""

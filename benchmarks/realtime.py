@@ -8,9 +8,10 @@ and checks nothing: the machine's load decides them (run it on a quiet machine).
 
 With --load N, N busy processes at ordinary priority run beside the real-time run, as the
 rest of a loaded machine would: what they take and what the loops keep shows whether the
-node set's priorities hold.
+node set's priorities hold. With --standby N, N more controllers wait inactive (ready for
+a swap, `initial_state:=inactive`), as a swap's next controller does: what they cost.
 
-    python benchmarks/realtime.py [--duration S] [--load N] [--domain-id N]
+    python benchmarks/realtime.py [--duration S] [--load N] [--standby N] [--domain-id N]
 """
 
 import argparse
@@ -25,7 +26,6 @@ from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
 
 GOALS = """goals: lateness p99 < 50 us, 0 missed steps, latency p99 < 600 us,
        >= 99.9 % commands in time, lockstep >= 4x real time"""
-NODES = ('road', 'controller', 'plant')
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 THREAD_KINDS = ('loop', 'DDS', 'other')
 # Fast DDS names its threads dds.<what> (dds.ev.0, dds.udp.7001, dds.shm.wdog, ...).
@@ -102,23 +102,27 @@ def stop_load(load):
         process.wait()
 
 
-def start(mode, duration_s, env):
+def start(mode, duration_s, env, standby=0):
     node_args = {
-        'road': ['-p', 'profile:=pitch_mode'],
-        'controller': ['-p', 'law:=continuous_skyhook'],
-        'plant': ['-p', f'mode:={mode}', '-p', f'duration_s:={duration_s}'],
+        'road': ('road', ['-p', 'profile:=pitch_mode']),
+        'controller': ('controller', ['-p', 'law:=continuous_skyhook']),
+        **{f'standby {i + 1}': ('controller', ['-p', 'law:=continuous_skyhook', '-p',
+                                               'initial_state:=inactive', '-r',
+                                               f'__node:=standby_{i + 1}'])
+           for i in range(standby)},
+        'plant': ('plant', ['-p', f'mode:={mode}', '-p', f'duration_s:={duration_s}']),
     }
-    return {node: subprocess.Popen([sys.executable, '-m', f'sus.nodes.{node}', '--ros-args',
-                                    *node_args[node]], env=env, stdout=subprocess.DEVNULL,
+    return {name: subprocess.Popen([sys.executable, '-m', f'sus.nodes.{node}', '--ros-args',
+                                    *args], env=env, stdout=subprocess.DEVNULL,
                                    stderr=subprocess.DEVNULL, start_new_session=True)
-            for node in NODES}
+            for name, (node, args) in node_args.items()}
 
 
-def run(mode, duration_s, env, listener, load=()):
+def run(mode, duration_s, env, listener, load=(), standby=0):
     """Run the set beside the ``load`` processes; (the plant's last LoopStatus, {process:
     CPU share of one core}, {node: {thread kind: CPU share}}, {node: {thread kind: its
     threads' scheduling}})."""
-    processes = start(mode, duration_s, env)
+    processes = start(mode, duration_s, env, standby)
     measured = {**processes, **{f'load {i + 1}': p for i, p in enumerate(load)}}
     try:
         listener.reset()
@@ -212,6 +216,9 @@ def main():
     parser.add_argument('--load', type=int, default=0, metavar='N',
                         help='busy processes at ordinary priority beside the real-time run '
                              '(default: %(default)s)')
+    parser.add_argument('--standby', type=int, default=0, metavar='N',
+                        help='inactive controllers beside the active one (default: '
+                             '%(default)s)')
     parser.add_argument('--domain-id', type=int, default=230, metavar='N')
     args = parser.parse_args()
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id), PYTHONUNBUFFERED='1')
@@ -220,10 +227,12 @@ def main():
     listener = Listener(args.domain_id)
 
     print(f'real time: {args.duration:g} s of road + plant + continuous_skyhook, '
-          f'{os.cpu_count()} CPUs, {args.load} busy processes beside')
+          f'{args.standby} inactive controllers, {os.cpu_count()} CPUs, {args.load} busy '
+          f'processes beside')
     load = start_load(args.load, args.duration + LOAD_MARGIN_S)
     try:
-        realtime, cpu, threads, policies = run('realtime', args.duration, env, listener, load)
+        realtime, cpu, threads, policies = run('realtime', args.duration, env, listener, load,
+                                               args.standby)
     finally:
         stop_load(load)
     lateness = '/'.join(f'{v:.0f}' for v in realtime.lateness_us)

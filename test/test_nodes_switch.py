@@ -190,6 +190,7 @@ def test_handover_policy(handover, answered):
     ``hold`` answers from the next state on. Inactive, neither answers.
     """
     import rclpy
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
     from sus.cdr import header_stamp_ns
@@ -211,8 +212,8 @@ def test_handover_policy(handover, answered):
         def state(step):
             message = JointState(name=CORNER_NAMES, velocity=[0.1 * step] * len(CORNER_NAMES))
             set_stamp(message.header.stamp, step * 1_000_000)
-            for topic in node.sources:
-                node.on_state(topic, message)
+            for topic in node.sources:   # the bytes a subscription takes
+                node.on_state(topic, serialize_message(message))
 
         for step in range(6):
             state(step)
@@ -275,3 +276,40 @@ def test_lifecycle_services_as_ros2_lifecycle_uses_them(start_node, recorder):
     request = ChangeState.Request(transition=Transition(label='no_such_transition'))
     assert not call('change_state', request).success and get() == 'active'
     assert set_('shutdown') is True and get() == 'finalized'
+
+
+def test_a_state_that_is_not_a_joint_state_is_ignored():
+    """Bytes a stray publisher sends on a state topic (not a JointState's CDR), or a state
+    without the corners, are ignored with a warning; the next good state is answered."""
+    import rclpy
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from sus.cdr import header_stamp_ns
+    from sus.nodes.controller import ControllerNode
+    from sus.topics import CORNER_NAMES, set_stamp
+
+    argv = ['controller', '--ros-args', '-p', 'law:=passive', '-p', 'realtime_priority:=0']
+    rclpy.init(args=argv, domain_id=LIFECYCLE_DOMAIN_ID)
+    try:
+        node = ControllerNode(argv)
+        node.start()
+        commands = []
+        publisher = node.publisher.publisher
+        publish = publisher.publish
+        publisher.publish = lambda data: (
+            commands.append(header_stamp_ns(data) // 1_000_000), publish(data))
+        good = JointState(name=CORNER_NAMES, velocity=[0.1] * len(CORNER_NAMES))
+        set_stamp(good.header.stamp, 2_000_000)
+        short = JointState(name=CORNER_NAMES[:4], velocity=[0.1] * 4)
+        set_stamp(short.header.stamp, 1_000_000)
+        for data in (b'not a state', b'\x00\x01\x00\x00' + bytes(3), serialize_message(short)):
+            for topic in node.sources:
+                node.on_state(topic, data)
+        assert commands == []
+        for topic in node.sources:
+            node.on_state(topic, serialize_message(good))
+        assert commands == [2]
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from sus.cdr import joint_state_frame
@@ -114,19 +115,26 @@ class ControllerNode(LifecycleNode):
                            force_N=self.command.views['effort'])
         self.publisher = self.publications.track(
             self.create_lifecycle_publisher(JointState, COMMAND_TOPIC, ANY_MODE_WRITER_QOS))
+        # States are taken as bytes: an inactive controller keeps the newest of each topic
+        # and reads it only when activated (reading each state cost a standby controller a
+        # fifth of a core).
+        self.unread = {}
         if self.sensing is not None:
             self.state_subscriptions = self.sensing.subscribe(self, self.on_estimate)
         else:
             self.state_subscriptions = [
                 self.create_subscription(
-                    JointState, topic,
-                    lambda message, topic=topic: self.on_state(topic, message), STATE_QOS)
+                    JointState, topic, lambda data, topic=topic: self.on_state(topic, data),
+                    STATE_QOS, raw=True)
                 for topic in self.sources]
         self.get_logger().info(f'configured: {self.law_name}, handover {self.handover}')
         return super().on_configure(state)
 
     def on_activate(self, state):
         self.law.reset()
+        for topic, data in self.unread.items():
+            self._read(topic, data)
+        self.unread.clear()
         result = super().on_activate(state)
         if self.handover == 'state':
             self._answer_newest()
@@ -169,20 +177,36 @@ class ControllerNode(LifecycleNode):
             self.law = law
         self.get_logger().info(f'{self.law_name} parameters changed')
 
-    def on_state(self, topic, message):
+    def on_state(self, topic, data):
+        """A state's bytes: read and answered when active, else kept, the newest only, for
+        the handover 'state' to answer at activation."""
+        if not self.publisher.is_activated:
+            self.unread[topic] = data
+            return
+        if self._read(topic, data):
+            self._answer_newest()
+
+    def _read(self, topic, data):
+        """Take the fields the law reads from a state's bytes on ``topic``; False if they
+        are not a JointState's (a stray publisher of bytes) or it has not the corners in
+        order."""
+        try:
+            message = deserialize_message(data, JointState)
+        except RuntimeError:   # rclpy's RMWError: the bytes do not deserialize
+            self.get_logger().warning(f'ignoring a state on {topic} that is not a '
+                                      f'JointState', throttle_duration_sec=1.0)
+            return False
         fields = self.sources[topic]
         if message.name != CORNER_NAMES or any(
                 len(getattr(message, source)) != N_CORNERS for source, _ in fields):
             self.get_logger().warning(
                 f'ignoring a state on {topic} without the {N_CORNERS} corners in order '
                 f'in {", ".join(source for source, _ in fields)}', throttle_duration_sec=1.0)
-            return
-        # Inactive, the measurement is still kept current: the handover 'state' answers it.
+            return False
         for source, field in fields:
             getattr(self.measurement, field)[:] = getattr(message, source)
         self.stamps[topic] = stamp_to_ns(message.header.stamp)
-        if self.publisher.is_activated:
-            self._answer_newest()
+        return True
 
     def on_estimate(self, measurement, stamp_ns):
         """Sensor mode: the estimate at ``stamp_ns`` stands for every field the law reads."""

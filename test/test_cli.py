@@ -72,6 +72,31 @@ def test_a_run_length_the_plant_cannot_take_is_refused_by_sus_up(capsys, duratio
         capsys.readouterr().err.splitlines()[-1]
 
 
+@pytest.mark.parametrize('verb', ['up', 'switch', 'bench', 'paper'])
+@pytest.mark.parametrize('domain', ['233', '-1', 'x'])
+def test_a_domain_id_dds_cannot_take_is_refused_by_the_parser(capsys, verb, domain):
+    # Fast DDS has no ports for a domain above 232: each node would print DDS errors.
+    extra = {'switch': ['--to', 'passive'], 'bench': ['--law', 'passive']}.get(verb, [])
+    with pytest.raises(SystemExit) as stop:
+        main([verb, *extra, f'--domain-id={domain}'])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1].endswith(
+        f"'{domain}' is not a ROS domain id (0 to 232)")
+
+
+@pytest.mark.parametrize('argv', [['up', '--duration', '1'], ['switch', '--to', 'passive'],
+                                  ['record', '-o', 'bag', '/clock:rosgraph_msgs/msg/Clock']])
+def test_a_domain_id_dds_cannot_take_in_the_environment_is_one_line(capsys, monkeypatch,
+                                                                       tmp_path, argv):
+    monkeypatch.setenv('ROS_DOMAIN_ID', '500')
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"sus {argv[0]}: error: ROS_DOMAIN_ID (the environment): '500' is not a ROS domain "
+        f"id (0 to 232)"]
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize('existing', ['file', 'folder with a file'])
 def test_sus_up_refuses_a_bag_folder_it_cannot_record_to_before_starting(
         capsys, tmp_path, existing):

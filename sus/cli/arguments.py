@@ -6,6 +6,9 @@ import math
 # An offline run keeps every output of every step: about 1 kB a step at 1 kHz, so an
 # hour holds 3.5 GB.
 MAX_SIMULATED_S = 3600.0
+#: Fast DDS computes its ports from the domain id: above this they do not exist (ROS 2
+#: advises 0-101).
+MAX_DOMAIN_ID = 232
 
 
 def positive_float(text):
@@ -26,6 +29,14 @@ def simulated_duration(text):
             f'{text!r} is not in the valid range (<= {MAX_SIMULATED_S:g} s: an offline run '
             'keeps every step in memory)')
     return value
+
+
+def domain_id(text):
+    """A ROS domain id, 0 to MAX_DOMAIN_ID."""
+    if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a ROS domain id (0 to '
+                                         f'{MAX_DOMAIN_ID})')
+    return int(text)
 
 
 def key_value(text):

@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from sus.cli.arguments import domain_id
 from sus_controller import LAWS
 
 BAR_WIDTH = 30
@@ -28,7 +29,7 @@ def add_arguments(parser):
                              '%(default)s)')
     parser.add_argument('--out', type=Path, metavar='DIR',
                         help='folder for bags and the scorecard (default: out/bench/<name>)')
-    parser.add_argument('--domain-id', type=int, metavar='N',
+    parser.add_argument('--domain-id', type=domain_id, metavar='N',
                         help="ROS_DOMAIN_ID of the runs (default: the environment's, else 0)")
     parser.add_argument('--no-budget', action='store_true',
                         help="skip the suite's compute-budget sweep")

@@ -6,11 +6,15 @@ Each verb module has a one-line docstring (its help), ``add_arguments(parser)`` 
 
 import argparse
 import importlib
+import os
 import sys
 
 import sus
 from sus import __version__
 
+# The verbs that join a ROS domain: a ROS_DOMAIN_ID in the environment that is no domain id
+# is one line of theirs, not the DDS errors of each process they start.
+ROS_VERBS = ('record', 'play', 'replay-test', 'up', 'switch', 'bench')
 VERBS = ('paper', 'laws', 'simulate', 'record', 'play', 'replay-test', 'analyze', 'bag', 'up',
          'switch', 'bench', 'sweep')
 
@@ -43,6 +47,15 @@ def main(argv=None):
     # machine whose real-time nodes leave an ordinary process little CPU.
     verb = next((word for word in argv if not word.startswith('-')), None)
     args = build_parser([verb] if verb in VERBS else VERBS).parse_args(argv)
+    if args.verb in ROS_VERBS and getattr(args, 'domain_id', None) is None \
+            and os.environ.get('ROS_DOMAIN_ID'):
+        from sus.cli.arguments import domain_id
+        try:
+            domain_id(os.environ['ROS_DOMAIN_ID'])
+        except argparse.ArgumentTypeError as error:
+            print(f'sus {args.verb}: error: ROS_DOMAIN_ID (the environment): {error}',
+                  file=sys.stderr)
+            return 2
     try:
         return args.run(args)
     except KeyboardInterrupt:

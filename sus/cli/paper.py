@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+from sus.cli.arguments import domain_id
 from sus.paper import PAPER_RMS_M_PER_S2
 
 
@@ -14,7 +15,7 @@ def add_arguments(parser):
     parser.add_argument('--nodes', action='store_true',
                         help='also run every case through the ROS nodes over DDS in lockstep, '
                              'recorded to OUT/bags, and compare with the offline runs')
-    parser.add_argument('--domain-id', type=int, metavar='N',
+    parser.add_argument('--domain-id', type=domain_id, metavar='N',
                         help='ROS_DOMAIN_ID for --nodes (default: the environment\'s)')
     parser.add_argument('--vehicle', type=Path, action='append',
                         help='vehicle params file(s) instead of config/vehicle.yaml')

@@ -20,6 +20,7 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
+from sus.cli.arguments import domain_id
 from sus.diagnostics import StatusWatcher
 from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, resolved
 
@@ -39,7 +40,7 @@ def add_arguments(parser):
                              'active controller publishing on the command topic)')
     parser.add_argument('--command-topic', default=PLANT_COMMAND_TOPIC, metavar='TOPIC',
                         help='the plant\'s command topic (default: %(default)s)')
-    parser.add_argument('--domain-id', type=int, metavar='N',
+    parser.add_argument('--domain-id', type=domain_id, metavar='N',
                         help='ROS_DOMAIN_ID (default: the environment\'s)')
     parser.add_argument('--timeout', type=float, default=10.0, metavar='S',
                         help='longest wait for a node or a transition [s] '

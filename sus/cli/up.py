@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sus.cli.arguments import run_duration
+from sus.cli.arguments import domain_id, run_duration
 from sus.diagnostics import StatusWatcher
 from sus.processes import (
     RECORDED_SENSOR_TOPICS,
@@ -61,7 +61,7 @@ def add_arguments(parser):
     parser.add_argument('--measurement', default='truth', choices=('truth', 'sensors'),
                         help='what the controller reads: the plant\'s true states, or its '
                              'emulated sensors (docs/sensors.md; default: %(default)s)')
-    parser.add_argument('--domain-id', type=int, metavar='N',
+    parser.add_argument('--domain-id', type=domain_id, metavar='N',
                         help='ROS_DOMAIN_ID of the run (default: the environment\'s)')
     parser.add_argument('--params-file', action='append', default=[], metavar='FILE',
                         help='ROS 2 params file passed to every node (repeatable)')

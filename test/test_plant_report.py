@@ -1,10 +1,12 @@
 """The plant's ``plant: loop`` status, built from its counters without DDS: what raises it to
 WARN and what its message says."""
 
+import sys
+
 from sus.cli.up import loop_line
 from sus.nodes.arbiter import Arbiter
 from sus.nodes.plant_report import LoopCounters, loop_status
-from sus.topics import ERROR, OK, WARN, parse
+from sus.topics import CORNER_NAMES, ERROR, OK, WARN, ControllerStatus, LoopStatus, parse
 
 STEP_NS = 1_000_000
 
@@ -68,3 +70,129 @@ def test_another_run_on_the_domain_is_an_error_named_first():
                               'by /plant, /plant, 2 missed steps')
     assert status.other_runs == 'suspension/state is published by /plant, /plant'
     assert status_of(counters).other_runs is None   # the key is there, empty
+
+
+class Logger:
+    """Keeps the lines; as rclpy's logger, refuses a call site that changes severity."""
+
+    def __init__(self):
+        self.lines = []
+        self.sites = {}
+
+    def _keep(self, severity, text):
+        caller = sys._getframe(2)
+        site = (caller.f_code.co_filename, caller.f_lineno)
+        if self.sites.setdefault(site, severity) != severity:
+            raise ValueError('Logger severity cannot be changed between calls.')
+        self.lines.append((severity, text))
+
+    def info(self, text):
+        self._keep('info', text)
+
+    def warning(self, text):
+        self._keep('warning', text)
+
+    def error(self, text):
+        self._keep('error', text)
+
+
+class Plant:
+    """What PlantReport asks of the plant node: its name, logger and the ROS graph."""
+
+    def __init__(self):
+        self.logger = Logger()
+        self.graph_queries = 0
+
+    def get_name(self):
+        return 'plant'
+
+    def get_logger(self):
+        return self.logger
+
+    def resolve_topic_name(self, topic):
+        return '/' + topic
+
+    def get_publishers_info_by_topic(self, topic):
+        self.graph_queries += 1
+        return []
+
+
+class Diagnostics:
+    def __init__(self):
+        self.sent = []
+
+    def publish(self, array):
+        self.sent.append([parse(status) for status in array.status])
+
+
+def report_of(arbiter, clock):
+    from builtin_interfaces.msg import Time
+
+    from sus.nodes.plant_report import PlantReport
+    plant, diagnostics = Plant(), Diagnostics()
+    return PlantReport(plant, diagnostics, Time(), 'realtime', STEP_NS / 1e9, arbiter,
+                       clock), plant, diagnostics
+
+
+def watchdog_tripping(arbiter, report, now, trips):
+    """Steps of a controller answering two states, then none for the watchdog's 3 steps and
+    more, ``trips`` times; the report takes the events each step, as the plant does."""
+    k = 0
+    for _ in range(trips):
+        for _ in range(6):
+            now[0] = k * STEP_NS
+            arbiter.state_sent(k, now[0])
+            if k % 6 < 2:
+                arbiter.offer('/c', k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [])
+            arbiter.select(k)
+            report.events()
+            k += 1
+
+
+def test_the_1_hz_work_is_done_a_part_a_step():
+    now = [0]
+    arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
+                      clock=lambda: now[0])
+    report, plant, diagnostics = report_of(arbiter, lambda: now[0])
+    watchdog_tripping(arbiter, report, now, trips=3)
+    diagnostics.sent.clear()
+    plant.logger.lines.clear()
+    report.each_second()
+    report.work()      # the graph, for another run
+    assert plant.graph_queries == 3 and diagnostics.sent == []
+    report.work()      # the statuses
+    assert [type(status) for status in diagnostics.sent[0]] == [LoopStatus, ControllerStatus]
+    report.work()      # the log, queued
+    assert plant.logger.lines == []
+    lines = []
+    while report.pending:
+        report.work()
+        lines.append(len(plant.logger.lines))
+    # One line a step: the first event shown, then the rest counted.
+    assert lines == list(range(1, len(lines) + 1))
+    kinds = [kind for kind, _ in plant.logger.lines]
+    # following, trip, resumption, trip, resumption, then a trip counted
+    assert kinds == ['info', 'error', 'info', 'error', 'info', 'warning']
+    assert plant.logger.lines[5] == ('warning', 'and 1 more events (swaps, fail-safe events: '
+                                                'see /diagnostics)')
+    # Logged at once (outside the loop), the same lines.
+    now = [0]
+    arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
+                      clock=lambda: now[0])
+    report, plant, _ = report_of(arbiter, lambda: now[0])
+    watchdog_tripping(arbiter, report, now, trips=3)
+    report.log_events()
+    assert [kind for kind, _ in plant.logger.lines] == kinds
+
+
+def test_a_tripping_watchdog_publishes_a_status_at_once_but_not_each_trip():
+    now = [0]
+    arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
+                      clock=lambda: now[0])
+    report, _, diagnostics = report_of(arbiter, lambda: now[0])
+    # 20 trips and resumptions within 120 ms (at 5, 11, ... ms): the first at once, then
+    # the first 100 ms after it (at 107 ms), the 18th.
+    watchdog_tripping(arbiter, report, now, trips=20)
+    statuses = [status for sent in diagnostics.sent for status in sent]
+    assert all(isinstance(status, ControllerStatus) for status in statuses)
+    assert [status.fail_safe_events for status in statuses] == [1, 18]

@@ -128,6 +128,7 @@ class DeadlinePacer:
             if end >= next_report:
                 report.each_second()
                 next_report += REPORT_NS
+            report.work()
             k += 1
 
 
@@ -162,4 +163,5 @@ class LockstepPacer:
             if time.monotonic_ns() >= next_report:
                 report.each_second()
                 next_report += REPORT_NS
+            report.work()
             k += 1

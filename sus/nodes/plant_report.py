@@ -8,7 +8,9 @@ The keys are those sus.topics parses back (LoopStatus.KEYS, ControllerStatus.KEY
 """
 
 import time
+from collections import deque
 from dataclasses import dataclass, field
+from functools import partial
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -20,8 +22,14 @@ from sus.topics import CONTROLLER, LOOP, NS_PER_S, ControllerStatus, LoopStatus,
 LOOP_KEYS = LoopStatus.KEYS
 CONTROLLER_KEYS = ControllerStatus.KEYS
 # Each published at once in the controller status.
-STATUS_EVENTS = (OWNER, SWAP, TRIP, RESUME, SPOOFED)
-MAX_EVENT_LINES = 20                   # logged each second
+STATUS_EVENTS = (OWNER, SWAP, SPOOFED)
+# Published at once unless a status went out this recently: a watchdog tripping and
+# resuming every few steps would otherwise publish a status (some 0.5 ms of the loop) each
+# time, making the loop later still. Their counts come with the next status.
+WATCHDOG_EVENTS = (TRIP, RESUME)
+WATCHDOG_STATUS_NS = 100_000_000
+MAX_EVENT_LINES = 5                    # logged each second, one a step
+INFO, WARNING, ERROR = 'info', 'warning', 'error'   # the severities of its log lines
 
 
 @dataclass
@@ -220,6 +228,7 @@ class PlantReport:
     mode : 'realtime' or 'lockstep'
     step_s : the plant step [s]
     arbiter : sus.nodes.arbiter.Arbiter of the plant
+    clock : the monotonic clock [ns] (time.monotonic_ns)
 
     Attributes
     ----------
@@ -229,8 +238,9 @@ class PlantReport:
         Monotonic time the run's steps started at.
     """
 
-    def __init__(self, node, publisher, stamp, mode, step_s, arbiter):
+    def __init__(self, node, publisher, stamp, mode, step_s, arbiter, clock=time.monotonic_ns):
         self.node = node
+        self.clock = clock
         self.name = node.get_name()
         self.log = node.get_logger()
         self.publisher = publisher
@@ -241,6 +251,9 @@ class PlantReport:
         self.started_ns = None
         self.other_runs = ''       # what the graph said of other runs, last time asked
         self.logged_events = []   # taken from the arbiter, not logged yet
+        # When a controller status last went out on its own: none yet.
+        self.status_sent_ns = -WATCHDOG_STATUS_NS
+        self.pending = deque()    # the parts of the 1 Hz work not done yet (each_second)
         self.start_run()
 
     def start_run(self):
@@ -251,47 +264,80 @@ class PlantReport:
 
     def events(self):
         """Take the arbiter's events, to log with the next ``log``; publish the controller
-        status at once on each swap, trip and resumption."""
+        status at once on each handover, swap and duplicate, and on a trip or resumption
+        unless one went out within WATCHDOG_STATUS_NS."""
         for event in self.arbiter.drain_events():
             self.logged_events.append(event)
-            if event.kind in STATUS_EVENTS:
+            now = self.clock()
+            if event.kind in STATUS_EVENTS or (
+                    event.kind in WATCHDOG_EVENTS
+                    and now - self.status_sent_ns >= WATCHDOG_STATUS_NS):
                 self._publish(controller_status(self.name, self.arbiter))
+                self.status_sent_ns = now
 
     def log_events(self):
         """Log the events (at most MAX_EVENT_LINES) and the faults counted since the last
-        call. Each line costs the loop most of a step: a watchdog tripping and resuming every
-        few steps must not make it later still."""
+        call, at once (outside the loop)."""
+        for severity, text in self._news():
+            self._log(severity, text)
+
+    def _news(self):
+        """[(severity, line)] of the events and faults since the last call."""
         self.events()
-        for event in self.logged_events[:MAX_EVENT_LINES]:
-            # Two calls: rclpy fixes the severity of each call site at its first call.
-            if event.kind in (TRIP, SPOOFED):
-                self.log.error(event.text)
-            else:
-                self.log.info(event.text)
+        lines = [(ERROR if event.kind in (TRIP, SPOOFED) else INFO, event.text)
+                 for event in self.logged_events[:MAX_EVENT_LINES]]
         if len(self.logged_events) > MAX_EVENT_LINES:
-            self.log.warning(f'and {len(self.logged_events) - MAX_EVENT_LINES} more events '
-                             '(swaps, fail-safe events: see /diagnostics)')
+            lines.append((WARNING, f'and {len(self.logged_events) - MAX_EVENT_LINES} more '
+                                   'events (swaps, fail-safe events: see /diagnostics)'))
         self.logged_events.clear()
-        for line in self.fault_log.news(self.counters, self.arbiter):
-            self.log.warning(line)
+        return lines + [(WARNING, line)
+                        for line in self.fault_log.news(self.counters, self.arbiter)]
+
+    def _log(self, severity, text):
+        # A call site each: rclpy fixes the severity of a call site at its first call.
+        if severity == ERROR:
+            self.log.error(text)
+        elif severity == WARNING:
+            self.log.warning(text)
+        else:
+            self.log.info(text)
 
     def each_second(self):
-        """Loop timing of the last second and of the whole run, and the controller status,
-        on /diagnostics, with what the graph says of other runs on the domain; then the
-        log."""
+        """Queue the 1 Hz work, done a part a step by ``work``: what the graph says of other
+        runs on the domain; the loop timing of the last second and of the whole run, and the
+        controller status, on /diagnostics; then the log, a line a step.
+
+        Each part takes a few hundred microseconds of a step's idle time; all at once (and
+        a log line per event) they took 1 to 10 ms, a missed step or more every second.
+        """
+        self.pending.extend((self._check_graph, self._publish_statuses, self._queue_log))
+
+    def work(self):
+        """Do the next part of the queued 1 Hz work, if any (the loops call it each step)."""
+        if self.pending:
+            self.pending.popleft()()
+
+    def _check_graph(self):
         other_runs = graph.other_runs(graph.writers(self.node), graph.IN_A_RUN)
         if other_runs and other_runs != self.other_runs:
             self.log.error(f'another run on this ROS domain: {other_runs}')
         self.other_runs = other_runs
+
+    def _publish_statuses(self):
         self._publish(loop_status(self.name, self.mode, self.counters, self.arbiter,
-                                  self.step_s, self.started_ns, other_runs),
+                                  self.step_s, self.started_ns, self.other_runs),
                       controller_status(self.name, self.arbiter))
         self.counters.clear_window()
-        self.log_events()
+
+    def _queue_log(self):
+        self.pending.extend(partial(self._log, severity, text)
+                            for severity, text in self._news())
 
     def run_ended(self):
         """The last statuses, and the run's figures in the log."""
         self.each_second()
+        while self.pending:
+            self.work()
         summary = run_summary(self.mode, self.counters, self.arbiter, self.step_s,
                               self.started_ns)
         self.log.info('run ended: ' + ', '.join(f'{key} {value}' for key, value in summary))

@@ -4,6 +4,7 @@ import pytest
 
 from sus.cli.main import build_parser, main
 from sus.config import load_model
+from sus.processes import RECORDED_TOPICS
 
 
 def test_help_lists_verbs(capsys):
@@ -85,7 +86,7 @@ def test_a_domain_id_dds_cannot_take_is_refused_by_the_parser(capsys, verb, doma
 
 
 @pytest.mark.parametrize('argv', [['up', '--duration', '1'], ['switch', '--to', 'passive'],
-                                  ['record', '-o', 'bag', '/clock:rosgraph_msgs/msg/Clock']])
+                                  ['record', '-o', 'bag', RECORDED_TOPICS[0]]])
 def test_a_domain_id_dds_cannot_take_in_the_environment_is_one_line(capsys, monkeypatch,
                                                                        tmp_path, argv):
     monkeypatch.setenv('ROS_DOMAIN_ID', '500')

@@ -75,6 +75,26 @@ def test_run_time_changes_are_checked(start_node, recorder):
     assert result.successful, result.reason
 
 
+def test_a_road_height_out_of_range_is_refused_at_run_time(start_node, recorder):
+    # A stray `ros2 param set` once gave a 1000 m pitch mode: the plant integrated it.
+    start_node('road', 135, '-p', 'profile:=pitch_mode')
+    probe = recorder(135, {})
+    client = probe.node.create_client(SetParameters, '/road/set_parameters')
+    assert client.wait_for_service(timeout_sec=30.0)
+
+    def set_amplitude(value):
+        request = SetParameters.Request(parameters=[Parameter(
+            name='pitch_mode.amplitude_m', value=ParameterValue(
+                type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
+        answer = probe.call(client, request, timeout=1.0, attempts=30)
+        assert answer is not None, 'no answer from the road'
+        return answer.results[0]
+
+    refused = set_amplitude(1000.0)
+    assert not refused.successful and 'amplitude_m' in refused.reason, refused.reason
+    assert set_amplitude(0.02).successful
+
+
 def test_wrong_type_in_a_params_file(start_node, tmp_path):
     params = tmp_path / 'vehicle.yaml'
     params.write_text('/**:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: heavy\n')

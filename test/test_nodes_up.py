@@ -121,6 +121,9 @@ def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
     assert node_processes(172) == []
 
 
+# sus up's node must discover the other run within its DISCOVERY_S: once, with the host
+# taking 35 % of the CPU, it discovered nothing (not even its own run's /diagnostics) for 4 s.
+@pytest.mark.timed
 def test_a_domain_with_a_run_on_it_is_refused(run, start_node, recorder):
     # A plant waiting for its road: on the graph, publishing nothing yet. Its start takes
     # seconds on a loaded machine, so the test waits until it is seen.

@@ -119,6 +119,22 @@ def test_a_bad_study_is_refused_naming_file_and_key(tmp_path, changes, message):
     assert str(error.value).startswith(f'{path}: {message}'), error.value
 
 
+def test_a_study_too_large_to_hold_is_refused(tmp_path):
+    path = write(tmp_path, {**SMALL, 'draws': 1000, 'axes': {
+        GAIN: {'linspace': [1e4, 4e4, 1000]}, MASS: {'normal': [2.2e4, 1e3]}}})
+    with pytest.raises(ConfigError, match=r'study.yaml: axes: 1001000 runs; a study holds at '
+                                          r'most 1000000: split it'):
+        load_study(str(path))
+
+
+def test_more_workers_than_cores_are_refused(tmp_path):
+    from sus.cli.main import main
+    path = write(tmp_path, SMALL)
+    assert main(['sweep', str(path), '--workers', str(os.cpu_count() + 1),
+                 '--out', str(tmp_path / 'out')]) == 2
+    assert not (tmp_path / 'out').exists()
+
+
 def test_a_combination_the_core_refuses_stops_the_study_before_any_run(tmp_path):
     # Each value is in range; together the skyhook's bounds cross.
     study = study_of(tmp_path, axes={'continuous_skyhook.damping_min_N_s_per_m': [5e4]},

@@ -1,6 +1,7 @@
 """Run a design study (a study file's grid, ranges and draws) offline and write its table,
 plots and summary."""
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -58,8 +59,10 @@ def main(args):
     from sus.study.run import run_study
     from sus.study.spec import load_study
 
-    if args.workers < 1:
-        raise ConfigError(f'--workers must be at least 1, got {args.workers}')
+    cores = os.cpu_count() or 1
+    if not 1 <= args.workers <= cores:
+        raise ConfigError(f'--workers must be 1 to {cores} (the cores of this machine: more '
+                          f'would only share them), got {args.workers}')
     study = load_study(args.study)
     out = args.out or Path(f'sweep_{study.path.stem}')
     print(f'{study.path}: {study.kind}, {len(study.cases)} runs', file=sys.stderr)

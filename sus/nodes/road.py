@@ -7,18 +7,25 @@ waiting to start) or one going back (a new run) makes it re-send from t_k.
 
 import sys
 
+import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from sus.cdr import joint_state_frame
+from sus.cdr import header_stamp_ns, joint_state_frame
 from sus.nodes.interface import ANY_MODE_WRITER_QOS, CLOCK_QOS, Publications, subscribed
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.realtime import freeze_heap, tune_process
-from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC, stamp_to_ns, step_ns
+from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC, step_ns
 from sus_road import make_road
+
+# Road samples computed at once: a profile's heights cost 5-28 us a call, nearly all of it
+# numpy's overhead, whether for one time or a hundred.
+CHUNK_STEPS = 100
+# A Clock's CDR bytes: the encapsulation, then its stamp.
+CLOCK_BYTES = 12
 
 
 class RoadNode(Node):
@@ -47,19 +54,33 @@ class RoadNode(Node):
 
         self.sample = joint_state_frame(CORNER_NAMES, fields=('position',))
         self.heights = self.sample.views['position']
+        self.chunk_start = 0    # the step of the first row of chunk
+        self.chunk = np.empty((0, len(CORNER_NAMES)))   # heights of the coming steps
         self.published = -1   # last step sent
         self.last_tick = -1
         self.publications = Publications(self)
         self.publisher = self.publications.track(
             self.create_publisher(JointState, ROAD_TOPIC, ANY_MODE_WRITER_QOS))
-        self.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, CLOCK_QOS)
+        # Taken as bytes: the stamp is all a tick says.
+        self.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, CLOCK_QOS, raw=True)
 
     def _use_road(self, road):
         self.road = road
+        self.chunk = self.chunk[:0]   # the new parameters from the next sample on
         self.get_logger().info(f'{self.profile} parameters changed')
 
-    def on_clock(self, message):
-        k, offset = divmod(stamp_to_ns(message.clock), self.step_ns)
+    def _heights(self, j):
+        """The heights at step ``j``, from the chunk computed for it."""
+        row = j - self.chunk_start
+        if not 0 <= row < len(self.chunk):
+            self.chunk_start, row = j, 0
+            self.chunk = self.road.heights(np.arange(j, j + CHUNK_STEPS) * self.step_s)
+        return self.chunk[row]
+
+    def on_clock(self, data):
+        if len(data) < CLOCK_BYTES:
+            return   # not a Clock (a stray publisher of bytes)
+        k, offset = divmod(header_stamp_ns(data), self.step_ns)
         if offset:
             return
         if self.wait_for_node:
@@ -71,7 +92,7 @@ class RoadNode(Node):
             self.published = k - 1
         self.last_tick = k
         for j in range(max(self.published + 1, k), k + self.lead + 1):
-            self.heights[:] = self.road.heights(j * self.step_s)
+            self.heights[:] = self._heights(j)
             self.sample.set_stamp(j * self.step_ns)
             self.publisher.publish(self.sample.data())
             self.published = j

@@ -35,6 +35,8 @@ DISTRIBUTIONS = {'normal', 'uniform'}
 ABSORBED_POWER_LIMIT_W = 6.0
 PEAK_ACCELERATION_LIMIT_G = 2.5
 STANDARD_GRAVITY = 9.80665
+#: A study's cases are expanded, checked and described in memory before the first run.
+MAX_CASES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -171,6 +173,14 @@ def expand(study):
     Draw i gives every case the same random values (common random numbers): laws and grid
     points are compared on the same vehicles.
     """
+    count = sum(math.prod(len(study.axes[name]) for name in study.axes
+                          if _applies(name, law, road))
+                * (study.draws if any(_applies(name, law, road) for name in study.random_axes)
+                   else 1)
+                for law, road in itertools.product(study.laws, study.roads))
+    if count > MAX_CASES:
+        raise ConfigError(f'{study.path}: axes: {count} runs; a study holds at most '
+                          f'{MAX_CASES}: split it into several')
     draws = _draws(study)
     cases = []
     for law, road in itertools.product(study.laws, study.roads):

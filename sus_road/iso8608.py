@@ -79,10 +79,13 @@ class Iso8608Road(TrackRoad):
 
     def track(self, distance_m):
         s = np.asarray(distance_m, dtype=float)
+        n_points = self._tracks.shape[1]
         position = np.mod(s, self.length_m) / self._spacing
         index = np.floor(position).astype(int)
         fraction = position - index
-        following = (index + 1) % self._tracks.shape[1]
+        # A distance a rounding below 0 wraps to the length itself: the start again.
+        index %= n_points
+        following = (index + 1) % n_points
         heights = (self._tracks[:, index] * (1.0 - fraction)
                    + self._tracks[:, following] * fraction)
         return np.where(s >= 0.0, heights, 0.0).T

@@ -79,6 +79,15 @@ def test_iso8608_is_seeded_and_delayed_per_axle():
     assert not np.allclose(ha[:, 0], ha[:, 1])  # independent tracks
 
 
+def test_iso8608_is_flat_just_before_its_start():
+    # A distance a rounding below zero (an axle reaching the start, at 25 m/s) wraps to the
+    # track's length, which once indexed past its end.
+    road = iso8608(road_class='C', speed_m_per_s=10.0, seed=3)
+    assert np.mod(-1e-17, road.length_m) == road.length_m   # the case
+    np.testing.assert_array_equal(road.track(np.array([-1e-17, -1.0])), np.zeros((2, 2)))
+    np.testing.assert_array_equal(road.track(road.length_m), road.track(0.0))
+
+
 @pytest.mark.parametrize('road_class', ['A', 'C', 'E'])
 def test_iso8608_spectrum_matches_class(road_class):
     road = iso8608(road_class=road_class, length_m=2000.0, seed=1)

@@ -3,6 +3,7 @@
 import shutil
 
 import pytest
+import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -66,6 +67,13 @@ def test_repair_recovers_every_complete_message(killed_bag, capsys):
         assert reader.message_count == len(before)
     with open(killed_bag / 'killed_0.mcap', 'rb') as stream:
         assert sum(1 for _ in make_reader(stream).iter_messages()) == len(before)
+    # The file ends as rosbag2 ends one: with its metadata, in a `rosbag2` record.
+    with open(killed_bag / 'killed_0.mcap', 'rb') as stream:
+        records = {m.name: m.metadata for m in make_reader(stream).iter_metadata()}
+    assert set(records) == {'sus', 'rosbag2'}
+    information = yaml.safe_load(records['rosbag2']['serialized_metadata'])
+    assert information['message_count'] == len(before)
+    assert [f['path'] for f in information['files']] == ['killed_0.mcap']
 
 
 @pytest.mark.parametrize('cut', [0.3, 0.71])
@@ -111,7 +119,7 @@ def test_a_failed_repair_leaves_the_original_and_a_retry_never_replaces_it(
     original = (killed_bag / 'killed_0.mcap').read_bytes()
     real_rewrite = repair._rewrite
 
-    def disk_full(contents, path):
+    def disk_full(contents, path, name):
         with open(path, 'wb') as stream:
             stream.write(b'\x89MCAP')   # what a full disk leaves
         raise OSError(28, 'No space left on device')

@@ -15,6 +15,8 @@ VERSION = 9
 ROS_DISTRO = 'jazzy'
 FILE_NAME = 'metadata.yaml'
 CUSTOM_RECORD = 'sus'
+#: The MCAP metadata record rosbag2 ends each file with: the bag's metadata.yaml so far.
+ROSBAG2_RECORD = 'rosbag2'
 
 
 def encode_custom(custom):

@@ -90,7 +90,7 @@ def _replace(contents, path):
                        'one of them away first (repair never replaces a kept original)')
     new = path.with_name(path.name + '.repairing')
     try:
-        _rewrite(contents, new)
+        _rewrite(contents, new, path.name)
         written = _Contents.of(new)
         if written.damage is not None or len(written.messages) != len(contents.messages):
             raise BagError(f'{new}: the rewritten file does not read back whole '
@@ -104,7 +104,9 @@ def _replace(contents, path):
         new.unlink(missing_ok=True)
 
 
-def _rewrite(contents, path):
+def _rewrite(contents, path, name):
+    """Write ``contents`` as a whole MCAP file at ``path``, to be named ``name``, ending as
+    rosbag2 ends a file: with the ``rosbag2`` record of its metadata."""
     with open(path, 'wb') as stream:
         writer = Writer(stream, chunk_size=CHUNK_SIZE_BYTES, compression=CompressionType.ZSTD)
         writer.start(profile='ros2', library=LIBRARY)
@@ -114,11 +116,20 @@ def _rewrite(contents, path):
                                                     schema_ids.get(c.schema_id, 0), c.metadata)
                        for old, c in contents.channels.items()}
         for record in contents.metadata:
-            writer.add_metadata(record.name, record.metadata)
+            if record.name != metadata.ROSBAG2_RECORD:
+                writer.add_metadata(record.name, record.metadata)
         for message in contents.messages:
             if message.channel_id in channel_ids:
                 writer.add_message(channel_ids[message.channel_id], message.log_time,
                                    message.data, message.publish_time, message.sequence)
+        topics = {}
+        _count_topics(contents, topics)
+        custom = next((m.metadata for m in contents.metadata
+                       if m.name == metadata.CUSTOM_RECORD), {})
+        information = metadata.bag_information(
+            [_file_entry(Path(name), contents.messages)], list(topics.values()), custom)
+        writer.add_metadata(metadata.ROSBAG2_RECORD,
+                            {'serialized_metadata': metadata.dump(information)})
         writer.finish()
         stream.flush()
         os.fsync(stream.fileno())

@@ -183,7 +183,7 @@ class BagWriter:
         self._last_flush_ns = None
 
     def _finish_file(self):
-        self._mcap.add_metadata('rosbag2', {
+        self._mcap.add_metadata(metadata.ROSBAG2_RECORD, {
             'serialized_metadata': metadata.dump(self.information())})
         self._mcap.finish()
         self._stream.close()

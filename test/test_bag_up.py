@@ -122,7 +122,9 @@ def test_play_republishes_the_recorded_messages(bag):
         deadline = time.monotonic() + 60
         while player.poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        for _ in range(20):
+        # What the player sent before it ended waits in the reader: a spin takes one.
+        end = time.monotonic() + 10
+        while len(received) < len(recorded) and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
         assert player.wait(10) == 0
     finally:

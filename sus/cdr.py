@@ -2,7 +2,9 @@
 sends each step, written in place: a ``Frame`` holds one message's bytes, with numpy views
 on its numbers, so that a 1 kHz loop refills and publishes it (``Publisher.publish`` takes
 bytes) with no message object to convert. Its text (frame ids, joint names) is fixed when
-it is made. Also: the header stamp read straight from any stamped message's bytes.
+it is made. Also: the header stamp read straight from any stamped message's bytes, and
+``JointStateReader``, which reads the JointStates a loop takes each step (commands, road
+samples) from their bytes where their names are the expected ones.
 """
 
 import struct
@@ -14,6 +16,7 @@ from sus.topics import NS_PER_S
 ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR, little-endian, no options
 _ORIGIN = len(ENCAPSULATION)          # alignment counts from after the encapsulation
 _STAMP = struct.Struct('<iI')
+_COUNT = struct.Struct('<I')
 # By the encapsulation's byte 1: 1 little-endian, 0 big-endian.
 _STAMP_BY_ENDIANNESS = {1: _STAMP, 0: struct.Struct('>iI')}
 
@@ -96,6 +99,72 @@ def odometry_frame(frame_id, child_frame_id):
                  ('doubles', 'position', 3), ('doubles', 'orientation', 4),
                  ('doubles', 'pose_covariance', 36), ('doubles', 'linear', 3),
                  ('doubles', 'angular', 3), ('doubles', 'twist_covariance', 36))
+
+
+class JointStateReader:
+    """Reads sensor_msgs/JointState CDR bytes (little-endian) whose names are ``names``, in
+    that order, and whose position, velocity and effort each hold one value per name or
+    none: ``read(data)`` gives (stamp [ns], frame_id, position, velocity, effort), the
+    arrays read-only float64 views on ``data`` (empty where the message's are), or None
+    where the bytes are anything else (other names, lengths, encodings, or not a whole
+    message): the caller then takes them as rclpy does, which says what is wrong.
+
+    The names are compared as bytes, not decoded: a message converted by rclpy cost the
+    plant some 35 us, most of a step's conversions.
+    """
+
+    def __init__(self, names):
+        # The names' bytes from a 4-aligned start, as (offset, bytes) pieces: the padding
+        # between them is left out, as rclpy leaves it unwritten (it holds anything).
+        writer = _Writer()
+        writer.count(len(names))
+        self.pieces = [(0, bytes(writer.data[_ORIGIN:]))]
+        for name in names:
+            writer.align(4)
+            start = writer.size
+            writer.string(name)
+            self.pieces.append((start - _ORIGIN, bytes(writer.data[start:])))
+        self.names_size = writer.size - _ORIGIN
+        self.n = len(names)
+        self._frame_id = (b'', '')   # the last frame_id read, as bytes and text
+
+    def read(self, data):
+        size = len(data)
+        if size < _ORIGIN + 12 or data[:2] != ENCAPSULATION[:2]:
+            return None
+        sec, nanosec = _STAMP.unpack_from(data, _ORIGIN)
+        (length,) = _COUNT.unpack_from(data, _ORIGIN + 8)
+        start = _ORIGIN + 12
+        end = start + length
+        if length == 0 or end > size or data[end - 1] != 0:
+            return None
+        raw = data[start:end - 1]
+        if raw != self._frame_id[0]:
+            try:
+                self._frame_id = (raw, raw.decode())
+            except UnicodeDecodeError:
+                return None
+        at = _ORIGIN + (end - _ORIGIN + 3) // 4 * 4
+        for offset, piece in self.pieces:
+            if data[at + offset:at + offset + len(piece)] != piece:
+                return None
+        at += self.names_size
+        arrays = []
+        for _ in range(3):
+            at = _ORIGIN + (at - _ORIGIN + 3) // 4 * 4
+            if at + 4 > size:
+                return None
+            (count,) = _COUNT.unpack_from(data, at)
+            at += 4
+            if count not in (0, self.n):
+                return None
+            if count:
+                at = _ORIGIN + (at - _ORIGIN + 7) // 8 * 8
+                if at + 8 * count > size:
+                    return None
+            arrays.append(np.frombuffer(data, '<f8', count, at))
+            at += 8 * count
+        return (sec * NS_PER_S + nanosec, self._frame_id[1], *arrays)
 
 
 class _Writer:

@@ -113,3 +113,68 @@ def test_refilling_a_frame_changes_its_bytes_in_place():
 def test_a_text_cdr_cannot_hold_is_refused():
     with pytest.raises(ValueError, match="cannot hold a NUL: 'a\\\\x00b'"):
         cdr.joint_state_frame(['a\x00b'])
+
+
+CORNERS8 = [f'c{i}' for i in range(8)]
+
+
+def random_joint_state(rng, names):
+    message = JointState(name=list(names))
+    message.header.frame_id = random_text(rng)
+    stamp_message(message, random_stamp(rng))
+    for field in FIELDS:
+        if rng.random() < 0.6:
+            values = rng.normal(size=len(names)) * 10.0 ** rng.integers(-6, 6)
+            setattr(message, field, values.tolist())
+    return message
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_the_reader_reads_what_rclpy_serialises(seed):
+    rng = np.random.default_rng(seed)
+    reader = cdr.JointStateReader(CORNERS8)
+    message = random_joint_state(rng, CORNERS8)
+    stamp_ns, frame_id, *arrays = reader.read(serialize_message(message))
+    assert stamp_ns == message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+    assert frame_id == message.header.frame_id
+    for field, array in zip(FIELDS, arrays, strict=True):
+        assert array.tolist() == list(getattr(message, field))   # bit for bit
+        assert not array.flags.writeable
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_the_reader_leaves_other_layouts_to_rclpy(seed):
+    rng = np.random.default_rng(seed)
+    reader = cdr.JointStateReader(CORNERS8)
+    other_names = random_joint_state(rng, CORNERS8[::-1])
+    short = random_joint_state(rng, CORNERS8)
+    short.position = [1.0] * 3
+    for message in (other_names, short, random_joint_state(rng, CORNERS8[:7])):
+        assert reader.read(serialize_message(message)) is None
+    big_endian = bytearray(serialize_message(random_joint_state(rng, CORNERS8)))
+    big_endian[1] = 0
+    assert reader.read(bytes(big_endian)) is None
+
+
+@pytest.mark.parametrize('seed', range(10))
+def test_the_reader_never_misreads_cut_or_flipped_bytes(seed):
+    """Every prefix and a thousand flipped bytes of a message: the reader gives None, or
+    what rclpy reads of the same bytes; it never raises."""
+    rng = np.random.default_rng(seed)
+    reader = cdr.JointStateReader(CORNERS8)
+    data = serialize_message(random_joint_state(rng, CORNERS8))
+    damaged = [data[:cut] for cut in range(len(data))]
+    for _ in range(1000):
+        flipped = bytearray(data)
+        flipped[rng.integers(len(data))] ^= 1 << int(rng.integers(8))
+        damaged.append(bytes(flipped))
+    for bytes_ in damaged:
+        read = reader.read(bytes_)
+        if read is None:
+            continue
+        message = deserialize_message(bytes_, JointState)
+        stamp_ns, frame_id, *arrays = read
+        assert list(message.name) == CORNERS8 and frame_id == message.header.frame_id
+        assert stamp_ns == message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        for field, array in zip(FIELDS, arrays, strict=True):
+            np.testing.assert_array_equal(array, np.array(getattr(message, field)))

@@ -39,6 +39,8 @@ def test_bad_commands_are_rejected_and_counted(start_node, recorder):
     record.wait_for_publishers([SUSPENSION_TOPIC, DIAGNOSTICS_TOPIC])
     assert record.spin_until(lambda: publisher.get_subscription_count() > 0, 30.0)
     record.spin_until(lambda: False, 0.5)
+    publisher.publish(b'\x00\x01\x00\x00 not a JointState')   # a stray publisher of bytes
+    record.spin_until(lambda: False, 0.05)
     for fields in [*BAD_COMMANDS.values(), GOOD_COMMAND]:
         publisher.publish(JointState(**fields))   # stamp 0: always a valid plant step
         record.spin_until(lambda: False, 0.05)
@@ -47,8 +49,8 @@ def test_bad_commands_are_rejected_and_counted(start_node, recorder):
     assert plant.process.poll() is None, plant.output()
 
     status = plant_statuses(record, LoopStatus)[-1]
-    assert status.commands_received == len(BAD_COMMANDS) + 1
-    assert status.commands_rejected == len(BAD_COMMANDS)
+    assert status.commands_received == len(BAD_COMMANDS) + 2
+    assert status.commands_rejected == len(BAD_COMMANDS) + 1
     assert status.level == WARN and 'rejected' in status.message
     assert 'effort' in status.last_rejection
     states = record.messages(SUSPENSION_TOPIC)

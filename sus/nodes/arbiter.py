@@ -182,13 +182,12 @@ class Arbiter:
         Returns what became of it: APPLIED, PENDING, STALE, LATE, IGNORED, DUPLICATE or
         REJECTED.
         """
-        counts = self.counts
-        counts.received += 1
         reason = self.check(names, currents, efforts, stamp_ns)
         if reason:
-            counts.rejected += 1
-            counts.last_rejection = reason
+            self.refuse(reason)
             return REJECTED
+        counts = self.counts
+        counts.received += 1
         k = stamp_ns // self.step_ns
         now = self.state_step
         if self.owner is None:
@@ -232,6 +231,14 @@ class Arbiter:
         self.latency_ns = self._clock() - self.state_sent_ns \
             if k == now and self.state_sent_ns else None
         return APPLIED
+
+    def refuse(self, reason):
+        """A command rejected for ``reason``: counted (received, rejected), never applied.
+        Also for one that could not be read at all (its bytes are not a JointState's)."""
+        counts = self.counts
+        counts.received += 1
+        counts.rejected += 1
+        counts.last_rejection = reason
 
     def _admit(self, owner, k, names, currents):
         """A valid command answering state ``k`` from the owner, not yet followed: None if

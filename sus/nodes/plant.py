@@ -31,7 +31,7 @@ from sus.nodes.interface import (
 from sus.nodes.main import run_node
 from sus.nodes.pacing import DeadlinePacer, LockstepPacer, Spinner
 from sus.nodes.parameters import NodeParameters
-from sus.nodes.plant_messages import RoadSamples, StateMessages
+from sus.nodes.plant_messages import JointStateInput, RoadSamples, StateMessages
 from sus.nodes.plant_report import PlantReport
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorOutputs
@@ -47,7 +47,6 @@ from sus.topics import (
     ROAD_TOPIC,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
-    stamp_to_ns,
     step_ns,
 )
 from sus_plant import Plant, VehicleModel, VehicleParams, make_damper
@@ -129,22 +128,24 @@ class PlantNode(Node):
         self.sensor_outputs = SensorOutputs(
             self, params, self.plant,
             STATE_QOS if realtime else LOCKSTEP_QOS) if publish_sensors else None
+        self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
         self.create_subscription(JointState, COMMAND_TOPIC, self.on_command,
-                                 COMMAND_READER_QOS)
-        self.create_subscription(JointState, ROAD_TOPIC, self.on_road, ROAD_QOS)
+                                 COMMAND_READER_QOS, raw=True)
+        self.create_subscription(JointState, ROAD_TOPIC, self.on_road, ROAD_QOS, raw=True)
 
     # Subscriptions ---------------------------------------------------------------------
 
-    def on_road(self, message):
-        if not self.road.offer(stamp_to_ns(message.header.stamp), message.name,
-                               message.position):
+    def on_road(self, data):
+        sample = self.samples.read(data)
+        if sample is None or not self.road.offer(sample.stamp_ns, sample.names, sample.position):
             self.report.counters.road_rejected += 1
 
-    def on_command(self, message):
-        arbiter = self.arbiter
-        if arbiter.offer(message.header.frame_id, stamp_to_ns(message.header.stamp),
-                         message.name, message.position, message.effort) == APPLIED \
-                and arbiter.latency_ns is not None:
+    def on_command(self, data):
+        arbiter, command = self.arbiter, self.commands.read(data)
+        if command is None:
+            arbiter.refuse('not a sensor_msgs/JointState (its bytes do not deserialize)')
+        elif arbiter.offer(command.frame_id, command.stamp_ns, command.names, command.position,
+                           command.effort) == APPLIED and arbiter.latency_ns is not None:
             self.report.counters.answered(arbiter.latency_ns)
 
     # The loop --------------------------------------------------------------------------
@@ -155,10 +156,9 @@ class PlantNode(Node):
         fifo = tune_process(self.priority)
         if not self._start(spinner):
             return
-        self.get_logger().info(
-            f'running in {self.mode} mode at {NS_PER_S / self.step_ns:g} Hz'
-            f'{", SCHED_FIFO" if fifo else ""}'
-            f'{f" for {self.n_steps} steps" if self.n_steps is not None else ""}')
+        steps = f' for {self.n_steps} steps' if self.n_steps is not None else ''
+        self.get_logger().info(f'running in {self.mode} mode at {NS_PER_S / self.step_ns:g} '
+                               f'Hz{", SCHED_FIFO" if fifo else ""}{steps}')
         pacer = DeadlinePacer(spinner, self.step_ns) if self.mode == 'realtime' \
             else LockstepPacer(spinner, self.command_timeout_ns)
         freeze_heap()

@@ -58,6 +58,12 @@ class _Contents:
             contents.damage = error
         return contents
 
+    @property
+    def custom(self):
+        """The run description of the file's ``sus`` record, {} if it has none."""
+        return next((m.metadata for m in self.metadata if m.name == metadata.CUSTOM_RECORD),
+                    {})
+
 
 def repair(folder):
     """Repair the bag in ``folder``; returns a FileReport per MCAP file, in order."""
@@ -75,8 +81,7 @@ def repair(folder):
         reports.append(FileReport(path, len(contents.messages), contents.damage))
         files.append(_file_entry(path, contents.messages))
         _count_topics(contents, topics)
-        custom = custom or next((m.metadata for m in contents.metadata
-                                 if m.name == metadata.CUSTOM_RECORD), {})
+        custom = custom or contents.custom
     metadata.write(folder, metadata.bag_information(files, list(topics.values()), custom))
     return reports
 
@@ -124,10 +129,9 @@ def _rewrite(contents, path, name):
                                    message.data, message.publish_time, message.sequence)
         topics = {}
         _count_topics(contents, topics)
-        custom = next((m.metadata for m in contents.metadata
-                       if m.name == metadata.CUSTOM_RECORD), {})
         information = metadata.bag_information(
-            [_file_entry(Path(name), contents.messages)], list(topics.values()), custom)
+            [_file_entry(Path(name), contents.messages)], list(topics.values()),
+            contents.custom)
         writer.add_metadata(metadata.ROSBAG2_RECORD,
                             {'serialized_metadata': metadata.dump(information)})
         writer.finish()

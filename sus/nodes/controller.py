@@ -12,12 +12,17 @@ import time
 
 import numpy as np
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from sus.cdr import joint_state_frame
 from sus.config import ConfigError
-from sus.nodes.interface import ANY_MODE_WRITER_QOS, STATE_QOS, Publications, subscribed
+from sus.nodes.interface import (
+    ANY_MODE_WRITER_QOS,
+    STATE_QOS,
+    JointStateInput,
+    Publications,
+    subscribed,
+)
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
@@ -29,7 +34,6 @@ from sus.topics import (
     CORNER_NAMES,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
-    stamp_to_ns,
 )
 from sus_controller import LAWS, Command, Measurement, make_law
 from sus_plant import N_CORNERS, VehicleParams, make_damper
@@ -119,6 +123,7 @@ class ControllerNode(LifecycleNode):
         # and reads it only when activated (reading each state cost a standby controller a
         # fifth of a core).
         self.unread = {}
+        self.states = JointStateInput()
         if self.sensing is not None:
             self.state_subscriptions = self.sensing.subscribe(self, self.on_estimate)
         else:
@@ -190,22 +195,21 @@ class ControllerNode(LifecycleNode):
         """Take the fields the law reads from a state's bytes on ``topic``; False if they
         are not a JointState's (a stray publisher of bytes) or it has not the corners in
         order."""
-        try:
-            message = deserialize_message(data, JointState)
-        except RuntimeError:   # rclpy's RMWError: the bytes do not deserialize
+        state = self.states.read(data)
+        if state is None:
             self.get_logger().warning(f'ignoring a state on {topic} that is not a '
                                       f'JointState', throttle_duration_sec=1.0)
             return False
         fields = self.sources[topic]
-        if message.name != CORNER_NAMES or any(
-                len(getattr(message, source)) != N_CORNERS for source, _ in fields):
+        if state.names != CORNER_NAMES or any(
+                len(getattr(state, source)) != N_CORNERS for source, _ in fields):
             self.get_logger().warning(
                 f'ignoring a state on {topic} without the {N_CORNERS} corners in order '
                 f'in {", ".join(source for source, _ in fields)}', throttle_duration_sec=1.0)
             return False
         for source, field in fields:
-            getattr(self.measurement, field)[:] = getattr(message, source)
-        self.stamps[topic] = stamp_to_ns(message.header.stamp)
+            getattr(self.measurement, field)[:] = getattr(state, source)
+        self.stamps[topic] = state.stamp_ns
         return True
 
     def on_estimate(self, measurement, stamp_ns):

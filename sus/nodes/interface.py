@@ -1,17 +1,23 @@
 """The topic contract of docs/topics.md in rclpy: the QoS profiles of sus.topics' depths,
-the nodes' counted publications."""
+the nodes' counted publications, and the JointStates the loops take, read from their
+bytes."""
 
 import time
 from collections import Counter
+from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 
+from sus.cdr import JointStateReader
 from sus.topics import (
     ACK_PATIENCE_S,
     CLOCK_DEPTH,
     COMMAND_READER_DEPTH,
+    CORNER_NAMES,
     DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
     DURABILITY,
@@ -22,6 +28,7 @@ from sus.topics import (
     ROAD_READER_DEPTH,
     STATE_DEPTH,
     WRITER_DEPTH,
+    stamp_to_ns,
     status_name,
 )
 
@@ -136,3 +143,38 @@ class Publications:
                 f'not every reliable reader acknowledged within {self.patience_ns / 1e9:g} s '
                 f'what was published on {", ".join(late)}')
 
+
+class JointStateFields(NamedTuple):
+    """What a loop reads of a JointState."""
+
+    stamp_ns: int
+    frame_id: str
+    names: list
+    position: object   # a sequence of floats: a numpy view, or rclpy's array
+    velocity: object
+    effort: object
+
+
+class JointStateInput:
+    """Reads the JointStates of one topic from their CDR bytes: those with the corners in
+    order through sus.cdr.JointStateReader (no message object made), any other as rclpy
+    does, so that the checks downstream name what is wrong with it."""
+
+    def __init__(self):
+        self.reader = JointStateReader(CORNER_NAMES)
+
+    def read(self, data):
+        """The JointStateFields of ``data``, or None if the bytes are not a JointState's (a
+        stray publisher of bytes)."""
+        read = self.reader.read(data)
+        if read is not None:
+            stamp_ns, frame_id, position, velocity, effort = read
+            return JointStateFields(stamp_ns, frame_id, CORNER_NAMES, position, velocity,
+                                    effort)
+        try:
+            message = deserialize_message(data, JointState)
+        except RuntimeError:   # rclpy's RMWError
+            return None
+        return JointStateFields(stamp_to_ns(message.header.stamp), message.header.frame_id,
+                                message.name, message.position, message.velocity,
+                                message.effort)

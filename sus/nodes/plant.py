@@ -25,13 +25,14 @@ from sus.nodes.interface import (
     ROAD_QOS,
     STATE_QOS,
     WRITER_QOS,
+    JointStateInput,
     Publications,
     subscribed,
 )
 from sus.nodes.main import run_node
 from sus.nodes.pacing import DeadlinePacer, LockstepPacer, Spinner
 from sus.nodes.parameters import NodeParameters
-from sus.nodes.plant_messages import JointStateInput, RoadSamples, StateMessages
+from sus.nodes.plant_messages import RoadSamples, StateMessages
 from sus.nodes.plant_report import PlantReport
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorOutputs
@@ -76,8 +77,7 @@ class PlantNode(Node):
                                damper.current_max_A, lockstep=self.mode == 'lockstep',
                                owner=self.owner)
         params.watch_value('owner', _refuse_no_owner, self.arbiter.hand_over)
-        self.road = RoadSamples(self.step_ns)
-        self.messages = StateMessages()
+        self.road, self.messages = RoadSamples(self.step_ns), StateMessages()
         self._make_topics(params, publish_sensors)
         self.report = PlantReport(self, self.publications.diagnostics, self.messages.stamp,
                                   self.mode, self.step_s, self.arbiter)

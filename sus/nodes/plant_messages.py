@@ -1,59 +1,19 @@
 """What the plant node sends and receives, kept allocation-free for its 1 kHz loop: the
 messages of its state as CDR frames (sus.cdr), made once and refilled each step (the IMU and
-odometry in REP 103 axes), the road samples it holds, by step (docs/topics.md), and how it
-reads the JointStates it takes (commands, road samples) from their bytes.
+odometry in REP 103 axes), and the road samples it holds, by step (docs/topics.md).
 """
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 
-from sus.cdr import JointStateReader, clock_frame, imu_frame, joint_state_frame, odometry_frame
+from sus.cdr import clock_frame, imu_frame, joint_state_frame, odometry_frame
 from sus.topics import BODY_FRAME, CORNER_NAMES, NS_PER_S, ODOMETRY_FRAME, stamp_to_ns
 from sus_plant import N_CORNERS
 from sus_plant.params import STANDARD_GRAVITY_M_PER_S2
 
 ROAD_SLOTS = 256   # road samples kept; the road runs at most this far ahead
-
-
-class JointStateFields(NamedTuple):
-    """What the plant reads of a JointState."""
-
-    stamp_ns: int
-    frame_id: str
-    names: list
-    position: object   # a sequence of floats: a numpy view, or rclpy's array
-    velocity: object
-    effort: object
-
-
-class JointStateInput:
-    """Reads the JointStates of one topic from their CDR bytes: those with the corners in
-    order through sus.cdr.JointStateReader (no message object made), any other as rclpy
-    does, so that the checks downstream name what is wrong with it."""
-
-    def __init__(self):
-        self.reader = JointStateReader(CORNER_NAMES)
-
-    def read(self, data):
-        """The JointStateFields of ``data``, or None if the bytes are not a JointState's (a
-        stray publisher of bytes)."""
-        read = self.reader.read(data)
-        if read is not None:
-            stamp_ns, frame_id, position, velocity, effort = read
-            return JointStateFields(stamp_ns, frame_id, CORNER_NAMES, position, velocity,
-                                    effort)
-        try:
-            message = deserialize_message(data, JointState)
-        except RuntimeError:   # rclpy's RMWError
-            return None
-        return JointStateFields(stamp_to_ns(message.header.stamp), message.header.frame_id,
-                                message.name, message.position, message.velocity,
-                                message.effort)
 
 
 class StateMessages:

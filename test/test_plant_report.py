@@ -125,36 +125,43 @@ class Diagnostics:
         self.sent.append([parse(status) for status in array.status])
 
 
-def report_of(arbiter, clock):
-    from builtin_interfaces.msg import Time
+class Tripped:
+    """A PlantReport on a fake plant, its arbiter and the test's clock ``now_ns``: the
+    watchdog tripped as ``trip`` says."""
 
-    from sus.nodes.plant_report import PlantReport
-    plant, diagnostics = Plant(), Diagnostics()
-    return PlantReport(plant, diagnostics, Time(), 'realtime', STEP_NS / 1e9, arbiter,
-                       clock), plant, diagnostics
+    def __init__(self):
+        from builtin_interfaces.msg import Time
 
+        from sus.nodes.plant_report import PlantReport
+        self.now_ns = 0
+        self.arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
+                               clock=lambda: self.now_ns)
+        self.plant, self.diagnostics = Plant(), Diagnostics()
+        self.report = PlantReport(self.plant, self.diagnostics, Time(), 'realtime',
+                                  STEP_NS / 1e9, self.arbiter, lambda: self.now_ns)
+        self.k = 0
 
-def watchdog_tripping(arbiter, report, now, trips):
-    """Steps of a controller answering two states, then none for the watchdog's 3 steps and
-    more, ``trips`` times; the report takes the events each step, as the plant does."""
-    k = 0
-    for _ in range(trips):
-        for _ in range(6):
-            now[0] = k * STEP_NS
-            arbiter.state_sent(k, now[0])
-            if k % 6 < 2:
-                arbiter.offer('/c', k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [])
-            arbiter.select(k)
-            report.events()
-            k += 1
+    def trip(self, trips):
+        """Steps of a controller answering two states, then none for the watchdog's 3 steps
+        and more, ``trips`` times; the report takes the events each step, as the plant
+        does."""
+        for _ in range(6 * trips):
+            self.now_ns = self.k * STEP_NS
+            self.arbiter.state_sent(self.k, self.now_ns)
+            if self.k % 6 < 2:
+                self.arbiter.offer('/c', self.k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [])
+            self.arbiter.select(self.k)
+            self.report.events()
+            self.k += 1
+
+    def statuses(self):
+        return [status for sent in self.diagnostics.sent for status in sent]
 
 
 def test_the_1_hz_work_is_done_a_part_a_step():
-    now = [0]
-    arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
-                      clock=lambda: now[0])
-    report, plant, diagnostics = report_of(arbiter, lambda: now[0])
-    watchdog_tripping(arbiter, report, now, trips=3)
+    run = Tripped()
+    run.trip(3)
+    report, plant, diagnostics = run.report, run.plant, run.diagnostics
     diagnostics.sent.clear()
     plant.logger.lines.clear()
     report.each_second()
@@ -176,23 +183,30 @@ def test_the_1_hz_work_is_done_a_part_a_step():
     assert plant.logger.lines[5] == ('warning', 'and 1 more events (swaps, fail-safe events: '
                                                 'see /diagnostics)')
     # Logged at once (outside the loop), the same lines.
-    now = [0]
-    arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
-                      clock=lambda: now[0])
-    report, plant, _ = report_of(arbiter, lambda: now[0])
-    watchdog_tripping(arbiter, report, now, trips=3)
-    report.log_events()
-    assert [kind for kind, _ in plant.logger.lines] == kinds
+    again = Tripped()
+    again.trip(3)
+    again.report.log_events()
+    assert [kind for kind, _ in again.plant.logger.lines] == kinds
 
 
 def test_a_tripping_watchdog_publishes_a_status_at_once_but_not_each_trip():
-    now = [0]
-    arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
-                      clock=lambda: now[0])
-    report, _, diagnostics = report_of(arbiter, lambda: now[0])
+    run = Tripped()
     # 20 trips and resumptions within 120 ms (at 5, 11, ... ms): the first at once, then
     # the first 100 ms after it (at 107 ms), the 18th.
-    watchdog_tripping(arbiter, report, now, trips=20)
-    statuses = [status for sent in diagnostics.sent for status in sent]
+    run.trip(20)
+    statuses = run.statuses()
     assert all(isinstance(status, ControllerStatus) for status in statuses)
     assert [status.fail_safe_events for status in statuses] == [1, 18]
+
+
+def test_the_1_hz_status_counts_as_one_that_went_out():
+    run = Tripped()
+    run.trip(1)                           # the trip at 5 ms: a status at once
+    run.now_ns = 150 * STEP_NS
+    run.report.each_second()
+    run.report.work()
+    run.report.work()                     # the 1 Hz statuses, at 150 ms
+    run.k = 150
+    run.trip(1)                           # a trip at 155 ms: within 100 ms of them
+    assert [type(status) for sent in run.diagnostics.sent for status in sent] == \
+        [ControllerStatus, LoopStatus, ControllerStatus]

@@ -251,7 +251,7 @@ class PlantReport:
         self.started_ns = None
         self.other_runs = ''       # what the graph said of other runs, last time asked
         self.logged_events = []   # taken from the arbiter, not logged yet
-        # When a controller status last went out on its own: none yet.
+        # When a controller status last went out: none yet.
         self.status_sent_ns = -WATCHDOG_STATUS_NS
         self.pending = deque()    # the parts of the 1 Hz work not done yet (each_second)
         self.start_run()
@@ -268,12 +268,10 @@ class PlantReport:
         unless one went out within WATCHDOG_STATUS_NS."""
         for event in self.arbiter.drain_events():
             self.logged_events.append(event)
-            now = self.clock()
             if event.kind in STATUS_EVENTS or (
                     event.kind in WATCHDOG_EVENTS
-                    and now - self.status_sent_ns >= WATCHDOG_STATUS_NS):
+                    and self.clock() - self.status_sent_ns >= WATCHDOG_STATUS_NS):
                 self._publish(controller_status(self.name, self.arbiter))
-                self.status_sent_ns = now
 
     def log_events(self):
         """Log the events (at most MAX_EVENT_LINES) and the faults counted since the last
@@ -349,3 +347,4 @@ class PlantReport:
         array = DiagnosticArray(status=list(statuses))
         array.header.stamp = self.stamp
         self.publisher.publish(array)
+        self.status_sent_ns = self.clock()   # each holds the controller status

@@ -104,9 +104,7 @@ def plot_axis(rows, axis, path, metrics=PLOTTED):
     """One panel per metric against ``axis``, a line per law and road: the median over the
     other axes and draws, their range shaded. A law the axis does not apply to (passive,
     against a skyhook gain) is a dashed line at its median on the same road."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from sus.plots import plt
 
     groups = sorted({(row['law'], row['road']) for row in rows})
     roads = {road for _, road in groups}
@@ -133,17 +131,13 @@ def plot_axis(rows, axis, path, metrics=PLOTTED):
         panel.grid(True, alpha=0.3)
     panels[0].legend(fontsize=7)
     panels[-1].set_xlabel(axis)
-    figure.tight_layout()
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
+    _save(figure, path)
 
 
 def plot_pareto(table, front, path):
     """Comfort against road holding, each design a point (its means over the conditions),
     the front's designs ringed with their name and travel."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from sus.plots import plt
 
     comfort, holding, travel = OBJECTIVES
     figure, axis = plt.subplots(figsize=(7, 5))
@@ -162,17 +156,13 @@ def plot_pareto(table, front, path):
                    fontsize=10)
     axis.grid(True, alpha=0.3)
     axis.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
+    _save(figure, path)
 
 
 def plot_speeds(rows, path):
     """Ride-limited speed per law against road class (absorbed power) and bump height (peak
     acceleration); the median over the other axes and draws."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from sus.plots import plt
 
     kinds = [(road, key, label) for road, key, label in (
         ('iso8608', 'iso8608.road_class', 'ISO 8608 road class (absorbed power)'),
@@ -193,6 +183,11 @@ def plot_speeds(rows, path):
         panel.set_ylabel('ride-limited speed [m/s]')
         panel.grid(True, alpha=0.3)
         panel.legend(fontsize=8)
+    _save(figure, path)
+
+
+def _save(figure, path):
+    from sus.plots import plt
     figure.tight_layout()
     figure.savefig(path, dpi=90)
     plt.close(figure)

@@ -147,6 +147,14 @@ def test_a_combination_the_core_refuses_stops_the_study_before_any_run(tmp_path)
     assert not out.exists()
 
 
+def test_a_road_the_core_refuses_stops_the_study_before_any_run(tmp_path):
+    road = study_of(tmp_path, axes={'iso8608.wavenumber_min': [3.0]}, draws=1)
+    with pytest.raises(ConfigError, match=r'study.yaml \(case 0\), \S+roads.yaml: iso8608: '
+                                          r'wavenumber_min must be below wavenumber_max'):
+        run_study(road, tmp_path / 'out')
+    assert not (tmp_path / 'out').exists()
+
+
 def test_a_case_is_the_run_sus_simulate_makes(tmp_path):
     study = study_of(tmp_path)
     case = next(case for case in study.cases if case.law == 'continuous_skyhook'

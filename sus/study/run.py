@@ -14,14 +14,16 @@ from pathlib import Path
 from sus.config import ConfigError, build, build_model, section
 from sus.metrics import vehicle_ride_metrics
 from sus.simulation import simulate
-from sus.study.spec import STANDARD_GRAVITY
-from sus_controller.laws import make_law
+from sus.study.spec import STANDARD_GRAVITY, VEHICLE_SECTIONS
+from sus_controller.laws import LAWS, make_law
 from sus_road import make_road
 
 #: Runs per chunk, the unit of work sent to a worker and kept on disk: small enough that a
 #: stopped study loses little and that chunks spread over the workers, large enough that
 #: sending one costs nothing beside its runs (a 10 s run takes about a second).
 CHUNK_RUNS = 4
+#: The vehicle parameter the roads are built on.
+AXLES = 'vehicle.axle_positions_m'
 #: How long a scheduler named by --scheduler has to answer.
 SCHEDULER_TIMEOUT_S = 10.0
 #: A bump run goes on this long after the last axle has left the bump, for the body to answer.
@@ -54,24 +56,51 @@ def case_params(study, case, **extra):
 def build_case(params, law_name, road_name):
     """(model, options, law, road) of parameters as case_params gives them."""
     model, options = build_model(params)
-    law = build(section(params, law_name), law_name, make_law, law_name, model.damper,
-                model.vehicle)
-    road = build(section(params, road_name), road_name, make_road, road_name,
-                 model.vehicle.axle_positions_m)
-    return model, options, law, road
+    return model, options, _law(params, law_name, model), _road(params, road_name, model)
+
+
+def _law(params, name, model):
+    return build(section(params, name), name, make_law, name, model.damper, model.vehicle)
+
+
+def _road(params, name, model):
+    return build(section(params, name), name, make_road, name, model.vehicle.axle_positions_m)
 
 
 def check(study):
-    """Build every distinct vehicle, law and road of the study once: a combination the
-    core refuses (damping_min above damping_max) is a ConfigError before anything runs."""
-    seen = set()
+    """Build each distinct vehicle, law and road of the study once: a combination the
+    core refuses (damping_min above damping_max) is a ConfigError before anything runs.
+
+    Each part is built for the axis values it depends on, not for each case: a vehicle
+    drawn a hundred times is built a hundred times, its laws and roads once each (a case
+    built whole took 5 ms, a minute of checking for a study of 10 000 runs).
+    """
+    models, built = {}, set()
     for case in study.cases:
         extra = {} if study.speed is None else {
             f'{case.road}.speed_m_per_s': study.speed.speeds_m_per_s[0]}
-        key = (case.law, case.road, repr(sorted({**case.values, **extra}.items())))
-        if key not in seen:
-            seen.add(key)
-            build_case(case_params(study, case, **extra), case.law, case.road)
+        values = {**case.values, **extra}
+        vehicle = _key(values, VEHICLE_SECTIONS)
+        law = (case.law, _key(values, (case.law,)),
+               vehicle if LAWS[case.law].needs_vehicle else _key(values, ('damper',)))
+        road = (case.road, _key(values, (case.road,)), repr(values.get(AXLES)))
+        if vehicle in models and law in built and road in built:
+            continue
+        params = case_params(study, case, **extra)
+        if vehicle not in models:
+            models[vehicle] = build_model(params)[0]
+        if law not in built:
+            _law(params, case.law, models[vehicle])
+            built.add(law)
+        if road not in built:
+            _road(params, case.road, models[vehicle])
+            built.add(road)
+
+
+def _key(values, sections):
+    """The axis values of ``values`` in ``sections``, as a key."""
+    return tuple(sorted((name, repr(value)) for name, value in values.items()
+                        if name.split('.')[0] in sections))
 
 
 def run_case(study, case):

@@ -130,20 +130,22 @@ def ride_limited_speed(study, case):
     criterion, limit = ('absorbed_power_W', search.absorbed_power_limit_W) if random_road \
         else ('peak_cg_acceleration_g', search.peak_acceleration_limit_g)
     runs = 0
+    # The vehicle and law are the case's at every speed; the road is built for each.
+    params = case_params(study, case)
+    model, options = build_model(params)
+    law = _law(params, case.law, model)
+    if random_road:
+        distance_m = search.distance_m
+    else:   # until the last axle has left the bump
+        axles, bump = model.vehicle.axle_positions_m, section(params, 'bump')
+        distance_m = bump['start_m'][0] + (max(axles) - min(axles)) + bump['length_m'][0]
 
     def value_at(speed):
         nonlocal runs
         runs += 1
-        params = case_params(study, case, **{f'{case.road}.speed_m_per_s': speed})
-        model, options, law, road = build_case(params, case.law, case.road)
-        if random_road:
-            duration = search.distance_m / speed
-        else:
-            axles = model.vehicle.axle_positions_m
-            span = max(axles) - min(axles)
-            bump = section(params, 'bump')
-            duration = (bump['start_m'][0] + span + bump['length_m'][0]) / speed \
-                + BUMP_SETTLE_S
+        road = _road(case_params(study, case, **{f'{case.road}.speed_m_per_s': speed}),
+                     case.road, model)
+        duration = distance_m / speed + (0.0 if random_road else BUMP_SETTLE_S)
         metrics = vehicle_ride_metrics(simulate(model, law, road, duration, **options), model,
                                        min(study.start_s, duration / 2))
         if random_road:

@@ -127,7 +127,9 @@ def build(section_params, prefix, factory, *args):
     try:
         built = factory(*args, **values)
     except (ParameterError, TypeError, ValueError) as error:
-        files = sorted({str(path) for _, path in section_params.values()}) or ['(defaults)']
+        # In the order the values were given, so the line is the same wherever the files are.
+        files = list(dict.fromkeys(str(path) for _, path in section_params.values()))
+        files = files or ['(defaults)']
         raise ConfigError(f'{", ".join(files)}: {prefix}: {error}') from error
     entries = SECTIONS[prefix][1]
     for key, (value, path) in section_params.items():

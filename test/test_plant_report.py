@@ -151,8 +151,23 @@ class Tripped:
             if self.k % 6 < 2:
                 self.arbiter.offer('/c', self.k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [])
             self.arbiter.select(self.k)
+            self.step_report()
+
+    def answered(self, steps):
+        """``steps`` steps of a controller answering each state."""
+        for _ in range(steps):
+            self.now_ns = self.k * STEP_NS
+            self.arbiter.state_sent(self.k, self.now_ns)
+            self.arbiter.offer('/c', self.k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [])
+            self.arbiter.select(self.k)
+            self.step_report()
+
+    def step_report(self):
+        # As the plant's step and its loop do.
+        if self.arbiter.events:
             self.report.events()
-            self.k += 1
+        self.report.work()
+        self.k += 1
 
     def statuses(self):
         return [status for sent in self.diagnostics.sent for status in sent]
@@ -191,12 +206,14 @@ def test_the_1_hz_work_is_done_a_part_a_step():
 
 def test_a_tripping_watchdog_publishes_a_status_at_once_but_not_each_trip():
     run = Tripped()
-    # 20 trips and resumptions within 120 ms (at 5, 11, ... ms): the first at once, then
-    # the first 100 ms after it (at 107 ms), the 18th.
+    # 20 trips and resumptions within 120 ms (at 5, 11, ... ms): the first at once, the
+    # next 100 ms after it (at 105 ms, after 17 trips), the last 100 ms after that.
     run.trip(20)
+    run.answered(200)
     statuses = run.statuses()
     assert all(isinstance(status, ControllerStatus) for status in statuses)
-    assert [status.fail_safe_events for status in statuses] == [1, 18]
+    assert [status.fail_safe_events for status in statuses] == [1, 17, 20]
+    assert [status.level for status in statuses] == [ERROR, WARN, WARN]
 
 
 def test_the_1_hz_status_counts_as_one_that_went_out():
@@ -208,5 +225,11 @@ def test_the_1_hz_status_counts_as_one_that_went_out():
     run.report.work()                     # the 1 Hz statuses, at 150 ms
     run.k = 150
     run.trip(1)                           # a trip at 155 ms: within 100 ms of them
-    assert [type(status) for sent in run.diagnostics.sent for status in sent] == \
+    assert [type(status) for status in run.statuses()] == \
         [ControllerStatus, LoopStatus, ControllerStatus]
+    # It is told 100 ms after them, not at the next 1 Hz status.
+    run.answered(94)
+    assert len(run.statuses()) == 3
+    run.answered(10)
+    told = run.statuses()[3:]
+    assert [(status.fail_safe_events, status.level) for status in told] == [(2, WARN)]

@@ -140,7 +140,8 @@ def test_a_combination_the_core_refuses_stops_the_study_before_any_run(tmp_path)
     study = study_of(tmp_path, axes={'continuous_skyhook.damping_min_N_s_per_m': [5e4]},
                      draws=1)
     out = tmp_path / 'out'
-    with pytest.raises(ConfigError, match=r'study.yaml \(case 1\), \S+controllers.yaml: '
+    # The files in the order the values were given: the defaults, then the study's case.
+    with pytest.raises(ConfigError, match=r'controllers.yaml, \S+study.yaml \(case 1\): '
                                           r'continuous_skyhook: \S+damping_min_N_s_per_m '
                                           r'\(50000.0\) must not exceed'):
         run_study(study, out)
@@ -149,7 +150,7 @@ def test_a_combination_the_core_refuses_stops_the_study_before_any_run(tmp_path)
 
 def test_a_road_the_core_refuses_stops_the_study_before_any_run(tmp_path):
     road = study_of(tmp_path, axes={'iso8608.wavenumber_min': [3.0]}, draws=1)
-    with pytest.raises(ConfigError, match=r'study.yaml \(case 0\), \S+roads.yaml: iso8608: '
+    with pytest.raises(ConfigError, match=r'roads.yaml, \S+study.yaml \(case 0\): iso8608: '
                                           r'wavenumber_min must be below wavenumber_max'):
         run_study(road, tmp_path / 'out')
     assert not (tmp_path / 'out').exists()

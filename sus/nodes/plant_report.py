@@ -251,8 +251,10 @@ class PlantReport:
         self.started_ns = None
         self.other_runs = ''       # what the graph said of other runs, last time asked
         self.logged_events = []   # taken from the arbiter, not logged yet
-        # When a controller status last went out: none yet.
+        # When a controller status last went out (none yet), and whether a trip or
+        # resumption since then is still to be told.
         self.status_sent_ns = -WATCHDOG_STATUS_NS
+        self.status_owed = False
         self.pending = deque()    # the parts of the 1 Hz work not done yet (each_second)
         self.start_run()
 
@@ -265,13 +267,18 @@ class PlantReport:
     def events(self):
         """Take the arbiter's events, to log with the next ``log``; publish the controller
         status at once on each handover, swap and duplicate, and on a trip or resumption
-        unless one went out within WATCHDOG_STATUS_NS."""
+        once WATCHDOG_STATUS_NS have passed since the last status (``work`` sends it then)."""
         for event in self.arbiter.drain_events():
             self.logged_events.append(event)
-            if event.kind in STATUS_EVENTS or (
-                    event.kind in WATCHDOG_EVENTS
-                    and self.clock() - self.status_sent_ns >= WATCHDOG_STATUS_NS):
+            if event.kind in STATUS_EVENTS:
                 self._publish(controller_status(self.name, self.arbiter))
+            elif event.kind in WATCHDOG_EVENTS:
+                self.status_owed = True
+        self._send_owed_status()
+
+    def _send_owed_status(self):
+        if self.status_owed and self.clock() - self.status_sent_ns >= WATCHDOG_STATUS_NS:
+            self._publish(controller_status(self.name, self.arbiter))
 
     def log_events(self):
         """Log the events (at most MAX_EVENT_LINES) and the faults counted since the last
@@ -311,7 +318,9 @@ class PlantReport:
         self.pending.extend((self._check_graph, self._publish_statuses, self._queue_log))
 
     def work(self):
-        """Do the next part of the queued 1 Hz work, if any (the loops call it each step)."""
+        """Send a trip's or resumption's status once it is due, and do the next part of
+        the queued 1 Hz work, if any (the loops call it each step)."""
+        self._send_owed_status()
         if self.pending:
             self.pending.popleft()()
 
@@ -348,3 +357,4 @@ class PlantReport:
         array.header.stamp = self.stamp
         self.publisher.publish(array)
         self.status_sent_ns = self.clock()   # each holds the controller status
+        self.status_owed = False

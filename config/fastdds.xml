@@ -3,8 +3,25 @@
      FASTRTPS_DEFAULT_PROFILES_FILE to this file unless the environment names one).
      A reliable sample lost on the way (a full shared-memory buffer) is sent again once its
      writer's heartbeat tells the reader it is missing: every 3 s by default, longer than a
-     lockstep step waits (command_timeout_s). Every 20 ms here. ROS QoS still applies. -->
+     lockstep step waits (command_timeout_s). Every 20 ms here. ROS QoS still applies.
+     A participant that starts beside a running node is often (a third of the tries on
+     localhost) not answered at once: it learns of the node at the node's next periodic
+     announcement, 3 s by default, later than `sus up` waits to see another run on its
+     domain. Every 0.5 s here: a waiting plant was seen within 0.01-0.91 s (12 tries)
+     instead of 0.01-3.0 s (16 tries of a plain node). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="sus_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement>
+            <sec>0</sec>
+            <nanosec>500000000</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
   <publisher profile_name="sus_writer" is_default_profile="true">
     <times>
       <heartbeatPeriod>

@@ -9,9 +9,10 @@ import time
 from pathlib import Path
 
 import pytest
-from node_processes import ros_environment
+from node_processes import Recorder, ros_environment
 from sensor_msgs.msg import JointState
 
+from sus.cli.up import DISCOVERY_S
 from sus.topics import SUSPENSION_TOPIC
 
 
@@ -122,7 +123,8 @@ def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
 
 
 # sus up's node must discover the other run within its DISCOVERY_S: once, with the host
-# taking 35 % of the CPU, it discovered nothing (not even its own run's /diagnostics) for 4 s.
+# taking 35 % of the CPU, it discovered nothing (not even its own run's /diagnostics) for 4 s;
+# a third of the time, until config/fastdds.xml shortened the nodes' announcement period.
 @pytest.mark.timed
 def test_a_domain_with_a_run_on_it_is_refused(run, start_node, recorder):
     # A plant waiting for its road: on the graph, publishing nothing yet. Its start takes
@@ -136,6 +138,22 @@ def test_a_domain_with_a_run_on_it_is_refused(run, start_node, recorder):
     assert output.splitlines() == [
         'sus up: error: ROS domain 225 has a run on it already (suspension/state is published '
         'by /plant): give this one a --domain-id of its own, or stop that one']
+
+
+@pytest.mark.timed
+def test_a_node_is_seen_well_within_the_time_sus_up_looks(start_node, recorder):
+    # Without config/fastdds.xml's announcement period, a third of the participants that
+    # started beside a node saw it only at its next periodic announcement, up to 3 s later.
+    start_node('plant', 227, '-p', 'realtime_priority:=0')
+    recorder(227, {}).wait_for_publishers([SUSPENSION_TOPIC])
+    delays = []
+    for _ in range(6):
+        looking = Recorder(227, {}, 'looking')
+        started = time.monotonic()
+        looking.wait_for_publishers([SUSPENSION_TOPIC], DISCOVERY_S)
+        delays.append(time.monotonic() - started)
+        looking.close()
+    assert max(delays) < DISCOVERY_S / 2, delays
 
 
 def test_a_run_stops_at_once_when_another_comes_onto_its_domain(run, start_node):

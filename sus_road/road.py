@@ -40,8 +40,7 @@ class TrackRoad(Road):
         check_positive('speed_m_per_s', speed_m_per_s)
         self.speed_m_per_s = float(speed_m_per_s)
         axles = np.asarray(axle_positions_m, dtype=float)
-        self._trail_m = np.repeat(axles[0] - axles, 2)
-        self._side = np.tile([0, 1], 4)
+        self._trail_m = axles[0] - axles
 
     def track(self, distance_m):
         raise NotImplementedError
@@ -49,8 +48,9 @@ class TrackRoad(Road):
     def heights(self, time_s):
         t = np.asarray(time_s, dtype=float)
         distance = self.speed_m_per_s * t.reshape(-1, 1) - self._trail_m
-        tracks = self.track(distance.reshape(-1))
-        heights = tracks.reshape(distance.shape + (2,))[:, np.arange(N_CORNERS), self._side]
+        # The tracks at each axle's distance, (n, axle, side): corners in order, as each
+        # axle's left then right wheel.
+        heights = self.track(distance.reshape(-1)).reshape(-1, N_CORNERS)
         return heights[0] if t.ndim == 0 else heights
 
 

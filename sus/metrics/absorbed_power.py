@@ -14,6 +14,8 @@ The weighting peaks at 4.5 Hz, near the whole-body resonance of a seated person:
 r.m.s. sine absorbs 2.24 W there, 0.083 W at 1 Hz and 0.53 W at 10 Hz.
 """
 
+from functools import lru_cache
+
 import numpy as np
 from scipy import signal
 
@@ -71,8 +73,13 @@ def ap_sos(fs_hz):
     -------
     ndarray, shape (2, 6)
         Second-order sections for ``scipy.signal.sosfilt``; the squared output is in W.
+        A copy of a design made once per rate.
     """
-    fs_hz = _sample_rate(fs_hz)
+    return _ap_sos(_sample_rate(fs_hz)).copy()
+
+
+@lru_cache(maxsize=16)
+def _ap_sos(fs_hz):
     zeros, poles, gain = signal.bilinear_zpk(ZEROS_RAD_PER_S, POLES_RAD_PER_S,
                                              GAIN * FEET_PER_METRE, fs_hz)
     return signal.zpk2sos(zeros, poles, gain)

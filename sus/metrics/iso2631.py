@@ -14,6 +14,8 @@ frequencies, |Hh Hl Ht Hs| reproduces the weighting factors of Table 3 (0.482 at
 1.054 at 6.3 Hz, 0.405 at 31.5 Hz, ...).
 """
 
+from functools import lru_cache
+
 import numpy as np
 from scipy import signal
 
@@ -63,9 +65,14 @@ def wk_sos(fs_hz):
     Returns
     -------
     ndarray, shape (4, 6)
-        Second-order sections for ``scipy.signal.sosfilt``.
+        Second-order sections for ``scipy.signal.sosfilt`` (a copy of a design made once
+        per rate: a design took longer than filtering a 10 s record).
     """
-    fs_hz = _sample_rate(fs_hz)
+    return _wk_sos(_sample_rate(fs_hz)).copy()
+
+
+@lru_cache(maxsize=16)
+def _wk_sos(fs_hz):
     if fs_hz <= 2.0 * F2_HZ:
         raise ValueError(f'fs_hz must exceed {2.0 * F2_HZ:g} Hz, twice the {F2_HZ:g} Hz '
                          f'band-limiting corner of Wk, got {fs_hz!r}')

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -237,3 +238,20 @@ def plant_statuses(record, kind):
 def series(messages, n_samples, field):
     """(n_samples, 8) array of ``field`` of per-step JointStates {k: message}."""
     return np.array([list(getattr(messages[k], field)) for k in range(n_samples)])
+
+
+def node_processes(domain_id, recorder=False):
+    """PIDs of the sus node processes (or of the recorder) running on ROS domain
+    ``domain_id``."""
+    found = []
+    for entry in Path('/proc').iterdir():
+        try:
+            command = (entry / 'cmdline').read_bytes().split(b'\0')
+            environment = (entry / 'environ').read_bytes().split(b'\0')
+        except OSError:
+            continue   # not a process, or it ended meanwhile
+        ours = command[2:4] == [b'sus.cli.main', b'record'] if recorder \
+            else any(word.startswith(b'sus.nodes.') for word in command)
+        if ours and f'ROS_DOMAIN_ID={domain_id}'.encode() in environment:
+            found.append(int(entry.name))
+    return found

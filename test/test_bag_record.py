@@ -149,3 +149,40 @@ def test_sigint_closes_the_bag(context, tmp_path):
     assert recorder.returncode == 0
     assert f'wrote {path}' in out
     assert metadata.read(path)['message_count'] == N_MESSAGES
+
+
+def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch):
+    import time
+
+    from rclpy import Context
+
+    from sus.nodes import recorder as recorder_module
+
+    class Endless:
+        """What a recorder and its executor see of a stray publisher after the stop."""
+
+        context = Context()   # never initialised: the recording loop is over at once
+        received = 0
+        warnings = []
+
+        def spin_once(self, timeout_sec):
+            time.sleep(0.001)
+            self.received += 1
+
+        def housekeeping(self):
+            pass
+
+        def get_logger(self):
+            return self
+
+        def warning(self, text):
+            self.warnings.append(text)
+
+    monkeypatch.setattr(recorder_module, 'DRAIN_MAX_S', 0.3)
+    endless = Endless()
+    started = time.monotonic()
+    recorder_module.spin(endless, endless)
+    assert time.monotonic() - started < 1.0
+    assert endless.received > 100   # it drained while messages came
+    assert endless.warnings == ['messages still arriving 0.3 s after the stop: a publisher '
+                                'outside the run is still running; the bag ends here']

@@ -6,10 +6,9 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
-from node_processes import Recorder, ros_environment
+from node_processes import Recorder, node_processes, ros_environment
 from sensor_msgs.msg import JointState
 
 from sus.cli.up import DISCOVERY_S
@@ -55,23 +54,6 @@ def test_ctrl_c_stops_every_node(run):
     output, _ = process.communicate(timeout=30)
     assert process.returncode == 0, output
     assert 'did not stop' not in output
-
-
-def node_processes(domain_id, recorder=False):
-    """PIDs of the sus node processes (or of the recorder) running on ROS domain
-    ``domain_id``."""
-    found = []
-    for entry in Path('/proc').iterdir():
-        try:
-            command = (entry / 'cmdline').read_bytes().split(b'\0')
-            environment = (entry / 'environ').read_bytes().split(b'\0')
-        except OSError:
-            continue   # not a process, or it ended meanwhile
-        ours = command[2:4] == [b'sus.cli.main', b'record'] if recorder \
-            else any(word.startswith(b'sus.nodes.') for word in command)
-        if ours and f'ROS_DOMAIN_ID={domain_id}'.encode() in environment:
-            found.append(int(entry.name))
-    return found
 
 
 def test_ctrl_c_while_starting_leaves_no_node_behind(run):

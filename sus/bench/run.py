@@ -32,10 +32,15 @@ from sus.topics import (
     COMMAND_TOPIC,
     DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
+    PLANT_NODE,
+    LoopStatus,
     resolved,
 )
 
 POLL_S = 0.2
+#: The argument of sus.bag.describe.describe each family of params files is given as.
+DESCRIBED_FILES = {'vehicle': 'vehicle_files', 'roads': 'road_files',
+                   'controllers': 'controller_files'}
 
 
 @dataclass
@@ -65,10 +70,12 @@ class Controller:
         return cls(law, node_command('controller', [*files, '-p', f'law:={law}',
                                                     '-p', 'use_sim_time:=true']), law)
 
-    def command_line(self, compute_delay_s=0.0, cpu_share=None):
-        """The command with the compute delay (own node only) and the CPU share applied."""
+    def command_line(self, compute_delay_s=0.0, cpu_share=None, ros_args=()):
+        """The command with the compute delay and ``ros_args`` (own node only) and the CPU
+        share applied."""
         command = list(self.command)
         if self.law is not None:
+            command += ros_args
             if compute_delay_s:
                 command += ['-p', f'compute_delay_s:={float(compute_delay_s)!r}']
             if cpu_share is not None:
@@ -94,7 +101,7 @@ class Outcome:
 
 
 def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute_delay_s=0.0,
-                 cpu_share=None, on_progress=None):
+                 cpu_share=None, on_progress=None, params_files=None):
     """Run ``scenario`` (sus.bench.suite.Scenario) of ``suite`` with ``controller``.
 
     Parameters
@@ -112,6 +119,9 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
         CPU limit of the controller process.
     on_progress : callable, optional
         Called with the plant's simulated time [s] as its diagnostics report it.
+    params_files : dict, optional
+        {family: path} of params files instead of config/'s (``vehicle``, ``roads``,
+        ``controllers``), given to every node and described in the bag.
 
     Returns
     -------
@@ -121,18 +131,22 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
     bag = Path(bag)
     bag.parent.mkdir(parents=True, exist_ok=True)
     env = ros_environment(domain_id)
-    description = _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share)
-    wait = ['-p', f'wait_for_node:={RECORDER_NODE}']
+    params_files = params_files or {}
+    description = _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share,
+                            params_files)
+    files = [word for path in params_files.values() for word in ('--params-file', str(path))]
+    # Both wait for the recorder, so that it holds the run from its first state.
+    common = ['-p', f'wait_for_node:={RECORDER_NODE}', *files]
     road_args = [f'{scenario.road}.{key}:={value}' for key, value in scenario.road_params.items()]
     commands = {
         'road': node_command('road', ['-p', f'profile:={scenario.road}', '-p',
-                                      'use_sim_time:=true', *wait,
+                                      'use_sim_time:=true', *common,
                                       *(word for arg in road_args for word in ('-p', arg))]),
         'plant': node_command('plant', ['-p', f'mode:={mode}',
                                         '-p', f'duration_s:={scenario.duration_s!r}',
                                         '-p', f'command_timeout_s:={suite.command_timeout_s!r}',
-                                        *wait]),
-        'controller': controller.command_line(compute_delay_s, cpu_share),
+                                        *common]),
+        'controller': controller.command_line(compute_delay_s, cpu_share, files),
     }
     logs = {name: open(f'{bag}.{name}.log', 'w') for name in ('recorder', *commands)}
     watch = _PlantWatch(env)
@@ -184,7 +198,7 @@ def _supervise(processes, watch, suite, scenario, started, on_progress):
                     f'{watch.sim_time_s or 0.0:.3f} of {scenario.duration_s:g} s']
 
 
-def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share):
+def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share, params_files):
     """Write the run description stored in the bag to a temporary file; its path."""
     import yaml
 
@@ -192,6 +206,8 @@ def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share):
 
     description = describe(mode, scenario.road, road_params=scenario.road_params,
                            controllers=[controller.law] if controller.law else (),
+                           **{DESCRIBED_FILES[family]: [path]
+                              for family, path in params_files.items()},
                            controller=controller.label, suite=suite.name,
                            scenario=scenario.name, duration_s=scenario.duration_s,
                            compute_delay_s=compute_delay_s,
@@ -213,18 +229,26 @@ def _read_bag(outcome, duration_s):
         bag = Bag(outcome.bag)
         watcher = StatusWatcher()
         command = resolved(COMMAND_TOPIC)
+        other_runs = ''   # the last the plant said of other runs on the domain
         for message, decoded in bag.decoded([DIAGNOSTICS_TOPIC, command],
                                             tolerate_damage=True):
             if message.topic == command:
                 outcome.commands += 1
                 outcome.commands_not_finite += not all(map(math.isfinite, decoded.position))
-            else:
-                watcher.feed(decoded)
+                continue
+            for status in watcher.feed(decoded):
+                if isinstance(status, LoopStatus) and status.node == PLANT_NODE \
+                        and status.other_runs:
+                    other_runs = status.other_runs
         outcome.loop, outcome.controller_status = watcher.loop, watcher.controller
         recording = read_recording(bag, run_model(bag), tolerate_damage=True)
     except (BagError, ValueError, OSError) as error:
         outcome.problems.append(f'no usable recording: {error}')
         return
+    if other_runs:
+        # Its messages may have reached this run's nodes, and this run's its.
+        outcome.problems.append(f'another run was on the ROS domain ({other_runs}): the '
+                                f'figures are not this run\'s alone')
     # Each read of a damaged file records its damage again.
     outcome.problems += [f'the bag is damaged: {error}'
                          for error in dict.fromkeys(map(str, bag.damage))]
@@ -255,7 +279,8 @@ class _PlantWatch:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']),
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('sus_bench', context=self.context)
+        # A name per domain: node sets run side by side in one process (sus sweep).
+        self.node = rclpy.create_node(f'sus_bench_{env["ROS_DOMAIN_ID"]}', context=self.context)
         self.watcher = StatusWatcher()
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.watcher.feed,
                                       DIAGNOSTICS_DEPTH)

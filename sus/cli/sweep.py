@@ -1,10 +1,13 @@
-"""Run a design study (a study file's grid, ranges and draws) offline and write its table,
-plots and summary."""
+"""Run a design study (a study file's grid, ranges and draws), offline or on the node set,
+and write its table, plots and summary."""
 
+import argparse
 import os
 import sys
 import time
 from pathlib import Path
+
+from sus.cli.arguments import MAX_DOMAIN_ID, domain_id
 
 
 def add_arguments(parser):
@@ -18,6 +21,10 @@ def add_arguments(parser):
     parser.add_argument('--scheduler', metavar='ADDRESS',
                         help='run on the dask.distributed cluster of this scheduler '
                              '(tcp://host:8786) instead of local processes')
+    parser.add_argument('--domain-id', type=domain_id, metavar='N',
+                        help="first ROS_DOMAIN_ID of a study of the node set (mode lockstep "
+                             "or realtime): one a worker, N on (default: the environment's, "
+                             "else 0)")
     parser.add_argument('--quiet', action='store_true', help='no progress line')
 
 
@@ -48,6 +55,26 @@ class Progress:
             self.printed = now
 
 
+def _first_domain(args):
+    """The ROS domain of the first worker of a study of the node set."""
+    from sus.config import ConfigError
+
+    if args.domain_id is not None:
+        first, named = args.domain_id, f'--domain-id {args.domain_id}'
+    else:
+        text = os.environ.get('ROS_DOMAIN_ID') or '0'
+        try:
+            first = domain_id(text)
+        except argparse.ArgumentTypeError as error:
+            raise ConfigError(f'ROS_DOMAIN_ID (the environment): {error}') from None
+        named = f'ROS_DOMAIN_ID {first}'
+    if first + args.workers - 1 > MAX_DOMAIN_ID:
+        raise ConfigError(f'{named} with --workers {args.workers}: the domains '
+                          f'{first}-{first + args.workers - 1} go past {MAX_DOMAIN_ID}, the '
+                          f'last ROS domain id')
+    return first
+
+
 def _clock(seconds):
     minutes, seconds = divmod(int(seconds), 60)
     return f'{minutes // 60}:{minutes % 60:02d}:{seconds:02d}'
@@ -64,11 +91,12 @@ def main(args):
         raise ConfigError(f'--workers must be 1 to {cores} (the cores of this machine: more '
                           f'would only share them), got {args.workers}')
     study = load_study(args.study)
+    first_domain = 0 if study.mode == 'offline' else _first_domain(args)
     out = args.out or Path(f'sweep_{study.path.stem}')
-    print(f'{study.path}: {study.kind}, {len(study.cases)} runs', file=sys.stderr)
+    print(f'{study.path}: {study.kind}, {len(study.cases)} runs ({study.mode})', file=sys.stderr)
     start = time.monotonic()
     rows = run_study(study, out, args.workers, args.scheduler,
-                     None if args.quiet else Progress())
+                     None if args.quiet else Progress(), first_domain)
     for path in write_report(study, rows, out, time.monotonic() - start):
         print(f'wrote {path}')
     return 0

@@ -10,7 +10,8 @@ executor. Per-topic counts, rates and stamp gaps go to /diagnostics at 1 Hz.
 
 On SIGINT or SIGTERM it first takes what DDS still holds for it (the messages its readers
 have acknowledged but the executor has not yet served), until nothing has come for
-``DRAIN_IDLE_S``, then closes the bag; a second signal stops it at once.
+``DRAIN_IDLE_S`` (or for ``DRAIN_MAX_S`` at most), then closes the bag; a second signal
+stops it at once.
 """
 
 import collections
@@ -37,6 +38,10 @@ from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, RecorderStatus, sta
 DEPTH = 100_000
 #: At the end, the recorder is drained once nothing has arrived for this long [s].
 DRAIN_IDLE_S = 0.5
+#: ... or at the latest this long after the stop [s]: a publisher still running (a stray
+#: one, another run's) would keep the drain going for ever. A backlog of DEPTH messages on
+#: each of ten topics drains in well under this.
+DRAIN_MAX_S = 30.0
 #: The loop wakes at least this often to publish diagnostics and discover topics [s].
 SPIN_TIMEOUT_S = 0.05
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -232,8 +237,13 @@ def spin(recorder, executor):
     while running(recorder.context):
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
         recorder.housekeeping()
-    idle_since = time.monotonic()
+    stopped = idle_since = time.monotonic()
     while signals_received() < 2 and time.monotonic() - idle_since < DRAIN_IDLE_S:
+        if time.monotonic() - stopped > DRAIN_MAX_S:
+            recorder.get_logger().warning(
+                f'messages still arriving {DRAIN_MAX_S:g} s after the stop: a publisher '
+                f'outside the run is still running; the bag ends here')
+            break
         received = recorder.received
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
         if recorder.received != received:

@@ -200,6 +200,13 @@ def write_report(study, rows, out, elapsed_s):
              f'{study.kind}: {len(rows)} runs of {", ".join(study.laws)} on '
              f'{", ".join(study.roads)}; {elapsed_s:.0f} s of wall time. Table: '
              f'[results.csv](results.csv).', '']
+    # A node-set run the bench saw fail has its problems and no metrics.
+    failed = [row for row in rows if row.get('problems')]
+    if failed:
+        lines += ['## Runs that failed', '',
+                  f'{len(failed)} of {len(rows)} runs have no metrics; the figures below are '
+                  f'of the others.', '', _table(study, failed, ('problems', 'bag')), '']
+        rows = [row for row in rows if not row.get('problems')]
     if study.speed is None:
         table = designs(study, rows)
         front = pareto_front(table)

@@ -6,7 +6,8 @@ study stopped half way goes on where it stopped (docs/studies.md).
 import json
 import math
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import queue
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from pathlib import Path
@@ -103,22 +104,26 @@ def _key(values, sections):
                         if name.split('.')[0] in sections))
 
 
-def run_case(study, case):
-    """The row of ``case``: its inputs and its metrics."""
+def run_case(study, case, node_set=None):
+    """The row of ``case``: its inputs and its metrics; ``node_set`` (folder, domain id)
+    where a study of the node set runs it."""
     row = {'case': case.index, 'law': case.law, 'road': case.road, 'draw': case.draw,
            **case.values}
-    if study.speed is None:
+    if study.speed is not None:
+        row.update(ride_limited_speed(study, case))
+    elif node_set is not None:
+        from sus.study.nodes import run_on_nodes
+        row.update(run_on_nodes(study, case, case_params(study, case), *node_set))
+    else:
         model, options, law, road = build_case(case_params(study, case), case.law, case.road)
         run = simulate(model, law, road, study.duration_s, **options)
         row.update(vehicle_ride_metrics(run, model, study.start_s))
-    else:
-        row.update(ride_limited_speed(study, case))
     return row
 
 
-def run_chunk(study, cases):
+def run_chunk(study, cases, node_set=None):
     """[row of each case of ``cases``]: the unit of work of a worker."""
-    return [run_case(study, case) for case in cases]
+    return [run_case(study, case, node_set) for case in cases]
 
 
 def ride_limited_speed(study, case):
@@ -222,22 +227,32 @@ def _write(path, text):
     os.replace(temporary, path)
 
 
-def run_study(study, out, workers=1, scheduler=None, progress=None):
+def run_study(study, out, workers=1, scheduler=None, progress=None, domain_id=0):
     """Run every case of ``study`` not already in ``out`` and return all its rows.
 
     ``workers`` local processes (1: this one), or the dask.distributed scheduler at
-    ``scheduler`` (an address such as tcp://host:8786). ``progress(done, total)`` is called
-    as chunks end.
+    ``scheduler`` (an address such as tcp://host:8786). A study of the node set runs
+    ``workers`` node sets at once, on ROS domains ``domain_id`` on, their bags in
+    ``out``/runs. ``progress(done, total)`` is called as chunks end.
     """
+    if study.mode != 'offline' and scheduler is not None:
+        raise ConfigError(f'{study.path}: mode: a study of the node set ({study.mode}) runs '
+                          f'on this machine, not on a cluster: leave out --scheduler')
     check(study)
     parts = Parts(out, study)
-    all_chunks = chunks(study.cases)
+    # A node-set run takes seconds: each is a chunk, kept as it ends.
+    all_chunks = chunks(study.cases, CHUNK_RUNS if study.mode == 'offline' else 1)
     todo = [number for number in range(len(all_chunks)) if not parts.done(number)]
     done = sum(len(all_chunks[n]) for n in range(len(all_chunks)) if parts.done(n))
     total = len(study.cases)
     if progress:
         progress(done, total)
-    for number, rows in _completed(study, all_chunks, todo, workers, scheduler):
+    if study.mode == 'offline':
+        completed = _completed(study, all_chunks, todo, workers, scheduler)
+    else:
+        completed = _on_node_sets(study, all_chunks, todo, Path(out) / 'runs',
+                                  range(domain_id, domain_id + workers))
+    for number, rows in completed:
         parts.save(number, rows)
         done += len(rows)
         if progress:
@@ -265,6 +280,30 @@ def _completed(study, all_chunks, todo, workers, scheduler):
         finally:
             # Stopped (Ctrl-C, an error): the chunks not started are dropped, not run.
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _on_node_sets(study, all_chunks, todo, folder, domain_ids):
+    """(chunk number, rows) of each chunk of ``todo`` as it ends, each run by a thread on
+    a ROS domain no other running chunk has (the work is in the nodes' processes)."""
+    free = queue.SimpleQueue()
+    for domain_id in domain_ids:
+        free.put(domain_id)
+
+    def run(number):
+        domain_id = free.get()
+        try:
+            return run_chunk(study, all_chunks[number], (folder, domain_id))
+        finally:
+            free.put(domain_id)
+
+    pool = ThreadPoolExecutor(len(domain_ids))
+    try:
+        futures = {pool.submit(run, number): number for number in todo}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    finally:
+        # Stopped: the runs under way end (each within its wall limit), the rest are dropped.
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _on_cluster(study, all_chunks, todo, scheduler):

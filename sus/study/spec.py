@@ -27,6 +27,8 @@ from sus_controller.laws import LAWS
 from sus_road import ROAD_SCHEMAS
 
 KINDS = ('grid', 'ride_limited_speed')
+#: How a grid study runs its cases: the offline core, or the node set (sus bench's runs).
+MODES = ('offline', 'lockstep', 'realtime')
 #: The sections a case's vehicle is built from (config/vehicle.yaml).
 VEHICLE_SECTIONS = ('vehicle', 'damper', 'plant')
 RANGES = {'values', 'linspace', 'arange'}
@@ -82,13 +84,15 @@ class Study:
     start_s: float
     base: dict
     speed: SpeedSearch | None = None
+    mode: str = 'offline'
     cases: list = field(default_factory=list)
 
     def description(self):
         """What defines the study's table, as plain values: two studies with the same
         description give the same rows."""
         return {
-            'kind': self.kind, 'duration_s': self.duration_s, 'start_s': self.start_s,
+            'kind': self.kind, 'mode': self.mode, 'duration_s': self.duration_s,
+            'start_s': self.start_s,
             'base': {name: value for name, (value, _) in sorted(self.base.items())},
             'speed': None if self.speed is None else vars(self.speed),
             'cases': [[case.index, case.law, case.road, case.values, case.draw]
@@ -97,8 +101,8 @@ class Study:
 
 
 TOP_KEYS = {
-    'grid': {'kind', 'laws', 'roads', 'axes', 'draws', 'seed', 'duration_s', 'start_s',
-             'params_files'},
+    'grid': {'kind', 'mode', 'laws', 'roads', 'axes', 'draws', 'seed', 'duration_s',
+             'start_s', 'params_files'},
     'ride_limited_speed': {'kind', 'laws', 'road_classes', 'bump_heights_m', 'axes', 'draws',
                            'seed', 'start_s', 'params_files', 'speeds_m_per_s',
                            'tolerance_m_per_s', 'distance_m', 'absorbed_power_limit_W',
@@ -142,9 +146,11 @@ def load_study(name):
         roads = reader.names('roads', ROAD_SCHEMAS)
         duration_s = reader.number('duration_s', None, low=0.0, strict=True)
         speed = None
+        mode = reader.choice('mode', MODES, 'offline')
     else:
         roads, axes = _speed_roads(reader, axes)
         duration_s = math.nan   # each run's, from the speed
+        mode = 'offline'        # a bisection's runs, one after the other
         low, high = reader.numbers('speeds_m_per_s', (1.0, 30.0), count=2, low=0.0)
         if not low < high:
             raise ConfigError(f'{path}: speeds_m_per_s: the first speed must be below the '
@@ -161,7 +167,7 @@ def load_study(name):
         raise ConfigError(f'{path}: start_s: {start_s:g} s leaves nothing of a '
                           f'{duration_s:g} s run to score')
     study = Study(path, kind, laws, roads, axes, random_axes, draws, seed, duration_s,
-                  start_s, base, speed)
+                  start_s, base, speed, mode)
     study.cases = expand(study)
     return study
 
@@ -355,9 +361,12 @@ def _checked(reader, key, name, values):
             problem = f'must be a string, got {value!r}'
         if problem:
             reader.fail(key, problem)
+    # 20000 of a parameter in N s/m is 20000.0, as the nodes declare it (ROS refuses an
+    # integer for a double) and as the table shows it.
+    values = [float(value) for value in values] if entry.type is float else list(values)
     if len(set(map(repr, values))) < len(values):
         reader.fail(key, 'a value is given twice')
-    return list(values)
+    return values
 
 
 def _range(reader, key, spec):

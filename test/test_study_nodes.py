@@ -9,6 +9,7 @@ import pytest
 import yaml
 from node_processes import node_processes, ros_environment
 
+from sus.bench.study import run_on_nodes
 from sus.config import ConfigError
 from sus.study.run import run_study
 from sus.study.spec import load_study
@@ -38,7 +39,7 @@ def study_of(tmp_path, **changes):
 @pytest.mark.timed
 def test_a_lockstep_study_gives_the_rows_of_the_offline_one(tmp_path):
     on_nodes = run_study(study_of(tmp_path), tmp_path / 'nodes', workers=2,
-                         domain_id=DOMAINS[0])
+                         run_on_nodes=run_on_nodes, domain_id=DOMAINS[0])
     offline = run_study(study_of(tmp_path, mode='offline'), tmp_path / 'offline')
     assert len(on_nodes) == len(offline) == 2
     for node_row, row in zip(on_nodes, offline, strict=True):
@@ -87,7 +88,8 @@ def test_a_bad_mode_is_refused_naming_the_key(tmp_path, changes, message):
 def test_a_node_set_study_is_not_sent_to_a_cluster(tmp_path):
     with pytest.raises(ConfigError, match=r'study.yaml: mode: a study of the node set '
                                           r'\(lockstep\) runs on this machine'):
-        run_study(study_of(tmp_path), tmp_path / 'out', scheduler='tcp://127.0.0.1:1')
+        run_study(study_of(tmp_path), tmp_path / 'out', scheduler='tcp://127.0.0.1:1',
+                  run_on_nodes=run_on_nodes)
     assert not (tmp_path / 'out').exists()
 
 
@@ -113,7 +115,7 @@ def test_a_case_with_another_run_on_its_domain_says_so_and_scores_nothing(
     start_node('plant', 212, '-p', 'realtime_priority:=0', '-p', 'duration_s:=3.0')
     recorder(212, {}).wait_for_publishers([SUSPENSION_TOPIC])
     row, = run_study(study_of(tmp_path, laws=['passive'], duration_s=4.0), tmp_path / 'out',
-                     domain_id=212)
+                     run_on_nodes=run_on_nodes, domain_id=212)
     assert row['problems'].startswith('another run was on the ROS domain (suspension/state '
                                       'is published by /plant, /plant)'), row['problems']
     assert 'cg_acceleration_rms_m_per_s2' not in row

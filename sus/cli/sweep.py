@@ -91,12 +91,15 @@ def main(args):
         raise ConfigError(f'--workers must be 1 to {cores} (the cores of this machine: more '
                           f'would only share them), got {args.workers}')
     study = load_study(args.study)
-    first_domain = 0 if study.mode == 'offline' else _first_domain(args)
+    nodes = {}
+    if study.mode != 'offline':
+        from sus.bench.study import run_on_nodes
+        nodes = {'run_on_nodes': run_on_nodes, 'domain_id': _first_domain(args)}
     out = args.out or Path(f'sweep_{study.path.stem}')
     print(f'{study.path}: {study.kind}, {len(study.cases)} runs ({study.mode})', file=sys.stderr)
     start = time.monotonic()
     rows = run_study(study, out, args.workers, args.scheduler,
-                     None if args.quiet else Progress(), first_domain)
+                     None if args.quiet else Progress(), **nodes)
     for path in write_report(study, rows, out, time.monotonic() - start):
         print(f'wrote {path}')
     return 0

@@ -105,15 +105,15 @@ def _key(values, sections):
 
 
 def run_case(study, case, node_set=None):
-    """The row of ``case``: its inputs and its metrics; ``node_set`` (folder, domain id)
-    where a study of the node set runs it."""
+    """The row of ``case``: its inputs and its metrics; ``node_set`` (run_on_nodes, folder,
+    domain id) where a study of the node set runs it."""
     row = {'case': case.index, 'law': case.law, 'road': case.road, 'draw': case.draw,
            **case.values}
     if study.speed is not None:
         row.update(ride_limited_speed(study, case))
     elif node_set is not None:
-        from sus.study.nodes import run_on_nodes
-        row.update(run_on_nodes(study, case, case_params(study, case), *node_set))
+        run_on_nodes, folder, domain_id = node_set
+        row.update(run_on_nodes(study, case, case_params(study, case), folder, domain_id))
     else:
         model, options, law, road = build_case(case_params(study, case), case.law, case.road)
         run = simulate(model, law, road, study.duration_s, **options)
@@ -227,17 +227,21 @@ def _write(path, text):
     os.replace(temporary, path)
 
 
-def run_study(study, out, workers=1, scheduler=None, progress=None, domain_id=0):
+def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes=None,
+              domain_id=0):
     """Run every case of ``study`` not already in ``out`` and return all its rows.
 
     ``workers`` local processes (1: this one), or the dask.distributed scheduler at
-    ``scheduler`` (an address such as tcp://host:8786). A study of the node set runs
-    ``workers`` node sets at once, on ROS domains ``domain_id`` on, their bags in
-    ``out``/runs. ``progress(done, total)`` is called as chunks end.
+    ``scheduler`` (an address such as tcp://host:8786). A study of the node set runs each
+    case by ``run_on_nodes`` (sus.bench.study.run_on_nodes: the core knows no ROS),
+    ``workers`` at once, on ROS domains ``domain_id`` on, their bags in ``out``/runs.
+    ``progress(done, total)`` is called as chunks end.
     """
     if study.mode != 'offline' and scheduler is not None:
         raise ConfigError(f'{study.path}: mode: a study of the node set ({study.mode}) runs '
                           f'on this machine, not on a cluster: leave out --scheduler')
+    if study.mode != 'offline' and run_on_nodes is None:
+        raise ValueError('a study of the node set needs run_on_nodes')
     check(study)
     parts = Parts(out, study)
     # A node-set run takes seconds: each is a chunk, kept as it ends.
@@ -250,7 +254,7 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, domain_id=0)
     if study.mode == 'offline':
         completed = _completed(study, all_chunks, todo, workers, scheduler)
     else:
-        completed = _on_node_sets(study, all_chunks, todo, Path(out) / 'runs',
+        completed = _on_node_sets(study, all_chunks, todo, (run_on_nodes, Path(out) / 'runs'),
                                   range(domain_id, domain_id + workers))
     for number, rows in completed:
         parts.save(number, rows)
@@ -282,9 +286,10 @@ def _completed(study, all_chunks, todo, workers, scheduler):
             pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _on_node_sets(study, all_chunks, todo, folder, domain_ids):
+def _on_node_sets(study, all_chunks, todo, runner, domain_ids):
     """(chunk number, rows) of each chunk of ``todo`` as it ends, each run by a thread on
-    a ROS domain no other running chunk has (the work is in the nodes' processes)."""
+    a ROS domain no other running chunk has (the work is in the nodes' processes);
+    ``runner`` is (run_on_nodes, folder)."""
     free = queue.SimpleQueue()
     for domain_id in domain_ids:
         free.put(domain_id)
@@ -292,7 +297,7 @@ def _on_node_sets(study, all_chunks, todo, folder, domain_ids):
     def run(number):
         domain_id = free.get()
         try:
-            return run_chunk(study, all_chunks[number], (folder, domain_id))
+            return run_chunk(study, all_chunks[number], (*runner, domain_id))
         finally:
             free.put(domain_id)
 

@@ -1,5 +1,6 @@
 """A study's case run through the node set: road, plant and the controller node as
-processes on a ROS domain of their own, recorded and scored as ``sus bench`` runs them.
+processes on a ROS domain of their own, recorded and scored as ``sus bench`` runs them
+(sus.study.run.run_study's ``run_on_nodes``).
 
 For controllers that exist only as nodes, and to see a law as it runs on a machine: a case
 takes its simulated time (lockstep) or its wall time (realtime) and seconds of start-up,

@@ -66,17 +66,23 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
     if time_s.ndim != 1 or time_s.size < 2:
         raise ValueError(f'run.time_s must be 1-D with at least 2 samples, '
                          f'got shape {time_s.shape}')
-    keep = time_s >= start_s
-    if not keep.any():
+    fs_hz = 1.0 / even_step(time_s)
+    # The samples from start_s on, as a slice (the times increase): each series kept is a
+    # contiguous copy of its part, as a boolean mask made it, at a fraction of the cost.
+    keep = slice(int(np.searchsorted(time_s, start_s)), None)
+    if keep.start == time_s.size:
         raise ValueError(f'start_s must not be later than the last sample at {time_s[-1]:g} s, '
                          f'got {start_s!r}')
-    fs_hz = 1.0 / even_step(time_s)
-    heave, pitch, roll = np.asarray(run['body_position'], dtype=float)[keep].T
-    _, pitch_rate, roll_rate = np.asarray(run['body_velocity'], dtype=float)[keep].T
+
+    def kept(series):
+        return np.ascontiguousarray(np.asarray(series, dtype=float)[keep])
+
+    heave, pitch, roll = kept(run['body_position']).T
+    _, pitch_rate, roll_rate = kept(run['body_velocity']).T
     acceleration = np.asarray(run['body_acceleration'], dtype=float)
-    cg, pitch_acceleration, roll_acceleration = acceleration[keep].T
-    ntf = np.asarray(run['normalised_tyre_force'], dtype=float)[keep]
-    deflection = np.asarray(run['deflection'], dtype=float)[keep]
+    cg, pitch_acceleration, roll_acceleration = kept(acceleration).T
+    ntf = kept(run['normalised_tyre_force'])
+    deflection = kept(run['deflection'])
     a_w = weighted(acceleration[:, HEAVE], fs_hz)[keep]
     power = instantaneous_absorbed_power(acceleration[:, HEAVE], fs_hz)[keep]
     metrics = {
@@ -105,7 +111,7 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
     if travel_limit_m is not None:
         metrics['travel_limit_fraction'] = travel_limit_fraction(deflection, travel_limit_m)
     if coil_resistance_ohm is not None:
-        current = np.asarray(run.current_A, dtype=float)[keep]
+        current = kept(run.current_A)
         known = np.isfinite(current).all(axis=1)
         if not known.any():
             raise ValueError('run.current_A holds no sample with all currents known '

@@ -24,8 +24,9 @@ from sus.diagnostics import StatusWatcher
 from sus.processes import stop
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
 
-GOALS = """goals: lateness p99 < 50 us, 0 missed steps, latency p99 < 600 us,
-       >= 99.9 % commands in time, lockstep >= 4x real time"""
+GOALS = """goals: lateness p99 < 50 us, 0 missed steps in 60 s, latency p99 < 400 us,
+       >= 99.9 % commands in time, lockstep >= 5x real time,
+       CPU of one core: plant <= 30 %, controller <= 10 %, road <= 5 %"""
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 THREAD_KINDS = ('loop', 'DDS', 'other')
 # Fast DDS names its threads dds.<what> (dds.ev.0, dds.udp.7001, dds.shm.wdog, ...).

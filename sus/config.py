@@ -127,7 +127,8 @@ def build(section_params, prefix, factory, *args):
     try:
         built = factory(*args, **values)
     except (ParameterError, TypeError, ValueError) as error:
-        # In the order the values were given, so the line is the same wherever the files are.
+        # In the order of the section's keys (not sorted by path): the line is the same
+        # wherever the files are.
         files = list(dict.fromkeys(str(path) for _, path in section_params.values()))
         files = files or ['(defaults)']
         raise ConfigError(f'{", ".join(files)}: {prefix}: {error}') from error

@@ -151,26 +151,32 @@ def test_sigint_closes_the_bag(context, tmp_path):
     assert metadata.read(path)['message_count'] == N_MESSAGES
 
 
-def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch):
+@pytest.mark.parametrize('still_published', [True, False])
+def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
+                                                                    still_published):
     import time
 
     from rclpy import Context
 
     from sus.nodes import recorder as recorder_module
 
-    class Endless:
-        """What a recorder and its executor see of a stray publisher after the stop."""
+    class Stream:
+        """What a recorder and its executor see after the stop: 600 messages at 1 kHz, from
+        a publisher still on the graph or from a backlog."""
 
         context = Context()   # never initialised: the recording loop is over at once
         received = 0
         warnings = []
 
         def spin_once(self, timeout_sec):
-            time.sleep(0.001)
-            self.received += 1
+            time.sleep(0.001 if self.received < 600 else timeout_sec)
+            self.received += self.received < 600
 
         def housekeeping(self):
             pass
+
+        def published_topics(self):
+            return ['/suspension/state'] if still_published else []
 
         def get_logger(self):
             return self
@@ -178,11 +184,12 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch):
         def warning(self, text):
             self.warnings.append(text)
 
-    monkeypatch.setattr(recorder_module, 'DRAIN_MAX_S', 0.3)
-    endless = Endless()
-    started = time.monotonic()
-    recorder_module.spin(endless, endless)
-    assert time.monotonic() - started < 1.0
-    assert endless.received > 100   # it drained while messages came
-    assert endless.warnings == ['messages still arriving 0.3 s after the stop: a publisher '
-                                'outside the run is still running; the bag ends here']
+    monkeypatch.setattr(recorder_module, 'DRAIN_MAX_S', 0.2)
+    stream = Stream()
+    recorder_module.spin(stream, stream)
+    if still_published:
+        assert 100 < stream.received < 600   # it drained, then gave up on the live topic
+        assert stream.warnings == ['messages still arriving 0.2 s after the stop, and '
+                                   '/suspension/state still published: the bag ends here']
+    else:
+        assert stream.received == 600 and stream.warnings == []   # the backlog, whole

@@ -233,3 +233,17 @@ def test_the_1_hz_status_counts_as_one_that_went_out():
     run.answered(10)
     told = run.statuses()[3:]
     assert [(status.fail_safe_events, status.level) for status in told] == [(2, WARN)]
+
+
+def test_an_owed_status_takes_a_step_of_its_own():
+    run = Tripped()
+    run.trip(2)                           # trips at 5 ms (told at once) and 11 ms (owed)
+    report, plant, diagnostics = run.report, run.plant, run.diagnostics
+    sent, queries = len(diagnostics.sent), plant.graph_queries
+    run.now_ns = 200 * STEP_NS
+    report.each_second()
+    report.work()                         # the owed status, and nothing else
+    assert [type(s) for s in diagnostics.sent[-1]] == [ControllerStatus]
+    assert len(diagnostics.sent) == sent + 1 and plant.graph_queries == queries
+    report.work()                         # then the 1 Hz parts, from the graph on
+    assert plant.graph_queries > queries

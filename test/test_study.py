@@ -140,7 +140,7 @@ def test_a_combination_the_core_refuses_stops_the_study_before_any_run(tmp_path)
     study = study_of(tmp_path, axes={'continuous_skyhook.damping_min_N_s_per_m': [5e4]},
                      draws=1)
     out = tmp_path / 'out'
-    # The files in the order the values were given: the defaults, then the study's case.
+    # The files in the order of the section's keys: the defaults, then the study's case.
     with pytest.raises(ConfigError, match=r'controllers.yaml, \S+study.yaml \(case 1\): '
                                           r'continuous_skyhook: \S+damping_min_N_s_per_m '
                                           r'\(50000.0\) must not exceed'):

@@ -1,9 +1,12 @@
 """Studies of the node set (``mode: lockstep`` / ``realtime``): each case run by road, plant
 and controller nodes on a ROS domain of its worker's, its rows those of the offline study."""
 
+import csv
 import math
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 import yaml
@@ -55,7 +58,7 @@ def test_a_lockstep_study_gives_the_rows_of_the_offline_one(tmp_path):
             # sample (of 1500) fewer.
             rel = 2.0 / 1500 if name == 'coil_power_W' else 1e-9
             assert node_row[name] == pytest.approx(row[name], rel=rel, abs=1e-12), name
-    # The two cases ran side by side, each kept its bag and parameters.
+    # Each case kept its bag and parameters.
     runs = tmp_path / 'nodes' / 'runs'
     assert sorted(path.name for path in runs.glob('case-*') if path.is_dir()) == \
         ['case-00000', 'case-00001']
@@ -157,3 +160,57 @@ def test_a_bad_ros_domain_id_stops_a_node_set_study_but_not_an_offline_one(tmp_p
         "sus sweep: error: ROS_DOMAIN_ID (the environment): 'abc' is not a ROS domain id "
         "(0 to 232)")
     assert sweep('offline').returncode == 0
+
+
+@pytest.mark.timed
+def test_ctrl_c_stops_the_runs_under_way_and_a_second_sweep_runs_them_afresh(tmp_path):
+    path = tmp_path / 'study.yaml'
+    path.write_text(yaml.safe_dump({**STUDY, 'laws': ['passive'], 'duration_s': 6.0}))
+    command = [sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--quiet',
+               '--domain-id', '213', '--out', str(tmp_path / 'out')]
+    sweep = subprocess.Popen(command, env=ros_environment(0), stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        plant_log = tmp_path / 'out' / 'runs' / 'case-00000.plant.log'
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and 'running in lockstep' not in (
+                plant_log.read_text() if plant_log.exists() else ''):
+            time.sleep(0.2)
+        assert 'running in lockstep' in plant_log.read_text()
+        sweep.send_signal(signal.SIGINT)
+        output, _ = sweep.communicate(timeout=30)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+            sweep.wait()
+    assert sweep.returncode == 130, output
+    assert 'sus sweep: stopping the runs under way (1)' in output
+    assert node_processes(213) == node_processes(213, recorder=True) == []
+    assert not list((tmp_path / 'out' / 'parts').glob('chunk-*'))
+    # Again: the stopped case's files are cleared and it runs whole.
+    done = subprocess.run(command, env=ros_environment(0), capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    with open(tmp_path / 'out' / 'results.csv') as stream:
+        row, = csv.DictReader(stream)
+    assert row['problems'] == '' and float(row['wk_rms_m_per_s2']) > 0.0
+
+
+def test_the_params_files_hold_each_value_as_its_node_declares_it(tmp_path):
+    from sus.bench.study import write_params_files
+    from sus.config import default_files, load_params
+
+    # As a study's own params files may give them: integers for reals, the sensors'.
+    own = tmp_path / 'own.yaml'
+    own.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
+        'vehicle': {'sprung_mass_kg': 18000, 'axle_positions_m': [2, 1, -1, -2]},
+        'use_sim_time': True}}}))
+    params = load_params(default_files('vehicle', 'controllers', 'roads', 'sensors') + [own])
+    files = write_params_files(params, tmp_path / 'case')
+    assert sorted(files) == ['controllers', 'roads', 'vehicle']
+    vehicle = yaml.safe_load(files['vehicle'].read_text())['/**']['ros__parameters']
+    assert vehicle['vehicle']['sprung_mass_kg'] == 18000.0
+    assert type(vehicle['vehicle']['sprung_mass_kg']) is float
+    assert [type(x) for x in vehicle['vehicle']['axle_positions_m']] == [float] * 4
+    roads = yaml.safe_load(files['roads'].read_text())['/**']['ros__parameters']
+    assert roads['iso8608']['road_class'] == 'C'

@@ -101,7 +101,7 @@ class Outcome:
 
 
 def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute_delay_s=0.0,
-                 cpu_share=None, on_progress=None, params_files=None):
+                 cpu_share=None, on_progress=None, params_files=None, cancelled=None):
     """Run ``scenario`` (sus.bench.suite.Scenario) of ``suite`` with ``controller``.
 
     Parameters
@@ -122,6 +122,8 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
     params_files : dict, optional
         {family: path} of params files instead of config/'s (``vehicle``, ``roads``,
         ``controllers``), given to every node and described in the bag.
+    cancelled : threading.Event, optional
+        Ends the run when set (its problems say so).
 
     Returns
     -------
@@ -157,7 +159,8 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
                                      stdout=logs['recorder'], stderr=subprocess.STDOUT)
         for name, command in commands.items():
             processes[name] = start(command, env, stdout=logs[name], stderr=subprocess.STDOUT)
-        problems = _supervise(processes, watch, suite, scenario, started, on_progress)
+        problems = _supervise({**processes, **recorder}, watch, suite, scenario, started,
+                              on_progress, cancelled)
     finally:
         # Also on Ctrl-C or an error: nothing started here outlives the run.
         codes = stop(processes, program='sus bench')
@@ -175,7 +178,7 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
     return outcome
 
 
-def _supervise(processes, watch, suite, scenario, started, on_progress):
+def _supervise(processes, watch, suite, scenario, started, on_progress, cancelled):
     """Wait for the plant to end; the problems that ended the run otherwise."""
     while True:
         watch.spin(POLL_S)
@@ -184,7 +187,10 @@ def _supervise(processes, watch, suite, scenario, started, on_progress):
         elapsed = time.monotonic() - started
         if processes['plant'].poll() is not None:
             return []
-        for name in ('controller', 'road'):
+        if cancelled is not None and cancelled.is_set():
+            return ['stopped before its end']
+        # A recorder that ended leaves the plant waiting for it, before its first /clock.
+        for name in ('controller', 'road', 'recorder'):
             code = processes[name].poll()
             if code is not None:
                 return [f'the {name} exited with status {code} before the run ended']

@@ -3,6 +3,7 @@ and write its table, plots and summary."""
 
 import argparse
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -91,6 +92,9 @@ def main(args):
         raise ConfigError(f'--workers must be 1 to {cores} (the cores of this machine: more '
                           f'would only share them), got {args.workers}')
     study = load_study(args.study)
+    # A SIGTERM stops a study as Ctrl-C does: the runs under way stopped, the chunks that
+    # ended kept.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     nodes = {}
     if study.mode != 'offline':
         from sus.bench.study import run_on_nodes

@@ -23,9 +23,10 @@ LOOP_KEYS = LoopStatus.KEYS
 CONTROLLER_KEYS = ControllerStatus.KEYS
 # Each published at once in the controller status.
 STATUS_EVENTS = (OWNER, SWAP, SPOOFED)
-# Published at once unless a status went out this recently: a watchdog tripping and
-# resuming every few steps would otherwise publish a status (some 0.5 ms of the loop) each
-# time, making the loop later still. Their counts come with the next status.
+# Published at most once this often, the latest state and counts, WATCHDOG_STATUS_NS after
+# the last status when they come sooner: a watchdog tripping and resuming every few steps
+# would otherwise publish a status (some 0.5 ms of the loop) each time, making the loop
+# later still.
 WATCHDOG_EVENTS = (TRIP, RESUME)
 WATCHDOG_STATUS_NS = 100_000_000
 MAX_EVENT_LINES = 5                    # logged each second, one a step
@@ -277,8 +278,12 @@ class PlantReport:
         self._send_owed_status()
 
     def _send_owed_status(self):
+        """Publish the controller status if a trip or resumption is owed and due; whether
+        it did."""
         if self.status_owed and self.clock() - self.status_sent_ns >= WATCHDOG_STATUS_NS:
             self._publish(controller_status(self.name, self.arbiter))
+            return True
+        return False
 
     def log_events(self):
         """Log the events (at most MAX_EVENT_LINES) and the faults counted since the last
@@ -319,9 +324,8 @@ class PlantReport:
 
     def work(self):
         """Send a trip's or resumption's status once it is due, and do the next part of
-        the queued 1 Hz work, if any (the loops call it each step)."""
-        self._send_owed_status()
-        if self.pending:
+        the queued 1 Hz work, if any (the loops call it each step): one publish a step."""
+        if not self._send_owed_status() and self.pending:
             self.pending.popleft()()
 
     def _check_graph(self):

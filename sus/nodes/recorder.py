@@ -38,9 +38,9 @@ from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, RecorderStatus, sta
 DEPTH = 100_000
 #: At the end, the recorder is drained once nothing has arrived for this long [s].
 DRAIN_IDLE_S = 0.5
-#: ... or at the latest this long after the stop [s]: a publisher still running (a stray
-#: one, another run's) would keep the drain going for ever. A backlog of DEPTH messages on
-#: each of ten topics drains in well under this.
+#: ... or, while a recorded topic still has a publisher (a stray one, another run's, which
+#: would keep the drain going for ever), at the latest this long after the stop [s]. With
+#: its publishers gone a backlog is drained whole, however long it takes.
 DRAIN_MAX_S = 30.0
 #: The loop wakes at least this often to publish diagnostics and discover topics [s].
 SPIN_TIMEOUT_S = 0.05
@@ -142,6 +142,11 @@ class Recorder(Node):
         self.create_subscription(message_class, name, on_message, request, raw=True)
         self.get_logger().info(f'recording {name} ({type_name})')
 
+    def published_topics(self):
+        """The recorded topics someone else still publishes (/diagnostics: this node too)."""
+        return [name for name in self.types
+                if self.count_publishers(name) > (name == DIAGNOSTICS_TOPIC)]
+
     def housekeeping(self):
         """Discover topics every discovery period and publish /diagnostics at 1 Hz; call it
         from the loop that spins the recorder."""
@@ -240,10 +245,12 @@ def spin(recorder, executor):
     stopped = idle_since = time.monotonic()
     while signals_received() < 2 and time.monotonic() - idle_since < DRAIN_IDLE_S:
         if time.monotonic() - stopped > DRAIN_MAX_S:
-            recorder.get_logger().warning(
-                f'messages still arriving {DRAIN_MAX_S:g} s after the stop: a publisher '
-                f'outside the run is still running; the bag ends here')
-            break
+            live = recorder.published_topics()
+            if live:
+                recorder.get_logger().warning(
+                    f'messages still arriving {DRAIN_MAX_S:g} s after the stop, and '
+                    f'{", ".join(live)} still published: the bag ends here')
+                break
         received = recorder.received
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
         if recorder.received != received:

@@ -7,8 +7,11 @@ import json
 import math
 import os
 import queue
+import sys
+import threading
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -289,7 +292,10 @@ def _completed(study, all_chunks, todo, workers, scheduler):
 def _on_node_sets(study, all_chunks, todo, runner, domain_ids):
     """(chunk number, rows) of each chunk of ``todo`` as it ends, each run by a thread on
     a ROS domain no other running chunk has (the work is in the nodes' processes);
-    ``runner`` is (run_on_nodes, folder)."""
+    ``runner`` is (run_on_nodes, folder). Stopped (Ctrl-C, an error), the runs under way
+    are stopped too, and their rows dropped."""
+    run_on_nodes, folder = runner
+    cancelled = threading.Event()
     free = queue.SimpleQueue()
     for domain_id in domain_ids:
         free.put(domain_id)
@@ -297,17 +303,21 @@ def _on_node_sets(study, all_chunks, todo, runner, domain_ids):
     def run(number):
         domain_id = free.get()
         try:
-            return run_chunk(study, all_chunks[number], (*runner, domain_id))
+            return run_chunk(study, all_chunks[number],
+                             (partial(run_on_nodes, cancelled=cancelled), folder, domain_id))
         finally:
             free.put(domain_id)
 
     pool = ThreadPoolExecutor(len(domain_ids))
+    futures = {pool.submit(run, number): number for number in todo}
     try:
-        futures = {pool.submit(run, number): number for number in todo}
         for future in as_completed(futures):
             yield futures[future], future.result()
     finally:
-        # Stopped: the runs under way end (each within its wall limit), the rest are dropped.
+        running = sum(future.running() for future in futures)
+        if running:
+            print(f'sus sweep: stopping the runs under way ({running})', file=sys.stderr)
+        cancelled.set()
         pool.shutdown(wait=True, cancel_futures=True)
 
 

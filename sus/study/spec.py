@@ -91,8 +91,9 @@ class Study:
         """What defines the study's table, as plain values: two studies with the same
         description give the same rows."""
         return {
-            'kind': self.kind, 'mode': self.mode, 'duration_s': self.duration_s,
-            'start_s': self.start_s,
+            'kind': self.kind, 'duration_s': self.duration_s, 'start_s': self.start_s,
+            # Only when not offline: a study folder made before there were modes goes on.
+            **({'mode': self.mode} if self.mode != 'offline' else {}),
             'base': {name: value for name, (value, _) in sorted(self.base.items())},
             'speed': None if self.speed is None else vars(self.speed),
             'cases': [[case.index, case.law, case.road, case.values, case.draw]

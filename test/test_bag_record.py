@@ -176,7 +176,7 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
             pass
 
         def published_topics(self):
-            return ['/suspension/state'] if still_published else []
+            return ['/a'] if still_published else []
 
         def get_logger(self):
             return self
@@ -190,6 +190,6 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
     if still_published:
         assert 100 < stream.received < 600   # it drained, then gave up on the live topic
         assert stream.warnings == ['messages still arriving 0.2 s after the stop, and '
-                                   '/suspension/state still published: the bag ends here']
+                                   '/a still published: the bag ends here']
     else:
         assert stream.received == 600 and stream.warnings == []   # the backlog, whole

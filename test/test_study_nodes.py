@@ -214,3 +214,28 @@ def test_the_params_files_hold_each_value_as_its_node_declares_it(tmp_path):
     assert [type(x) for x in vehicle['vehicle']['axle_positions_m']] == [float] * 4
     roads = yaml.safe_load(files['roads'].read_text())['/**']['ros__parameters']
     assert roads['iso8608']['road_class'] == 'C'
+
+
+def test_a_case_run_again_clears_its_own_files_only(tmp_path, monkeypatch):
+    from sus.bench import study as bench_study
+    from sus.study.spec import Case
+
+    runs = tmp_path / 'runs'
+    for name in ('case-10000', 'case-100000'):
+        (runs / name).mkdir(parents=True)
+        (runs / name / 'bag_0.mcap').write_text('')
+        (runs / f'{name}.plant.log').write_text('')
+
+    class Started(Exception):
+        """The run would start here, with these files in the folder."""
+
+    def start(*args, **kwargs):
+        raise Started(sorted(path.name for path in runs.iterdir()))
+
+    monkeypatch.setattr(bench_study, 'run_scenario', start)
+    with pytest.raises(Started) as started:
+        bench_study.run_on_nodes(study_of(tmp_path), Case(10000, 'passive', 'iso8608', {}),
+                                 study_of(tmp_path).base, runs, 0)
+    assert started.value.args[0] == ['case-10000.controllers.yaml', 'case-10000.roads.yaml',
+                                     'case-10000.vehicle.yaml', 'case-100000',
+                                     'case-100000.plant.log']

@@ -33,8 +33,10 @@ def run_on_nodes(study, case, params, folder, domain_id, cancelled=None):
     folder.mkdir(parents=True, exist_ok=True)
     # What an attempt stopped before its row was kept left (the recorder refuses a bag
     # folder that is not empty).
-    for left in folder.glob(f'{name}*'):
-        shutil.rmtree(left) if left.is_dir() else left.unlink()
+    if (folder / name).exists():
+        shutil.rmtree(folder / name)
+    for left in folder.glob(f'{name}.*'):   # its logs and params files, not case-NNNNN0's
+        left.unlink()
     files = write_params_files(params, folder / name)
     suite = Suite(study.path.stem, study.path, study.mode, [],
                   wall_limit_s=WALL_LIMIT_START_S + WALL_LIMIT_PER_SIMULATED_S * study.duration_s)

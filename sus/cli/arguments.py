@@ -2,6 +2,7 @@
 
 import argparse
 import math
+import os
 
 # An offline run keeps every output of every step: about 1 kB a step at 1 kHz, so an
 # hour holds 3.5 GB.
@@ -37,6 +38,14 @@ def domain_id(text):
         raise argparse.ArgumentTypeError(f'{text!r} is not a ROS domain id (0 to '
                                          f'{MAX_DOMAIN_ID})')
     return int(text)
+
+
+def environment_domain_id():
+    """ROS_DOMAIN_ID of the environment (0 if unset or empty), checked as ``domain_id``."""
+    try:
+        return domain_id(os.environ.get('ROS_DOMAIN_ID') or '0')
+    except argparse.ArgumentTypeError as error:
+        raise argparse.ArgumentTypeError(f'ROS_DOMAIN_ID (the environment): {error}') from None
 
 
 def key_value(text):

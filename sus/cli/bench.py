@@ -7,11 +7,10 @@ status 1 when a scenario fails or misses a threshold of the suite, 2 on a usage 
 """
 
 import json
-import os
 import sys
 from pathlib import Path
 
-from sus.cli.arguments import domain_id
+from sus.cli.arguments import domain_id, environment_domain_id
 from sus_controller import LAWS
 
 BAR_WIDTH = 30
@@ -53,8 +52,8 @@ def main(args):
             print(f'sus bench: error: --controller: {error}', file=sys.stderr)
             return 2
     out = args.out or Path('out') / 'bench' / _slug(args.law or controller.command[-1])
-    domain_id = args.domain_id if args.domain_id is not None \
-        else int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    # The environment's was checked by sus.cli.main.
+    domain_id = args.domain_id if args.domain_id is not None else environment_domain_id()
     bar = ProgressBar(enabled=not args.quiet)
     try:
         scores, outcomes, overall = run_suite(suite, controller, out, domain_id, bar.show)

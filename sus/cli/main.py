@@ -6,7 +6,6 @@ Each verb module has a one-line docstring (its help), ``add_arguments(parser)`` 
 
 import argparse
 import importlib
-import os
 import sys
 
 import sus
@@ -47,14 +46,12 @@ def main(argv=None):
     # machine whose real-time nodes leave an ordinary process little CPU.
     verb = next((word for word in argv if not word.startswith('-')), None)
     args = build_parser([verb] if verb in VERBS else VERBS).parse_args(argv)
-    if args.verb in ROS_VERBS and getattr(args, 'domain_id', None) is None \
-            and os.environ.get('ROS_DOMAIN_ID'):
-        from sus.cli.arguments import domain_id
+    if args.verb in ROS_VERBS and getattr(args, 'domain_id', None) is None:
+        from sus.cli.arguments import environment_domain_id
         try:
-            domain_id(os.environ['ROS_DOMAIN_ID'])
+            environment_domain_id()
         except argparse.ArgumentTypeError as error:
-            print(f'sus {args.verb}: error: ROS_DOMAIN_ID (the environment): {error}',
-                  file=sys.stderr)
+            print(f'sus {args.verb}: error: {error}', file=sys.stderr)
             return 2
     try:
         return args.run(args)

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from sus.cli.arguments import MAX_DOMAIN_ID, domain_id
+from sus.cli.arguments import MAX_DOMAIN_ID, domain_id, environment_domain_id
 
 
 def add_arguments(parser):
@@ -63,11 +63,10 @@ def _first_domain(args):
     if args.domain_id is not None:
         first, named = args.domain_id, f'--domain-id {args.domain_id}'
     else:
-        text = os.environ.get('ROS_DOMAIN_ID') or '0'
         try:
-            first = domain_id(text)
+            first = environment_domain_id()
         except argparse.ArgumentTypeError as error:
-            raise ConfigError(f'ROS_DOMAIN_ID (the environment): {error}') from None
+            raise ConfigError(str(error)) from None
         named = f'ROS_DOMAIN_ID {first}'
     if first + args.workers - 1 > MAX_DOMAIN_ID:
         raise ConfigError(f'{named} with --workers {args.workers}: the domains '

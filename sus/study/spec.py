@@ -362,8 +362,8 @@ def _checked(reader, key, name, values):
             problem = f'must be a string, got {value!r}'
         if problem:
             reader.fail(key, problem)
-    # 20000 of a parameter in N s/m is 20000.0, as the nodes declare it (ROS refuses an
-    # integer for a double) and as the table shows it.
+    # 20000 of a parameter in N s/m is 20000.0: the same value as 20000.0 given twice, and
+    # so in the table and the study's description.
     values = [float(value) for value in values] if entry.type is float else list(values)
     if len(set(map(repr, values))) < len(values):
         reader.fail(key, 'a value is given twice')

@@ -30,6 +30,7 @@ CORE = {
     'sus.node_parameters': ('sus_plant', 'sus_controller', 'sus_road'),
     'sus.nodes.arbiter': ('sus_plant', 'sus.topics'),
     'sus.html': (),
+    'sus.domain': (),
     'sus.plots': ('sus_plant',),
     'sus.study': ('sus_plant', 'sus_controller', 'sus_road', 'sus.config', 'sus.metrics',
                   'sus.simulation', 'sus.html', 'sus.plots'),

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from sus.cli.arguments import domain_id, environment_domain_id
+from sus.domain import claimed
 from sus_controller import LAWS
 
 BAR_WIDTH = 30
@@ -56,11 +57,12 @@ def main(args):
     domain_id = args.domain_id if args.domain_id is not None else environment_domain_id()
     bar = ProgressBar(enabled=not args.quiet)
     try:
-        scores, outcomes, overall = run_suite(suite, controller, out, domain_id, bar.show)
-        budget = []
-        if suite.budget is not None and not args.no_budget:
-            budget = run_budget(suite, controller, out, domain_id, bar.show,
-                                log=lambda text: print(text, file=sys.stderr))
+        with claimed([domain_id], 'sus bench'):
+            scores, outcomes, overall = run_suite(suite, controller, out, domain_id, bar.show)
+            budget = []
+            if suite.budget is not None and not args.no_budget:
+                budget = run_budget(suite, controller, out, domain_id, bar.show,
+                                    log=lambda text: print(text, file=sys.stderr))
     finally:
         bar.close()
     card = report.scorecard(suite, controller, scores, outcomes, overall, budget)

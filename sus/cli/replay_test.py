@@ -3,7 +3,8 @@
 import sys
 from pathlib import Path
 
-from sus.cli.arguments import positive_float
+from sus.cli.arguments import environment_domain_id, positive_float
+from sus.domain import claimed
 
 
 def add_arguments(parser):
@@ -22,8 +23,10 @@ def main(args):
     except ImportError as error:
         print(f'sus replay-test: error: needs the controller node: {error}', file=sys.stderr)
         return 2
-    return replay('sus replay-test', args.bag, args.controller,
-                  lambda result: judge(result, args.tolerance), args.timeout)
+    # It stands in for the plant: a run of its own on the environment's domain.
+    with claimed([environment_domain_id()], 'sus replay-test'):
+        return replay('sus replay-test', args.bag, args.controller,
+                      lambda result: judge(result, args.tolerance), args.timeout)
 
 
 def judge(result, tolerance_A):

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from sus.cli.arguments import MAX_DOMAIN_ID, domain_id, environment_domain_id
+from sus.domain import claimed
 
 
 def add_arguments(parser):
@@ -94,15 +95,17 @@ def main(args):
     # A SIGTERM stops a study as Ctrl-C does: the runs under way stopped, the chunks that
     # ended kept.
     signal.signal(signal.SIGTERM, signal.default_int_handler)
-    nodes = {}
+    nodes, domains = {}, []
     if study.mode != 'offline':
         from sus.bench.study import run_on_nodes
         nodes = {'run_on_nodes': run_on_nodes, 'domain_id': _first_domain(args)}
+        domains = range(nodes['domain_id'], nodes['domain_id'] + args.workers)
     out = args.out or Path(f'sweep_{study.path.stem}')
     print(f'{study.path}: {study.kind}, {len(study.cases)} runs ({study.mode})', file=sys.stderr)
     start = time.monotonic()
-    rows = run_study(study, out, args.workers, args.scheduler,
-                     None if args.quiet else Progress(), **nodes)
+    with claimed(domains, 'sus sweep'):
+        rows = run_study(study, out, args.workers, args.scheduler,
+                         None if args.quiet else Progress(), **nodes)
     for path in write_report(study, rows, out, time.monotonic() - start):
         print(f'wrote {path}')
     return 0

@@ -18,8 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from sus.cli.arguments import domain_id, run_duration
+from sus.cli.arguments import domain_id, environment_domain_id, run_duration
 from sus.diagnostics import StatusWatcher
+from sus.domain import claimed
 from sus.processes import (
     RECORDED_SENSOR_TOPICS,
     RECORDED_TOPICS,
@@ -109,6 +110,13 @@ def describe_run(args, path):
 
 
 def main(args):
+    # The environment's was checked by sus.cli.main.
+    domain = args.domain_id if args.domain_id is not None else environment_domain_id()
+    with claimed([domain], 'sus up'):
+        return _run(args)
+
+
+def _run(args):
     from sus.bag.errors import BagError
     from sus.bag.writer import make_bag_folder
     from sus.nodes.stopping import note_signals, signals_received

@@ -1,0 +1,158 @@
+"""One run per ROS domain on a host (sus.domain): the claim, its release however its holder
+ends, and the verbs that start runs refusing a taken domain before they start anything."""
+
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+from node_processes import ros_environment
+
+from sus import domain
+from sus.cli.up import DISCOVERY_S
+from sus.domain import DomainTaken, claimed
+
+DOMAIN = 214
+HOLDER = ('import sys, time; from sus.domain import claimed\n'
+          'with claimed([int(sys.argv[1])], "sus up"):\n'
+          '    print("held", flush=True); time.sleep(120)\n')
+
+
+@pytest.fixture
+def locks(tmp_path, monkeypatch):
+    """Lock files of this test's own: TMPDIR for the processes it starts, LOCK_FOLDER here."""
+    monkeypatch.setattr(domain, 'LOCK_FOLDER', tmp_path / 'sus-ros-domains')
+    env = {**ros_environment(0), 'TMPDIR': str(tmp_path)}
+    return env
+
+
+@pytest.fixture
+def holder(locks):
+    """holder(domain): a process that claims ``domain`` as ``sus up`` and holds it."""
+    started = []
+
+    def start(domain_id):
+        process = subprocess.Popen([sys.executable, '-c', HOLDER, str(domain_id)], env=locks,
+                                   stdout=subprocess.PIPE, text=True)
+        started.append(process)
+        assert process.stdout.readline() == 'held\n'
+        return process
+
+    yield start
+    for process in started:
+        process.kill()
+        process.wait()
+
+
+def test_a_held_domain_is_refused_naming_its_holder(holder):
+    process = holder(DOMAIN)
+    with pytest.raises(DomainTaken) as refused:
+        with claimed([DOMAIN], 'sus bench'):
+            pass
+    assert str(refused.value) == (
+        f'ROS domain {DOMAIN} is taken on this host by sus up (pid {process.pid}): give this '
+        f'run a --domain-id of its own, or stop that one')
+    with claimed([DOMAIN + 1], 'sus bench'):   # another domain is free
+        pass
+
+
+def test_a_killed_holder_leaves_no_claim(holder):
+    process = holder(DOMAIN)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    with claimed([DOMAIN], 'sus up'):
+        pass
+
+
+def test_a_claim_is_given_back_after_its_block_and_when_one_of_its_domains_is_taken(holder):
+    with claimed([DOMAIN], 'sus up'):
+        with pytest.raises(DomainTaken):   # the same process claims once
+            with claimed([DOMAIN], 'sus up'):
+                pass
+    with claimed([DOMAIN], 'sus up'):
+        pass
+    holder(DOMAIN + 1)
+    with pytest.raises(DomainTaken):
+        with claimed([DOMAIN, DOMAIN + 1], 'sus sweep'):
+            pass
+    with claimed([DOMAIN], 'sus up'):   # not kept by the claim that failed
+        pass
+
+
+def test_the_lock_folder_is_shared_by_the_users_of_the_host(locks):
+    with claimed([DOMAIN], 'sus up'):
+        mode = domain.LOCK_FOLDER.stat().st_mode
+    assert stat.S_IMODE(mode) == 0o1777
+
+
+def test_a_host_where_no_claim_can_be_made_is_said_so(tmp_path, monkeypatch):
+    (tmp_path / 'file').write_text('')
+    monkeypatch.setattr(domain, 'LOCK_FOLDER', tmp_path / 'file' / 'sus-ros-domains')
+    with pytest.raises(DomainTaken, match=rf'^cannot claim ROS domain {DOMAIN}: .*/file/'
+                                          r'sus-ros-domains/domain-214.lock: Not a directory$'):
+        with claimed([DOMAIN], 'sus up'):
+            pass
+
+
+def run_sus(env, folder, *args):
+    started = time.monotonic()
+    result = subprocess.run([sys.executable, '-m', 'sus.cli.main', *args],
+                            env={**env, 'ROS_DOMAIN_ID': str(DOMAIN)}, cwd=folder,
+                            capture_output=True, text=True, timeout=60)
+    return result, time.monotonic() - started
+
+
+def refusal(verb, process):
+    return [f'sus {verb}: error: ROS domain {DOMAIN} is taken on this host by sus up (pid '
+            f'{process.pid}): give this run a --domain-id of its own, or stop that one']
+
+
+@pytest.mark.parametrize('verb, args', [
+    ('up', ['--duration', '1', '--domain-id', str(DOMAIN)]),
+    ('bench', ['--law', 'passive', '--suite', 'quick', '--domain-id', str(DOMAIN)]),
+    ('replay-test', ['run.bag', '--controller', 'passive']),   # the environment's domain
+])
+def test_a_run_on_a_taken_domain_is_refused_before_anything_starts(holder, locks, tmp_path,
+                                                                   verb, args):
+    process = holder(DOMAIN)
+    quiet = [] if verb == 'replay-test' else ['--quiet']
+    result, took_s = run_sus(locks, tmp_path, verb, *args, *quiet)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.splitlines() == refusal(verb, process)
+    # Refused by the claim, not by looking at the graph, which takes DISCOVERY_S.
+    assert took_s < DISCOVERY_S + 5.0
+    assert sorted(os.listdir(tmp_path)) == ['sus-ros-domains']   # no bag, no scorecard
+
+
+def test_a_sweep_of_the_node_set_claims_the_domain_of_each_worker(holder, locks, tmp_path):
+    process = holder(DOMAIN)
+    study = tmp_path / 'study.yaml'
+    study.write_text(yaml.safe_dump({'kind': 'grid', 'mode': 'lockstep', 'laws': ['passive'],
+                                     'roads': ['iso8608'], 'duration_s': 1.0}))
+    result, _ = run_sus(locks, tmp_path, 'sweep', str(study), '--workers', '2', '--domain-id',
+                    str(DOMAIN - 1), '--out', str(tmp_path / 'sweep'), '--quiet')
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.splitlines()[-1:] == refusal('sweep', process)
+    assert not (tmp_path / 'sweep' / 'parts').exists() or not any(
+        (tmp_path / 'sweep' / 'parts').iterdir())
+
+
+@pytest.mark.parametrize('link', ['folder', 'file'])
+def test_a_planted_link_is_refused_and_its_target_left_alone(locks, tmp_path, link):
+    target = tmp_path / 'precious'
+    target.mkdir() if link == 'folder' else target.write_text('data')
+    if link == 'folder':
+        domain.LOCK_FOLDER.symlink_to(target)
+    else:
+        domain.LOCK_FOLDER.mkdir()
+        (domain.LOCK_FOLDER / f'domain-{DOMAIN}.lock').symlink_to(target)
+    # Opened without following it: a link is not a folder, and loops for a file.
+    why = 'Not a directory' if link == 'folder' else 'Too many levels of symbolic links'
+    with pytest.raises(DomainTaken, match=rf'^cannot claim ROS domain {DOMAIN}: .*: {why}$'):
+        with claimed([DOMAIN], 'sus up'):
+            pass
+    assert (list(target.iterdir()) == [] if link == 'folder' else target.read_text() == 'data')

@@ -91,12 +91,17 @@ def simulate_on_sensors(model, law, road, duration_s, sensors, estimator, step_s
     return Run.from_record(time_s, road_m, record, current, force)
 
 
+def n_steps(duration_s, step_s):
+    """The steps of a run of ``duration_s`` [s] at ``step_s`` [s]: at least one."""
+    steps = int(round(duration_s / step_s))
+    if steps < 1:
+        raise ValueError(f'duration_s must be at least one step ({step_s} s), got {duration_s!r}')
+    return steps
+
+
 def _timeline(road, duration_s, step_s):
     """Sample times t_0..t_n [s] of a run and the road heights at them [m], (n + 1, 8)."""
-    n_steps = int(round(duration_s / step_s))
-    if n_steps < 1:
-        raise ValueError(f'duration_s must be at least one step ({step_s} s), got {duration_s!r}')
-    time_s = np.arange(n_steps + 1) * step_s
+    time_s = np.arange(n_steps(duration_s, step_s) + 1) * step_s
     return time_s, np.ascontiguousarray(road.heights(time_s), dtype=float)
 
 

@@ -1,8 +1,10 @@
 """Random roads of ISO 8608 classes A to H, reproducible from a seed."""
 
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
+from numba import njit
 
 from sus_plant.params import ParameterError
 from sus_plant.schema import parameter
@@ -12,6 +14,7 @@ from sus_road.road import TrackRoad, check_positive, speed_parameter
 CLASS_PSD_M3 = {c: 16e-6 * 4**i for i, c in enumerate('ABCDEFGH')}
 REFERENCE_WAVENUMBER = 0.1  # n_0 [cycle/m]
 WAVINESS = 2.0              # w: G_d(n) = G_d(n_0) (n / n_0)^-w
+SPACING_M = 0.01            # between the points of a track, well below 1/2.83 m
 
 
 def _wavenumber(which):
@@ -61,35 +64,63 @@ class Iso8608Road(TrackRoad):
             raise ParameterError(f'seed must be an integer, got {seed!r}')
         self.road_class = road_class
         self.seed = seed
-        spacing = 0.01  # [m], well below the shortest wavelength 1/2.83 m
-        n_points = int(np.ceil(length_m / spacing))
+        n_points = int(np.ceil(length_m / SPACING_M))
         n_points += n_points % 2
-        self.length_m = n_points * spacing
-        wavenumber = np.fft.rfftfreq(n_points, d=spacing)
-        in_band = (wavenumber >= wavenumber_min) & (wavenumber <= wavenumber_max)
-        psd = np.zeros_like(wavenumber)
-        psd[in_band] = CLASS_PSD_M3[road_class] * (
-            wavenumber[in_band] / REFERENCE_WAVENUMBER) ** -WAVINESS
-        amplitude = np.sqrt(2.0 * psd / self.length_m)
-        phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, (2, wavenumber.size))
-        # irfft of (N/2) a e^{i phi} gives sum_k a_k cos(2 pi n_k s + phi_k).
-        spectrum = 0.5 * n_points * amplitude * np.exp(1j * phase)
-        self._tracks = np.fft.irfft(spectrum, n=n_points, axis=1)
-        self._spacing = spacing
+        self.length_m = n_points * SPACING_M
+        self._drawn = (road_class, n_points, seed, float(wavenumber_min), float(wavenumber_max))
+
+    @cached_property
+    def tracks(self):
+        """The two tracks' heights every SPACING_M [m], (2, n): drawn on first use, so that
+        building a road to check its parameters costs nothing."""
+        return _tracks(*self._drawn)
 
     def track(self, distance_m):
         s = np.asarray(distance_m, dtype=float)
-        n_points = self._tracks.shape[1]
-        position = np.mod(s, self.length_m) / self._spacing
-        index = np.floor(position).astype(int)
-        fraction = position - index
-        # A distance a rounding below 0 wraps to the length itself: the start again.
-        index %= n_points
-        following = (index + 1) % n_points
-        heights = (self._tracks[:, index] * (1.0 - fraction)
-                   + self._tracks[:, following] * fraction)
-        return np.where(s >= 0.0, heights, 0.0).T
+        heights = np.empty(s.shape + (2,))
+        _interpolate(self.tracks, s.reshape(-1), self.length_m, heights.reshape(-1, 2))
+        return heights
 
     @classmethod
     def from_params(cls, axle_positions_m, **params):
         return cls(axle_positions_m, **params)
+
+
+# A study drives each road at several speeds, one case after another (sus.study.run.chunks):
+# a road drawn is kept for the next few roads built, each 16 bytes a point (0.8 MB for 500 m).
+@lru_cache(maxsize=4)
+def _tracks(road_class, n_points, seed, wavenumber_min, wavenumber_max):
+    length_m = n_points * SPACING_M
+    wavenumber = np.fft.rfftfreq(n_points, d=SPACING_M)
+    in_band = (wavenumber >= wavenumber_min) & (wavenumber <= wavenumber_max)
+    psd = np.zeros_like(wavenumber)
+    psd[in_band] = CLASS_PSD_M3[road_class] * (
+        wavenumber[in_band] / REFERENCE_WAVENUMBER) ** -WAVINESS
+    amplitude = np.sqrt(2.0 * psd / length_m)
+    phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, (2, wavenumber.size))
+    # irfft of (N/2) a e^{i phi} gives sum_k a_k cos(2 pi n_k s + phi_k).
+    spectrum = 0.5 * n_points * amplitude * np.exp(1j * phase)
+    tracks = np.fft.irfft(spectrum, n=n_points, axis=1)
+    tracks.flags.writeable = False
+    return tracks
+
+
+@njit(cache=True)
+def _interpolate(tracks, distance, length_m, out):
+    """Heights of both tracks at each ``distance`` [m] into ``out`` (n, 2): linear between
+    the points, the road repeating after ``length_m``, flat before its start."""
+    n_points = tracks.shape[1]
+    for i in range(distance.shape[0]):
+        s = distance[i]
+        if not s >= 0.0:
+            out[i, 0] = out[i, 1] = 0.0
+            continue
+        position = (s % length_m) / SPACING_M
+        index = int(np.floor(position))
+        fraction = position - index
+        # A distance a rounding below a whole length wraps to the length itself: the start.
+        index %= n_points
+        following = (index + 1) % n_points
+        for side in range(2):
+            out[i, side] = (tracks[side, index] * (1.0 - fraction)
+                            + tracks[side, following] * fraction)

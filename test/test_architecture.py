@@ -32,8 +32,9 @@ CORE = {
     'sus.html': (),
     'sus.domain': (),
     'sus.plots': ('sus_plant',),
+    'sus.batch': ('sus_plant', 'sus_controller', 'sus.metrics', 'sus.simulation'),
     'sus.study': ('sus_plant', 'sus_controller', 'sus_road', 'sus.config', 'sus.metrics',
-                  'sus.simulation', 'sus.html', 'sus.plots'),
+                  'sus.simulation', 'sus.batch', 'sus.html', 'sus.plots'),
 }
 
 

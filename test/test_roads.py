@@ -88,6 +88,43 @@ def test_iso8608_is_flat_just_before_its_start():
     np.testing.assert_array_equal(road.track(road.length_m), road.track(0.0))
 
 
+def reference_track(road, distance_m):
+    """The track as numpy draws and interpolates it, step by step."""
+    n_points = int(round(road.length_m / 0.01))
+    wavenumber = np.fft.rfftfreq(n_points, d=0.01)
+    in_band = (wavenumber >= 0.011) & (wavenumber <= 2.83)
+    psd = np.zeros_like(wavenumber)
+    psd[in_band] = CLASS_PSD_M3[road.road_class] * (wavenumber[in_band] / 0.1) ** -2.0
+    phase = np.random.default_rng(road.seed).uniform(0.0, 2.0 * np.pi, (2, wavenumber.size))
+    spectrum = 0.5 * n_points * np.sqrt(2.0 * psd / road.length_m) * np.exp(1j * phase)
+    tracks = np.fft.irfft(spectrum, n=n_points, axis=1)
+    position = np.mod(distance_m, road.length_m) / 0.01
+    with np.errstate(invalid='ignore'):   # NaN, flat in the end
+        index = np.floor(position).astype(int)
+    fraction = position - index
+    index %= n_points
+    heights = tracks[:, index] * (1.0 - fraction) + tracks[:, (index + 1) % n_points] * fraction
+    return np.where(distance_m >= 0.0, heights, 0.0).T
+
+
+@pytest.mark.parametrize('road_class, seed', [('B', 1), ('E', 7), ('H', 12)])
+def test_iso8608_heights_are_numpys_to_the_bit(road_class, seed):
+    road = iso8608(road_class=road_class, seed=seed, length_m=123.456)
+    distance = np.concatenate([np.random.default_rng(seed).uniform(-5.0, 400.0, 5000),
+                               [0.0, -1e-17, road.length_m, 0.01 * 7, 1e6, np.nan]])
+    assert road.track(distance).tobytes() == reference_track(road, distance).tobytes()
+
+
+def test_iso8608_draws_its_tracks_on_first_use():
+    from sus_road.iso8608 import _tracks
+    road = iso8608(road_class='D', seed=99991, length_m=10000.0)
+    before = _tracks.cache_info().currsize, _tracks.cache_info().misses
+    iso8608(road_class='D', seed=99992, length_m=10000.0)
+    assert (_tracks.cache_info().currsize, _tracks.cache_info().misses) == before
+    road.heights(np.array([0.0, 1.0]))
+    assert _tracks.cache_info().misses == before[1] + 1
+
+
 @pytest.mark.parametrize('road_class', ['A', 'C', 'E'])
 def test_iso8608_spectrum_matches_class(road_class):
     road = iso8608(road_class=road_class, length_m=2000.0, seed=1)

@@ -181,13 +181,24 @@ def _law_file(tmp_path, case):
     return path
 
 
+class Case:
+    def __init__(self, index, law, **values):
+        self.index, self.law, self.road, self.values = index, law, 'iso8608', values
+
+
 def test_chunks_hold_one_law_each():
-    class Case:
-        def __init__(self, law):
-            self.law = law
-    found = chunks([Case(law) for law in 'aaaaaabbc'], size=4)
+    found = chunks([Case(i, law) for i, law in enumerate('aaaaaabbc')], size=4)
     assert [[case.law for case in chunk] for chunk in found] == \
         [['a'] * 4, ['a'] * 2, ['b'] * 2, ['c']]
+
+
+def test_cases_that_differ_only_in_speed_are_side_by_side():
+    speed, seed = 'iso8608.speed_m_per_s', 'iso8608.seed'
+    cases = [Case(i, 'passive', **{speed: v, seed: s})
+             for i, (v, s) in enumerate((v, s) for v in (5.0, 10.0) for s in (1, 2, 3))]
+    found = chunks(cases, size=4)
+    assert [[(case.values[seed], case.values[speed]) for case in chunk] for chunk in found] == \
+        [[(1, 5.0), (1, 10.0), (2, 5.0), (2, 10.0)], [(3, 5.0), (3, 10.0)]]
 
 
 @pytest.fixture(scope='module')

@@ -15,16 +15,21 @@ from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
 
+from sus.batch import simulate_batch
 from sus.config import ConfigError, build, build_model, section
 from sus.metrics import vehicle_ride_metrics
 from sus.simulation import simulate
 from sus.study.spec import STANDARD_GRAVITY, VEHICLE_SECTIONS
 from sus_controller.laws import LAWS, make_law
+from sus_plant.batch import batchable
 from sus_road import make_road
 
-#: Runs per chunk, the unit of work sent to a worker and kept on disk: small enough that a
-#: stopped study loses little and that chunks spread over the workers, large enough that
-#: sending one costs nothing beside its runs (a 10 s run takes about a second).
+#: Runs per chunk, the unit of work sent to a worker and kept on disk, and the runs of a
+#: grid study stepped together (sus.batch): up to BATCH_RUNS, which the vectorised loops
+#: need (a step of 64 runs cost a fifth of 64 single ones, of 16 runs half), fewer where
+#: the chunks would not spread over the workers; never fewer than CHUNK_RUNS.
+BATCH_RUNS = 64
+#: Runs per chunk otherwise: a ride-limited speed case is a bisection of runs.
 CHUNK_RUNS = 4
 #: The vehicle parameter the roads are built on.
 AXLES = 'vehicle.axle_positions_m'
@@ -35,10 +40,17 @@ BUMP_SETTLE_S = 1.5
 
 
 def chunks(cases, size=CHUNK_RUNS):
-    """The cases in chunks of at most ``size``, each of one law (a worker compiles each
-    law's loop once)."""
+    """The cases in chunks of at most ``size``, each of one law (a batch steps one law), the
+    cases that differ only in their road's speed side by side: they drive one road, drawn
+    once (sus_road.iso8608 keeps the last few)."""
+    def order(case):
+        speed = f'{case.road}.speed_m_per_s'
+        return (case.law, case.road,
+                [(name, repr(value)) for name, value in case.values.items() if name != speed],
+                case.index)
+
     found, current = [], []
-    for case in cases:
+    for case in sorted(cases, key=order):
         if current and (len(current) == size or current[-1].law != case.law):
             found.append(current)
             current = []
@@ -107,11 +119,24 @@ def _key(values, sections):
                         if name.split('.')[0] in sections))
 
 
+def chunk_runs(study, workers):
+    """Runs per chunk of ``study`` run on ``workers``."""
+    if study.mode != 'offline':
+        return 1   # a node-set run takes seconds: each is a chunk, kept as it ends
+    if study.speed is not None:
+        return CHUNK_RUNS
+    return max(CHUNK_RUNS, min(BATCH_RUNS, math.ceil(len(study.cases) / (4 * workers))))
+
+
+def _inputs(case):
+    return {'case': case.index, 'law': case.law, 'road': case.road, 'draw': case.draw,
+            **case.values}
+
+
 def run_case(study, case, node_set=None):
     """The row of ``case``: its inputs and its metrics; ``node_set`` (run_on_nodes, folder,
     domain id) where a study of the node set runs it."""
-    row = {'case': case.index, 'law': case.law, 'road': case.road, 'draw': case.draw,
-           **case.values}
+    row = _inputs(case)
     if study.speed is not None:
         row.update(ride_limited_speed(study, case))
     elif node_set is not None:
@@ -125,8 +150,27 @@ def run_case(study, case, node_set=None):
 
 
 def run_chunk(study, cases, node_set=None):
-    """[row of each case of ``cases``]: the unit of work of a worker."""
-    return [run_case(study, case, node_set) for case in cases]
+    """[row of each case of ``cases``]: the unit of work of a worker. The cases of a grid
+    study run offline are stepped together where they can be (sus.batch)."""
+    if node_set is not None or study.speed is not None:
+        return [run_case(study, case, node_set) for case in cases]
+    batches, rows = {}, {}
+    for case in cases:
+        model, options, law, road = build_case(case_params(study, case), case.law, case.road)
+        if batchable(model):
+            key = (tuple(sorted(options.items())), model.n_states)
+            batches.setdefault(key, []).append((case, model, law, road))
+        else:
+            rows[case.index] = run_case(study, case)
+    for (options, _), members in batches.items():
+        cases_of, models, laws, roads = zip(*members, strict=True)
+        found = simulate_batch(models, laws, roads, study.duration_s, study.start_s,
+                               **dict(options))
+        for case, metrics in zip(cases_of, found, strict=True):
+            # A run that diverged: run alone, it says why, as it did before batches.
+            rows[case.index] = {**_inputs(case), **metrics} if metrics is not None \
+                else run_case(study, case)
+    return [rows[case.index] for case in cases]
 
 
 def ride_limited_speed(study, case):
@@ -205,8 +249,14 @@ class Parts:
     def path(self, number):
         return self.folder / f'chunk-{number:05d}.json'
 
-    def done(self, number):
-        return self.path(number).exists()
+    def done(self, number, cases):
+        """Whether chunk ``number``, of ``cases``, has its rows. A chunk of other cases (the
+        study cut in chunks of another size, on another number of workers) is run again."""
+        try:
+            rows = json.loads(self.path(number).read_text())
+        except (OSError, ValueError):
+            return False
+        return [row.get('case') for row in rows] == [case.index for case in cases]
 
     def save(self, number, rows):
         try:
@@ -247,10 +297,10 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
         raise ValueError('a study of the node set needs run_on_nodes')
     check(study)
     parts = Parts(out, study)
-    # A node-set run takes seconds: each is a chunk, kept as it ends.
-    all_chunks = chunks(study.cases, CHUNK_RUNS if study.mode == 'offline' else 1)
-    todo = [number for number in range(len(all_chunks)) if not parts.done(number)]
-    done = sum(len(all_chunks[n]) for n in range(len(all_chunks)) if parts.done(n))
+    all_chunks = chunks(study.cases, chunk_runs(study, workers))
+    todo = [number for number in range(len(all_chunks))
+            if not parts.done(number, all_chunks[number])]
+    done = len(study.cases) - sum(len(all_chunks[number]) for number in todo)
     total = len(study.cases)
     if progress:
         progress(done, total)

@@ -1,15 +1,19 @@
-"""Wall time of the fixed-step core against scipy's RK45 (the paper's ode45), per law.
+"""Wall time of the fixed-step core against scipy's RK45 (the paper's ode45), per law, and
+of the batch core.
 
 For one 10 s pitch-mode run of each law, prints the wall time of ``sus.simulation.simulate``
 (1 kHz, ETDRK4 with 2 substeps) and of ``solve_ivp`` RK45 at rtol 1e-6 on the continuous-time
-loop (law inside the right-hand side), and their ratio, measured in the same run.
-Usage: python benchmarks/core.py [--duration S] [--repeat N]
+loop (law inside the right-hand side), and their ratio, measured in the same run; then the
+time a step of one run takes in ``sus.batch.simulate_batch`` of --batch runs, metrics
+included, and the simulated vehicle-seconds that makes a second of one core.
+Usage: python benchmarks/core.py [--duration S] [--repeat N] [--batch N]
 """
 
 import argparse
 import statistics
 import time
 
+from sus.batch import simulate_batch
 from sus.config import load_law, load_model, load_road
 from sus.reference import continuous
 from sus.simulation import simulate
@@ -30,6 +34,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--duration', type=float, default=10.0, help='simulated time [s]')
     parser.add_argument('--repeat', type=int, default=3, help='runs of the core per law (median)')
+    parser.add_argument('--batch', type=int, default=64, help='runs of a batch')
     args = parser.parse_args()
     model, options = load_model()
     road = load_road('pitch_mode', model.vehicle.axle_positions_m)
@@ -48,6 +53,23 @@ def main():
         per_step = core / (args.duration / options['step_s']) * 1e6
         print(f'{name:<20} {core:9.3f} {per_step:8.1f} {rk45:9.3f} {solution.t.size:11d} '
               f'{rk45 / core:7.1f}')
+    print(f'batch of {args.batch} runs, ISO 8608 class D roads of their own, metrics included')
+    print(f'{"law":<20} {"us/step":>8} {"veh-s/s":>8}')
+    for name in LAWS:
+        roads = [load_road('iso8608', model.vehicle.axle_positions_m,
+                           overrides={'road_class': 'D', 'seed': seed})
+                 for seed in range(1, args.batch + 1)]
+
+        laws = [load_law(name, model.damper) for _ in roads]
+
+        def batch(laws=laws, roads=roads, duration_s=args.duration):
+            return simulate_batch([model] * len(roads), laws, roads, duration_s, **options)
+
+        batch(duration_s=0.01)   # compiled, roads drawn
+        seconds, _ = wall_time(batch, args.repeat)
+        run_s = seconds / args.batch
+        print(f'{name:<20} {run_s / (args.duration / options["step_s"]) * 1e6:8.2f} '
+              f'{args.duration / run_s:8.0f}')
 
 
 if __name__ == '__main__':

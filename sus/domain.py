@@ -1,5 +1,6 @@
-"""One run per ROS domain on a host: ``sus up``, ``sus bench`` and a sweep of the node set
-claim their domains before they start anything.
+"""One run per ROS domain on a host: ``sus up``, ``sus bench``, ``sus replay-test`` and a
+sweep of the node set claim their domains before they start anything, and take free ones
+where their user names none.
 
 Two runs on one domain take each other's messages. The graph shows another run once its
 nodes are discovered (sus.nodes.graph), which takes up to a second, so two runs started
@@ -18,24 +19,45 @@ from pathlib import Path
 #: The folder of the lock files, shared by every user of the host: runs of two users on one
 #: domain cross-talk as well.
 LOCK_FOLDER = Path(tempfile.gettempdir()) / 'sus-ros-domains'
+#: The domains a run is given where its user names none: those ROS 2 advises on Linux, whose
+#: ports stay clear of the ephemeral ones.
+FREE_DOMAINS = range(0, 102)
 
 
-class DomainTaken(Exception):
-    """Another process holds a ROS domain, or this host's claims cannot be made."""
+class DomainUnavailable(Exception):
+    """A ROS domain cannot be claimed: this host's claims cannot be made, or none is free."""
+
+
+class DomainTaken(DomainUnavailable):
+    """Another process holds a ROS domain."""
 
 
 @contextmanager
-def claimed(domain_ids, program):
-    """Hold the ROS domains ``domain_ids`` for ``program`` (a name the holder is shown by)
-    while the block runs; DomainTaken naming the holder if another process holds one."""
-    held = []
-    try:
-        for domain_id in domain_ids:
-            held.append(_claim(domain_id, program))
-        yield
-    finally:
-        for descriptor in held:
-            os.close(descriptor)
+def claimed(first, count, program):
+    """Hold ``count`` ROS domains from ``first`` on for ``program`` (a name the holder is
+    shown by) while the block runs; DomainTaken naming the holder if another process holds
+    one. Where ``first`` is None, the first such run of free domains in FREE_DOMAINS is
+    held. Yields the first domain held."""
+    starts = [first] if first is not None else FREE_DOMAINS[:len(FREE_DOMAINS) - count + 1]
+    for start in starts:
+        held = []
+        try:
+            for domain_id in range(start, start + count):
+                held.append(_claim(domain_id, program))
+        except DomainTaken:
+            for descriptor in held:
+                os.close(descriptor)
+            if first is not None:
+                raise
+            continue
+        try:
+            yield start
+        finally:
+            for descriptor in held:
+                os.close(descriptor)
+        return
+    raise DomainUnavailable(f'no {count} ROS domain(s) in a row of '
+                            f'{FREE_DOMAINS[0]}-{FREE_DOMAINS[-1]} are free on this host')
 
 
 def _claim(domain_id, program):
@@ -56,16 +78,16 @@ def _claim(domain_id, program):
         finally:
             os.close(folder)
     except OSError as error:
-        raise DomainTaken(f'cannot claim ROS domain {domain_id}: {path}: '
-                          f'{error.strerror}') from None
+        raise DomainUnavailable(f'cannot claim ROS domain {domain_id}: {path}: '
+                                f'{error.strerror}') from None
     try:
         fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as error:
         holder = os.pread(descriptor, 200, 0).decode(errors='replace').strip()
         os.close(descriptor)
         if error.errno not in (errno.EWOULDBLOCK, errno.EAGAIN):
-            raise DomainTaken(f'cannot claim ROS domain {domain_id}: {path}: '
-                              f'{error.strerror}') from None
+            raise DomainUnavailable(f'cannot claim ROS domain {domain_id}: {path}: '
+                                    f'{error.strerror}') from None
         raise DomainTaken(f'ROS domain {domain_id} is taken on this host by '
                           f'{holder or "another process"}: give this run a --domain-id of '
                           f'its own, or stop that one') from None

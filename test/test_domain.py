@@ -14,11 +14,11 @@ from node_processes import ros_environment
 
 from sus import domain
 from sus.cli.up import DISCOVERY_S
-from sus.domain import DomainTaken, claimed
+from sus.domain import DomainTaken, DomainUnavailable, claimed
 
 DOMAIN = 214
 HOLDER = ('import sys, time; from sus.domain import claimed\n'
-          'with claimed([int(sys.argv[1])], "sus up"):\n'
+          'with claimed(int(sys.argv[1]), int(sys.argv[2]), "sus up"):\n'
           '    print("held", flush=True); time.sleep(120)\n')
 
 
@@ -32,12 +32,13 @@ def locks(tmp_path, monkeypatch):
 
 @pytest.fixture
 def holder(locks):
-    """holder(domain): a process that claims ``domain`` as ``sus up`` and holds it."""
+    """holder(domain, count=1): a process that claims ``count`` domains from ``domain`` on,
+    as ``sus up``, and holds them."""
     started = []
 
-    def start(domain_id):
-        process = subprocess.Popen([sys.executable, '-c', HOLDER, str(domain_id)], env=locks,
-                                   stdout=subprocess.PIPE, text=True)
+    def start(domain_id, count=1):
+        process = subprocess.Popen([sys.executable, '-c', HOLDER, str(domain_id), str(count)],
+                                   env=locks, stdout=subprocess.PIPE, text=True)
         started.append(process)
         assert process.stdout.readline() == 'held\n'
         return process
@@ -51,12 +52,12 @@ def holder(locks):
 def test_a_held_domain_is_refused_naming_its_holder(holder):
     process = holder(DOMAIN)
     with pytest.raises(DomainTaken) as refused:
-        with claimed([DOMAIN], 'sus bench'):
+        with claimed(DOMAIN, 1, 'sus bench'):
             pass
     assert str(refused.value) == (
         f'ROS domain {DOMAIN} is taken on this host by sus up (pid {process.pid}): give this '
         f'run a --domain-id of its own, or stop that one')
-    with claimed([DOMAIN + 1], 'sus bench'):   # another domain is free
+    with claimed(DOMAIN + 1, 1, 'sus bench'):   # another domain is free
         pass
 
 
@@ -64,27 +65,27 @@ def test_a_killed_holder_leaves_no_claim(holder):
     process = holder(DOMAIN)
     process.send_signal(signal.SIGKILL)
     process.wait()
-    with claimed([DOMAIN], 'sus up'):
+    with claimed(DOMAIN, 1, 'sus up'):
         pass
 
 
 def test_a_claim_is_given_back_after_its_block_and_when_one_of_its_domains_is_taken(holder):
-    with claimed([DOMAIN], 'sus up'):
+    with claimed(DOMAIN, 1, 'sus up'):
         with pytest.raises(DomainTaken):   # the same process claims once
-            with claimed([DOMAIN], 'sus up'):
+            with claimed(DOMAIN, 1, 'sus up'):
                 pass
-    with claimed([DOMAIN], 'sus up'):
+    with claimed(DOMAIN, 1, 'sus up'):
         pass
     holder(DOMAIN + 1)
     with pytest.raises(DomainTaken):
-        with claimed([DOMAIN, DOMAIN + 1], 'sus sweep'):
+        with claimed(DOMAIN, 2, 'sus sweep'):
             pass
-    with claimed([DOMAIN], 'sus up'):   # not kept by the claim that failed
+    with claimed(DOMAIN, 1, 'sus up'):   # not kept by the claim that failed
         pass
 
 
 def test_the_lock_folder_is_shared_by_the_users_of_the_host(locks):
-    with claimed([DOMAIN], 'sus up'):
+    with claimed(DOMAIN, 1, 'sus up'):
         mode = domain.LOCK_FOLDER.stat().st_mode
     assert stat.S_IMODE(mode) == 0o1777
 
@@ -92,9 +93,9 @@ def test_the_lock_folder_is_shared_by_the_users_of_the_host(locks):
 def test_a_host_where_no_claim_can_be_made_is_said_so(tmp_path, monkeypatch):
     (tmp_path / 'file').write_text('')
     monkeypatch.setattr(domain, 'LOCK_FOLDER', tmp_path / 'file' / 'sus-ros-domains')
-    with pytest.raises(DomainTaken, match=rf'^cannot claim ROS domain {DOMAIN}: .*/file/'
+    with pytest.raises(DomainUnavailable, match=rf'^cannot claim ROS domain {DOMAIN}: .*/file/'
                                           r'sus-ros-domains/domain-214.lock: Not a directory$'):
-        with claimed([DOMAIN], 'sus up'):
+        with claimed(DOMAIN, 1, 'sus up'):
             pass
 
 
@@ -152,7 +153,32 @@ def test_a_planted_link_is_refused_and_its_target_left_alone(locks, tmp_path, li
         (domain.LOCK_FOLDER / f'domain-{DOMAIN}.lock').symlink_to(target)
     # Opened without following it: a link is not a folder, and loops for a file.
     why = 'Not a directory' if link == 'folder' else 'Too many levels of symbolic links'
-    with pytest.raises(DomainTaken, match=rf'^cannot claim ROS domain {DOMAIN}: .*: {why}$'):
-        with claimed([DOMAIN], 'sus up'):
+    with pytest.raises(DomainUnavailable, match=rf'^cannot claim ROS domain {DOMAIN}: .*: {why}$'):
+        with claimed(DOMAIN, 1, 'sus up'):
             pass
     assert (list(target.iterdir()) == [] if link == 'folder' else target.read_text() == 'data')
+
+
+def test_where_no_domain_is_named_the_first_free_ones_are_taken(holder):
+    holder(0, 2)
+    holder(3)
+    with claimed(None, 1, 'sus up') as first:
+        assert first == 2
+        with claimed(None, 2, 'sus sweep') as second:
+            assert second == 4   # 3 is held: the first two free in a row
+    with pytest.raises(DomainUnavailable, match=r'^no 101 ROS domain\(s\) in a row of 0-101 '
+                                                r'are free on this host$'):
+        with claimed(None, 101, 'sus sweep'):
+            pass
+
+
+def test_a_run_named_no_domain_runs_on_the_first_free_one_and_says_so(holder, locks, tmp_path):
+    holder(0, 100)   # of this test's own claims: the run goes to 100, a domain of its own
+    env = {key: value for key, value in locks.items() if key != 'ROS_DOMAIN_ID'}
+    result = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'up', '--mode', 'lockstep',
+                             '--controller', 'passive', '--duration', '0.5', '--quiet'],
+                            env=env, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.splitlines()[0] == (
+        'sus up: on ROS domain 100, the first free on this host (--domain-id or '
+        'ROS_DOMAIN_ID names one)')

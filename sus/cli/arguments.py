@@ -3,6 +3,8 @@
 import argparse
 import math
 import os
+import sys
+from contextlib import contextmanager
 
 # An offline run keeps every output of every step: about 1 kB a step at 1 kHz, so an
 # hour holds 3.5 GB.
@@ -46,6 +48,24 @@ def environment_domain_id():
         return domain_id(os.environ.get('ROS_DOMAIN_ID') or '0')
     except argparse.ArgumentTypeError as error:
         raise argparse.ArgumentTypeError(f'ROS_DOMAIN_ID (the environment): {error}') from None
+
+
+@contextmanager
+def run_domains(flag, count, program):
+    """Claim the ROS domains of a run of ``program`` (sus.domain) while the block runs: the
+    ``count`` domains from --domain-id (``flag``), else from ROS_DOMAIN_ID, else the first
+    free ones on this host, said on stderr. Yields the first."""
+    from sus.domain import claimed
+
+    named = flag if flag is not None else (
+        environment_domain_id() if os.environ.get('ROS_DOMAIN_ID') else None)
+    with claimed(named, count, program) as first:
+        if named is None:
+            domains = f'domain {first}' if count == 1 else \
+                f'domains {first}-{first + count - 1}'
+            print(f'{program}: on ROS {domains}, the first free on this host (--domain-id or '
+                  f'ROS_DOMAIN_ID names one)', file=sys.stderr)
+        yield first
 
 
 def key_value(text):

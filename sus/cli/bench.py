@@ -10,8 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from sus.cli.arguments import domain_id, environment_domain_id
-from sus.domain import claimed
+from sus.cli.arguments import domain_id, run_domains
 from sus_controller import LAWS
 
 BAR_WIDTH = 30
@@ -30,7 +29,8 @@ def add_arguments(parser):
     parser.add_argument('--out', type=Path, metavar='DIR',
                         help='folder for bags and the scorecard (default: out/bench/<name>)')
     parser.add_argument('--domain-id', type=domain_id, metavar='N',
-                        help="ROS_DOMAIN_ID of the runs (default: the environment's, else 0)")
+                        help="ROS_DOMAIN_ID of the runs (default: the environment's, else the "
+                             "first free one on this host)")
     parser.add_argument('--no-budget', action='store_true',
                         help="skip the suite's compute-budget sweep")
     parser.add_argument('--json', action='store_true', help='print the scorecard as JSON')
@@ -53,11 +53,9 @@ def main(args):
             print(f'sus bench: error: --controller: {error}', file=sys.stderr)
             return 2
     out = args.out or Path('out') / 'bench' / _slug(args.law or controller.command[-1])
-    # The environment's was checked by sus.cli.main.
-    domain_id = args.domain_id if args.domain_id is not None else environment_domain_id()
     bar = ProgressBar(enabled=not args.quiet)
     try:
-        with claimed([domain_id], 'sus bench'):
+        with run_domains(args.domain_id, 1, 'sus bench') as domain_id:
             scores, outcomes, overall = run_suite(suite, controller, out, domain_id, bar.show)
             budget = []
             if suite.budget is not None and not args.no_budget:

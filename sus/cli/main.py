@@ -35,10 +35,10 @@ def build_parser(verbs=VERBS):
 def user_errors():
     """The errors that are a user's mistake, told in one line."""
     from sus.config import ConfigError
-    from sus.domain import DomainTaken
+    from sus.domain import DomainUnavailable
     from sus.paper import NodeRunFailed
     from sus_plant import ParameterError
-    return ConfigError, ParameterError, FileNotFoundError, NodeRunFailed, DomainTaken
+    return ConfigError, ParameterError, FileNotFoundError, NodeRunFailed, DomainUnavailable
 
 
 def main(argv=None):

@@ -1,10 +1,10 @@
 """Feed a controller node a bag's sensor topics open loop and compare its commands."""
 
+import os
 import sys
 from pathlib import Path
 
-from sus.cli.arguments import environment_domain_id, positive_float
-from sus.domain import claimed
+from sus.cli.arguments import positive_float, run_domains
 
 
 def add_arguments(parser):
@@ -23,8 +23,10 @@ def main(args):
     except ImportError as error:
         print(f'sus replay-test: error: needs the controller node: {error}', file=sys.stderr)
         return 2
-    # It stands in for the plant: a run of its own on the environment's domain.
-    with claimed([environment_domain_id()], 'sus replay-test'):
+    # It stands in for the plant: a run of its own, on the environment's domain, which its
+    # node and the controller's process read.
+    with run_domains(None, 1, 'sus replay-test') as domain:
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
         return replay('sus replay-test', args.bag, args.controller,
                       lambda result: judge(result, args.tolerance), args.timeout)
 

@@ -6,10 +6,10 @@ import os
 import signal
 import sys
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
-from sus.cli.arguments import MAX_DOMAIN_ID, domain_id, environment_domain_id
-from sus.domain import claimed
+from sus.cli.arguments import MAX_DOMAIN_ID, domain_id, environment_domain_id, run_domains
 
 
 def add_arguments(parser):
@@ -26,7 +26,7 @@ def add_arguments(parser):
     parser.add_argument('--domain-id', type=domain_id, metavar='N',
                         help="first ROS_DOMAIN_ID of a study of the node set (mode lockstep "
                              "or realtime): one a worker, N on (default: the environment's, "
-                             "else 0)")
+                             "else the first free ones on this host)")
     parser.add_argument('--quiet', action='store_true', help='no progress line')
 
 
@@ -58,17 +58,20 @@ class Progress:
 
 
 def _first_domain(args):
-    """The ROS domain of the first worker of a study of the node set."""
+    """The ROS domain its user names for the first worker of a study of the node set; None
+    where none is named."""
     from sus.config import ConfigError
 
     if args.domain_id is not None:
         first, named = args.domain_id, f'--domain-id {args.domain_id}'
-    else:
+    elif os.environ.get('ROS_DOMAIN_ID'):
         try:
             first = environment_domain_id()
         except argparse.ArgumentTypeError as error:
             raise ConfigError(str(error)) from None
         named = f'ROS_DOMAIN_ID {first}'
+    else:
+        return None
     if first + args.workers - 1 > MAX_DOMAIN_ID:
         raise ConfigError(f'{named} with --workers {args.workers}: the domains '
                           f'{first}-{first + args.workers - 1} go past {MAX_DOMAIN_ID}, the '
@@ -95,15 +98,17 @@ def main(args):
     # A SIGTERM stops a study as Ctrl-C does: the runs under way stopped, the chunks that
     # ended kept.
     signal.signal(signal.SIGTERM, signal.default_int_handler)
-    nodes, domains = {}, []
+    domains = nullcontext()
     if study.mode != 'offline':
-        from sus.bench.study import run_on_nodes
-        nodes = {'run_on_nodes': run_on_nodes, 'domain_id': _first_domain(args)}
-        domains = range(nodes['domain_id'], nodes['domain_id'] + args.workers)
+        domains = run_domains(_first_domain(args), args.workers, 'sus sweep')
     out = args.out or Path(f'sweep_{study.path.stem}')
     print(f'{study.path}: {study.kind}, {len(study.cases)} runs ({study.mode})', file=sys.stderr)
     start = time.monotonic()
-    with claimed(domains, 'sus sweep'):
+    with domains as first:
+        nodes = {}
+        if first is not None:
+            from sus.bench.study import run_on_nodes
+            nodes = {'run_on_nodes': run_on_nodes, 'domain_id': first}
         rows = run_study(study, out, args.workers, args.scheduler,
                          None if args.quiet else Progress(), **nodes)
     for path in write_report(study, rows, out, time.monotonic() - start):

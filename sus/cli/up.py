@@ -18,9 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from sus.cli.arguments import domain_id, environment_domain_id, run_duration
+from sus.cli.arguments import domain_id, run_domains, run_duration
 from sus.diagnostics import StatusWatcher
-from sus.domain import claimed
 from sus.processes import (
     RECORDED_SENSOR_TOPICS,
     RECORDED_TOPICS,
@@ -63,7 +62,8 @@ def add_arguments(parser):
                         help='what the controller reads: the plant\'s true states, or its '
                              'emulated sensors (docs/sensors.md; default: %(default)s)')
     parser.add_argument('--domain-id', type=domain_id, metavar='N',
-                        help='ROS_DOMAIN_ID of the run (default: the environment\'s)')
+                        help="ROS_DOMAIN_ID of the run (default: the environment's, else the "
+                             "first free one on this host)")
     parser.add_argument('--params-file', action='append', default=[], metavar='FILE',
                         help='ROS 2 params file passed to every node (repeatable)')
     parser.add_argument('--record', type=Path, metavar='DIR',
@@ -110,16 +110,8 @@ def describe_run(args, path):
 
 
 def main(args):
-    # The environment's was checked by sus.cli.main.
-    domain = args.domain_id if args.domain_id is not None else environment_domain_id()
-    with claimed([domain], 'sus up'):
-        return _run(args)
-
-
-def _run(args):
     from sus.bag.errors import BagError
     from sus.bag.writer import make_bag_folder
-    from sus.nodes.stopping import note_signals, signals_received
 
     if args.record:
         # Refused before anything starts: a recorder that cannot write would leave the
@@ -129,6 +121,14 @@ def _run(args):
         except BagError as error:
             print(f'sus up: error: --record: {error}', file=sys.stderr)
             return 2
+    with run_domains(args.domain_id, 1, 'sus up') as domain:
+        args.domain_id = domain
+        return _run(args)
+
+
+def _run(args):
+    from sus.nodes.stopping import note_signals, signals_received
+
     env = ros_environment(args.domain_id)
     recorder, processes, progress, description = {}, {}, None, None
     fault = ''   # why the run was stopped before its end

@@ -58,6 +58,9 @@ class RoadNode(Node):
         self.chunk = np.empty((0, len(CORNER_NAMES)))   # heights of the coming steps
         self.published = -1   # last step sent
         self.last_tick = -1
+        # The first samples now: a road may draw itself, and its lookup be compiled, on its
+        # first use, which would otherwise fall on the first tick.
+        self._heights(0)
         self.publications = Publications(self)
         self.publisher = self.publications.track(
             self.create_publisher(JointState, ROAD_TOPIC, ANY_MODE_WRITER_QOS))
@@ -66,7 +69,9 @@ class RoadNode(Node):
 
     def _use_road(self, road):
         self.road = road
-        self.chunk = self.chunk[:0]   # the new parameters from the next sample on
+        # The new parameters from the next sample on, drawn here rather than on a tick.
+        self.chunk = self.chunk[:0]
+        self._heights(self.published + 1)
         self.get_logger().info(f'{self.profile} parameters changed')
 
     def _heights(self, j):

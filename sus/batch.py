@@ -40,8 +40,9 @@ from sus_plant.model import (
 from sus_plant.params import N_CORNERS
 
 #: Samples of road heights computed at once for each run: a bound on memory whatever the
-#: duration, and few enough calls of the roads.
-BLOCK_STEPS = 2000
+#: duration (41 MB for 64 runs), and a 10 s run in one block, so that the runs of a batch
+#: that drive one road draw it once (sus_road.iso8608 keeps the last few drawn).
+BLOCK_STEPS = 10_000
 
 # Rows of the sums a run accumulates (one column a run): squares, peaks of |value|, extremes
 # and counts over the samples kept, then the filters' outputs.
@@ -49,7 +50,7 @@ BLOCK_STEPS = 2000
  SQUARED_ROLL, SQUARED_PITCH_RATE, SQUARED_ROLL_RATE, PEAK_HEAVE, PEAK_CG, PEAK_PITCH,
  PEAK_ROLL, NTF_MIN, NTF_MAX, PEAK_DEFLECTION, SQUARED_DEFLECTION, LIFTED, SQUARED_CURRENT,
  SQUARED_WEIGHTED, FOURTH_WEIGHTED, PEAK_WEIGHTED, POWER) = range(21)
-N_SUMS = 21
+N_SUMS = POWER + 1
 
 
 def simulate_batch(models, laws, roads, duration_s, start_s=0.0, step_s=0.001, substeps=2):
@@ -84,7 +85,7 @@ def simulate_batch(models, laws, roads, duration_s, start_s=0.0, step_s=0.001, s
     filters = [(sos, np.zeros((len(sos), 2, n_runs))) for sos in (wk_sos(1.0 / step_s),
                                                                   ap_sos(1.0 / step_s))]
     record, current = np.empty((N_OUTPUTS, n_runs)), np.empty((N_CORNERS, n_runs))
-    road = np.empty((BLOCK_STEPS + 1, N_CORNERS, n_runs))
+    road = np.empty((min(BLOCK_STEPS, steps) + 1, N_CORNERS, n_runs))
     loop = _compiled_block()
     for first in range(0, steps, BLOCK_STEPS):
         last = min(first + BLOCK_STEPS, steps)   # the block's samples, both ends included

@@ -6,14 +6,16 @@ Two runs on one domain take each other's messages. The graph shows another run o
 nodes are discovered (sus.nodes.graph), which takes up to a second, so two runs started
 together see nothing of each other. A lock file per domain closes that gap on this host.
 The kernel releases a lock when its process ends, however it ends: a killed run leaves no
-stale claim. Nodes started by hand, and runs on other hosts, are still found on the graph.
+stale claim (nodes that outlive a killed ``sus up`` are still found on the graph, as are
+nodes started by hand and runs on other hosts).
 """
 
 import errno
 import fcntl
 import os
+import stat
 import tempfile
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 #: The folder of the lock files, shared by every user of the host: runs of two users on one
@@ -36,47 +38,36 @@ class DomainTaken(DomainUnavailable):
 def claimed(first, count, program):
     """Hold ``count`` ROS domains from ``first`` on for ``program`` (a name the holder is
     shown by) while the block runs; DomainTaken naming the holder if another process holds
-    one. Where ``first`` is None, the first such run of free domains in FREE_DOMAINS is
-    held. Yields the first domain held."""
-    starts = [first] if first is not None else FREE_DOMAINS[:len(FREE_DOMAINS) - count + 1]
-    for start in starts:
-        held = []
-        try:
-            for domain_id in range(start, start + count):
-                held.append(_claim(domain_id, program))
-        except DomainTaken:
-            for descriptor in held:
-                os.close(descriptor)
-            if first is not None:
-                raise
-            continue
-        try:
-            yield start
-        finally:
-            for descriptor in held:
-                os.close(descriptor)
+    one. Where ``first`` is None, the first such run of domains in FREE_DOMAINS that can be
+    claimed is held. Yields the first domain held."""
+    if first is not None:
+        with ExitStack() as held:
+            for domain_id in range(first, first + count):
+                held.callback(os.close, _claim(domain_id, program))
+            yield first
         return
-    raise DomainUnavailable(f'no {count} ROS domain(s) in a row of '
-                            f'{FREE_DOMAINS[0]}-{FREE_DOMAINS[-1]} are free on this host')
+    refused = None
+    for start in FREE_DOMAINS[:len(FREE_DOMAINS) - count + 1]:
+        with ExitStack() as held:
+            try:
+                for domain_id in range(start, start + count):
+                    held.callback(os.close, _claim(domain_id, program))
+            except DomainUnavailable as error:   # held, or another user's file: the next
+                refused = error
+                continue
+            yield start
+            return
+    raise DomainUnavailable(f'no {count} ROS domain(s) in a row of {FREE_DOMAINS[0]}-'
+                            f'{FREE_DOMAINS[-1]} can be claimed on this host (the last '
+                            f'refusal: {refused})')
 
 
 def _claim(domain_id, program):
+    """The descriptor of the lock file of ``domain_id``, locked, with ``program`` and this
+    process's id written in it where this user may write it."""
     path = LOCK_FOLDER / f'domain-{domain_id}.lock'
-    # Neither the folder nor the file may be a link: in a folder every user writes to, a
-    # link planted there would have this process truncate the file it points to.
-    no_link = os.O_NOFOLLOW
     try:
-        _make_folder()
-        folder = os.open(LOCK_FOLDER, os.O_RDONLY | os.O_DIRECTORY | no_link)
-        try:
-            descriptor = os.open(path.name, os.O_RDWR | os.O_CREAT | no_link, 0o666,
-                                 dir_fd=folder)
-            writable = True
-        except PermissionError:   # another user's file: a read-only one locks as well
-            descriptor = os.open(path.name, os.O_RDONLY | no_link, dir_fd=folder)
-            writable = False
-        finally:
-            os.close(folder)
+        descriptor, writable = _open(path.name)
     except OSError as error:
         raise DomainUnavailable(f'cannot claim ROS domain {domain_id}: {path}: '
                                 f'{error.strerror}') from None
@@ -89,12 +80,48 @@ def _claim(domain_id, program):
             raise DomainUnavailable(f'cannot claim ROS domain {domain_id}: {path}: '
                                     f'{error.strerror}') from None
         raise DomainTaken(f'ROS domain {domain_id} is taken on this host by '
-                          f'{holder or "another process"}: give this run a --domain-id of '
-                          f'its own, or stop that one') from None
+                          f'{holder or "another process"}: give this run a domain of its '
+                          f'own, or stop that one') from None
     if writable:
-        os.ftruncate(descriptor, 0)
-        os.pwrite(descriptor, f'{program} (pid {os.getpid()})'.encode(), 0)
+        try:
+            os.ftruncate(descriptor, 0)
+            os.pwrite(descriptor, f'{program} (pid {os.getpid()})'.encode(), 0)
+        except OSError:
+            pass   # the lock holds without the name (a full disk): a refusal names no one
     return descriptor
+
+
+def _open(name):
+    """(descriptor, writable) of the lock file ``name``, made where it is missing.
+
+    Neither the folder nor the file may be a link, nor the file anything but a plain file:
+    in a folder every user writes to, a planted link would have this process truncate the
+    file it points to, and a pipe would keep the open waiting for ever. A file is made
+    writable by every user (whatever the umask), so that any run may name itself in it; one
+    that is not (another user's) is locked read-only.
+    """
+    flags = os.O_NOFOLLOW | os.O_NONBLOCK
+    _make_folder()
+    folder = os.open(LOCK_FOLDER, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+    try:
+        try:
+            descriptor, writable = os.open(name, os.O_RDWR | flags, dir_fd=folder), True
+        except FileNotFoundError:
+            try:
+                descriptor = os.open(name, os.O_RDWR | os.O_CREAT | os.O_EXCL | flags, 0o666,
+                                     dir_fd=folder)
+                os.fchmod(descriptor, 0o666)
+                writable = True
+            except FileExistsError:   # made by another run meanwhile
+                descriptor, writable = os.open(name, os.O_RDWR | flags, dir_fd=folder), True
+        except PermissionError:
+            descriptor, writable = os.open(name, os.O_RDONLY | flags, dir_fd=folder), False
+    finally:
+        os.close(folder)
+    if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+        os.close(descriptor)
+        raise OSError(errno.EINVAL, 'not a plain file')
+    return descriptor, writable
 
 
 def _make_folder():

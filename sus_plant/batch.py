@@ -7,7 +7,11 @@ those of Plant to the bit (test/test_batch.py); the loops over the runs are inne
 plain, which the compiler turns into vector instructions: a forcing evaluation of 64 runs
 took a seventh of the time of 64 single ones.
 
-Only the Bingham damper is batched: the Bouc-Wen one's runs go one by one (BatchPlant.of
+The yield force's tanh is libm's, as in the single-run kernels; a numba that finds Intel's
+SVML (``icc_rt``, which sus does not install) may vectorise it with its own, within an ulp
+but not to the bit, which test/test_batch_plant.py would tell.
+
+Only the Bingham damper is batched: the Bouc-Wen one's runs go one by one (``batchable``
 says which).
 """
 
@@ -110,11 +114,11 @@ def _at_mount(p, g, values, first, r):
 
 
 @njit(cache=True, error_model='numpy')
-def forcing_batch(x, road, current, b, out):
+def forcing_batch(x, road, current, arrays, out):
     """sus_plant.model.forcing of each run (a column of ``x``, ``road``, ``current``, ``out``),
     Bingham damper."""
     n_corners, n_runs = road.shape
-    p = b.params
+    p = arrays.params
     body_acceleration = BODY_VELOCITY.start
     for j in range(N_BODY):
         for r in range(n_runs):
@@ -162,14 +166,15 @@ def forcing_batch(x, road, current, b, out):
 
 
 @njit(cache=True, error_model='numpy')
-def advance_batch(x, current, road_start, road_end, substeps, b, work_stages, work_roads):
+def advance_batch(x, current, road_start, road_end, substeps, arrays, work_stages,
+                  work_roads):
     """sus_plant.plant.advance of each run, in place on ``x`` (n_states, n_runs)."""
     n, n_runs = x.shape
     n_corners = road_start.shape[0]
     n_x, n_a, n_b, n_c = work_stages[0], work_stages[1], work_stages[2], work_stages[3]
-    a, bb, c = work_stages[4], work_stages[5], work_stages[6]
+    a, b, c = work_stages[4], work_stages[5], work_stages[6]
     road_0, road_half, road_1 = work_roads[0], work_roads[1], work_roads[2]
-    coefficients = b.coefficients
+    coefficients = arrays.coefficients
     e, e_half, q = coefficients[E], coefficients[E_HALF], coefficients[Q]
     f1, f2, f3 = coefficients[F1], coefficients[F2], coefficients[F3]
     for s in range(substeps):
@@ -180,19 +185,19 @@ def advance_batch(x, current, road_start, road_end, substeps, b, work_stages, wo
                 road_0[j, r] = road_start[j, r] + rise * start
                 road_half[j, r] = road_start[j, r] + rise * middle
                 road_1[j, r] = road_start[j, r] + rise * end
-        forcing_batch(x, road_0, current, b, n_x)
+        forcing_batch(x, road_0, current, arrays, n_x)
         for i in range(n):
             for r in range(n_runs):
                 a[i, r] = e_half[i, r] * x[i, r] + q[i, r] * n_x[i, r]
-        forcing_batch(a, road_half, current, b, n_a)
+        forcing_batch(a, road_half, current, arrays, n_a)
         for i in range(n):
             for r in range(n_runs):
-                bb[i, r] = e_half[i, r] * x[i, r] + q[i, r] * n_a[i, r]
-        forcing_batch(bb, road_half, current, b, n_b)
+                b[i, r] = e_half[i, r] * x[i, r] + q[i, r] * n_a[i, r]
+        forcing_batch(b, road_half, current, arrays, n_b)
         for i in range(n):
             for r in range(n_runs):
                 c[i, r] = e_half[i, r] * a[i, r] + q[i, r] * (2.0 * n_b[i, r] - n_x[i, r])
-        forcing_batch(c, road_1, current, b, n_c)
+        forcing_batch(c, road_1, current, arrays, n_c)
         for i in range(n):
             for r in range(n_runs):
                 x[i, r] = (e[i, r] * x[i, r] + f1[i, r] * n_x[i, r]
@@ -200,10 +205,10 @@ def advance_batch(x, current, road_start, road_end, substeps, b, work_stages, wo
 
 
 @njit(cache=True, error_model='numpy')
-def outputs_batch(x, road, b, out):
+def outputs_batch(x, road, arrays, out):
     """sus_plant.model.outputs of each run: ``out`` (N_OUTPUTS, n_runs)."""
     n_corners, n_runs = road.shape
-    p = b.params
+    p = arrays.params
     acceleration = OUT_BODY_ACCELERATION.start
     for j in range(N_BODY):
         for r in range(n_runs):

@@ -1,7 +1,7 @@
 """Random roads of ISO 8608 classes A to H, reproducible from a seed."""
 
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -69,7 +69,7 @@ class Iso8608Road(TrackRoad):
         self.length_m = n_points * SPACING_M
         self._drawn = (road_class, n_points, seed, float(wavenumber_min), float(wavenumber_max))
 
-    @cached_property
+    @property
     def tracks(self):
         """The two tracks' heights every SPACING_M [m], (2, n): drawn on first use, so that
         building a road to check its parameters costs nothing."""
@@ -86,8 +86,9 @@ class Iso8608Road(TrackRoad):
         return cls(axle_positions_m, **params)
 
 
-# A study drives each road at several speeds, one case after another (sus.study.run.chunks):
-# a road drawn is kept for the next few roads built, each 16 bytes a point (0.8 MB for 500 m).
+# A study drives each road at several speeds, in cases side by side (sus.study.run.chunks):
+# the last few roads drawn are kept, each 16 bytes a point (0.8 MB for 500 m, 16 MB for the
+# longest), not each road's own, which a batch of 64 roads of 10 km would make 1 GB.
 @lru_cache(maxsize=4)
 def _tracks(road_class, n_points, seed, wavenumber_min, wavenumber_max):
     length_m = n_points * SPACING_M
@@ -118,7 +119,8 @@ def _interpolate(tracks, distance, length_m, out):
         position = (s % length_m) / SPACING_M
         index = int(np.floor(position))
         fraction = position - index
-        # A distance a rounding below a whole length wraps to the length itself: the start.
+        # A distance a rounding below a whole length gives the point past the last: the
+        # start again.
         index %= n_points
         following = (index + 1) % n_points
         for side in range(2):

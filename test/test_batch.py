@@ -153,26 +153,24 @@ def test_a_bouc_wen_case_runs_alone_in_its_chunk(tmp_path):
     assert rows[1] == run_case(study, chunk[1])   # alone: to the bit
 
 
-def test_chunks_are_batches_that_spread_over_the_workers(tmp_path):
-    study = study_of(tmp_path)   # 24 cases
-    assert chunk_runs(study, 1) == 6 and chunk_runs(study, 2) == 4
-    big = study_of(tmp_path, draws=1000)   # 8000 cases
-    assert chunk_runs(big, 2) == 64
-    speed = load_study('ride_limited_speed')
-    assert chunk_runs(speed, 1) == 4
+def test_chunks_are_batches_of_the_study_alone(tmp_path):
+    assert chunk_runs(study_of(tmp_path)) == 4   # 24 cases: at least 4 runs
+    assert chunk_runs(study_of(tmp_path, draws=40)) == 20   # 320 cases: 16 chunks
+    assert chunk_runs(study_of(tmp_path, draws=1000)) == 64   # 8000 cases
+    assert chunk_runs(load_study('ride_limited_speed')) == 4
 
 
-def test_a_study_goes_on_with_another_number_of_workers(tmp_path):
+def test_a_chunk_kept_of_other_cases_is_run_again(tmp_path):
     study = study_of(tmp_path)
     whole = run_study(study, tmp_path / 'whole')
-    # Stopped after its first chunk of 6 on one worker, then run on two: chunks of 4, of
-    # which the kept one is none; it is run again, not taken for one of 4 cases.
+    # A chunk file of 6 cases where the study now has chunks of 4 (kept by a version that
+    # cut it otherwise): run again, not taken for the 4 cases it begins with.
     out = tmp_path / 'part'
     run_study(study, out)
     parts = Parts(out, study)
-    first = json.loads(parts.path(0).read_text())
+    stale = [row for number in range(2) for row in json.loads(parts.path(number).read_text())]
     for path in parts.folder.iterdir():
         path.unlink()
-    parts.save(0, first)
-    assert len(first) == 6 and not parts.done(0, chunks(study.cases, 4)[0])
+    parts.save(0, stale[:6])
+    assert not parts.done(0, chunks(study.cases, 4)[0])
     assert run_study(study, out, workers=2) == whole

@@ -56,7 +56,7 @@ def test_a_held_domain_is_refused_naming_its_holder(holder):
             pass
     assert str(refused.value) == (
         f'ROS domain {DOMAIN} is taken on this host by sus up (pid {process.pid}): give this '
-        f'run a --domain-id of its own, or stop that one')
+        f'run a domain of its own, or stop that one')
     with claimed(DOMAIN + 1, 1, 'sus bench'):   # another domain is free
         pass
 
@@ -109,7 +109,7 @@ def run_sus(env, folder, *args):
 
 def refusal(verb, process):
     return [f'sus {verb}: error: ROS domain {DOMAIN} is taken on this host by sus up (pid '
-            f'{process.pid}): give this run a --domain-id of its own, or stop that one']
+            f'{process.pid}): give this run a domain of its own, or stop that one']
 
 
 @pytest.mark.parametrize('verb, args', [
@@ -167,7 +167,8 @@ def test_where_no_domain_is_named_the_first_free_ones_are_taken(holder):
         with claimed(None, 2, 'sus sweep') as second:
             assert second == 4   # 3 is held: the first two free in a row
     with pytest.raises(DomainUnavailable, match=r'^no 101 ROS domain\(s\) in a row of 0-101 '
-                                                r'are free on this host$'):
+                                                r'can be claimed on this host \(the last '
+                                                r'refusal: ROS domain 1 is taken .*\)$'):
         with claimed(None, 101, 'sus sweep'):
             pass
 
@@ -182,3 +183,28 @@ def test_a_run_named_no_domain_runs_on_the_first_free_one_and_says_so(holder, lo
     assert result.stderr.splitlines()[0] == (
         'sus up: on ROS domain 100, the first free on this host (--domain-id or '
         'ROS_DOMAIN_ID names one)')
+
+
+def test_a_domain_another_user_locked_away_is_passed_over_and_a_pipe_refused(locks):
+    domain.LOCK_FOLDER.mkdir()
+    os.mkfifo(domain.LOCK_FOLDER / 'domain-0.lock')        # a pipe would wait for ever
+    (domain.LOCK_FOLDER / 'domain-1.lock').write_text('')
+    (domain.LOCK_FOLDER / 'domain-1.lock').chmod(0o000)   # as another user's, umask 077
+    with claimed(None, 1, 'sus up') as first:
+        assert first == (1 if os.geteuid() == 0 else 2)   # root opens any file
+    with pytest.raises(DomainUnavailable, match=r'^cannot claim ROS domain 0: .*domain-0.lock: '
+                                                r'not a plain file$'):
+        with claimed(0, 1, 'sus up'):
+            pass
+
+
+def test_a_file_made_here_is_writable_by_every_user_whatever_the_umask(locks):
+    old = os.umask(0o077)
+    try:
+        with claimed(DOMAIN, 1, 'sus up'):
+            pass
+    finally:
+        os.umask(old)
+    path = domain.LOCK_FOLDER / f'domain-{DOMAIN}.lock'
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666
+    assert path.read_text() == f'sus up (pid {os.getpid()})'

@@ -51,10 +51,11 @@ def environment_domain_id():
 
 
 @contextmanager
-def run_domains(flag, count, program):
+def run_domains(flag, count, program, naming='--domain-id or ROS_DOMAIN_ID'):
     """Claim the ROS domains of a run of ``program`` (sus.domain) while the block runs: the
     ``count`` domains from --domain-id (``flag``), else from ROS_DOMAIN_ID, else the first
-    free ones on this host, said on stderr. Yields the first."""
+    free ones on this host, said on stderr with ``naming`` (what names one). Yields the
+    first."""
     from sus.domain import claimed
 
     named = flag if flag is not None else (
@@ -63,8 +64,8 @@ def run_domains(flag, count, program):
         if named is None:
             domains = f'domain {first}' if count == 1 else \
                 f'domains {first}-{first + count - 1}'
-            print(f'{program}: on ROS {domains}, the first free on this host (--domain-id or '
-                  f'ROS_DOMAIN_ID names one)', file=sys.stderr)
+            print(f'{program}: on ROS {domains}, the first free on this host ({naming} '
+                  f'names one)', file=sys.stderr)
         yield first
 
 

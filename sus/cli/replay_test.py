@@ -25,10 +25,15 @@ def main(args):
         return 2
     # It stands in for the plant: a run of its own, on the environment's domain, which its
     # node and the controller's process read.
-    with run_domains(None, 1, 'sus replay-test') as domain:
+    named = os.environ.get('ROS_DOMAIN_ID')
+    with run_domains(None, 1, 'sus replay-test', naming='ROS_DOMAIN_ID') as domain:
         os.environ['ROS_DOMAIN_ID'] = str(domain)
-        return replay('sus replay-test', args.bag, args.controller,
-                      lambda result: judge(result, args.tolerance), args.timeout)
+        try:
+            return replay('sus replay-test', args.bag, args.controller,
+                          lambda result: judge(result, args.tolerance), args.timeout)
+        finally:
+            if named is None:
+                del os.environ['ROS_DOMAIN_ID']
 
 
 def judge(result, tolerance_A):

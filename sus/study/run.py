@@ -11,6 +11,7 @@ import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import replace
 from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
@@ -26,9 +27,11 @@ from sus_road import make_road
 
 #: Runs per chunk, the unit of work sent to a worker and kept on disk, and the runs of a
 #: grid study stepped together (sus.batch): up to BATCH_RUNS, which the vectorised loops
-#: need (a step of 64 runs cost a fifth of 64 single ones, of 16 runs half), fewer where
-#: the chunks would not spread over the workers; never fewer than CHUNK_RUNS.
+#: need (a step of 64 runs cost a fifth of 64 single ones, of 16 runs half), fewer in a
+#: study of fewer than CHUNKS_AT_LEAST chunks of them; never fewer than CHUNK_RUNS. Of the
+#: study alone, not of its workers: a study stopped goes on on any number of them.
 BATCH_RUNS = 64
+CHUNKS_AT_LEAST = 16
 #: Runs per chunk otherwise: a ride-limited speed case is a bisection of runs.
 CHUNK_RUNS = 4
 #: The vehicle parameter the roads are built on.
@@ -119,13 +122,13 @@ def _key(values, sections):
                         if name.split('.')[0] in sections))
 
 
-def chunk_runs(study, workers):
-    """Runs per chunk of ``study`` run on ``workers``."""
+def chunk_runs(study):
+    """Runs per chunk of ``study``."""
     if study.mode != 'offline':
         return 1   # a node-set run takes seconds: each is a chunk, kept as it ends
     if study.speed is not None:
         return CHUNK_RUNS
-    return max(CHUNK_RUNS, min(BATCH_RUNS, math.ceil(len(study.cases) / (4 * workers))))
+    return max(CHUNK_RUNS, min(BATCH_RUNS, math.ceil(len(study.cases) / CHUNKS_AT_LEAST)))
 
 
 def _inputs(case):
@@ -158,11 +161,11 @@ def run_chunk(study, cases, node_set=None):
     for case in cases:
         model, options, law, road = build_case(case_params(study, case), case.law, case.road)
         if batchable(model):
-            key = (tuple(sorted(options.items())), model.n_states)
-            batches.setdefault(key, []).append((case, model, law, road))
+            batches.setdefault(tuple(sorted(options.items())), []).append(
+                (case, model, law, road))
         else:
             rows[case.index] = run_case(study, case)
-    for (options, _), members in batches.items():
+    for options, members in batches.items():
         cases_of, models, laws, roads = zip(*members, strict=True)
         found = simulate_batch(models, laws, roads, study.duration_s, study.start_s,
                                **dict(options))
@@ -297,7 +300,7 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
         raise ValueError('a study of the node set needs run_on_nodes')
     check(study)
     parts = Parts(out, study)
-    all_chunks = chunks(study.cases, chunk_runs(study, workers))
+    all_chunks = chunks(study.cases, chunk_runs(study))
     todo = [number for number in range(len(all_chunks))
             if not parts.done(number, all_chunks[number])]
     done = len(study.cases) - sum(len(all_chunks[number]) for number in todo)
@@ -319,6 +322,10 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
 
 def _completed(study, all_chunks, todo, workers, scheduler):
     """(chunk number, rows) of each chunk of ``todo`` as it ends."""
+    if workers > 1 or scheduler is not None:
+        # Sent without its cases, each chunk bringing its own: the cases of 10 000 runs
+        # pickled took 20 ms, each way, for every chunk.
+        study = replace(study, cases=[])
     if scheduler is not None:
         yield from _on_cluster(study, all_chunks, todo, scheduler)
     elif workers == 1:

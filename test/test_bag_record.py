@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 from mcap.reader import make_reader
@@ -40,11 +41,13 @@ def context(monkeypatch):
     rclpy.shutdown(context=ctx)
 
 
-def _spin_until(executor, condition):
+def _spin_until(executor, condition, recorder=None):
     for _ in range(MAX_SPINS):
         if condition():
             return
-        executor.spin_once(timeout_sec=0.01)
+        executor.spin_once(timeout_sec=0 if recorder else 0.01)
+        if recorder:
+            recorder.take(0.01)
     raise AssertionError('condition not reached')
 
 
@@ -69,15 +72,17 @@ def test_round_trip_with_rosbags_and_mcap(context, tmp_path):
     executor.add_node(recorder)
     executor.add_node(source)
     _spin_until(executor, lambda: recorder.housekeeping() or (
-        header_pub.get_subscription_count() and diag_pub.get_subscription_count()))
+        header_pub.get_subscription_count() and diag_pub.get_subscription_count()), recorder)
     sent = _headers()
     diagnostic = DiagnosticArray(status=[DiagnosticStatus(name='a', message='b', level=b'\x01')])
+    sent_from_ns = time.time_ns()
     for message in sent:
         header_pub.publish(message)
-        executor.spin_once(timeout_sec=0)
+        recorder.take(0)
+    sent_until_ns = time.time_ns()
     diag_pub.publish(diagnostic)
     _spin_until(executor, lambda: recorder.stats['/rt/header'].count == N_MESSAGES
-                and recorder.stats['/rt/diagnostic'].count == 1)
+                and recorder.stats['/rt/diagnostic'].count == 1, recorder)
     recorder.close()
     executor.shutdown()
     stats = recorder.stats['/rt/header']
@@ -115,10 +120,13 @@ def test_round_trip_with_rosbags_and_mcap(context, tmp_path):
         records = {r.name: r.metadata for r in mcap.iter_metadata()}
     headers = [(m, d) for t, m, d in decoded if t == '/rt/header']
     assert [d.frame_id for _, d in headers] == [m.frame_id for m in sent]
-    assert [m.publish_time for m, _ in headers] == [
-        m.stamp.sec * 10**9 + m.stamp.nanosec for m in sent]
+    # As rosbag2 records them: publish_time when it was sent, log_time when it was received.
+    publish_times = [m.publish_time for m, _ in headers]
     log_times = [m.log_time for m, _ in headers]
-    assert log_times == sorted(log_times)
+    assert publish_times == sorted(publish_times) and log_times == sorted(log_times)
+    assert sent_from_ns <= publish_times[0] and publish_times[-1] <= sent_until_ns
+    assert all(0 <= log - sent < 10**9 for sent, log in zip(publish_times, log_times,
+                                                            strict=True))
     assert metadata.decode_custom(records['sus']) == {'mode': 'test', 'vehicle': {'mass_kg': 1.0}}
     assert 'serialized_metadata' in records['rosbag2']
 
@@ -161,15 +169,15 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
     from sus.nodes import recorder as recorder_module
 
     class Stream:
-        """What a recorder and its executor see after the stop: 600 messages at 1 kHz, from
-        a publisher still on the graph or from a backlog."""
+        """What a recorder sees after the stop: 600 messages at 1 kHz, from a publisher
+        still on the graph or from a backlog."""
 
         context = Context()   # never initialised: the recording loop is over at once
         received = 0
         warnings = []
 
-        def spin_once(self, timeout_sec):
-            time.sleep(0.001 if self.received < 600 else timeout_sec)
+        def take(self, timeout_s):
+            time.sleep(0.001 if self.received < 600 else timeout_s)
             self.received += self.received < 600
 
         def housekeeping(self):
@@ -186,7 +194,7 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
 
     monkeypatch.setattr(recorder_module, 'DRAIN_MAX_S', 0.2)
     stream = Stream()
-    recorder_module.spin(stream, stream)
+    recorder_module.spin(stream, None)
     if still_published:
         assert 100 < stream.received < 600   # it drained, then gave up on the live topic
         assert stream.warnings == ['messages still arriving 0.2 s after the stop, and '

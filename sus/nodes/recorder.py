@@ -4,9 +4,11 @@
 ``sus record``. With no topics it records every topic it discovers, checking the graph
 every ``discovery_period_s``. A topic given as ``NAME:TYPE`` (``/a:std_msgs/msg/String``)
 is subscribed to at once, reliably, before any publisher appears, so nothing of a run
-that starts later is lost. Callbacks only queue (receive time, bytes); a writer thread
-stamps, counts and writes, so chunk compression (which releases the GIL) never stalls the
-executor. Per-topic counts, rates and stamp gaps go to /diagnostics at 1 Hz.
+that starts later is lost. The loop takes the messages (``take``) with their receive and
+send times, the bag's log and publish times, as rosbag2 records them; it only queues
+them, and a writer thread stamps, counts and writes, so chunk compression (which releases
+the GIL) never stalls the loop. Per-topic counts, rates and stamp gaps go to /diagnostics
+at 1 Hz.
 
 On SIGINT or SIGTERM it first takes what DDS still holds for it (the messages its readers
 have acknowledged but the executor has not yet served), until nothing has come for
@@ -21,6 +23,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -67,6 +70,7 @@ class Recorder(Node):
         self.types = {}
         self.skipped = set()
         self._queue = collections.deque()
+        self._readers = []   # [(topic, subscription)] that take() serves
         self._handles = {}
         self._stamped = {}
         self._offers = {}   # {topic: publishers whose offered QoS the bag has}
@@ -133,14 +137,35 @@ class Recorder(Node):
         self._handles[name] = handle
         self._offers[name] = len(offers)   # none: what it requested stands in for them
         self._stamped[name] = schema.starts_with_stamp(type_name)
-        queue = self._queue
-
-        def on_message(data, name=name):
-            queue.append((name, time.time_ns(), data))
-            self.received += 1
-
-        self.create_subscription(message_class, name, on_message, request, raw=True)
+        subscription = self.create_subscription(message_class, name, lambda data: None,
+                                                request, raw=True)
+        # Taken by take(), never by the executor: rclpy's EventsExecutor cannot hand a
+        # callback the message's info, which holds its send time.
+        self._subscriptions.remove(subscription)
+        self._readers.append((name, subscription))
         self.get_logger().info(f'recording {name} ({type_name})')
+
+    def take(self, timeout_s):
+        """Wait up to ``timeout_s`` [s] for messages, then queue every message DDS holds for
+        the recorder, with the time it was received and the time it was sent [ns]."""
+        if not self._readers:
+            time.sleep(timeout_s)
+            return
+        wait_set = _rclpy.WaitSet(len(self._readers), 0, 0, 0, 0, 0, self.context.handle)
+        wait_set.clear_entities()
+        for _, subscription in self._readers:
+            wait_set.add_subscription(subscription.handle)
+        wait_set.wait(int(timeout_s * 1e9))
+        ready = wait_set.get_ready_entities('subscription')
+        for name, subscription in self._readers:
+            if subscription.handle.pointer not in ready:
+                continue
+            while (taken := subscription.handle.take_message(subscription.msg_type,
+                                                             True)) is not None:
+                data, info = taken
+                self._queue.append((name, info['received_timestamp'], data,
+                                    info['source_timestamp']))
+                self.received += 1
 
     def published_topics(self):
         """The recorded topics someone else still publishes (/diagnostics: this node too)."""
@@ -168,10 +193,9 @@ class Recorder(Node):
     def _drain(self):
         queue, written = self._queue, 0
         while queue:
-            name, receive_ns, data = queue.popleft()
+            name, receive_ns, data, send_ns = queue.popleft()
             stamp = header_stamp_ns(data) if self._stamped[name] else None
-            self.writer.write(self._handles[name], receive_ns, data,
-                              stamp if stamp else receive_ns)
+            self.writer.write(self._handles[name], receive_ns, data, send_ns)
             self.stats[name].add(receive_ns, len(data), stamp)
             written += 1
         return written
@@ -181,6 +205,8 @@ class Recorder(Node):
         self._running = False
         self._thread.join()
         self.writer.close()
+        for _, subscription in self._readers:   # not the node's: it does not destroy them
+            subscription.destroy()
 
     def summary(self):
         """Text table of the per-topic statistics."""
@@ -240,7 +266,8 @@ def spin(recorder, executor):
     of run_node, which notes the signals instead of letting rclpy shut the context down
     before the drain): the first signal ends recording, a second one the drain."""
     while running(recorder.context):
-        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        recorder.take(SPIN_TIMEOUT_S)
+        executor.spin_once(timeout_sec=0)   # the node's services
         recorder.housekeeping()
     stopped = idle_since = time.monotonic()
     while signals_received() < 2 and time.monotonic() - idle_since < DRAIN_IDLE_S:
@@ -252,7 +279,7 @@ def spin(recorder, executor):
                     f'{", ".join(live)} still published: the bag ends here')
                 break
         received = recorder.received
-        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        recorder.take(SPIN_TIMEOUT_S)
         if recorder.received != received:
             idle_since = time.monotonic()
 

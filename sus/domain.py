@@ -5,9 +5,10 @@ where their user names none.
 Two runs on one domain take each other's messages. The graph shows another run once its
 nodes are discovered (sus.nodes.graph), which takes up to a second, so two runs started
 together see nothing of each other. A lock file per domain closes that gap on this host.
-The kernel releases a lock when its process ends, however it ends: a killed run leaves no
-stale claim (nodes that outlive a killed ``sus up`` are still found on the graph, as are
-nodes started by hand and runs on other hosts).
+The processes a run starts (sus.processes.start) inherit its claims, and the kernel releases
+a lock once the last process holding it ends, however it ends: a killed run leaves no stale
+claim, and nodes that outlive a killed ``sus up`` keep its domain claimed while they run.
+Nodes started by hand, and runs on other hosts, are found on the graph instead.
 """
 
 import errno
@@ -24,6 +25,15 @@ LOCK_FOLDER = Path(tempfile.gettempdir()) / 'sus-ros-domains'
 #: The domains a run is given where its user names none: those ROS 2 advises on Linux, whose
 #: ports stay clear of the ephemeral ones.
 FREE_DOMAINS = range(0, 102)
+
+
+#: The descriptors of this process's claims, which the processes it starts inherit.
+_held = set()
+
+
+def held_descriptors():
+    """The descriptors of the claims this process holds (for Popen's pass_fds)."""
+    return tuple(sorted(_held))
 
 
 class DomainUnavailable(Exception):
@@ -43,7 +53,7 @@ def claimed(first, count, program):
     if first is not None:
         with ExitStack() as held:
             for domain_id in range(first, first + count):
-                held.callback(os.close, _claim(domain_id, program))
+                _hold(held, _claim(domain_id, program))
             yield first
         return
     refused = None
@@ -51,7 +61,7 @@ def claimed(first, count, program):
         with ExitStack() as held:
             try:
                 for domain_id in range(start, start + count):
-                    held.callback(os.close, _claim(domain_id, program))
+                    _hold(held, _claim(domain_id, program))
             except DomainUnavailable as error:   # held, or another user's file: the next
                 refused = error
                 continue
@@ -60,6 +70,13 @@ def claimed(first, count, program):
     raise DomainUnavailable(f'no {count} ROS domain(s) in a row of {FREE_DOMAINS[0]}-'
                             f'{FREE_DOMAINS[-1]} can be claimed on this host (the last '
                             f'refusal: {refused})')
+
+
+def _hold(stack, descriptor):
+    """Keep ``descriptor`` among this process's claims until ``stack`` closes."""
+    _held.add(descriptor)
+    stack.callback(os.close, descriptor)
+    stack.callback(_held.discard, descriptor)
 
 
 def _claim(domain_id, program):

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+from sus.domain import held_descriptors
 from sus.topics import SENSOR_TYPES, TYPES, resolved
 
 # Longer than a node waits for acknowledgements (sus.topics.ACK_PATIENCE_S).
@@ -53,8 +54,10 @@ def ros_environment(domain_id=None):
 
 
 def start(command, env, **popen_args):
-    """Start ``command`` in a session of its own; returns the Popen."""
-    return subprocess.Popen(command, env=env, start_new_session=True, **popen_args)
+    """Start ``command`` in a session of its own, holding this process's domain claims
+    (sus.domain) while it runs; returns the Popen."""
+    return subprocess.Popen(command, env=env, start_new_session=True,
+                            pass_fds=held_descriptors(), **popen_args)
 
 
 def stop(processes, timeout_s=STOP_TIMEOUT_S, program='sus'):

@@ -208,3 +208,28 @@ def test_a_file_made_here_is_writable_by_every_user_whatever_the_umask(locks):
     path = domain.LOCK_FOLDER / f'domain-{DOMAIN}.lock'
     assert stat.S_IMODE(path.stat().st_mode) == 0o666
     assert path.read_text() == f'sus up (pid {os.getpid()})'
+
+
+RUN = ('import sys, time; from sus.domain import claimed; from sus.processes import start\n'
+       'with claimed(int(sys.argv[1]), 1, "sus up"):\n'
+       '    node = start([sys.executable, "-c", "import time; time.sleep(120)"], None)\n'
+       '    print(node.pid, flush=True); time.sleep(120)\n')
+
+
+def test_the_processes_a_run_starts_keep_its_domain_when_it_is_killed(locks):
+    run = subprocess.Popen([sys.executable, '-c', RUN, str(DOMAIN)], env=locks,
+                           stdout=subprocess.PIPE, text=True)
+    node = int(run.stdout.readline())
+    try:
+        run.kill()
+        run.wait()
+        with pytest.raises(DomainTaken):   # its node still runs on the domain
+            with claimed(DOMAIN, 1, 'sus up'):
+                pass
+    finally:
+        os.kill(node, signal.SIGKILL)
+    deadline = time.monotonic() + 10.0
+    while os.path.exists(f'/proc/{node}') and time.monotonic() < deadline:
+        time.sleep(0.01)   # reaped by init once its parent is gone
+    with claimed(DOMAIN, 1, 'sus up'):
+        pass

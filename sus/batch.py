@@ -14,8 +14,15 @@ from numba import njit, typeof, types
 
 from sus.metrics.absorbed_power import ap_sos
 from sus.metrics.iso2631 import wk_sos
+from sus.metrics.ride import first_kept
 from sus.metrics.suspension import TYRE_LIFT_NTF
-from sus.simulation import _MEASURED_OUTPUTS, LAW_KERNEL, n_steps
+from sus.simulation import (
+    _MEASURED_OUTPUTS,
+    LAW_KERNEL,
+    MATRIX,
+    compiled_for_every_law,
+    n_steps,
+)
 from sus_controller.law import DEFLECTION_RATE
 from sus_plant.batch import (
     DAMPER,
@@ -67,10 +74,7 @@ def simulate_batch(models, laws, roads, duration_s, start_s=0.0, step_s=0.001, s
         raise ValueError('the laws of a batch must be of one kind')
     steps = n_steps(duration_s, step_s)
     time_s = np.arange(steps + 1) * step_s
-    first_kept = int(np.searchsorted(time_s, start_s))
-    if first_kept == time_s.size:
-        raise ValueError(f'start_s must not be later than the last sample at {time_s[-1]:g} s, '
-                         f'got {start_s!r}')
+    kept_from = first_kept(time_s, start_s)
     n_runs = len(models)
     arrays = batch_arrays(models, step_s, substeps)
     work = BatchWork(n_runs)
@@ -86,17 +90,17 @@ def simulate_batch(models, laws, roads, duration_s, start_s=0.0, step_s=0.001, s
                                                                   ap_sos(1.0 / step_s))]
     record, current = np.empty((N_OUTPUTS, n_runs)), np.empty((N_CORNERS, n_runs))
     road = np.empty((min(BLOCK_STEPS, steps) + 1, N_CORNERS, n_runs))
-    loop = _compiled_block()
+    loop = compiled_for_every_law(_block, _BLOCK)
     for first in range(0, steps, BLOCK_STEPS):
         last = min(first + BLOCK_STEPS, steps)   # the block's samples, both ends included
         block = road[:last - first + 1]
         for r, run_road in enumerate(roads):
             block[:, :, r] = run_road.heights(time_s[first:last + 1])
-        loop(state, block, first, last == steps, first_kept, substeps, arrays, laws[0].kernel,
+        loop(state, block, first, last == steps, kept_from, substeps, arrays, laws[0].kernel,
              law_params, damper_rows, _MEASURED_OUTPUTS, record, current, sums,
              filters[0][0], filters[0][1], filters[1][0], filters[1][1], work.stages,
              work.roads)
-    kept = steps + 1 - first_kept
+    kept = steps + 1 - kept_from
     return [_metrics(sums[:, r], kept, step_s, model) for r, model in enumerate(models)]
 
 
@@ -193,7 +197,7 @@ def _accumulate(record, current, sums, keep, wk, wk_state, ap, ap_state):
 
 
 @njit(cache=True, error_model='numpy')
-def _block(state, road, first, final, first_kept, substeps, arrays, law, law_params,
+def _block(state, road, first, final, kept_from, substeps, arrays, law, law_params,
            damper_rows, measured_outputs, record, current, sums, wk, wk_state, ap, ap_state,
            work_stages, work_roads):
     """Samples first.. of the block whose road heights are ``road`` (a row a sample, its last
@@ -214,24 +218,14 @@ def _block(state, road, first, final, first_kept, substeps, arrays, law, law_par
                                         run_current)
             for c in range(n_corners):
                 current[c, r] = run_current[c]
-        _accumulate(record, current, sums, first + i >= first_kept, wk, wk_state, ap, ap_state)
+        _accumulate(record, current, sums, first + i >= kept_from, wk, wk_state, ap, ap_state)
         if i < n_rows - 1:
             advance_batch(state, current, road[i], road[i + 1], substeps, arrays, work_stages,
                           work_roads)
 
 
-_MATRIX = types.float64[:, ::1]
 _CUBE = types.float64[:, :, ::1]
 _BLOCK = types.none(
-    _MATRIX, _CUBE, types.int64, types.boolean, types.int64, types.int64,
-    typeof(BatchArrays(np.empty((1, 1)), np.empty((1, 1, 1)))), LAW_KERNEL, _MATRIX, _MATRIX,
-    types.int64[:, ::1], _MATRIX, _MATRIX, _MATRIX, _MATRIX, _CUBE, _MATRIX, _CUBE, _CUBE, _CUBE)
-
-
-def _compiled_block():
-    """_block for every law, compiled or loaded from numba's cache on first use (as
-    sus.simulation's loop)."""
-    if not _block.signatures:
-        _block.compile(_BLOCK)
-        _block.disable_compile()
-    return _block
+    MATRIX, _CUBE, types.int64, types.boolean, types.int64, types.int64,
+    typeof(BatchArrays(np.empty((1, 1)), np.empty((1, 1, 1)))), LAW_KERNEL, MATRIX, MATRIX,
+    types.int64[:, ::1], MATRIX, MATRIX, MATRIX, MATRIX, _CUBE, MATRIX, _CUBE, _CUBE, _CUBE)

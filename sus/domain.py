@@ -50,20 +50,17 @@ def claimed(first, count, program):
     shown by) while the block runs; DomainTaken naming the holder if another process holds
     one. Where ``first`` is None, the first such run of domains in FREE_DOMAINS that can be
     claimed is held. Yields the first domain held."""
-    if first is not None:
-        with ExitStack() as held:
-            for domain_id in range(first, first + count):
-                _hold(held, _claim(domain_id, program))
-            yield first
-        return
+    starts = [first] if first is not None else FREE_DOMAINS[:len(FREE_DOMAINS) - count + 1]
     refused = None
-    for start in FREE_DOMAINS[:len(FREE_DOMAINS) - count + 1]:
+    for start in starts:
         with ExitStack() as held:
             try:
                 for domain_id in range(start, start + count):
                     _hold(held, _claim(domain_id, program))
-            except DomainUnavailable as error:   # held, or another user's file: the next
-                refused = error
+            except DomainUnavailable as error:
+                if first is not None:
+                    raise
+                refused = error   # held, or another user's file: the next
                 continue
             yield start
             return

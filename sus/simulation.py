@@ -53,9 +53,10 @@ def simulate(model, law, road, duration_s, step_s=0.001, substeps=2):
     record = np.empty((n_steps + 1, N_OUTPUTS))
     current = np.empty_like(road_m)
     force = np.empty_like(road_m)
-    _compiled_loop()(plant.state, road_m, substeps, plant.coefficients, model.arrays,
-                 model.damper.kernel_params, law.kernel, law.params, _MEASURED_OUTPUTS, record,
-                 current, force, plant.work)
+    loop = compiled_for_every_law(_closed_loop, _CLOSED_LOOP)
+    loop(plant.state, road_m, substeps, plant.coefficients, model.arrays,
+         model.damper.kernel_params, law.kernel, law.params, _MEASURED_OUTPUTS, record, current,
+         force, plant.work)
     return Run.from_record(time_s, road_m, record, current, force)
 
 
@@ -105,28 +106,28 @@ def _timeline(road, duration_s, step_s):
     return time_s, np.ascontiguousarray(road.heights(time_s), dtype=float)
 
 
-_MATRIX = types.float64[:, ::1]
+MATRIX = types.float64[:, ::1]
 _VECTOR = types.float64[::1]
 #: A law's kernel as the loop calls it (sus_controller.law.DampingLaw): any law, through a
 #: function pointer, so that the loop is compiled once for every law and cached on disk.
 #: Passed to the loop as its dispatcher, each kernel is compiled (or loaded) for this
 #: signature; its other uses keep their own.
-LAW_KERNEL = types.FunctionType(types.none(_MATRIX, _VECTOR, _VECTOR))
+LAW_KERNEL = types.FunctionType(types.none(MATRIX, _VECTOR, _VECTOR))
 _CLOSED_LOOP = types.none(
-    _VECTOR, _MATRIX, types.int64, _MATRIX,
+    _VECTOR, MATRIX, types.int64, MATRIX,
     typeof(ModelArrays(np.empty((1, 1)), np.empty(1), 0.0, 0.0, 0.0, np.empty(1))),
     types.Array(types.float64, 1, 'C', readonly=True), LAW_KERNEL, _VECTOR,
-    types.int64[:, ::1], _MATRIX, _MATRIX, _MATRIX, _MATRIX)
+    types.int64[:, ::1], MATRIX, MATRIX, MATRIX, MATRIX)
 
 
-def _compiled_loop():
-    """_closed_loop for every law (LAW_KERNEL), compiled or loaded from numba's cache on the
-    first run of a process, not on import: loading it takes most of a second, which the
-    bag tools, importing Run, need not pay."""
-    if not _closed_loop.signatures:
-        _closed_loop.compile(_CLOSED_LOOP)
-        _closed_loop.disable_compile()   # a law's dispatcher must not make a loop of its own
-    return _closed_loop
+def compiled_for_every_law(loop, signature):
+    """``loop`` (a dispatcher taking a LAW_KERNEL) compiled for ``signature`` or loaded from
+    numba's cache on its first use in a process, not on import: loading one takes most of a
+    second, which the bag tools, importing Run, need not pay."""
+    if not loop.signatures:
+        loop.compile(signature)
+        loop.disable_compile()   # a law's dispatcher must not make a loop of its own
+    return loop
 
 
 @njit(cache=True)

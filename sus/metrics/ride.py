@@ -8,7 +8,7 @@ from sus.metrics.iso2631 import crest_factor, rms, vdv, weighted
 from sus.metrics.suspension import coil_power, travel_limit_fraction, tyre_lift_fraction
 from sus_plant.model import HEAVE
 
-__all__ = ['even_step', 'ride_metrics', 'vehicle_ride_metrics']
+__all__ = ['even_step', 'first_kept', 'ride_metrics', 'vehicle_ride_metrics']
 
 #: Relative tolerance on a constant time step: stamps in integer nanoseconds at 1 kHz.
 _STEP_RTOL = 1e-6
@@ -69,10 +69,7 @@ def ride_metrics(run, start_s=0.0, travel_limit_m=None, coil_resistance_ohm=None
     fs_hz = 1.0 / even_step(time_s)
     # The samples from start_s on, as a slice (the times increase): each series kept is a
     # contiguous copy of its part, as a boolean mask made it, at a fraction of the cost.
-    keep = slice(int(np.searchsorted(time_s, start_s)), None)
-    if keep.start == time_s.size:
-        raise ValueError(f'start_s must not be later than the last sample at {time_s[-1]:g} s, '
-                         f'got {start_s!r}')
+    keep = slice(first_kept(time_s, start_s), None)
 
     def kept(series):
         return np.ascontiguousarray(np.asarray(series, dtype=float)[keep])
@@ -129,6 +126,16 @@ def vehicle_ride_metrics(run, model, start_s=0.0):
 
 def _peak(x):
     return float(np.max(np.abs(x)))
+
+
+def first_kept(time_s, start_s):
+    """The index of the first of the increasing sample times ``time_s`` [s] at or after
+    ``start_s`` [s]; ValueError if none is."""
+    index = int(np.searchsorted(time_s, start_s))
+    if index == len(time_s):
+        raise ValueError(f'start_s must not be later than the last sample at {time_s[-1]:g} s, '
+                         f'got {start_s!r}')
+    return index
 
 
 def even_step(time_s):

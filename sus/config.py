@@ -16,7 +16,7 @@ from sus_controller.estimator import EstimatorParameters, VelocityEstimator
 from sus_controller.laws import LAWS, make_law
 from sus_plant import ParameterError, VehicleModel, VehicleParams, make_damper
 from sus_plant.damper import DAMPER_SCHEMA
-from sus_plant.plant import Stepping
+from sus_plant.plant import Stepping, clock_steps
 from sus_plant.schema import schema
 from sus_plant.sensors import make_sensors, sensors_schema
 from sus_road import ROAD_SCHEMAS, make_road
@@ -123,21 +123,22 @@ def section(params, prefix):
 def build(section_params, prefix, factory, *args):
     """Call ``factory(*args, **values)``; a ParameterError, or a value out of the range of
     its schema entry, is raised as a ConfigError naming key and file."""
+    # Each value's range first: it names the key, where a check across keys cannot. What is
+    # unknown (a section, a key) the factory names.
+    entries = SECTIONS.get(prefix, ('', {}))[1]
+    for key, (value, path) in section_params.items():
+        problem = key in entries and entries[key].problem(value)
+        if problem:
+            raise ConfigError(f'{path}: {prefix}: {key} {problem}')
     values = {name: value for name, (value, _) in section_params.items()}
     try:
-        built = factory(*args, **values)
+        return factory(*args, **values)
     except (ParameterError, TypeError, ValueError) as error:
         # In the order of the section's keys (not sorted by path): the line is the same
         # wherever the files are.
         files = list(dict.fromkeys(str(path) for _, path in section_params.values()))
         files = files or ['(defaults)']
         raise ConfigError(f'{", ".join(files)}: {prefix}: {error}') from error
-    entries = SECTIONS[prefix][1]
-    for key, (value, path) in section_params.items():
-        problem = entries[key].problem(value)
-        if problem:
-            raise ConfigError(f'{path}: {prefix}: {key} {problem}')
-    return built
 
 
 def default_files(*names):
@@ -194,11 +195,12 @@ def load_road(name, axle_positions_m, paths=None, overrides=None):
     return build(params, name, make_road, name, axle_positions_m)
 
 
-def _plant_options(rate_hz, substeps):
+def _plant_options(rate_hz, substeps, clock_rate_hz):
     if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not rate_hz > 0:
         raise ParameterError(f'rate_hz must be a number > 0, got {rate_hz!r}')
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ParameterError(f'substeps must be an integer >= 1, got {substeps!r}')
+    clock_steps(rate_hz, clock_rate_hz)   # no clock offline, but the file is the nodes' too
     return {'step_s': 1.0 / rate_hz, 'substeps': substeps}
 
 

@@ -78,9 +78,10 @@ class ControllerParameters:
 class RoadParameters:
     profile: str = parameter(None, None, 'road profile; its parameters are in the section of '
                              'that name', choices=tuple(sorted(ROADS)))
-    # At most the depth of the road topic's QoS (sus.nodes.interface.ROAD_QOS).
-    lead_steps: int = parameter('steps', (1, 100), 'how many plant steps ahead of /clock the '
-                                'road is published')
+    # With a tick's steps, below the depth of the road topic's QoS (sus.nodes.interface.
+    # ROAD_QOS), which the road node checks.
+    lead_steps: int = parameter('steps', (1, 100), 'how many plant steps beyond the next '
+                                '/clock tick the road is published')
     wait_for_node: str = _wait_for_node('answer /clock')
     realtime_priority: int = _realtime_priority()
 

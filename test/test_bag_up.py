@@ -64,8 +64,8 @@ def test_the_bag_holds_every_message_each_node_published(bag):
     # Every topic of the contract, reported by the node that publishes it.
     assert set(counts) == {topic.split(':')[0] for topic in RECORDED_TOPICS}
     n = round(DURATION_S * 1000)
-    # One state and one /clock per step from 0 to n, state 0 also during the handshake;
-    # damper/applied once per step; a command per state answered.
+    # One state per step from 0 to n, state 0 also during the handshake; damper/applied
+    # once per step; a command per state answered.
     assert counts[resolved(SUSPENSION_TOPIC)].published >= n + 1
     assert counts[resolved(APPLIED_TOPIC)].published == n
     assert counts[resolved(COMMAND_TOPIC)].published == n + 1

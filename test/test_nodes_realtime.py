@@ -65,6 +65,9 @@ def test_realtime_run(start_node, recorder):
                  (pair.rsplit(' ', 1) for pair in report.split(', '))}
     for topic in (*STATES, IMU_TOPIC, ODOMETRY_TOPIC):
         assert n - 1 <= published[resolved(topic)] <= n + 1, (topic, published)
+    # /clock every 10th step (plant.clock_rate_hz), t_0 also every 100 ms of the handshake.
+    ticks = (n - 1) // 10 + 1
+    assert ticks <= published[CLOCK_TOPIC] <= ticks + 100, published
     # Received in this process, at ordinary priority beside three real-time nodes, which
     # can leave it too little CPU for a while: it misses newest-only states then (CI saw
     # 1 640 of 4 001), but never gets more than was published.

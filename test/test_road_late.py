@@ -13,7 +13,9 @@ from sus.topics import DIAGNOSTICS_TOPIC, WARN, LoopStatus
 DOMAIN_ID = 189
 DURATION_S = 5.0
 STOPPED_S = 0.5
-LEAD_STEPS = 10   # config/nodes.yaml: the road is this far ahead when it stops
+# config/vehicle.yaml and nodes.yaml: a tick's 10 steps and lead_steps, the most the road is
+# ahead when it stops.
+LEAD_STEPS = 20
 
 
 @pytest.mark.timed

@@ -126,8 +126,15 @@ class NodeParameters:
         checked against their schema entries (ranges of arrays and choices, which ROS does
         not check); errors name the file."""
         values = self.section(prefix) if values is None else values
+        # Each value's range first: it names the key, where a check across keys cannot.
+        entries = SECTIONS[prefix][1]
+        for key, value in values.items():
+            problem = entries[key].problem(value)
+            if problem:
+                raise ConfigError(f'{self.source(f"{prefix}.{key}")}: {prefix}.{key}: '
+                                  f'{problem}')
         try:
-            built = factory(*args, **values)
+            return factory(*args, **values)
         except (ParameterError, TypeError, ValueError) as error:
             # The declared keys too: a required one left unset is named by the error.
             keys = set(values) | set(self.node.get_parameters_by_prefix(prefix))
@@ -137,13 +144,6 @@ class NodeParameters:
                 raise ConfigError(f'{self.source(prefix)}: {prefix}: {error}') from None
             raise ConfigError(f'{self.source(f"{prefix}.{key}")}: {prefix}.{key}: '
                               f'{error}') from None
-        entries = SECTIONS[prefix][1]
-        for key, value in values.items():
-            problem = entries[key].problem(value)
-            if problem:
-                raise ConfigError(f'{self.source(f"{prefix}.{key}")}: {prefix}.{key}: '
-                                  f'{problem}')
-        return built
 
     def source(self, name):
         """Where the value of ``name`` comes from: the command line, a file, or a default."""

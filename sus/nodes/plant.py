@@ -51,6 +51,7 @@ from sus.topics import (
     step_ns,
 )
 from sus_plant import Plant, VehicleModel, VehicleParams, make_damper
+from sus_plant.plant import clock_steps
 
 RETRY_NS = 100_000_000      # while waiting to start, repeat /clock and state 0 this often
 LOCKSTEP_ACK_PATIENCE_S = 120.0
@@ -68,9 +69,11 @@ class PlantNode(Node):
             raise ConfigError(f'{params.source("fail_safe_current_A")}: fail_safe_current_A: '
                               f'must not exceed damper.current_max_A ({damper.current_max_A}), '
                               f'got {self.fail_safe_A}')
-        self.step_ns = params.build('plant', lambda rate_hz, substeps: step_ns(rate_hz))
+        self.step_ns, self.clock_steps = params.build(
+            'plant', lambda rate_hz, substeps, clock_rate_hz: (
+                step_ns(rate_hz), clock_steps(rate_hz, clock_rate_hz)))
         self.step_s = self.step_ns / NS_PER_S
-        self.plant = params.build('plant', lambda rate_hz, substeps: Plant(
+        self.plant = params.build('plant', lambda substeps, **_: Plant(
             VehicleModel(vehicle, damper), None, self.step_s, substeps))
         self.n_steps = round(self.duration_s / self.step_s) if self.duration_s > 0.0 else None
         self.arbiter = Arbiter(self.step_ns, self.watchdog_steps, self.fail_safe_A,
@@ -112,17 +115,19 @@ class PlantNode(Node):
         # In real time, what a loop reads (states: controllers; /clock: the road) is kept
         # shallow, so that a reader that missed a sample skips it instead of waiting for
         # it to be sent again; what only observers read is kept for a recorder that lags.
-        # In the order of publication; all but damper/applied are published each state.
-        self.state_publishers = tuple(
-            (publisher(message_type, topic, qos), getattr(self.messages, name))
-            for message_type, topic, qos, name in (
-                (JointState, SUSPENSION_TOPIC, STATE_QOS, 'suspension'),
-                (JointState, BODY_TOPIC, STATE_QOS, 'body'),
-                (JointState, WHEEL_TOPIC, STATE_QOS, 'wheel'),
-                (Clock, CLOCK_TOPIC, CLOCK_QOS, 'clock'),
-                (Imu, IMU_TOPIC, WRITER_QOS, 'imu'),
-                (Odometry, ODOMETRY_TOPIC, WRITER_QOS, 'odometry')))
-        self.clock_pub = self.state_publishers[3][0]
+        # Published each state in this order, controllers' first; /clock each clock_steps.
+        def publishers(*topics):
+            return tuple((publisher(message_type, topic, qos), getattr(self.messages, name))
+                         for message_type, topic, qos, name in topics)
+
+        self.controllers_publishers = publishers(
+            (JointState, SUSPENSION_TOPIC, STATE_QOS, 'suspension'),
+            (JointState, BODY_TOPIC, STATE_QOS, 'body'),
+            (JointState, WHEEL_TOPIC, STATE_QOS, 'wheel'))
+        ((self.clock_pub, _),) = publishers((Clock, CLOCK_TOPIC, CLOCK_QOS, 'clock'))
+        self.observers_publishers = publishers(
+            (Imu, IMU_TOPIC, WRITER_QOS, 'imu'),
+            (Odometry, ODOMETRY_TOPIC, WRITER_QOS, 'odometry'))
         self.applied_pub = publisher(JointState, APPLIED_TOPIC, WRITER_QOS)
         # Not among the outputs a recorder waits for (sus up --record need not record them).
         self.sensor_outputs = SensorOutputs(
@@ -172,7 +177,9 @@ class PlantNode(Node):
         log, report = self.get_logger(), self.report.log_events
         if self.wait_for_node:
             log.info(f'waiting for {self.wait_for_node} to subscribe')
-            outputs = [publisher for publisher, _ in self.state_publishers] + [self.applied_pub]
+            outputs = [publisher for publisher, _ in (
+                *self.controllers_publishers, *self.observers_publishers)]
+            outputs += [self.clock_pub, self.applied_pub]
             if not spinner.repeat_until(lambda: all(
                     subscribed(self, p, self.wait_for_node) for p in outputs), RETRY_NS):
                 return False
@@ -207,12 +214,16 @@ class PlantNode(Node):
         return self.arbiter.command_step == k and (k == self.n_steps or self.road.has(k + 1))
 
     def publish_state(self, k):
-        """Publish state k, the per-corner states first, as controllers wait for them;
-        returns when it went out (monotonic, ns)."""
+        """Publish state k, the per-corner states first, as controllers wait for them, and
+        /clock t_k if a tick is due; returns when the state went out (monotonic, ns)."""
         self.messages.set_stamp(k * self.step_ns)
         sent_ns = time.monotonic_ns()
         self.arbiter.state_sent(k, sent_ns)
-        for publisher, frame in self.state_publishers:
+        for publisher, frame in self.controllers_publishers:
+            publisher.publish(frame.data())
+        if k % self.clock_steps == 0:
+            self._publish_clock()
+        for publisher, frame in self.observers_publishers:
             publisher.publish(frame.data())
         if self.sensor_outputs is not None:
             self.sensor_outputs.publish(k)

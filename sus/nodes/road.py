@@ -1,8 +1,9 @@
 """The road node: the road height under each of the 8 wheels, ahead of the plant's clock.
 
-On each /clock tick t_k it publishes the sample for t_{k + lead_steps}, stamped with that
-time, so the plant always holds the sample it steps towards. A repeated tick (the plant
-waiting to start) or one going back (a new run) makes it re-send from t_k.
+On each /clock tick t_k it publishes every sample up to t_{k + c + lead_steps}, each stamped
+with its time, c being the steps between ticks: the plant holds the samples it steps towards
+until the next tick, and lead_steps more while that tick is on its way. A repeated tick (the
+plant waiting to start) or one going back (a new run) makes it re-send from t_k.
 """
 
 import sys
@@ -13,12 +14,20 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from sus.cdr import header_stamp_ns, joint_state_frame
-from sus.nodes.interface import ANY_MODE_WRITER_QOS, CLOCK_QOS, Publications, subscribed
+from sus.config import ConfigError
+from sus.nodes.interface import (
+    ANY_MODE_WRITER_QOS,
+    CLOCK_QOS,
+    ROAD_QOS,
+    Publications,
+    subscribed,
+)
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC, step_ns
+from sus_plant.plant import clock_steps
 from sus_road import make_road
 
 # Road samples computed at once: a profile's heights cost 5-28 us a call, nearly all of it
@@ -36,15 +45,22 @@ class RoadNode(Node):
         params = NodeParameters(self, argv)
         own = params.declare_own('road')
         self.profile = own.profile
-        self.lead = own.lead_steps
         self.wait_for_node = own.wait_for_node
         self.priority = own.realtime_priority
         self.axles = params.declare_section('vehicle', ['axle_positions_m'])['axle_positions_m']
-        rate_hz = params.declare_section('plant', ['rate_hz'])['rate_hz']
+        stepping = params.declare_section('plant', ['rate_hz', 'clock_rate_hz'])
         params.declare_section(self.profile)
-        self.step_ns = params.build('plant', lambda rate_hz: step_ns(rate_hz),
-                                    values={'rate_hz': rate_hz})
+        self.step_ns, tick_steps = params.build(
+            'plant', lambda rate_hz, clock_rate_hz: (
+                step_ns(rate_hz), clock_steps(rate_hz, clock_rate_hz)), values=stepping)
         self.step_s = self.step_ns / NS_PER_S
+        self.ahead = tick_steps + own.lead_steps   # steps published ahead of a tick
+        if self.ahead >= ROAD_QOS.depth:
+            # The first tick's samples must all fit in the plant's reader.
+            raise ConfigError(
+                f'{params.source("lead_steps")}: lead_steps: with plant.clock_rate_hz '
+                f'{stepping["clock_rate_hz"]:g} Hz ({tick_steps} steps a tick) it must be '
+                f'below {ROAD_QOS.depth - tick_steps}, got {own.lead_steps}')
 
         def build(values):
             return params.build(self.profile, make_road, self.profile, self.axles, values=values)
@@ -96,7 +112,7 @@ class RoadNode(Node):
         if k <= self.last_tick:
             self.published = k - 1
         self.last_tick = k
-        for j in range(max(self.published + 1, k), k + self.lead + 1):
+        for j in range(max(self.published + 1, k), k + self.ahead + 1):
             self.heights[:] = self._heights(j)
             self.sample.set_stamp(j * self.step_ns)
             self.publisher.publish(self.sample.data())

@@ -10,6 +10,7 @@ plant:
     wait_for_controller: true
     wait_for_node: ''
     realtime_priority: 50
+    run_id: ''                         # given by sus up and sus bench
     watchdog_timeout_steps: 3          # 3 ms at 1 kHz
     publish_sensors: false
     fail_safe_current_A: 1.0           # half the current limit: medium damping
@@ -22,6 +23,7 @@ controller:
     measurement: truth
     wait_for_node: ''
     realtime_priority: 50
+    run_id: ''
     compute_delay_s: 0.0
 road:
   ros__parameters:
@@ -29,3 +31,4 @@ road:
     lead_steps: 10
     wait_for_node: ''
     realtime_priority: 45              # below the plant and the controller, above a recorder
+    run_id: ''

@@ -18,6 +18,11 @@ def _realtime_priority():
                      'scheduler alone; ignored where not permitted')
 
 
+def _run_id():
+    return parameter(None, None, 'the run this node is part of (sus up and sus bench give '
+                     'each run one); on the plant\'s /diagnostics and in the bag')
+
+
 def _wait_for_node(what):
     return parameter(None, None, f'{what} only once the node of this name (e.g. a recorder) '
                      'subscribes to its topics; empty: do not wait')
@@ -38,6 +43,7 @@ class PlantParameters:
         'at the fail-safe current')
     wait_for_node: str = _wait_for_node('start')
     realtime_priority: int = _realtime_priority()
+    run_id: str = _run_id()
     # 100 000 steps: 100 s at 1 kHz.
     watchdog_timeout_steps: int = parameter(
         'steps', (1, 100_000), 'the fail-safe current is applied at a step whose newest '
@@ -70,6 +76,7 @@ class ControllerParameters:
         'through the estimator (estimator.* from sensors.yaml)', choices=('truth', 'sensors'))
     wait_for_node: str = _wait_for_node('answer states')
     realtime_priority: int = _realtime_priority()
+    run_id: str = _run_id()
     compute_delay_s: float = parameter('s', (0.0, 1.0), 'busy-wait before each command, to '
                                        'emulate slower compute')
 
@@ -84,6 +91,7 @@ class RoadParameters:
                                 '/clock tick the road is published')
     wait_for_node: str = _wait_for_node('answer /clock')
     realtime_priority: int = _realtime_priority()
+    run_id: str = _run_id()
 
 
 #: Each node's own parameters, by its section in config/nodes.yaml.

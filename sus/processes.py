@@ -6,6 +6,7 @@ by its PID: SIGINT, then SIGKILL if it has not ended within a timeout.
 """
 
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -27,6 +28,12 @@ RECORDER_NODE = 'recorder'
 # Below the plant's and the controller's (50) and the road's (45), above every ordinary
 # process: a recorder starved of CPU for seconds would need more than the writers keep.
 RECORDER_PRIORITY = 40
+
+
+def new_run_id():
+    """A name for a run, unique on this host and across hosts in all likelihood: when it
+    started (UTC) and 24 random bits, e.g. ``20261221T064500-3fa2c1``."""
+    return f'{time.strftime("%Y%m%dT%H%M%S", time.gmtime())}-{secrets.token_hex(3)}'
 
 
 def node_command(node, ros_args):

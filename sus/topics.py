@@ -196,6 +196,7 @@ class LoopStatus(Status):
     road_samples_late: int = _value('road samples late', int)
     road_samples_rejected: int = _value('road samples rejected', int)
     other_runs: str = _value('other runs')   # '' unless another run shares the domain
+    run_id: str = _value('run id')   # the plant's run_id parameter
 
 
 @_with_keys

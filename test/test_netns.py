@@ -1,24 +1,23 @@
-"""Plant and controller on two hosts: two network namespaces joined by a veth pair.
+"""Plant and controller on two hosts: two network namespaces joined by a link.
 
 The road and the plant run in one namespace, the controller in the other; they discover
 each other over DDS across the link (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, and each told
-the other's address in ROS_STATIC_PEERS). The closed loop runs in lockstep; with tc netem
-on the link, real-time runs show the delay in the latency the plant measures, and loss
-beyond what the watchdog tolerates brings the fail-safe.
+the other's address in ROS_STATIC_PEERS). Over a veth pair the closed loop runs in
+lockstep, and a token bucket (tc tbf) that the link's traffic overflows drops what a
+saturated link drops. Over sus.delay_line (two TUN devices, the kernel needing no netem),
+real-time runs show the link's delay in the latency the plant measures, and loss beyond
+what the watchdog tolerates brings the fail-safe, from which the plant recovers.
 
-Without netem, a token bucket (tc tbf) that the link's traffic overflows drops what a
-saturated link drops. Needs root, iproute2 (``ip``, ``tc``) and, for the netem tests, a
-kernel with sch_netem; skipped, saying which is missing, where they are not. Traffic stays
-on the veth pair.
+Needs root, iproute2 (``ip``, ``tc``) and /dev/net/tun; skipped, saying which is missing,
+where they are not. Traffic stays on the link.
 """
 
 import os
 import re
-import shutil
-import subprocess
 
 import pytest
 
+from sus.netns import Link, unavailable
 from sus.topics import ControllerStatus, LoopStatus
 
 LOOP_KEYS, CONTROLLER_KEYS = LoopStatus.KEYS, ControllerStatus.KEYS
@@ -26,99 +25,46 @@ LOOP_KEYS, CONTROLLER_KEYS = LoopStatus.KEYS, ControllerStatus.KEYS
 DOMAIN_ID = 113
 DURATION_S = 3.0
 WATCHDOG_STEPS = 3
-PLANT_ADDRESS, CONTROLLER_ADDRESS = '10.200.1.1', '10.200.1.2'
 
 
-def ip(*args, check=True):
-    return subprocess.run(['ip', *args], capture_output=True, text=True, check=check)
-
-
-def cannot_make_namespaces():
-    """Why namespaces cannot be made here, or '' if they can."""
-    if os.geteuid() != 0:
-        return 'network namespaces need root'
-    if not shutil.which('ip') or not shutil.which('tc'):
-        return 'iproute2 (ip, tc) is not installed'
-    probe = f'sus_probe_{os.getpid()}'
-    made = ip('netns', 'add', probe, check=False)
-    if made.returncode != 0:
-        return f'ip netns add fails: {made.stderr.strip()}'
-    ip('netns', 'del', probe, check=False)
-    return ''
-
-
-class Link:
-    """Namespaces ``plant`` and ``controller`` of this test, joined by a veth pair."""
-
-    def __init__(self):
-        tag = os.getpid() % 100_000
-        self.namespaces = {'plant': f'sus_plant_{tag}', 'controller': f'sus_ctrl_{tag}'}
-        self.devices = {'plant': f'susp{tag}', 'controller': f'susc{tag}'}
-        self.addresses = {'plant': PLANT_ADDRESS, 'controller': CONTROLLER_ADDRESS}
-
-    def create(self):
-        for namespace in self.namespaces.values():
-            ip('netns', 'add', namespace)
-        ip('link', 'add', self.devices['plant'], 'type', 'veth',
-           'peer', 'name', self.devices['controller'])
-        for side, namespace in self.namespaces.items():
-            device = self.devices[side]
-            ip('link', 'set', device, 'netns', namespace)
-            ip('-n', namespace, 'addr', 'add', f'{self.addresses[side]}/24', 'dev', device)
-            ip('-n', namespace, 'link', 'set', device, 'up')
-            ip('-n', namespace, 'link', 'set', 'lo', 'up')
-            # DDS discovery multicasts: route it over the link, the only one there is.
-            ip('-n', namespace, 'route', 'add', '224.0.0.0/4', 'dev', device)
-
-    def delete(self):
-        for namespace in self.namespaces.values():
-            ip('netns', 'del', namespace, check=False)   # takes its end of the veth along
-
-    def shape(self, side, *qdisc):
-        """Give the end of ``side`` the root qdisc ``qdisc`` (``tc qdisc add ... root``)."""
-        subprocess.run(['ip', 'netns', 'exec', self.namespaces[side], 'tc', 'qdisc', 'add',
-                        'dev', self.devices[side], 'root', *qdisc], check=True,
-                       capture_output=True, text=True)
-
-    def netem(self, *options):
-        """Apply ``tc qdisc ... netem options`` to both ends; pytest.skip if unsupported."""
-        for side, namespace in self.namespaces.items():
-            done = subprocess.run(['ip', 'netns', 'exec', namespace, 'tc', 'qdisc', 'add',
-                                   'dev', self.devices[side], 'root', 'netem', *options],
-                                  capture_output=True, text=True)
-            if done.returncode != 0:
-                pytest.skip(f'tc netem is not available: {done.stderr.strip()} '
-                            '(the kernel needs sch_netem)')
-
-    def node(self, start_node, side, node, *ros_args):
-        """Start ``node`` in the namespace of ``side``, discovering the other side."""
-        other = 'controller' if side == 'plant' else 'plant'
-        env = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
-               'ROS_STATIC_PEERS': self.addresses[other]}
-        return start_node(node, DOMAIN_ID, *ros_args, env=env,
-                          prefix=('ip', 'netns', 'exec', self.namespaces[side]))
+def made_link(delay_line=None):
+    """The link of this test (through sus.delay_line with its options ``delay_line``),
+    removed at the end; pytest.skip where it cannot be made."""
+    reason = unavailable(delay_line is not None)
+    if reason:
+        pytest.skip(reason)
+    link = Link(os.getpid() % 100_000, delay_line)
+    try:
+        link.create()
+        yield link
+    finally:
+        print(link.delete())
 
 
 @pytest.fixture
 def link():
-    reason = cannot_make_namespaces()
-    if reason:
-        pytest.skip(reason)
-    made = Link()
-    try:
-        made.create()
-        yield made
-    finally:
-        made.delete()
+    yield from made_link()
+
+
+@pytest.fixture
+def delayed_link(request):
+    """The link through sus.delay_line with the options of ``request.param``."""
+    yield from made_link(request.param)
+
+
+def start_on(link, start_node, side, node, *ros_args):
+    """Start ``node`` in the namespace of ``side``, discovering the other side."""
+    return start_node(node, DOMAIN_ID, *ros_args, env=link.environment(side),
+                      prefix=link.prefix(side))
 
 
 def run_loop(link, start_node, mode='realtime'):
     """A run across the link; the plant's summary as {key: value}."""
-    link.node(start_node, 'controller', 'controller', '-p', 'law:=continuous_skyhook')
-    plant = link.node(start_node, 'plant', 'plant', '-p', f'mode:={mode}',
-                      '-p', f'duration_s:={DURATION_S}',
-                      '-p', f'watchdog_timeout_steps:={WATCHDOG_STEPS}')
-    link.node(start_node, 'plant', 'road')
+    start_on(link, start_node, 'controller', 'controller', '-p', 'law:=continuous_skyhook')
+    plant = start_on(link, start_node, 'plant', 'plant', '-p', f'mode:={mode}',
+                     '-p', f'duration_s:={DURATION_S}',
+                     '-p', f'watchdog_timeout_steps:={WATCHDOG_STEPS}')
+    start_on(link, start_node, 'plant', 'road')
     assert plant.wait(90.0) == 0, plant.output()
     output = plant.output()
     summary = {}
@@ -147,22 +93,28 @@ def test_closed_loop_across_namespaces(link, start_node):
 
 
 @pytest.mark.timed
-def test_netem_delay_shows_in_the_latency(link, start_node):
-    link.netem('delay', '1ms')   # each way
-    summary, output = run_loop(link, start_node)
+@pytest.mark.parametrize('delayed_link', [['--delay-ms', '1', '--jitter-ms', '0.1']],
+                         indirect=True)
+def test_the_link_delay_shows_in_the_latency(delayed_link, start_node):
+    summary, output = run_loop(delayed_link, start_node)   # 1 ms each way
     assert latency_p50_us(summary) > 2000.0, output
     print(f'latency with 1 ms each way: {summary[LOOP_KEYS["latency_us"]]} us')
 
 
 @pytest.mark.timed
-def test_netem_loss_brings_the_fail_safe(link, start_node):
+@pytest.mark.parametrize('delayed_link', [['--loss', '0.3']], indirect=True)
+def test_link_loss_brings_the_fail_safe_and_the_plant_recovers(delayed_link, start_node):
     # 30 % each way: three answers in a row are lost many times a second.
-    link.netem('loss', '30%')
-    summary, output = run_loop(link, start_node)
-    events = summary[CONTROLLER_KEYS['fail_safe_events']]
-    assert int(events) > 0, output
-    print(f'with 30 % loss each way: {events} fail-safe events, '
-          f'{summary[CONTROLLER_KEYS["fail_safe_steps"]]} steps in fail-safe')
+    summary, output = run_loop(delayed_link, start_node)
+    events = int(summary[CONTROLLER_KEYS['fail_safe_events']])
+    fail_safe_steps = int(summary[CONTROLLER_KEYS['fail_safe_steps']])
+    n = round(DURATION_S * 1000)
+    assert int(summary[LOOP_KEYS['steps']]) == n, output   # it kept stepping
+    assert events > 0, output
+    # Each trip ended: the commands that came through were applied again.
+    assert fail_safe_steps < 0.5 * n, output
+    print(f'with 30 % loss each way: {events} fail-safe events, {fail_safe_steps} steps in '
+          'fail-safe')
 
 
 @pytest.mark.timed

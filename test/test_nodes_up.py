@@ -149,3 +149,67 @@ def test_a_run_stops_at_once_when_another_comes_onto_its_domain(run, start_node)
     assert re.search(r'^sus up: error: another run came onto ROS domain 226 \(suspension/state '
                      r'is published by /plant, (/plant|a node not yet named)\); this one stopped$',
                      output, re.MULTILINE), output
+
+
+# A plant of another run, as one on another host looks: no domain claim of this host
+# reaches it, its /diagnostics does.
+FOREIGN_PLANT = '''
+import time
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from sus.topics import DIAGNOSTICS_TOPIC, LOOP_STATUS, LoopStatus
+rclpy.init()
+node = rclpy.create_node('plant', namespace='/elsewhere')
+publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+status = DiagnosticStatus(name=LOOP_STATUS, hardware_id='plant', message='ok', values=[
+    KeyValue(key=LoopStatus.KEYS['run_id'], value='20261221T000000-0ther0')])
+while True:
+    publisher.publish(DiagnosticArray(status=[status]))
+    time.sleep(0.2)
+'''
+
+
+def test_a_plant_of_another_run_is_refused_by_its_run_id(run, recorder):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from sus.config import config_dir
+    from sus.nodes.main import FAST_DDS_PROFILES, FAST_DDS_PROFILES_VARIABLE
+    from sus.topics import DIAGNOSTICS_TOPIC
+
+    # Announcing itself as often as a sus node does.
+    env = {**ros_environment(217),
+           FAST_DDS_PROFILES_VARIABLE: str(config_dir() / FAST_DDS_PROFILES)}
+    foreign = subprocess.Popen([sys.executable, '-c', FOREIGN_PLANT], env=env,
+                               start_new_session=True)
+    try:
+        recorder(217, {DIAGNOSTICS_TOPIC: DiagnosticArray}).wait_for_publishers(
+            [DIAGNOSTICS_TOPIC])
+        process = run(217, '--duration', '2')
+        output, _ = process.communicate(timeout=60)
+    finally:
+        foreign.kill()
+        foreign.wait()
+    assert process.returncode == 2, output
+    assert output.splitlines() == [
+        'sus up: error: ROS domain 217 has a run on it already (the plant of run '
+        '20261221T000000-0ther0): give this one a --domain-id of its own, or stop that one']
+
+
+def test_the_run_id_is_said_by_sus_up_and_the_plant_and_kept_in_the_bag(run, tmp_path):
+    from sus.bag.reader import Bag
+    from sus.diagnostics import StatusWatcher
+    from sus.topics import DIAGNOSTICS_TOPIC, LoopStatus
+
+    bag = tmp_path / 'bag'
+    process = run(218, '--mode', 'lockstep', '--duration', '0.5', '--record', str(bag))
+    output, _ = process.communicate(timeout=120)
+    assert process.returncode == 0, output
+    run_id = re.search(r'^sus up: run (\d{8}T\d{6}-[0-9a-f]{6}) on ROS domain 218$', output,
+                       re.MULTILINE).group(1)
+    assert f'for 500 steps, run {run_id}' in output
+    recorded = Bag(bag)
+    assert recorded.custom['run_id'] == run_id
+    watcher = StatusWatcher()
+    loop_statuses = [status for _, message in recorded.decoded([DIAGNOSTICS_TOPIC])
+                     for status in watcher.feed(message) if isinstance(status, LoopStatus)]
+    assert loop_statuses and {status.run_id for status in loop_statuses} == {run_id}

@@ -21,6 +21,7 @@ from sus.diagnostics import StatusWatcher
 from sus.processes import (
     RECORDER_NODE,
     RECORDER_STOP_TIMEOUT_S,
+    new_run_id,
     node_command,
     recorder_command,
     ros_environment,
@@ -134,11 +135,12 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
     bag.parent.mkdir(parents=True, exist_ok=True)
     env = ros_environment(domain_id)
     params_files = params_files or {}
+    run_id = new_run_id()
     description = _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share,
-                            params_files)
+                            params_files, run_id)
     files = [word for path in params_files.values() for word in ('--params-file', str(path))]
     # Both wait for the recorder, so that it holds the run from its first state.
-    common = ['-p', f'wait_for_node:={RECORDER_NODE}', *files]
+    common = ['-p', f'wait_for_node:={RECORDER_NODE}', '-p', f'run_id:={run_id}', *files]
     road_args = [f'{scenario.road}.{key}:={value}' for key, value in scenario.road_params.items()]
     commands = {
         'road': node_command('road', ['-p', f'profile:={scenario.road}', '-p',
@@ -204,7 +206,8 @@ def _supervise(processes, watch, suite, scenario, started, on_progress, cancelle
                     f'{watch.sim_time_s or 0.0:.3f} of {scenario.duration_s:g} s']
 
 
-def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share, params_files):
+def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share, params_files,
+              run_id):
     """Write the run description stored in the bag to a temporary file; its path."""
     import yaml
 
@@ -217,7 +220,8 @@ def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share, par
                            controller=controller.label, suite=suite.name,
                            scenario=scenario.name, duration_s=scenario.duration_s,
                            compute_delay_s=compute_delay_s,
-                           cpu_share=cpu_share.share if cpu_share is not None else 1.0)
+                           cpu_share=cpu_share.share if cpu_share is not None else 1.0,
+                           run_id=run_id)
     file = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
     with file:
         file.write(yaml.safe_dump(description))

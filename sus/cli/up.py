@@ -25,6 +25,7 @@ from sus.processes import (
     RECORDED_TOPICS,
     RECORDER_NODE,
     RECORDER_STOP_TIMEOUT_S,
+    new_run_id,
     node_command,
     recorder_command,
     ros_environment,
@@ -71,17 +72,17 @@ def add_arguments(parser):
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
 
 
-def node_commands(args):
-    """{node: command line} of the three node processes."""
+def node_commands(args, run_id):
+    """{node: command line} of the three node processes of the run ``run_id``."""
     files = [word for path in args.params_file for word in ('--params-file', path)]
-    sim_time = ['-p', 'use_sim_time:=true']
+    sim_time = ['-p', 'use_sim_time:=true', '-p', f'run_id:={run_id}']
     node_args = {
         'road': ['-p', f'profile:={args.road}', *sim_time],
         'controller': ['-p', f'law:={args.controller}', '-p',
                        f'measurement:={args.measurement}', *sim_time],
         # The controller runs under its default name: the dampers are its.
         'plant': ['-p', f'mode:={args.mode}', '-p', f'duration_s:={args.duration}',
-                  '-p', 'owner:=/controller',
+                  '-p', 'owner:=/controller', '-p', f'run_id:={run_id}',
                   '-p', f'publish_sensors:={"true" if args.measurement == "sensors" else "false"}'],
     }
     if args.record:
@@ -91,7 +92,7 @@ def node_commands(args):
     return {node: node_command(node, [*files, *node_args[node]]) for node in NODES}
 
 
-def describe_run(args, path):
+def describe_run(args, run_id, path):
     """Write the run description that --record stores in the bag to ``path`` (YAML)."""
     import yaml
 
@@ -105,7 +106,7 @@ def describe_run(args, path):
                            controller_files=default_files('controllers') + files,
                            measurement=args.measurement,
                            sensor_files=default_files('sensors') + files,
-                           law=args.controller, duration_s=args.duration)
+                           law=args.controller, duration_s=args.duration, run_id=run_id)
     Path(path).write_text(yaml.safe_dump(description))
 
 
@@ -130,13 +131,14 @@ def _run(args):
     from sus.nodes.stopping import note_signals, signals_received
 
     env = ros_environment(args.domain_id)
+    run_id = new_run_id()
     recorder, processes, progress, description = {}, {}, None, None
     fault = ''   # why the run was stopped before its end
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
     # process a Ctrl-C came in the middle of starting included.
     note_signals()
     try:
-        progress = Progress(env, args.quiet)
+        progress = Progress(env, run_id, args.quiet)
         # Before anything starts: runs that share a domain take each other's messages.
         other_runs = progress.other_runs_before()
         if other_runs:
@@ -144,17 +146,19 @@ def _run(args):
                   f'({other_runs}): give this one a --domain-id of its own, or stop that one',
                   file=sys.stderr)
             return 2
+        if not args.quiet:
+            print(f'sus up: run {run_id} on ROS domain {progress.domain_id}', flush=True)
         if args.record:
             # The recorder subscribes to its fixed topics before any node publishes.
             description = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
             description.close()
-            describe_run(args, description.name)
+            describe_run(args, run_id, description.name)
             topics = RECORDED_TOPICS + (
                 RECORDED_SENSOR_TOPICS if args.measurement == 'sensors' else ())
             recorder['recorder'] = start(recorder_command(args.record, description.name, topics),
                                          env, stdout=subprocess.DEVNULL if args.quiet else None)
         # Own sessions: a Ctrl-C reaches this process only, which stops the nodes in order.
-        for node, command in node_commands(args).items():
+        for node, command in node_commands(args, run_id).items():
             processes[node] = start(command, env)
         while not signals_received():
             progress.show(POLL_S)
@@ -215,7 +219,7 @@ class Progress:
     controller it follows or of its watchdog.
     """
 
-    def __init__(self, env, quiet=False):
+    def __init__(self, env, run_id, quiet=False):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
@@ -228,7 +232,9 @@ class Progress:
         self.domain_id = self.context.get_domain_id()
         self.node = rclpy.create_node('sus_up', context=self.context)
         self.started_ns = time.monotonic_ns()
-        self.other_runs = ''   # what the plant said of other runs on the domain
+        self.run_id = run_id
+        # What a plant said of other runs on the domain, or a plant of another run.
+        self.other_runs = ''
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics,
                                       DIAGNOSTICS_DEPTH)
         self.executor = EventsExecutor(context=self.context)
@@ -241,7 +247,7 @@ class Progress:
         node has listened for DISCOVERY_S."""
         from sus.nodes import graph
         self.show(DISCOVERY_S - (time.monotonic_ns() - self.started_ns) * 1e-9)
-        return graph.other_runs(graph.writers(self.node), graph.BEFORE_A_RUN)
+        return graph.other_runs(graph.writers(self.node), graph.BEFORE_A_RUN) or self.other_runs
 
     def show(self, duration_s):
         end = time.monotonic() + duration_s
@@ -252,8 +258,14 @@ class Progress:
         for status in self.watcher.feed(message):
             if status.node != PLANT_NODE:
                 continue
-            if isinstance(status, LoopStatus) and status.other_runs:
-                self.other_runs = status.other_runs
+            if isinstance(status, LoopStatus):
+                if status.run_id != self.run_id:
+                    # Seen across hosts too, where no domain claim reaches.
+                    self.other_runs = f'the plant of run {status.run_id or "(none named)"}'
+                    continue
+                if status.other_runs:
+                    self.other_runs = status.other_runs
+
             if self.quiet:
                 continue
             if isinstance(status, ControllerStatus):

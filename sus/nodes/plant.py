@@ -83,7 +83,7 @@ class PlantNode(Node):
         self.road, self.messages = RoadSamples(self.step_ns), StateMessages()
         self._make_topics(params, publish_sensors)
         self.report = PlantReport(self, self.publications.diagnostics, self.messages.stamp,
-                                  self.mode, self.step_s, self.arbiter)
+                                  self.mode, self.step_s, self.arbiter, run_id=self.run_id)
 
     def _declare_parameters(self, argv):
         params = NodeParameters(self, argv)
@@ -99,6 +99,7 @@ class PlantNode(Node):
         self.watchdog_steps = own.watchdog_timeout_steps
         self.fail_safe_A = own.fail_safe_current_A
         self.owner = own.owner
+        self.run_id = own.run_id
         return params, own.publish_sensors
 
     def _make_topics(self, params, publish_sensors):
@@ -162,8 +163,9 @@ class PlantNode(Node):
         if not self._start(spinner):
             return
         steps = f' for {self.n_steps} steps' if self.n_steps is not None else ''
+        run = f', run {self.run_id}' if self.run_id else ''
         self.get_logger().info(f'running in {self.mode} mode at {NS_PER_S / self.step_ns:g} '
-                               f'Hz{", SCHED_FIFO" if fifo else ""}{steps}')
+                               f'Hz{", SCHED_FIFO" if fifo else ""}{steps}{run}')
         pacer = DeadlinePacer(spinner, self.step_ns) if self.mode == 'realtime' \
             else LockstepPacer(spinner, self.command_timeout_ns)
         freeze_heap()

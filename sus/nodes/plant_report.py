@@ -124,7 +124,7 @@ def run_summary(mode, counters, arbiter, step_s, started_ns):
     ]
 
 
-def loop_status(node, mode, counters, arbiter, step_s, started_ns, other_runs=''):
+def loop_status(node, mode, counters, arbiter, step_s, started_ns, other_runs='', run_id=''):
     """``<node>: loop``: the loop timing of the last second and of the whole run; WARN once
     there are missed steps, command timeouts or rejected commands, and while road samples
     come late (in the last second), the message naming each with its count; ERROR while
@@ -144,6 +144,7 @@ def loop_status(node, mode, counters, arbiter, step_s, started_ns, other_runs=''
         (keys['window_road_samples_late'], str(counters.window_road_late)),
     ] + run_summary(mode, counters, arbiter, step_s, started_ns) + [
         (keys['other_runs'], other_runs),
+        (keys['run_id'], run_id),
     ]
     level = DiagnosticStatus.ERROR if other_runs else \
         DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
@@ -239,8 +240,10 @@ class PlantReport:
         Monotonic time the run's steps started at.
     """
 
-    def __init__(self, node, publisher, stamp, mode, step_s, arbiter, clock=time.monotonic_ns):
+    def __init__(self, node, publisher, stamp, mode, step_s, arbiter, clock=time.monotonic_ns,
+                 run_id=''):
         self.node = node
+        self.run_id = run_id
         self.clock = clock
         self.name = node.get_name()
         self.log = node.get_logger()
@@ -336,7 +339,7 @@ class PlantReport:
 
     def _publish_statuses(self):
         self._publish(loop_status(self.name, self.mode, self.counters, self.arbiter,
-                                  self.step_s, self.started_ns, self.other_runs),
+                                  self.step_s, self.started_ns, self.other_runs, self.run_id),
                       controller_status(self.name, self.arbiter))
         self.counters.clear_window()
 

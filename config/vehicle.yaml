@@ -35,4 +35,4 @@
     plant:
       rate_hz: 1000.0
       substeps: 2                      # integrator steps per plant step; bouc_wen: 8, docs/model.md
-      clock_rate_hz: 100.0             # /clock: a tick every 10 steps, docs/topics.md
+      clock_period_steps: 10           # /clock every 10th step (100 Hz), docs/topics.md

@@ -16,7 +16,7 @@ from sus_controller.estimator import EstimatorParameters, VelocityEstimator
 from sus_controller.laws import LAWS, make_law
 from sus_plant import ParameterError, VehicleModel, VehicleParams, make_damper
 from sus_plant.damper import DAMPER_SCHEMA
-from sus_plant.plant import Stepping, clock_steps
+from sus_plant.plant import Stepping
 from sus_plant.schema import schema
 from sus_plant.sensors import make_sensors, sensors_schema
 from sus_road import ROAD_SCHEMAS, make_road
@@ -195,12 +195,11 @@ def load_road(name, axle_positions_m, paths=None, overrides=None):
     return build(params, name, make_road, name, axle_positions_m)
 
 
-def _plant_options(rate_hz, substeps, clock_rate_hz):
+def _plant_options(rate_hz, substeps, clock_period_steps):
     if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not rate_hz > 0:
         raise ParameterError(f'rate_hz must be a number > 0, got {rate_hz!r}')
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ParameterError(f'substeps must be an integer >= 1, got {substeps!r}')
-    clock_steps(rate_hz, clock_rate_hz)   # no clock offline, but the file is the nodes' too
     return {'step_s': 1.0 / rate_hz, 'substeps': substeps}
 
 

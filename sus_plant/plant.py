@@ -7,7 +7,7 @@ from numba import njit
 
 from sus_plant.integrator import E_HALF, F1, F2, F3, E, Q, etd_coefficients
 from sus_plant.model import forcing
-from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.params import N_CORNERS
 from sus_plant.schema import parameter
 
 # Rows of the plant's work array.
@@ -25,17 +25,9 @@ class Stepping:
                               'needs 8 (docs/model.md)')
     # Every node woken per tick costs some 0.1 ms of CPU: the road follows the ticks, not
     # the steps, and runs a tick ahead (docs/topics.md, "/clock").
-    clock_rate_hz: float = parameter('Hz', (1.0, 1e5), 'rate of /clock from the plant node; '
-                                     'a divisor of rate_hz')
-
-
-def clock_steps(rate_hz, clock_rate_hz):
-    """The plant steps from one /clock tick to the next."""
-    steps = round(rate_hz / clock_rate_hz)
-    if steps < 1 or abs(steps * clock_rate_hz - rate_hz) > 1e-9 * rate_hz:
-        raise ParameterError(f'clock_rate_hz must divide rate_hz ({rate_hz:g} Hz), got '
-                             f'{clock_rate_hz:g} Hz')
-    return steps
+    # Steps, not Hz: any of them suits any rate.
+    clock_period_steps: int = parameter('steps', (1, 50), 'plant steps from one /clock tick '
+                                        'of the plant node to the next')
 
 
 class Plant:

@@ -1,6 +1,7 @@
 """Recording over ROS: own publishers on an isolated localhost domain, read back twice."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -183,6 +184,9 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
         def housekeeping(self):
             pass
 
+        def check_writing(self):
+            pass
+
         def published_topics(self):
             return ['/a'] if still_published else []
 
@@ -201,3 +205,51 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
                                    '/a still published: the bag ends here']
     else:
         assert stream.received == 600 and stream.warnings == []   # the backlog, whole
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A folder on a file system of 1 MiB of its own (tmpfs; needs root)."""
+    folder = tmp_path / 'small'
+    folder.mkdir()
+    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=1m', 'tmpfs', str(folder)],
+                             capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f'cannot mount a small file system here: {mounted.stderr.strip()}')
+    yield folder
+    subprocess.run(['umount', '-l', str(folder)], check=True)
+
+
+def test_a_recorder_that_cannot_write_ends_at_once_saying_what_the_bag_holds(context,
+                                                                             small_disk):
+    from std_msgs.msg import String
+
+    path = small_disk / 'bag'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 25))
+    recorder = subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'record', '-o', str(path),
+                                 '/full/text'], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+    try:
+        source = rclpy.create_node('full_source', context=context)
+        publisher = source.create_publisher(String, '/full/text', QoSProfile(depth=1000))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(source)
+        _spin_until(executor, publisher.get_subscription_count)
+        # Random text, which the chunks' compression cannot shrink, until the disk is full.
+        text = os.urandom(32_768).hex()
+        deadline = time.monotonic() + 60.0
+        while recorder.poll() is None and time.monotonic() < deadline:
+            publisher.publish(String(data=text))
+            executor.spin_once(timeout_sec=0.01)
+        executor.shutdown()
+    finally:
+        if recorder.poll() is None:
+            recorder.send_signal(signal.SIGINT)
+        out, err = recorder.communicate(timeout=60)
+    assert recorder.returncode == 2, (out, err)
+    # Its log lines, then one error line: no traceback.
+    lines = [line for line in err.strip().splitlines() if not line.startswith('[INFO]')]
+    assert len(lines) == 1, err
+    assert re.fullmatch(rf'sus record: error: cannot write to {re.escape(str(path))}: \[Errno '
+                        r'28\] No space left on device; it holds at most the \d+ messages '
+                        r'written before \(sus bag info, sus bag repair\)', lines[0]), lines[0]

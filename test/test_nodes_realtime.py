@@ -65,7 +65,8 @@ def test_realtime_run(start_node, recorder):
                  (pair.rsplit(' ', 1) for pair in report.split(', '))}
     for topic in (*STATES, IMU_TOPIC, ODOMETRY_TOPIC):
         assert n - 1 <= published[resolved(topic)] <= n + 1, (topic, published)
-    # /clock every 10th step (plant.clock_rate_hz), t_0 also every 100 ms of the handshake.
+    # /clock every 10th step (plant.clock_period_steps), t_0 also every 100 ms of the
+    # handshake.
     ticks = (n - 1) // 10 + 1
     assert ticks <= published[CLOCK_TOPIC] <= ticks + 100, published
     # Received in this process, at ordinary priority beside three real-time nodes, which

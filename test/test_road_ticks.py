@@ -8,7 +8,7 @@ from sus.config import ConfigError
 
 DOMAIN_ID = 228
 STEP_NS = 1_000_000
-TICK_STEPS = 10   # config/vehicle.yaml: plant.clock_rate_hz 100 Hz at 1 kHz
+TICK_STEPS = 10   # config/vehicle.yaml: plant.clock_period_steps
 LEAD_STEPS = 10   # config/nodes.yaml
 
 
@@ -78,19 +78,19 @@ def test_each_tick_brings_the_samples_up_to_the_next_tick_and_the_lead(started):
 def test_a_lead_the_plant_cannot_hold_is_refused(started):
     import rclpy
 
-    with pytest.raises(ConfigError, match=r'lead_steps: with plant.clock_rate_hz 100 Hz \(10 '
-                                          r'steps a tick\) it must be below 90, got 90'):
+    with pytest.raises(ConfigError, match='lead_steps: with plant.clock_period_steps 10 it '
+                                          'must be below 90, got 90'):
         road(started, '-p', 'lead_steps:=90')
     rclpy.try_shutdown()
     road(started, '-p', 'lead_steps:=89').destroy_node()
 
 
 @pytest.mark.parametrize('node', ['road', 'plant'])
-def test_a_clock_rate_that_is_no_divisor_of_the_step_rate_is_refused(started, node):
+def test_a_clock_period_out_of_range_is_refused(started, node):
     from sus.nodes.plant import PlantNode
 
     make = {'road': lambda *parameters: road(started, *parameters),
             'plant': lambda *parameters: started(PlantNode, 'plant', *parameters)}
-    with pytest.raises(ConfigError, match=r'\(command line\): plant.clock_rate_hz: '
-                                          r'clock_rate_hz must divide rate_hz \(1000 Hz\)'):
-        make[node]('-p', 'plant.clock_rate_hz:=300.0')
+    with pytest.raises(ConfigError, match=r'\(command line\): plant.clock_period_steps: .*out '
+                                          r'of range. Min: 1, Max: 50, value: 0'):
+        make[node]('-p', 'plant.clock_period_steps:=0')

@@ -75,19 +75,19 @@ def add_arguments(parser):
 def node_commands(args, run_id):
     """{node: command line} of the three node processes of the run ``run_id``."""
     files = [word for path in args.params_file for word in ('--params-file', path)]
-    sim_time = ['-p', 'use_sim_time:=true', '-p', f'run_id:={run_id}']
+    sim_time = ['-p', 'use_sim_time:=true']
     node_args = {
         'road': ['-p', f'profile:={args.road}', *sim_time],
         'controller': ['-p', f'law:={args.controller}', '-p',
                        f'measurement:={args.measurement}', *sim_time],
         # The controller runs under its default name: the dampers are its.
         'plant': ['-p', f'mode:={args.mode}', '-p', f'duration_s:={args.duration}',
-                  '-p', 'owner:=/controller', '-p', f'run_id:={run_id}',
+                  '-p', 'owner:=/controller',
                   '-p', f'publish_sensors:={"true" if args.measurement == "sensors" else "false"}'],
     }
-    if args.record:
-        # Nothing starts before the recorder listens.
-        for node in NODES:
+    for node in NODES:
+        node_args[node] += ['-p', f'run_id:={run_id}']
+        if args.record:   # nothing starts before the recorder listens
             node_args[node] += ['-p', f'wait_for_node:={RECORDER_NODE}']
     return {node: node_command(node, [*files, *node_args[node]]) for node in NODES}
 

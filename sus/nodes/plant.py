@@ -51,7 +51,6 @@ from sus.topics import (
     step_ns,
 )
 from sus_plant import Plant, VehicleModel, VehicleParams, make_damper
-from sus_plant.plant import clock_steps
 
 RETRY_NS = 100_000_000      # while waiting to start, repeat /clock and state 0 this often
 LOCKSTEP_ACK_PATIENCE_S = 120.0
@@ -69,10 +68,9 @@ class PlantNode(Node):
             raise ConfigError(f'{params.source("fail_safe_current_A")}: fail_safe_current_A: '
                               f'must not exceed damper.current_max_A ({damper.current_max_A}), '
                               f'got {self.fail_safe_A}')
-        self.step_ns, self.clock_steps = params.build(
-            'plant', lambda rate_hz, substeps, clock_rate_hz: (
-                step_ns(rate_hz), clock_steps(rate_hz, clock_rate_hz)))
+        self.step_ns = params.build('plant', lambda rate_hz, **_: step_ns(rate_hz))
         self.step_s = self.step_ns / NS_PER_S
+        self.clock_steps = params.section('plant')['clock_period_steps']
         self.plant = params.build('plant', lambda substeps, **_: Plant(
             VehicleModel(vehicle, damper), None, self.step_s, substeps))
         self.n_steps = round(self.duration_s / self.step_s) if self.duration_s > 0.0 else None
@@ -116,7 +114,8 @@ class PlantNode(Node):
         # In real time, what a loop reads (states: controllers; /clock: the road) is kept
         # shallow, so that a reader that missed a sample skips it instead of waiting for
         # it to be sent again; what only observers read is kept for a recorder that lags.
-        # Published each state in this order, controllers' first; /clock each clock_steps.
+        # Published each state in this order, controllers' first; /clock every
+        # plant.clock_period_steps.
         def publishers(*topics):
             return tuple((publisher(message_type, topic, qos), getattr(self.messages, name))
                          for message_type, topic, qos, name in topics)
@@ -125,7 +124,7 @@ class PlantNode(Node):
             (JointState, SUSPENSION_TOPIC, STATE_QOS, 'suspension'),
             (JointState, BODY_TOPIC, STATE_QOS, 'body'),
             (JointState, WHEEL_TOPIC, STATE_QOS, 'wheel'))
-        ((self.clock_pub, _),) = publishers((Clock, CLOCK_TOPIC, CLOCK_QOS, 'clock'))
+        self.clock_pub = publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
         self.observers_publishers = publishers(
             (Imu, IMU_TOPIC, WRITER_QOS, 'imu'),
             (Odometry, ODOMETRY_TOPIC, WRITER_QOS, 'odometry'))

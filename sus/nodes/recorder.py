@@ -75,6 +75,8 @@ class Recorder(Node):
         self._stamped = {}
         self._offers = {}   # {topic: publishers whose offered QoS the bag has}
         self.received = 0
+        self.written = 0
+        self.write_error = None   # the OSError that stopped the writer thread, if one did
         self._running = True
         self._thread = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
         self._thread.start()
@@ -186,9 +188,19 @@ class Recorder(Node):
     # -- writing -------------------------------------------------------------------------
 
     def _write_loop(self):
-        while self._running or self._queue:
-            if not self._drain():
-                time.sleep(0.002)
+        try:
+            while self._running or self._queue:
+                if not self._drain():
+                    time.sleep(0.002)
+        except OSError as error:   # a full disk, a folder taken away: the loop says so
+            self.write_error = error
+
+    def check_writing(self):
+        """Raise BagError, naming the bag and what it holds, once writing has failed."""
+        if self.write_error is not None:
+            raise BagError(f'cannot write to {self.writer.folder}: {self.write_error}; it '
+                           f'holds at most the {self.written} messages written before '
+                           f'(sus bag info, sus bag repair)')
 
     def _drain(self):
         queue, written = self._queue, 0
@@ -198,12 +210,14 @@ class Recorder(Node):
             self.writer.write(self._handles[name], receive_ns, data, send_ns)
             self.stats[name].add(receive_ns, len(data), stamp)
             written += 1
+            self.written += 1
         return written
 
     def close(self):
         """Write what is queued, close the bag (metadata.yaml) and stop the writer thread."""
         self._running = False
         self._thread.join()
+        self.check_writing()
         self.writer.close()
         for _, subscription in self._readers:   # not the node's: it does not destroy them
             subscription.destroy()
@@ -269,6 +283,7 @@ def spin(recorder, executor):
         recorder.take(SPIN_TIMEOUT_S)
         executor.spin_once(timeout_sec=0)   # the node's services
         recorder.housekeeping()
+        recorder.check_writing()   # a recorder that cannot write ends at once
     stopped = idle_since = time.monotonic()
     while signals_received() < 2 and time.monotonic() - idle_since < DRAIN_IDLE_S:
         if time.monotonic() - stopped > DRAIN_MAX_S:
@@ -280,6 +295,7 @@ def spin(recorder, executor):
                 break
         received = recorder.received
         recorder.take(SPIN_TIMEOUT_S)
+        recorder.check_writing()
         if recorder.received != received:
             idle_since = time.monotonic()
 

@@ -27,7 +27,6 @@ from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC, step_ns
-from sus_plant.plant import clock_steps
 from sus_road import make_road
 
 # Road samples computed at once: a profile's heights cost 5-28 us a call, nearly all of it
@@ -48,19 +47,19 @@ class RoadNode(Node):
         self.wait_for_node = own.wait_for_node
         self.priority = own.realtime_priority
         self.axles = params.declare_section('vehicle', ['axle_positions_m'])['axle_positions_m']
-        stepping = params.declare_section('plant', ['rate_hz', 'clock_rate_hz'])
+        stepping = params.declare_section('plant', ['rate_hz', 'clock_period_steps'])
         params.declare_section(self.profile)
-        self.step_ns, tick_steps = params.build(
-            'plant', lambda rate_hz, clock_rate_hz: (
-                step_ns(rate_hz), clock_steps(rate_hz, clock_rate_hz)), values=stepping)
+        self.step_ns = params.build('plant', lambda rate_hz, clock_period_steps: step_ns(rate_hz),
+                                    values=stepping)
         self.step_s = self.step_ns / NS_PER_S
+        tick_steps = stepping['clock_period_steps']
         self.ahead = tick_steps + own.lead_steps   # steps published ahead of a tick
         if self.ahead >= ROAD_QOS.depth:
             # The first tick's samples must all fit in the plant's reader.
             raise ConfigError(
-                f'{params.source("lead_steps")}: lead_steps: with plant.clock_rate_hz '
-                f'{stepping["clock_rate_hz"]:g} Hz ({tick_steps} steps a tick) it must be '
-                f'below {ROAD_QOS.depth - tick_steps}, got {own.lead_steps}')
+                f'{params.source("lead_steps")}: lead_steps: with plant.clock_period_steps '
+                f'{tick_steps} it must be below {ROAD_QOS.depth - tick_steps}, got '
+                f'{own.lead_steps}')
 
         def build(values):
             return params.build(self.profile, make_road, self.profile, self.axles, values=values)

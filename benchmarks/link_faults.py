@@ -11,13 +11,13 @@ what the delay line carried and dropped. Needs root, iproute2 and /dev/net/tun.
 
 import argparse
 import os
-import re
 import shutil
 import subprocess
 import sys
 import tempfile
 
 from sus.netns import Link, unavailable
+from sus.nodes.plant_report import run_ended_values
 from sus.processes import node_command, ros_environment, stop
 from sus.topics import ControllerStatus, LoopStatus
 
@@ -37,16 +37,6 @@ def cpu_ticks():
     return ticks[7], sum(ticks)
 
 
-def summary(output):
-    """{key: value} of the plant's end-of-run lines."""
-    values = {}
-    for line in re.findall(r'\]: (?:run ended|controllers): (.*)', output):
-        for pair in line.split(', '):
-            key, _, value = pair.rpartition(' ')
-            values[key] = value
-    return values
-
-
 def run(link, duration_s, domain_id, log_dir):
     """One real-time run across ``link``; the plant's summary, {} if it did not end."""
     nodes = {
@@ -62,17 +52,19 @@ def run(link, duration_s, domain_id, log_dir):
         processes[name] = subprocess.Popen(
             [*link.prefix(side), *node_command(name, args)], env=env, stdout=logs[name],
             stderr=subprocess.STDOUT, start_new_session=True)
+    ended = False
     try:
         processes['plant'].wait(timeout=duration_s + END_PATIENCE_S)
+        ended = processes['plant'].returncode == 0
     except subprocess.TimeoutExpired:
-        pass
+        pass   # stopped below, its run cut short: no figures
     finally:
         stop(processes)
     logs['plant'].seek(0)
     output = logs['plant'].read()
     for log in logs.values():
         log.close()
-    return summary(output) if processes['plant'].returncode == 0 else {}
+    return run_ended_values(output) if ended else {}
 
 
 def main():
@@ -92,10 +84,10 @@ def main():
         delay_ms, jitter_ms, loss = spec.split()
         link = Link(os.getpid() % 100_000, ['--delay-ms', delay_ms, '--jitter-ms', jitter_ms,
                                             '--loss', loss])
-        link.create()
         start = cpu_ticks()
         log_dir = tempfile.mkdtemp(prefix='link_faults_')
         try:
+            link.create()
             values = run(link, args.duration, args.domain_id, log_dir)
         finally:
             carried = link.delete()

@@ -123,14 +123,11 @@ def section(params, prefix):
 def build(section_params, prefix, factory, *args):
     """Call ``factory(*args, **values)``; a ParameterError, or a value out of the range of
     its schema entry, is raised as a ConfigError naming key and file."""
-    # Each value's range first: it names the key, where a check across keys cannot. What is
-    # unknown (a section, a key) the factory names.
-    entries = SECTIONS.get(prefix, ('', {}))[1]
-    for key, (value, path) in section_params.items():
-        problem = key in entries and entries[key].problem(value)
-        if problem:
-            raise ConfigError(f'{path}: {prefix}: {key} {problem}')
     values = {name: value for name, (value, _) in section_params.items()}
+    found = out_of_range(prefix, values)
+    if found:
+        key, problem = found
+        raise ConfigError(f'{section_params[key][1]}: {prefix}: {key} {problem}')
     try:
         return factory(*args, **values)
     except (ParameterError, TypeError, ValueError) as error:
@@ -139,6 +136,21 @@ def build(section_params, prefix, factory, *args):
         files = list(dict.fromkeys(str(path) for _, path in section_params.values()))
         files = files or ['(defaults)']
         raise ConfigError(f'{", ".join(files)}: {prefix}: {error}') from error
+
+
+def out_of_range(prefix, values):
+    """(key, why) of the first of ``values`` ({key: value} of section ``prefix``) outside its
+    schema entry's range or choices, None if none is.
+
+    Checked before the section is built: it names the key, where a check across keys
+    cannot. What is unknown (a section, a key) the factory names.
+    """
+    entries = SECTIONS.get(prefix, ('', {}))[1]
+    for key, value in values.items():
+        problem = key in entries and entries[key].problem(value)
+        if problem:
+            return key, problem
+    return None
 
 
 def default_files(*names):

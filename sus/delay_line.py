@@ -32,6 +32,7 @@ TUNSETIFF = 0x400454CA
 IFF_TUN, IFF_NO_PI = 0x0001, 0x1000
 IFNAMSIZ = 16
 MAX_PACKET = 65_535
+STOP_CHECK_S = 0.1
 
 
 def open_tun(name):
@@ -93,11 +94,10 @@ def serve(fds, line, running):
     and both devices exist (a device is gone with the namespace it was moved to)."""
     while running():
         next_due = line.next_due()
-        timeout = None if next_due is None else max(0.0, next_due - time.monotonic())
-        try:
-            readable, _, _ = select.select(fds, [], [], 0.1 if timeout is None else timeout)
-        except InterruptedError:
-            continue
+        # At most 0.1 s: a signal does not end the wait (PEP 475), running() is asked again.
+        timeout = STOP_CHECK_S if next_due is None else \
+            min(STOP_CHECK_S, max(0.0, next_due - time.monotonic()))
+        readable, _, _ = select.select(fds, [], [], timeout)
         now = time.monotonic()
         for source in readable:
             while True:

@@ -81,11 +81,17 @@ class Link:
     def delete(self):
         """Remove the namespaces; returns what the delay line said it carried, if any."""
         carried = ''
-        if self.delay_line is not None:
-            self.delay_line.terminate()
-            carried = self.delay_line.communicate(timeout=10)[0]
-        for namespace in self.namespaces.values():
-            ip('netns', 'del', namespace, check=False)   # takes its end of the link along
+        try:
+            if self.delay_line is not None:
+                self.delay_line.terminate()
+                try:
+                    carried = self.delay_line.communicate(timeout=10)[0]
+                except subprocess.TimeoutExpired:
+                    self.delay_line.kill()
+                    carried = self.delay_line.communicate()[0]
+        finally:
+            for namespace in self.namespaces.values():
+                ip('netns', 'del', namespace, check=False)   # takes its end of the link along
         return carried
 
     def shape(self, side, *qdisc):

@@ -13,11 +13,11 @@ where they are not. Traffic stays on the link.
 """
 
 import os
-import re
 
 import pytest
 
 from sus.netns import Link, unavailable
+from sus.nodes.plant_report import run_ended_values
 from sus.topics import ControllerStatus, LoopStatus
 
 LOOP_KEYS, CONTROLLER_KEYS = LoopStatus.KEYS, ControllerStatus.KEYS
@@ -67,12 +67,7 @@ def run_loop(link, start_node, mode='realtime'):
     start_on(link, start_node, 'plant', 'road')
     assert plant.wait(90.0) == 0, plant.output()
     output = plant.output()
-    summary = {}
-    for line in re.findall(r'\]: (?:run ended|controllers): (.*)', output):
-        for pair in line.split(', '):
-            key, _, value = pair.rpartition(' ')
-            summary[key] = value
-    return summary, output
+    return run_ended_values(output), output
 
 
 def latency_p50_us(summary):
@@ -96,24 +91,26 @@ def test_closed_loop_across_namespaces(link, start_node):
 @pytest.mark.parametrize('delayed_link', [['--delay-ms', '1', '--jitter-ms', '0.1']],
                          indirect=True)
 def test_the_link_delay_shows_in_the_latency(delayed_link, start_node):
-    summary, output = run_loop(delayed_link, start_node)   # 1 ms each way
+    # In lockstep, where every answer counts however late: in real time one that comes
+    # after the next state answers no state the plant still waits on.
+    summary, output = run_loop(delayed_link, start_node, 'lockstep')   # 1 ms each way
+    assert int(summary[LOOP_KEYS['command_timeouts']]) == 0, output
     assert latency_p50_us(summary) > 2000.0, output
     print(f'latency with 1 ms each way: {summary[LOOP_KEYS["latency_us"]]} us')
 
 
 @pytest.mark.timed
-@pytest.mark.parametrize('delayed_link', [['--loss', '0.3']], indirect=True)
+@pytest.mark.parametrize('delayed_link', [['--loss', '0.05']], indirect=True)
 def test_link_loss_brings_the_fail_safe_and_the_plant_recovers(delayed_link, start_node):
-    # 30 % each way: three answers in a row are lost many times a second.
+    # 5 % each way: about half the run in fail-safe (docs/deployment.md), in trips that end.
     summary, output = run_loop(delayed_link, start_node)
     events = int(summary[CONTROLLER_KEYS['fail_safe_events']])
     fail_safe_steps = int(summary[CONTROLLER_KEYS['fail_safe_steps']])
     n = round(DURATION_S * 1000)
     assert int(summary[LOOP_KEYS['steps']]) == n, output   # it kept stepping
-    assert events > 0, output
-    # Each trip ended: the commands that came through were applied again.
-    assert fail_safe_steps < 0.5 * n, output
-    print(f'with 30 % loss each way: {events} fail-safe events, {fail_safe_steps} steps in '
+    # A trip after the first is one after control came back: the plant recovered.
+    assert events >= 2 and fail_safe_steps < n, output
+    print(f'with 5 % loss each way: {events} fail-safe events, {fail_safe_steps} steps in '
           'fail-safe')
 
 

@@ -15,7 +15,7 @@ DURATION_S = 5.0
 STOPPED_S = 0.5
 # config/vehicle.yaml and nodes.yaml: a tick's 10 steps and lead_steps, the most the road is
 # ahead when it stops.
-LEAD_STEPS = 20
+AHEAD_STEPS = 20
 
 
 @pytest.mark.timed
@@ -44,5 +44,5 @@ def test_a_stopped_road_turns_the_loop_status_to_warn(start_node, recorder):
         assert f'{status.window_road_samples_late} road samples late' in status.message
     # Every step of the stop but the lead the plant held was late.
     late = sum(status.window_road_samples_late for status in statuses)
-    assert late >= 0.8 * (STOPPED_S * 1000 - LEAD_STEPS), statuses
+    assert late >= 0.8 * (STOPPED_S * 1000 - AHEAD_STEPS), statuses
     assert statuses[-1].road_samples_late >= late

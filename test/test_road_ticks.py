@@ -75,6 +75,18 @@ def test_each_tick_brings_the_samples_up_to_the_next_tick_and_the_lead(started):
     node.destroy_node()
 
 
+def test_a_plant_ticking_less_often_is_followed(started):
+    # A plant given another params file: ticks every 20 steps, where the road's say 10.
+    node = road(started)
+    node.publisher = sent = Sent()
+    node.on_clock(tick(0))
+    sent.take()
+    node.on_clock(tick(20))
+    assert sent.take() == list(range(TICK_STEPS + LEAD_STEPS + 1, 20 + 20 + LEAD_STEPS + 1))
+    assert node.told_period
+    node.destroy_node()
+
+
 def test_a_lead_the_plant_cannot_hold_is_refused(started):
     import rclpy
 

@@ -150,7 +150,8 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
                                         '-p', f'duration_s:={scenario.duration_s!r}',
                                         '-p', f'command_timeout_s:={suite.command_timeout_s!r}',
                                         *common]),
-        'controller': controller.command_line(compute_delay_s, cpu_share, files),
+        'controller': controller.command_line(compute_delay_s, cpu_share,
+                                              [*files, '-p', f'run_id:={run_id}']),
     }
     logs = {name: open(f'{bag}.{name}.log', 'w') for name in ('recorder', *commands)}
     watch = _PlantWatch(env)
@@ -315,7 +316,7 @@ class _PlantWatch:
         if self.first_clock is None:
             return 0.0
         if self.clock is not None:
-            # One message was all it was for: 1 kHz of them would load this process.
+            # One message was all it was for: 100 a second of them would load this process.
             self.node.destroy_subscription(self.clock)
             self.clock = None
         return time.monotonic() - self.first_clock

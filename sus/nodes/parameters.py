@@ -20,7 +20,15 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
-from sus.config import SECTIONS, ConfigError, config_dir, load_params, load_params_file, section
+from sus.config import (
+    SECTIONS,
+    ConfigError,
+    config_dir,
+    load_params,
+    load_params_file,
+    out_of_range,
+    section,
+)
 from sus.node_parameters import NODES
 from sus_plant import ParameterError
 from sus_plant.schema import schema
@@ -126,13 +134,10 @@ class NodeParameters:
         checked against their schema entries (ranges of arrays and choices, which ROS does
         not check); errors name the file."""
         values = self.section(prefix) if values is None else values
-        # Each value's range first: it names the key, where a check across keys cannot.
-        entries = SECTIONS[prefix][1]
-        for key, value in values.items():
-            problem = entries[key].problem(value)
-            if problem:
-                raise ConfigError(f'{self.source(f"{prefix}.{key}")}: {prefix}.{key}: '
-                                  f'{problem}')
+        found = out_of_range(prefix, values)
+        if found:
+            key, problem = found
+            raise ConfigError(f'{self.source(f"{prefix}.{key}")}: {prefix}.{key}: {problem}')
         try:
             return factory(*args, **values)
         except (ParameterError, TypeError, ValueError) as error:

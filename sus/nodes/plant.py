@@ -70,7 +70,7 @@ class PlantNode(Node):
                               f'got {self.fail_safe_A}')
         self.step_ns = params.build('plant', lambda rate_hz, **_: step_ns(rate_hz))
         self.step_s = self.step_ns / NS_PER_S
-        self.clock_steps = params.section('plant')['clock_period_steps']
+        self.clock_period_steps = params.section('plant')['clock_period_steps']
         self.plant = params.build('plant', lambda substeps, **_: Plant(
             VehicleModel(vehicle, damper), None, self.step_s, substeps))
         self.n_steps = round(self.duration_s / self.step_s) if self.duration_s > 0.0 else None
@@ -222,7 +222,7 @@ class PlantNode(Node):
         self.arbiter.state_sent(k, sent_ns)
         for publisher, frame in self.controllers_publishers:
             publisher.publish(frame.data())
-        if k % self.clock_steps == 0:
+        if k % self.clock_period_steps == 0:
             self._publish_clock()
         for publisher, frame in self.observers_publishers:
             publisher.publish(frame.data())

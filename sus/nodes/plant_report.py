@@ -7,6 +7,7 @@ hundreds of microseconds.
 The keys are those sus.topics parses back (LoopStatus.KEYS, ControllerStatus.KEYS).
 """
 
+import re
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -365,3 +366,14 @@ class PlantReport:
         self.publisher.publish(array)
         self.status_sent_ns = self.clock()   # each holds the controller status
         self.status_owed = False
+
+
+def run_ended_values(log):
+    """{key: value} of the two lines PlantReport.run_ended logs, read from the plant's
+    ``log`` (its output); {} if it holds neither."""
+    values = {}
+    for line in re.findall(r'\]: (?:run ended|controllers): (.*)', log):
+        for pair in line.split(', '):
+            key, _, value = pair.rpartition(' ')
+            values[key] = value
+    return values

@@ -76,7 +76,7 @@ class Recorder(Node):
         self._offers = {}   # {topic: publishers whose offered QoS the bag has}
         self.received = 0
         self.written = 0
-        self.write_error = None   # the OSError that stopped the writer thread, if one did
+        self.write_error = None   # what stopped the writer thread, if anything did
         self._running = True
         self._thread = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
         self._thread.start()
@@ -192,7 +192,7 @@ class Recorder(Node):
             while self._running or self._queue:
                 if not self._drain():
                     time.sleep(0.002)
-        except OSError as error:   # a full disk, a folder taken away: the loop says so
+        except Exception as error:   # a full disk, a folder taken away: the loop says so
             self.write_error = error
 
     def check_writing(self):
@@ -218,7 +218,11 @@ class Recorder(Node):
         self._running = False
         self._thread.join()
         self.check_writing()
-        self.writer.close()
+        try:
+            self.writer.close()
+        except OSError as error:   # its summary and metadata.yaml did not fit
+            self.write_error = error
+            self.check_writing()
         for _, subscription in self._readers:   # not the node's: it does not destroy them
             subscription.destroy()
 

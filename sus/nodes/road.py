@@ -52,14 +52,15 @@ class RoadNode(Node):
         self.step_ns = params.build('plant', lambda rate_hz, clock_period_steps: step_ns(rate_hz),
                                     values=stepping)
         self.step_s = self.step_ns / NS_PER_S
-        tick_steps = stepping['clock_period_steps']
-        self.ahead = tick_steps + own.lead_steps   # steps published ahead of a tick
-        if self.ahead >= ROAD_QOS.depth:
-            # The first tick's samples must all fit in the plant's reader.
+        self.clock_period_steps, self.lead = stepping['clock_period_steps'], own.lead_steps
+        # A tick's samples must all fit in the plant's reader.
+        self.longest_period = ROAD_QOS.depth - 1 - self.lead
+        if self.clock_period_steps > self.longest_period:
             raise ConfigError(
                 f'{params.source("lead_steps")}: lead_steps: with plant.clock_period_steps '
-                f'{tick_steps} it must be below {ROAD_QOS.depth - tick_steps}, got '
-                f'{own.lead_steps}')
+                f'{self.clock_period_steps} it must be below '
+                f'{ROAD_QOS.depth - self.clock_period_steps}, got {self.lead}')
+        self.told_period = False
 
         def build(values):
             return params.build(self.profile, make_road, self.profile, self.axles, values=values)
@@ -110,8 +111,18 @@ class RoadNode(Node):
             self.wait_for_node = ''
         if k <= self.last_tick:
             self.published = k - 1
+        period = self.clock_period_steps
+        if self.last_tick >= 0 and period < k - self.last_tick <= self.longest_period:
+            # A plant with a longer period than this node's (another params file) is
+            # followed, so that its steps still find their samples; said once.
+            period = k - self.last_tick
+            if not self.told_period:
+                self.told_period = True
+                self.get_logger().warning(
+                    f'/clock ticks every {period} steps, plant.clock_period_steps here is '
+                    f'{self.clock_period_steps}: give the road the plant\'s parameters')
         self.last_tick = k
-        for j in range(max(self.published + 1, k), k + self.ahead + 1):
+        for j in range(max(self.published + 1, k), k + period + self.lead + 1):
             self.heights[:] = self._heights(j)
             self.sample.set_stamp(j * self.step_ns)
             self.publisher.publish(self.sample.data())

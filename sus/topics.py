@@ -108,6 +108,8 @@ CLOCK_DEPTH = 10
 DIAGNOSTICS_DEPTH = 10
 # How long a node ending waits for reliable readers to acknowledge what it published [s].
 ACK_PATIENCE_S = 10.0
+# While waiting to start, the plant repeats /clock t_0 and state 0 this often [ns].
+HANDSHAKE_RETRY_NS = 100_000_000
 
 # -- corners and frames ------------------------------------------------------------------
 

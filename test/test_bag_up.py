@@ -65,10 +65,11 @@ def test_the_bag_holds_every_message_each_node_published(bag):
     assert set(counts) == {topic.split(':')[0] for topic in RECORDED_TOPICS}
     n = round(DURATION_S * 1000)
     # One state per step from 0 to n, state 0 also during the handshake; damper/applied
-    # once per step; a command per state answered.
+    # once per step; a command per state answered, the answer to state 0 again if the plant
+    # asked again long after it (docs/topics.md).
     assert counts[resolved(SUSPENSION_TOPIC)].published >= n + 1
     assert counts[resolved(APPLIED_TOPIC)].published == n
-    assert counts[resolved(COMMAND_TOPIC)].published == n + 1
+    assert n + 1 <= counts[resolved(COMMAND_TOPIC)].published <= n + 3
     assert counts[resolved(ROAD_TOPIC)].published >= n + 1
     for topic, count in counts.items():
         assert count.recorded == count.published, topic

@@ -32,6 +32,7 @@ from sus.topics import (
     BODY_TOPIC,
     COMMAND_TOPIC,
     CORNER_NAMES,
+    HANDSHAKE_RETRY_NS,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
 )
@@ -113,6 +114,7 @@ class ControllerNode(LifecycleNode):
         self.law.update(Measurement(**{field: np.zeros(N_CORNERS) for field in FIELD_SOURCES}))
         self.stamps = dict.fromkeys(self.sources, -1)
         self.answered = -1    # stamp [ns] of the last state answered
+        self.answered_ns = 0  # when it was answered (monotonic)
         self.command = joint_state_frame(CORNER_NAMES, self.get_fully_qualified_name(),
                                          ('position', 'effort'))
         self.out = Command(current_A=self.command.views['position'],
@@ -223,8 +225,16 @@ class ControllerNode(LifecycleNode):
     def _answer_newest(self):
         """Answer the newest state once every topic the law reads has brought it."""
         stamp_ns = self.stamps[self.first_topic]
-        if stamp_ns < 0 or stamp_ns == self.answered:
-            return   # nothing yet, or a state repeated while the plant waits to start
+        if stamp_ns < 0:
+            return   # nothing yet
+        if stamp_ns == self.answered:
+            # State 0 repeated while the plant waits to start. Asked again long after the
+            # answer went out, the plant never got it (a reader not yet matched, a lost
+            # packet): the same answer goes again, not a new one from the law.
+            if time.monotonic_ns() - self.answered_ns >= HANDSHAKE_RETRY_NS // 2:
+                self.publisher.publish(self.command.data())
+                self.answered_ns = time.monotonic_ns()
+            return
         if self.wait_for_node:
             # The plant repeats state 0 until answered: nothing is lost by waiting.
             if not subscribed(self, self.publisher, self.wait_for_node):
@@ -241,7 +251,7 @@ class ControllerNode(LifecycleNode):
             pass
         self.command.set_stamp(stamp_ns)
         self.publisher.publish(self.command.data())
-        self.answered = stamp_ns
+        self.answered, self.answered_ns = stamp_ns, time.monotonic_ns()
 
 
 def run(node, executor):

@@ -42,6 +42,7 @@ from sus.topics import (
     BODY_TOPIC,
     CLOCK_TOPIC,
     COMMAND_TOPIC,
+    HANDSHAKE_RETRY_NS,
     IMU_TOPIC,
     NS_PER_S,
     ODOMETRY_TOPIC,
@@ -52,7 +53,6 @@ from sus.topics import (
 )
 from sus_plant import Plant, VehicleModel, VehicleParams, make_damper
 
-RETRY_NS = 100_000_000      # while waiting to start, repeat /clock and state 0 this often
 LOCKSTEP_ACK_PATIENCE_S = 120.0
 
 
@@ -182,10 +182,10 @@ class PlantNode(Node):
                 *self.controllers_publishers, *self.observers_publishers)]
             outputs += [self.clock_pub, self.applied_pub]
             if not spinner.repeat_until(lambda: all(
-                    subscribed(self, p, self.wait_for_node) for p in outputs), RETRY_NS):
+                    subscribed(self, p, self.wait_for_node) for p in outputs), HANDSHAKE_RETRY_NS):
                 return False
         log.info(f'waiting for the road on {self.resolve_topic_name(ROAD_TOPIC)}')
-        if not spinner.repeat_until(lambda: self.road.has(0), RETRY_NS,
+        if not spinner.repeat_until(lambda: self.road.has(0), HANDSHAKE_RETRY_NS,
                                     self._publish_clock, report):
             return False
         self.road.advance(0)
@@ -197,7 +197,7 @@ class PlantNode(Node):
         if not self.wait_for_controller:
             return True
         log.info(f'waiting for a controller on {self.resolve_topic_name(COMMAND_TOPIC)}')
-        if not spinner.repeat_until(lambda: self.arbiter.command_step == 0, RETRY_NS,
+        if not spinner.repeat_until(lambda: self.arbiter.command_step == 0, HANDSHAKE_RETRY_NS,
                                     partial(self.publish_state, 0), report):
             return False
         report()

@@ -1,6 +1,6 @@
 """The handshake from the controller's side: state 0, repeated while the plant waits for its
-answer, is answered once, and again only when the plant still asks long after the answer
-went out (it never got it), with the same command."""
+answer, is answered once, and again only when the plant still asks twice long after the
+answer went out (it never got it), with the same command."""
 
 import time
 
@@ -46,12 +46,15 @@ def test_state_0_is_answered_again_only_when_the_plant_still_asks(controller):
         for topic, data in state_0(controller).items():
             controller.on_state(topic, data)
 
+    retry_s = HANDSHAKE_RETRY_NS / 1e9
     plant_asks()
     assert len(sent) == 1
     plant_asks()   # a repeat already on its way when the answer went out
+    time.sleep(retry_s / 2)
+    plant_asks()   # as the first state of the run is, once the plant got the answer
     assert len(sent) == 1
-    time.sleep(HANDSHAKE_RETRY_NS / 2e9)
-    plant_asks()   # asked again after half a retry: the plant did not get the answer
+    time.sleep(retry_s)
+    plant_asks()   # asked again: the plant did not get the answer
     assert sent == [sent[0]] * 2
     plant_asks()
     assert len(sent) == 2

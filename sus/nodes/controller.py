@@ -114,7 +114,8 @@ class ControllerNode(LifecycleNode):
         self.law.update(Measurement(**{field: np.zeros(N_CORNERS) for field in FIELD_SOURCES}))
         self.stamps = dict.fromkeys(self.sources, -1)
         self.answered = -1    # stamp [ns] of the last state answered
-        self.answered_ns = 0  # when it was answered (monotonic)
+        self.asked_again = 0  # times it came again since, each long after the last
+        self.asked_ns = 0     # when it last came again (monotonic)
         self.command = joint_state_frame(CORNER_NAMES, self.get_fully_qualified_name(),
                                          ('position', 'effort'))
         self.out = Command(current_A=self.command.views['position'],
@@ -228,12 +229,16 @@ class ControllerNode(LifecycleNode):
         if stamp_ns < 0:
             return   # nothing yet
         if stamp_ns == self.answered:
-            # State 0 repeated while the plant waits to start. Asked again long after the
-            # answer went out, the plant never got it (a reader not yet matched, a lost
+            # State 0 repeated while the plant waits to start, or the run's first state.
+            # Asked twice more, each long after the last (a state comes on several topics
+            # at once), the plant never got the answer (a reader not yet matched, a lost
             # packet): the same answer goes again, not a new one from the law.
-            if time.monotonic_ns() - self.answered_ns >= HANDSHAKE_RETRY_NS // 2:
-                self.publisher.publish(self.command.data())
-                self.answered_ns = time.monotonic_ns()
+            now = time.monotonic_ns()
+            if now - self.asked_ns >= HANDSHAKE_RETRY_NS // 2:
+                self.asked_again, self.asked_ns = self.asked_again + 1, now
+                if self.asked_again == 2:
+                    self.publisher.publish(self.command.data())
+                    self.asked_again = 0
             return
         if self.wait_for_node:
             # The plant repeats state 0 until answered: nothing is lost by waiting.
@@ -251,7 +256,7 @@ class ControllerNode(LifecycleNode):
             pass
         self.command.set_stamp(stamp_ns)
         self.publisher.publish(self.command.data())
-        self.answered, self.answered_ns = stamp_ns, time.monotonic_ns()
+        self.answered, self.asked_ns, self.asked_again = stamp_ns, time.monotonic_ns(), 0
 
 
 def run(node, executor):

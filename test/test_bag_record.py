@@ -52,6 +52,17 @@ def _spin_until(executor, condition, recorder=None):
     raise AssertionError('condition not reached')
 
 
+def _source(context, name, message_type, topic):
+    """A node to publish ``message_type`` on ``topic``, once a recorder subscribes to it:
+    (node, publisher, executor)."""
+    source = rclpy.create_node(name, context=context)
+    publisher = source.create_publisher(message_type, topic, QoSProfile(depth=1000))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(source)
+    _spin_until(executor, publisher.get_subscription_count)
+    return source, publisher, executor
+
+
 def _headers():
     messages = []
     for i in range(N_MESSAGES):
@@ -138,11 +149,7 @@ def test_sigint_closes_the_bag(context, tmp_path):
     recorder = subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'record', '-o', str(path),
                                  '/sig/header'], env=env, stdout=subprocess.PIPE, text=True)
     try:
-        source = rclpy.create_node('sig_source', context=context)
-        publisher = source.create_publisher(Header, '/sig/header', QoSProfile(depth=1000))
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(source)
-        _spin_until(executor, publisher.get_subscription_count)
+        source, publisher, executor = _source(context, 'sig_source', Header, '/sig/header')
         for message in _headers():
             publisher.publish(message)
         # The diagnostics carry the recorder's count: wait for all to have arrived.
@@ -230,11 +237,7 @@ def test_a_recorder_that_cannot_write_ends_at_once_saying_what_the_bag_holds(con
                                  '/full/text'], env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
     try:
-        source = rclpy.create_node('full_source', context=context)
-        publisher = source.create_publisher(String, '/full/text', QoSProfile(depth=1000))
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(source)
-        _spin_until(executor, publisher.get_subscription_count)
+        _, publisher, executor = _source(context, 'full_source', String, '/full/text')
         # Random text, which the chunks' compression cannot shrink, until the disk is full.
         text = os.urandom(32_768).hex()
         deadline = time.monotonic() + 60.0

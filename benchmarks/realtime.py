@@ -213,7 +213,8 @@ def main():
     parser.add_argument('--duration', type=float, default=60.0, metavar='S',
                         help='real-time run length [s] (default: %(default)s)')
     parser.add_argument('--lockstep-duration', type=float, default=10.0, metavar='S',
-                        help='simulated length of the lockstep run [s] (default: %(default)s)')
+                        help='simulated length of the lockstep run [s], 0 for none (default: '
+                             '%(default)s)')
     parser.add_argument('--load', type=int, default=0, metavar='N',
                         help='busy processes at ordinary priority beside the real-time run '
                              '(default: %(default)s)')
@@ -222,6 +223,9 @@ def main():
                              '%(default)s)')
     parser.add_argument('--domain-id', type=int, default=230, metavar='N')
     args = parser.parse_args()
+    # A plant's duration_s of 0 runs until it is stopped.
+    if not args.duration > 0 or not args.lockstep_duration >= 0:
+        parser.error('--duration must be above 0, --lockstep-duration 0 or above')
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id), PYTHONUNBUFFERED='1')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.update(env)
@@ -245,14 +249,19 @@ def main():
     print(f'  commands answering the previous state: {realtime.commands_in_time_percent:.3f} %')
     print(f'  run wall time: {realtime.wall_time_s:.3f} s for {realtime.sim_time_s:.3f} s')
     print_cpu(cpu, threads, policies)
+    if args.lockstep_duration:
+        print_lockstep(run('lockstep', args.lockstep_duration, env, listener))
+    print(GOALS)
 
-    lockstep, cpu, threads, policies = run('lockstep', args.lockstep_duration, env, listener)
+
+def print_lockstep(figures):
+    """The lockstep run's line and CPU; ``figures`` as ``run`` gives them."""
+    lockstep, cpu, threads, policies = figures
     steps_per_s = lockstep.steps / lockstep.wall_time_s
     print(f'lockstep: {lockstep.steps} steps in {lockstep.wall_time_s:.3f} s = '
           f'{steps_per_s:.0f} steps/s = {steps_per_s / 1000:.2f}x real time '
           f'(timeouts {lockstep.command_timeouts})')
     print_cpu(cpu, threads, policies)
-    print(GOALS)
 
 
 if __name__ == '__main__':

@@ -8,12 +8,20 @@
      localhost) not answered at once: it learns of the node at the node's next periodic
      announcement, 3 s by default, later than `sus up` waits to see another run on its
      domain. Every 0.5 s here: a waiting plant was seen within 0.01-0.91 s (12 tries)
-     instead of 0.01-3.0 s (16 tries of a plain node). -->
+     instead of 0.01-3.0 s (16 tries of a plain node).
+     A process killed (SIGKILL, a crash) is forgotten by the others only when its lease
+     runs out, 20 s by default. Until then every message to its readers costs the writer a
+     failed try at the dead process's shared-memory port: a plant missed 800 steps a second.
+     2 s here: four announcements, so that a process starved of CPU for a while is kept. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="sus_participant" is_default_profile="true">
     <rtps>
       <builtin>
         <discovery_config>
+          <leaseDuration>
+            <sec>2</sec>
+            <nanosec>0</nanosec>
+          </leaseDuration>
           <leaseAnnouncement>
             <sec>0</sec>
             <nanosec>500000000</nanosec>

@@ -1,12 +1,17 @@
-"""config/fastdds.xml: Fast DDS reads it without a word, and every sus node runs with it
-unless the environment names a profile of its own."""
+"""config/fastdds.xml: Fast DDS reads it without a word, every sus node runs with it
+unless the environment names a profile of its own, and a node killed is forgotten by the
+others within the lease it sets."""
 
 import os
+import signal
 import subprocess
 import sys
+import time
+import xml.etree.ElementTree as ElementTree
 
 from sus.config import config_dir
 from sus.nodes.main import FAST_DDS_PROFILES, FAST_DDS_PROFILES_VARIABLE
+from sus.topics import SUSPENSION_TOPIC
 
 PROFILES = config_dir() / FAST_DDS_PROFILES
 A_PUBLISHER = ('import rclpy; from std_msgs.msg import String; rclpy.init(); '
@@ -42,3 +47,42 @@ def test_every_node_runs_with_it_unless_the_environment_names_one(tmp_path):
     assert run(A_NODE).strip() == str(PROFILES)
     own = str(tmp_path / 'mine.xml')
     assert run(A_NODE, **{FAST_DDS_PROFILES_VARIABLE: own}).strip() == own
+
+
+def lease_s():
+    """The participants' lease duration the profile sets [s]."""
+    namespace = {'dds': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    lease = ElementTree.parse(PROFILES).find('.//dds:leaseDuration', namespace)
+    return (int(lease.find('dds:sec', namespace).text)
+            + int(lease.find('dds:nanosec', namespace).text) * 1e-9)
+
+
+def test_a_killed_node_is_forgotten_within_its_lease(start_node):
+    """Until then each message to its readers costs the writer a failed try at the dead
+    process's shared-memory port: a plant missed some 800 steps a second for the 20 s of
+    Fast DDS's default lease (docs/deployment.md, "Transport")."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from sus.nodes.interface import STATE_QOS
+
+    assert 0 < lease_s() < 5
+    controller = start_node('controller', 222, '-p', 'law:=continuous_skyhook',
+                            '-p', 'realtime_priority:=0')
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=222)
+    try:
+        node = rclpy.create_node('plant_writer', context=context)
+        publisher = node.create_publisher(JointState, SUSPENSION_TOPIC, STATE_QOS)
+        end = time.monotonic() + 30
+        while publisher.get_subscription_count() == 0 and time.monotonic() < end:
+            time.sleep(0.05)
+        assert publisher.get_subscription_count() == 1, controller.output()
+        controller.process.send_signal(signal.SIGKILL)
+        killed = time.monotonic()
+        while publisher.get_subscription_count() and time.monotonic() < killed + 30:
+            time.sleep(0.05)
+        # The lease counts from the last announcement, and expiry is checked once a lease.
+        assert time.monotonic() - killed < 2 * lease_s() + 1.0
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -18,6 +18,8 @@ ROAD_TOPIC = 'road/heights'
 SUSPENSION_TOPIC = 'suspension/state'
 BODY_TOPIC = 'body/corner_state'
 WHEEL_TOPIC = 'wheel/state'
+#: The per-corner states in the order the plant publishes them, back to back, each step.
+STATE_TOPICS = (SUSPENSION_TOPIC, BODY_TOPIC, WHEEL_TOPIC)
 IMU_TOPIC = 'body/imu'
 ODOMETRY_TOPIC = 'body/odometry'
 COMMAND_TOPIC = 'damper/command'

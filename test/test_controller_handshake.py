@@ -42,9 +42,12 @@ def test_state_0_is_answered_again_only_when_the_plant_still_asks(controller):
     controller.publisher.publisher.publish = lambda data: (sent.append(bytes(data)),
                                                            publish(data))
 
+    state = state_0(controller)
+    # The topics the controller is not woken by it takes from their readers.
+    controller.readers.newest = lambda subscription: state[subscription.topic_name.lstrip('/')]
+
     def plant_asks():
-        for topic, data in state_0(controller).items():
-            controller.on_state(topic, data)
+        controller.on_state(state[controller.woken_by])
 
     retry_s = HANDSHAKE_RETRY_NS / 1e9
     plant_asks()

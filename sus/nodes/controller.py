@@ -3,7 +3,9 @@
 A lifecycle node. Configured, it holds its law and follows the states its law reads (with
 ``measurement:=sensors``, the plant's sensor topics through the estimator: sus.nodes.sensing);
 active, it answers each state with one command, stamped with that state's stamp and naming
-itself in ``header.frame_id``. Only an active controller publishes, and the plant follows
+itself in ``header.frame_id``. It is woken by the last of its state topics the plant
+publishes in a step (sus.topics.STATE_TOPICS) and takes the others from their readers:
+one wake-up a state, not one a topic. Only an active controller publishes, and the plant follows
 the one that started publishing last (docs/topics.md, "Controllers").
 """
 
@@ -26,6 +28,7 @@ from sus.nodes.interface import (
 from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
+from sus.nodes.readers import OwnReaders
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorInput
 from sus.topics import (
@@ -33,6 +36,7 @@ from sus.topics import (
     COMMAND_TOPIC,
     CORNER_NAMES,
     HANDSHAKE_RETRY_NS,
+    STATE_TOPICS,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
 )
@@ -50,6 +54,10 @@ FIELD_SOURCES = {
     'deflection_rate': (SUSPENSION_TOPIC, 'velocity'),
 }
 SUCCESS = TransitionCallbackReturn.SUCCESS
+# How long a state waits for a topic that has not brought it when the last one has: a
+# sample lost on the way comes again after its writer's next heartbeat (20 ms,
+# config/fastdds.xml); one that took another route (a link that reorders), at once.
+CATCH_UP_NS = 50_000_000
 
 
 class ControllerNode(LifecycleNode):
@@ -90,7 +98,8 @@ class ControllerNode(LifecycleNode):
         for field in law.reads:
             topic, message_field = FIELD_SOURCES[field]
             self.sources.setdefault(topic, []).append((message_field, field))
-        self.first_topic = next(iter(self.sources))
+        # The topic whose state comes last: the one that wakes the controller.
+        *self.taken_topics, self.woken_by = sorted(self.sources, key=STATE_TOPICS.index)
         self.sensing = SensorInput(params, self.law_name, law.reads) \
             if own.measurement == 'sensors' else None
         self.law = None
@@ -122,27 +131,28 @@ class ControllerNode(LifecycleNode):
                            force_N=self.command.views['effort'])
         self.publisher = self.publications.track(
             self.create_lifecycle_publisher(JointState, COMMAND_TOPIC, ANY_MODE_WRITER_QOS))
-        # States are taken as bytes: an inactive controller keeps the newest of each topic
-        # and reads it only when activated (reading each state cost a standby controller a
-        # fifth of a core).
-        self.unread = {}
+        # States are taken as bytes: an inactive controller keeps the newest and reads it
+        # only when activated (reading each state cost a standby controller a fifth of a
+        # core); the topics it is not woken by keep theirs in their readers.
+        self.unread = None
         self.states = JointStateInput()
+        self.readers = OwnReaders(self)
+        self.taken = {}
         if self.sensing is not None:
             self.state_subscriptions = self.sensing.subscribe(self, self.on_estimate)
         else:
-            self.state_subscriptions = [
-                self.create_subscription(
-                    JointState, topic, lambda data, topic=topic: self.on_state(topic, data),
-                    STATE_QOS, raw=True)
-                for topic in self.sources]
+            self.taken = {topic: self.readers.add(JointState, topic, STATE_QOS)
+                          for topic in self.taken_topics}
+            self.state_subscriptions = [self.create_subscription(
+                JointState, self.woken_by, self.on_state, STATE_QOS, raw=True)]
         self.get_logger().info(f'configured: {self.law_name}, handover {self.handover}')
         return super().on_configure(state)
 
     def on_activate(self, state):
         self.law.reset()
-        for topic, data in self.unread.items():
-            self._read(topic, data)
-        self.unread.clear()
+        if self.unread is not None:
+            self._read_state(self.unread)
+            self.unread = None
         result = super().on_activate(state)
         if self.handover == 'state':
             self._answer_newest()
@@ -174,6 +184,7 @@ class ControllerNode(LifecycleNode):
     def _free(self):
         for subscription in self.state_subscriptions:
             self.destroy_subscription(subscription)
+        self.readers.destroy()
         self.destroy_lifecycle_publisher(self.publications.forget(self.publisher))
         self.state_subscriptions = []
         self.law = None
@@ -185,14 +196,36 @@ class ControllerNode(LifecycleNode):
             self.law = law
         self.get_logger().info(f'{self.law_name} parameters changed')
 
-    def on_state(self, topic, data):
-        """A state's bytes: read and answered when active, else kept, the newest only, for
-        the handover 'state' to answer at activation."""
+    def on_state(self, data):
+        """A state's bytes on the topic that wakes the controller: read with the other
+        topics' and answered when active, else kept, the newest only, for the handover
+        'state' to answer at activation."""
         if not self.publisher.is_activated:
-            self.unread[topic] = data
+            self.unread = data
             return
-        if self._read(topic, data):
+        if self._read_state(data):
             self._answer_newest()
+
+    def _read_state(self, data):
+        """Read ``data`` (on the topic that wakes the controller), then the newest state of
+        each other topic, waiting up to CATCH_UP_NS for those that have not brought its
+        stamp yet; False if ``data`` could not be read."""
+        if not self._read(self.woken_by, data):
+            return False
+        stamp_ns = self.stamps[self.woken_by]
+        end_ns = time.monotonic_ns() + CATCH_UP_NS
+        pending = self.taken_topics
+        while pending:
+            for topic in pending:
+                newest = self.readers.newest(self.taken[topic])
+                if newest is not None:
+                    self._read(topic, newest)
+            pending = [topic for topic in pending if self.stamps[topic] < stamp_ns]
+            remaining_ns = end_ns - time.monotonic_ns()
+            if pending and (remaining_ns <= 0 or not self.readers.wait(
+                    remaining_ns, [self.taken[topic] for topic in pending])):
+                break
+        return True
 
     def _read(self, topic, data):
         """Take the fields the law reads from a state's bytes on ``topic``; False if they
@@ -225,7 +258,7 @@ class ControllerNode(LifecycleNode):
 
     def _answer_newest(self):
         """Answer the newest state once every topic the law reads has brought it."""
-        stamp_ns = self.stamps[self.first_topic]
+        stamp_ns = self.stamps[self.woken_by]
         if stamp_ns < 0:
             return   # nothing yet
         if stamp_ns == self.answered:

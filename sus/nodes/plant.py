@@ -47,6 +47,7 @@ from sus.topics import (
     NS_PER_S,
     ODOMETRY_TOPIC,
     ROAD_TOPIC,
+    STATE_TOPICS,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
     step_ns,
@@ -120,10 +121,9 @@ class PlantNode(Node):
             return tuple((publisher(message_type, topic, qos), getattr(self.messages, name))
                          for message_type, topic, qos, name in topics)
 
+        state_frames = {SUSPENSION_TOPIC: 'suspension', BODY_TOPIC: 'body', WHEEL_TOPIC: 'wheel'}
         self.controllers_publishers = publishers(
-            (JointState, SUSPENSION_TOPIC, STATE_QOS, 'suspension'),
-            (JointState, BODY_TOPIC, STATE_QOS, 'body'),
-            (JointState, WHEEL_TOPIC, STATE_QOS, 'wheel'))
+            *((JointState, topic, STATE_QOS, state_frames[topic]) for topic in STATE_TOPICS))
         self.clock_pub = publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
         self.observers_publishers = publishers(
             (Imu, IMU_TOPIC, WRITER_QOS, 'imu'),

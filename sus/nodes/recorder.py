@@ -23,7 +23,6 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -33,6 +32,7 @@ from sus.bag.stats import TopicStats, table
 from sus.bag.writer import BagWriter
 from sus.cdr import header_stamp_ns
 from sus.nodes.main import run_node
+from sus.nodes.readers import OwnReaders
 from sus.nodes.stopping import running, signals_received
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, RecorderStatus, status_name
 
@@ -70,7 +70,8 @@ class Recorder(Node):
         self.types = {}
         self.skipped = set()
         self._queue = collections.deque()
-        self._readers = []   # [(topic, subscription)] that take() serves
+        self._readers = OwnReaders(self)   # taken by take(), never by the executor
+        self._topics = {}   # {subscription: its topic}
         self._handles = {}
         self._stamped = {}
         self._offers = {}   # {topic: publishers whose offered QoS the bag has}
@@ -139,31 +140,20 @@ class Recorder(Node):
         self._handles[name] = handle
         self._offers[name] = len(offers)   # none: what it requested stands in for them
         self._stamped[name] = schema.starts_with_stamp(type_name)
-        subscription = self.create_subscription(message_class, name, lambda data: None,
-                                                request, raw=True)
-        # Taken by take(), never by the executor: rclpy's EventsExecutor cannot hand a
-        # callback the message's info, which holds its send time.
-        self._subscriptions.remove(subscription)
-        self._readers.append((name, subscription))
+        # rclpy's EventsExecutor cannot hand a callback the message's info, which holds its
+        # send time.
+        self._topics[self._readers.add(message_class, name, request)] = name
         self.get_logger().info(f'recording {name} ({type_name})')
 
     def take(self, timeout_s):
         """Wait up to ``timeout_s`` [s] for messages, then queue every message DDS holds for
         the recorder, with the time it was received and the time it was sent [ns]."""
-        if not self._readers:
+        if not self._readers.subscriptions:
             time.sleep(timeout_s)
             return
-        wait_set = _rclpy.WaitSet(len(self._readers), 0, 0, 0, 0, 0, self.context.handle)
-        wait_set.clear_entities()
-        for _, subscription in self._readers:
-            wait_set.add_subscription(subscription.handle)
-        wait_set.wait(int(timeout_s * 1e9))
-        ready = wait_set.get_ready_entities('subscription')
-        for name, subscription in self._readers:
-            if subscription.handle.pointer not in ready:
-                continue
-            while (taken := subscription.handle.take_message(subscription.msg_type,
-                                                             True)) is not None:
+        for subscription in self._readers.wait(timeout_s * 1e9):
+            name = self._topics[subscription]
+            while (taken := self._readers.take(subscription)) is not None:
                 data, info = taken
                 self._queue.append((name, info['received_timestamp'], data,
                                     info['source_timestamp']))
@@ -223,8 +213,7 @@ class Recorder(Node):
         except OSError as error:   # its summary and metadata.yaml did not fit
             self.write_error = error
             self.check_writing()
-        for _, subscription in self._readers:   # not the node's: it does not destroy them
-            subscription.destroy()
+        self._readers.destroy()
 
     def summary(self):
         """Text table of the per-topic statistics."""

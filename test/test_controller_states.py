@@ -1,0 +1,104 @@
+"""A state from the controller's side: it is woken by the last topic the plant publishes of
+those its law reads and takes the others from their readers; one that has not brought the
+state yet is waited for, a while."""
+
+import threading
+import time
+
+import pytest
+
+from sus.topics import CORNER_NAMES, STATE_TOPICS
+
+DOMAIN_ID = 222
+
+
+@pytest.fixture
+def controller(request):
+    import rclpy
+
+    from sus.nodes.controller import ControllerNode
+
+    # A namespace of its own: the readers of an earlier test's controller may live on.
+    argv = ['controller', '--ros-args', '-p', 'realtime_priority:=0',
+            '-p', 'law:=continuous_skyhook', '-r', f'__ns:=/{request.node.name}']
+    rclpy.init(args=argv, domain_id=DOMAIN_ID)
+    node = ControllerNode(argv)
+    node.start()
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def state(stamp_ns):
+    """A JointState's bytes at ``stamp_ns``."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    message = JointState(name=list(CORNER_NAMES), position=[0.0] * 8, velocity=[0.1] * 8,
+                         effort=[0.0] * 8)
+    message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+    return serialize_message(message)
+
+
+@pytest.fixture
+def plant(controller):
+    """publish(stamp_ns) of the topic the controller is not woken by, once it is matched;
+    and the stamps [ns] of the commands the controller sent."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from sus.cdr import header_stamp_ns
+    from sus.nodes.interface import STATE_QOS
+
+    (taken,) = controller.taken_topics
+    node = rclpy.create_node('plant', namespace=controller.get_namespace())
+    publisher = node.create_publisher(JointState, taken, STATE_QOS)
+    end = time.monotonic() + 20
+    while publisher.get_subscription_count() < 1 and time.monotonic() < end:
+        time.sleep(0.01)
+    assert publisher.get_subscription_count() == 1
+    commands = []
+    publish = controller.publisher.publisher.publish
+    controller.publisher.publisher.publish = lambda data: (
+        commands.append(header_stamp_ns(data)), publish(data))
+    yield (lambda stamp_ns: publisher.publish(state(stamp_ns))), commands
+    node.destroy_node()
+
+
+def test_it_is_woken_by_the_last_of_its_topics_the_plant_publishes(controller):
+    # Continuous skyhook reads the body's velocity and the deflection rate.
+    assert set(controller.sources) == {STATE_TOPICS[0], STATE_TOPICS[1]}
+    assert controller.woken_by == STATE_TOPICS[1]
+    assert controller.taken_topics == [STATE_TOPICS[0]]
+
+
+def test_a_state_is_answered_once_every_topic_brought_it(controller, plant):
+    publish, commands = plant
+    publish(1_000_000)
+    time.sleep(0.3)   # in the controller's reader
+    controller.on_state(state(1_000_000))
+    assert commands == [1_000_000]
+
+
+def test_a_topic_that_comes_after_the_one_that_wakes_is_waited_for(controller, plant):
+    from sus.nodes.controller import CATCH_UP_NS
+
+    publish, commands = plant
+    later = threading.Timer(CATCH_UP_NS / 4e9, publish, (2_000_000,))
+    later.start()
+    controller.on_state(state(2_000_000))
+    later.join()
+    assert commands == [2_000_000]
+
+
+def test_a_topic_that_never_brings_the_state_is_not_waited_for_long(controller, plant):
+    from sus.nodes.controller import CATCH_UP_NS
+
+    publish, commands = plant
+    publish(3_000_000)
+    time.sleep(0.3)
+    start = time.monotonic()
+    controller.on_state(state(4_000_000))   # the other topic brought the one before only
+    waited = time.monotonic() - start
+    assert commands == []
+    assert CATCH_UP_NS / 1e9 <= waited < CATCH_UP_NS / 1e9 + 0.5

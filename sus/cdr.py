@@ -8,6 +8,7 @@ samples) from their bytes where their names are the expected ones.
 """
 
 import struct
+from typing import NamedTuple
 
 import numpy as np
 
@@ -127,8 +128,24 @@ class JointStateReader:
         self.names_size = writer.size - _ORIGIN
         self.n = len(names)
         self._frame_id = (b'', '')   # the last frame_id read, as bytes and text
+        # The last message read: one laid out alike (a writer's next) is read from its
+        # stamp and arrays alone, a third of the time.
+        self._layout = None
 
     def read(self, data):
+        layout = self._layout
+        if layout is not None and len(data) == layout.size:
+            for start, piece in layout.fixed:
+                if not data.startswith(piece, start):   # no copy made
+                    break
+            else:
+                sec, nanosec = _STAMP.unpack_from(data, _ORIGIN)
+                (n0, at0), (n1, at1), (n2, at2) = layout.arrays
+                return (sec * NS_PER_S + nanosec, layout.frame_id, _doubles(data, n0, at0),
+                        _doubles(data, n1, at1), _doubles(data, n2, at2))
+        return self._parse(data)
+
+    def _parse(self, data):
         size = len(data)
         if size < _ORIGIN + 12 or data[:2] != ENCAPSULATION[:2]:
             return None
@@ -162,9 +179,44 @@ class JointStateReader:
                 at = _ORIGIN + (at - _ORIGIN + 7) // 8 * 8
                 if at + 8 * count > size:
                     return None
-            arrays.append(np.frombuffer(data, '<f8', count, at))
+            arrays.append((count, at))
             at += 8 * count
-        return (sec * NS_PER_S + nanosec, self._frame_id[1], *arrays)
+        self._layout = _Layout.of(data, self._frame_id[1], arrays)
+        return (sec * NS_PER_S + nanosec, self._frame_id[1],
+                *[_doubles(data, count, at) for count, at in arrays])
+
+
+_EMPTY = np.empty(0)
+_EMPTY.flags.writeable = False
+
+
+def _doubles(data, count, at):
+    """A read-only view of ``count`` float64 of ``data`` from ``at``."""
+    return np.frombuffer(data, '<f8', count, at) if count else _EMPTY
+
+
+class _Layout(NamedTuple):
+    """Where a JointState's numbers lie in its bytes. Every other byte (the text, the
+    counts, the padding) decides the layout alone: a message of the same size whose other
+    bytes are the same has the same layout."""
+
+    size: int
+    fixed: list       # [(start, bytes)]: the bytes but the stamp's and the arrays'
+    frame_id: str
+    arrays: list      # [(count, offset)] of position, velocity, effort
+
+    @classmethod
+    def of(cls, data, frame_id, arrays):
+        varying = [(_ORIGIN, _ORIGIN + 8)] + [(at, at + 8 * count) for count, at in arrays
+                                              if count]
+        fixed, start = [], 0
+        for begin, end in varying:
+            if begin > start:
+                fixed.append((start, data[start:begin]))
+            start = end
+        if start < len(data):
+            fixed.append((start, data[start:]))
+        return cls(len(data), fixed, frame_id, arrays)
 
 
 class _Writer:

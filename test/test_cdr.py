@@ -142,6 +142,42 @@ def test_the_reader_reads_what_rclpy_serialises(seed):
         assert not array.flags.writeable
 
 
+def assert_read_as_rclpy_reads(read, data):
+    message = deserialize_message(data, JointState)
+    stamp_ns, frame_id, *arrays = read
+    assert stamp_ns == message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+    assert frame_id == message.header.frame_id
+    for field, array in zip(FIELDS, arrays, strict=True):
+        assert array.tolist() == list(getattr(message, field))
+
+
+@pytest.mark.parametrize('seed', range(10))
+def test_a_writers_next_messages_are_read_as_the_first(seed):
+    """The messages of one writer, laid out alike, are read from their stamp and arrays;
+    one laid out otherwise at the same size (other names, another frame id) is parsed
+    again (test_the_reader_never_misreads_cut_or_flipped_bytes flips every other byte)."""
+    rng = np.random.default_rng(seed)
+    reader = cdr.JointStateReader(CORNERS8)
+    first = random_joint_state(rng, CORNERS8)
+    first.header.frame_id = 'frame'
+    for _ in range(20):
+        stamp_message(first, random_stamp(rng))
+        for field in FIELDS:
+            if len(getattr(first, field)):
+                setattr(first, field, rng.normal(size=8).tolist())
+        data = serialize_message(first)
+        assert_read_as_rclpy_reads(reader.read(data), data)
+    data = serialize_message(first)
+    swapped = JointState(header=first.header, name=CORNERS8[1::-1] + CORNERS8[2:],
+                         position=first.position, velocity=first.velocity, effort=first.effort)
+    assert reader.read(serialize_message(swapped)) is None
+    other_frame = bytearray(data)
+    other_frame[16] ^= 1   # the frame id's first character: 'frame' -> 'grame'
+    read = reader.read(bytes(other_frame))
+    assert_read_as_rclpy_reads(read, bytes(other_frame))
+    assert_read_as_rclpy_reads(reader.read(data), data)
+
+
 @pytest.mark.parametrize('seed', range(20))
 def test_the_reader_leaves_other_layouts_to_rclpy(seed):
     rng = np.random.default_rng(seed)

@@ -212,8 +212,7 @@ def test_handover_policy(handover, answered):
         def state(step):
             message = JointState(name=CORNER_NAMES, velocity=[0.1 * step] * len(CORNER_NAMES))
             set_stamp(message.header.stamp, step * 1_000_000)
-            for topic in node.sources:   # the bytes a subscription takes
-                node.on_state(topic, serialize_message(message))
+            node.on_state(serialize_message(message))   # passive reads one topic
 
         for step in range(6):
             state(step)
@@ -304,11 +303,9 @@ def test_a_state_that_is_not_a_joint_state_is_ignored():
         short = JointState(name=CORNER_NAMES[:4], velocity=[0.1] * 4)
         set_stamp(short.header.stamp, 1_000_000)
         for data in (b'not a state', b'\x00\x01\x00\x00' + bytes(3), serialize_message(short)):
-            for topic in node.sources:
-                node.on_state(topic, data)
+            node.on_state(data)   # passive reads one topic
         assert commands == []
-        for topic in node.sources:
-            node.on_state(topic, serialize_message(good))
+        node.on_state(serialize_message(good))
         assert commands == [2]
         node.destroy_node()
     finally:

@@ -104,6 +104,7 @@ class ControllerNode(LifecycleNode):
             if own.measurement == 'sensors' else None
         self.law = None
         self.publications = Publications(self)
+        self.readers = OwnReaders(self)
 
     def start(self):
         """Bring the node to ``initial_state``, as a lifecycle manager would."""
@@ -136,7 +137,6 @@ class ControllerNode(LifecycleNode):
         # core); the topics it is not woken by keep theirs in their readers.
         self.unread = None
         self.states = JointStateInput()
-        self.readers = OwnReaders(self)
         self.taken = {}
         if self.sensing is not None:
             self.state_subscriptions = self.sensing.subscribe(self, self.on_estimate)
@@ -174,6 +174,7 @@ class ControllerNode(LifecycleNode):
         return super().on_shutdown(state)
 
     def destroy_node(self):
+        self.readers.destroy()   # out of the node's list: destroy_node would miss them
         super().destroy_node()
         # rclpy's LifecycleNode leaves its state machine, and through it the node and the
         # DDS participant, alive until the process exits. There Fast DDS deleted the

@@ -12,14 +12,17 @@
      A process killed (SIGKILL, a crash) is forgotten by the others only when its lease
      runs out, 20 s by default. Until then every message to its readers costs the writer a
      failed try at the dead process's shared-memory port: a plant missed 800 steps a second.
-     2 s here: four announcements, so that a process starved of CPU for a while is kept. -->
+     5 s here, ten announcements, so that a process starved of CPU for a while is kept. Not
+     shorter: each lease, every participant checks every other one's in its event thread,
+     and Fast DDS 2.14 can deadlock when that check meets the deletion of an endpoint
+     (eProsima/Fast-DDS#6502, seen once here with a 2 s lease). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="sus_participant" is_default_profile="true">
     <rtps>
       <builtin>
         <discovery_config>
           <leaseDuration>
-            <sec>2</sec>
+            <sec>5</sec>
             <nanosec>0</nanosec>
           </leaseDuration>
           <leaseAnnouncement>

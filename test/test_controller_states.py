@@ -1,13 +1,15 @@
-"""A state from the controller's side: it is woken by the last topic the plant publishes of
+"""States from the controller's side: it is woken by the last topic the plant publishes of
 those its law reads and takes the others from their readers; one that has not brought the
-state yet is waited for, a while."""
+state yet is waited for, a while. And the handshake: state 0, repeated while the plant
+waits for its answer, is answered once, and again only when the plant still asks twice
+long after the answer went out (it never got it), with the same command."""
 
 import threading
 import time
 
 import pytest
 
-from sus.topics import CORNER_NAMES, STATE_TOPICS
+from sus.topics import CORNER_NAMES, HANDSHAKE_RETRY_NS, STATE_TOPICS
 
 DOMAIN_ID = 222
 
@@ -43,11 +45,10 @@ def state(stamp_ns):
 @pytest.fixture
 def plant(controller):
     """publish(stamp_ns) of the topic the controller is not woken by, once it is matched;
-    and the stamps [ns] of the commands the controller sent."""
+    and the commands the controller sent (their bytes)."""
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from sus.cdr import header_stamp_ns
     from sus.nodes.interface import STATE_QOS
 
     (taken,) = controller.taken_topics
@@ -59,10 +60,15 @@ def plant(controller):
     assert publisher.get_subscription_count() == 1
     commands = []
     publish = controller.publisher.publisher.publish
-    controller.publisher.publisher.publish = lambda data: (
-        commands.append(header_stamp_ns(data)), publish(data))
+    controller.publisher.publisher.publish = lambda data: (commands.append(data), publish(data))
     yield (lambda stamp_ns: publisher.publish(state(stamp_ns))), commands
     node.destroy_node()
+
+
+def stamps(commands):
+    from sus.cdr import header_stamp_ns
+
+    return [header_stamp_ns(command) for command in commands]
 
 
 def test_it_is_woken_by_the_last_of_its_topics_the_plant_publishes(controller):
@@ -77,7 +83,7 @@ def test_a_state_is_answered_once_every_topic_brought_it(controller, plant):
     publish(1_000_000)
     time.sleep(0.3)   # in the controller's reader
     controller.on_state(state(1_000_000))
-    assert commands == [1_000_000]
+    assert stamps(commands) == [1_000_000]
 
 
 def test_a_topic_that_comes_after_the_one_that_wakes_is_waited_for(controller, plant):
@@ -88,7 +94,7 @@ def test_a_topic_that_comes_after_the_one_that_wakes_is_waited_for(controller, p
     later.start()
     controller.on_state(state(2_000_000))
     later.join()
-    assert commands == [2_000_000]
+    assert stamps(commands) == [2_000_000]
 
 
 def test_a_topic_that_never_brings_the_state_is_not_waited_for_long(controller, plant):
@@ -102,3 +108,25 @@ def test_a_topic_that_never_brings_the_state_is_not_waited_for_long(controller, 
     waited = time.monotonic() - start
     assert commands == []
     assert CATCH_UP_NS / 1e9 <= waited < CATCH_UP_NS / 1e9 + 0.5
+
+
+def test_state_0_is_answered_again_only_when_the_plant_still_asks(controller, plant):
+    publish, commands = plant
+    publish(0)
+    time.sleep(0.3)
+
+    def plant_asks():
+        controller.on_state(state(0))
+
+    retry_s = HANDSHAKE_RETRY_NS / 1e9
+    plant_asks()
+    assert stamps(commands) == [0]
+    plant_asks()   # a repeat already on its way when the answer went out
+    time.sleep(retry_s / 2)
+    plant_asks()   # as the first state of the run is, once the plant got the answer
+    assert len(commands) == 1
+    time.sleep(retry_s)
+    plant_asks()   # asked again: the plant did not get the answer
+    assert commands == [commands[0]] * 2
+    plant_asks()
+    assert len(commands) == 2

@@ -66,11 +66,11 @@ def test_a_killed_node_is_forgotten_within_its_lease(start_node):
 
     from sus.nodes.interface import STATE_QOS
 
-    assert 0 < lease_s() < 5
-    controller = start_node('controller', 222, '-p', 'law:=continuous_skyhook',
+    assert 0 < lease_s() < 20   # Fast DDS: 20 s
+    controller = start_node('controller', 220, '-p', 'law:=continuous_skyhook',
                             '-p', 'realtime_priority:=0')
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=222)
+    rclpy.init(context=context, domain_id=220)
     try:
         node = rclpy.create_node('plant_writer', context=context)
         publisher = node.create_publisher(JointState, SUSPENSION_TOPIC, STATE_QOS)

@@ -69,3 +69,30 @@ def test_the_road_runs_real_time_below_the_plant_and_the_controller(start_node):
     assert scheduling(pid) == [os.SCHED_FIFO, priority]
     assert len(others) >= 4 and all(policy == [os.SCHED_FIFO, priority - 1]
                                     for policy in others), others
+
+
+def test_sus_switch_runs_real_time_below_the_recorder():
+    """Beside the real-time nodes an ordinary process waits for CPU: a swap took 6-17 s."""
+    from sus.cli.switch import PRIORITY
+
+    assert 0 < PRIORITY < RECORDER_PRIORITY
+    switch = subprocess.Popen(   # an empty domain: it waits for a plant, then gives up
+        [sys.executable, '-m', 'sus.cli.main', 'switch', '--to', 'nobody', '--timeout', '5'],
+        env=ros_environment(DOMAIN_ID), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        end = time.monotonic() + 30.0
+        while scheduling(switch.pid)[0] != os.SCHED_FIFO and time.monotonic() < end \
+                and switch.poll() is None:
+            time.sleep(0.05)
+        if scheduling(switch.pid)[0] != os.SCHED_FIFO:
+            pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+        time.sleep(1.0)   # its node and DDS threads
+        threads = [scheduling(int(tid)) for tid in os.listdir(f'/proc/{switch.pid}/task')]
+        # Its DDS threads inherit it; the few started before, one below (tune_process).
+        assert len(threads) >= 5 and all(policy in ([os.SCHED_FIFO, PRIORITY],
+                                                    [os.SCHED_FIFO, PRIORITY - 1])
+                                         for policy in threads), threads
+        assert scheduling(switch.pid) == [os.SCHED_FIFO, PRIORITY]
+    finally:
+        switch.kill()
+        switch.wait()

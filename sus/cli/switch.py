@@ -30,6 +30,9 @@ HANDOVER_TIMEOUT_S = 2.0
 BASELINE_TIMEOUT_S = 3.0   # /diagnostics comes at 1 Hz, once discovered
 RESEND_S = 1.0   # an unanswered state query is sent again after this long
 PLANT_COMMAND_TOPIC = resolved(COMMAND_TOPIC)   # in the root namespace
+# Below the nodes' loops (45-50) and a recorder (40): at ordinary priority beside them a swap
+# took 6-17 s, most of it waiting for CPU.
+PRIORITY = 30
 
 
 def add_arguments(parser):
@@ -45,6 +48,10 @@ def add_arguments(parser):
     parser.add_argument('--timeout', type=float, default=10.0, metavar='S',
                         help='longest wait for a node or a transition [s] '
                              '(default: %(default)s)')
+    parser.add_argument('--realtime-priority', type=int, default=PRIORITY, choices=range(100),
+                        metavar='N',
+                        help='SCHED_FIFO priority (1-99) of this process and its DDS threads '
+                             'where permitted, 0 for none (default: %(default)s)')
 
 
 def node_name(name):
@@ -226,6 +233,9 @@ class Switcher:
 
 
 def main(args):
+    from sus.nodes.realtime import tune_process
+
+    tune_process(args.realtime_priority)   # before rclpy: its threads inherit it
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions

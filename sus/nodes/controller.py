@@ -5,8 +5,8 @@ A lifecycle node. Configured, it holds its law and follows the states its law re
 active, it answers each state with one command, stamped with that state's stamp and naming
 itself in ``header.frame_id``. It is woken by the last of its state topics the plant
 publishes in a step (sus.topics.STATE_TOPICS) and takes the others from their readers:
-one wake-up a state, not one a topic. Only an active controller publishes, and the plant follows
-the one that started publishing last (docs/topics.md, "Controllers").
+one wake-up a state, not one a topic. Only an active controller publishes; the plant
+applies its owner's commands (docs/topics.md, "Controllers").
 """
 
 import sys

@@ -44,8 +44,8 @@ def state(stamp_ns):
 
 @pytest.fixture
 def plant(controller):
-    """publish(stamp_ns) of the topic the controller is not woken by, once it is matched;
-    and the commands the controller sent (their bytes)."""
+    """publish(stamp_ns) of the topic the controller is not woken by (or publish(bytes) of
+    anything), once it is matched; and the commands the controller sent (their bytes)."""
     import rclpy
     from sensor_msgs.msg import JointState
 
@@ -61,7 +61,12 @@ def plant(controller):
     commands = []
     publish = controller.publisher.publisher.publish
     controller.publisher.publisher.publish = lambda data: (commands.append(data), publish(data))
-    yield (lambda stamp_ns: publisher.publish(state(stamp_ns))), commands
+
+    def publish(stamp_ns_or_bytes):
+        publisher.publish(stamp_ns_or_bytes if isinstance(stamp_ns_or_bytes, bytes)
+                          else state(stamp_ns_or_bytes))
+
+    yield publish, commands
     node.destroy_node()
 
 
@@ -108,6 +113,18 @@ def test_a_topic_that_never_brings_the_state_is_not_waited_for_long(controller, 
     waited = time.monotonic() - start
     assert commands == []
     assert CATCH_UP_NS / 1e9 <= waited < CATCH_UP_NS / 1e9 + 0.5
+
+
+def test_bytes_that_are_no_state_on_the_other_topic_are_not_waited_behind(controller, plant):
+    """A stray publisher there would otherwise hold each state for the whole wait."""
+    from sus.nodes.controller import CATCH_UP_NS
+
+    publish, commands = plant
+    publish(b'not a state')
+    time.sleep(0.3)
+    start = time.monotonic()
+    controller.on_state(state(5_000_000))
+    assert commands == [] and time.monotonic() - start < CATCH_UP_NS / 2e9
 
 
 def test_state_0_is_answered_again_only_when_the_plant_still_asks(controller, plant):

@@ -210,7 +210,8 @@ class ControllerNode(LifecycleNode):
     def _read_state(self, data):
         """Read ``data`` (on the topic that wakes the controller), then the newest state of
         each other topic, waiting up to CATCH_UP_NS for those that have not brought its
-        stamp yet; False if ``data`` could not be read."""
+        stamp yet (not for one that brought bytes that are no state); False if ``data``
+        could not be read."""
         if not self._read(self.woken_by, data):
             return False
         stamp_ns = self.stamps[self.woken_by]
@@ -219,8 +220,8 @@ class ControllerNode(LifecycleNode):
         while pending:
             for topic in pending:
                 newest = self.readers.newest(self.taken[topic])
-                if newest is not None:
-                    self._read(topic, newest)
+                if newest is not None and not self._read(topic, newest):
+                    return True   # a stray publisher's bytes: no state is coming to wait for
             pending = [topic for topic in pending if self.stamps[topic] < stamp_ns]
             remaining_ns = end_ns - time.monotonic_ns()
             if pending and (remaining_ns <= 0 or not self.readers.wait(

@@ -59,8 +59,8 @@ def plant(controller):
         time.sleep(0.01)
     assert publisher.get_subscription_count() == 1
     commands = []
-    publish = controller.publisher.publisher.publish
-    controller.publisher.publisher.publish = lambda data: (commands.append(data), publish(data))
+    send = controller.publisher.publisher.publish
+    controller.publisher.publisher.publish = lambda data: (commands.append(data), send(data))
 
     def publish(stamp_ns_or_bytes):
         publisher.publish(stamp_ns_or_bytes if isinstance(stamp_ns_or_bytes, bytes)

@@ -17,7 +17,7 @@ import signal
 
 from realtime import Listener, start
 
-from sus.processes import stop
+from sus.processes import ros_environment, stop
 
 
 def main():
@@ -30,11 +30,11 @@ def main():
     args = parser.parse_args()
     if not 0 < args.kill_at < args.duration:
         parser.error('--kill-at must fall inside the run')
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(args.domain_id),
-           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    env = ros_environment(args.domain_id)
+    os.environ.update(env)   # the listener in this process discovers as the nodes do
     listener = Listener(args.domain_id)
     processes = start('realtime', args.duration, env)
-    killed_at = None   # simulated time of the first status after the kill
+    killed_at = None   # simulated time of the status the kill followed
     missed = 0
     behind = []   # (simulated time, steps missed in its second) after the kill
     try:

@@ -21,7 +21,7 @@ import sys
 import time
 
 from sus.diagnostics import StatusWatcher
-from sus.processes import stop
+from sus.processes import ros_environment, stop
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
 
 GOALS = """goals: lateness p99 < 50 us, 0 missed steps in 60 s, latency p99 < 400 us,
@@ -226,9 +226,8 @@ def main():
     # A plant's duration_s of 0 runs until it is stopped.
     if not args.duration > 0 or not args.lockstep_duration >= 0:
         parser.error('--duration must be above 0, --lockstep-duration 0 or above')
-    env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id), PYTHONUNBUFFERED='1')
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.update(env)
+    env = ros_environment(args.domain_id)
+    os.environ.update(env)   # the listener in this process discovers as the nodes do
     listener = Listener(args.domain_id)
 
     print(f'real time: {args.duration:g} s of road + plant + continuous_skyhook, '

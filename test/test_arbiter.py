@@ -101,7 +101,7 @@ class Run:
     def __init__(self, lockstep=False, owner=''):
         self.now_ns = 0
         self.arbiter = Arbiter(STEP_NS, WATCHDOG, FAIL_SAFE_A, current_max_A=2.0,
-                               lockstep=lockstep, owner=owner, clock=lambda: self.now_ns)
+                               lockstep=lockstep, owner=owner)
         self.k = -1
         self.applied = {}   # {k: (source, first current)}
 
@@ -121,7 +121,8 @@ class Run:
         if currents is None:
             currents = [current(source, answers) if value is None else value] * 8
         stamp_ns = answers * STEP_NS if stamp_ns is None else stamp_ns
-        return self.arbiter.offer(source, stamp_ns, list(names), currents, list(efforts))
+        return self.arbiter.offer(source, stamp_ns, list(names), currents, list(efforts),
+                                  self.now_ns)
 
     def steps(self, first, last, answers=None):
         """States first..last, each stepped, then answered as ``answers(k)`` says: a list of
@@ -468,17 +469,22 @@ def test_largest_swap_gap_and_the_swaps_are_counted(run):
 
 # Latency, events, the start of a run -----------------------------------------------------
 
-def test_latency_is_measured_for_commands_answering_the_newest_state(run):
+def test_latency_runs_from_the_state_answered_to_the_command_received(run):
+    assert run.offer(A, 0) == APPLIED   # before state 0 went out: no latency to give
+    assert run.arbiter.latency_ns is None
     run.state(0)
-    run.now_ns += 250_000   # 250 us after state 0 went out
-    assert run.offer(A, 0) == APPLIED
-    assert run.arbiter.latency_ns == 250_000
+    run.step()
     run.state(1)
     run.step()
+    run.now_ns += 300_000
+    assert run.offer(A, 1) == APPLIED
+    assert run.arbiter.latency_ns == 300_000
     run.state(2)
     run.step()
-    assert run.offer(A, 1) == APPLIED   # no longer answering the newest state
-    assert run.arbiter.latency_ns is None
+    run.state(3)
+    run.now_ns += 100_000   # answering state 2 after state 3 went out: late, and counted so
+    assert run.offer(A, 2) == APPLIED
+    assert run.arbiter.latency_ns == STEP_NS + 100_000
 
 
 def test_events_say_what_happened_and_are_drained(run):

@@ -3,7 +3,10 @@ callbacks become ready at given times on the monotonic clock."""
 
 import time
 
-from sus.nodes.pacing import Spinner
+import pytest
+
+from sus.nodes import pacing
+from sus.nodes.pacing import EXECUTOR_PERIOD_NS, READY, Spinner
 
 
 class Executor:
@@ -49,13 +52,71 @@ def test_a_wait_blocks_between_callbacks_instead_of_polling():
     assert executor.calls <= 5
 
 
-def test_a_wait_called_late_still_takes_what_has_arrived():
-    # A loop fallen behind its deadlines must still take its commands and road samples.
+def test_a_wait_called_late_serves_the_executor_now_and_then():
+    # A loop fallen behind its deadlines must still answer a parameter set (sus switch),
+    # without polling its executor at every step.
     now = time.monotonic_ns()
-    executor = Executor([now - 3_000_000, now - 2_000_000, now - 1_000_000, now + 50_000_000])
+    executor = Executor([now - 2_000_000, now - 1_000_000, now + 50_000_000])
+    spinner = Spinner(executor)
     started = time.monotonic_ns()
-    Spinner(executor).wait_until(now - 500_000)
+    spinner.wait_until(now - 500_000)
+    spinner.wait_until(now - 400_000)   # late again, within EXECUTOR_PERIOD_NS
     assert time.monotonic_ns() - started < 20_000_000   # returned, not waiting for more
-    assert [ready for ready, _ in executor.served_at] == \
-        [now - 3_000_000, now - 2_000_000, now - 1_000_000]
-    assert executor.pending == [now + 50_000_000]
+    assert [ready for ready, _ in executor.served_at] == [now - 2_000_000]
+    assert executor.calls == 1
+
+
+class Readers:
+    """OwnReaders stand-in: messages that arrive at given times on the monotonic clock."""
+
+    def __init__(self, arriving_at_ns):
+        self.arriving = sorted(arriving_at_ns)
+        self.taken = []
+        self.waits = 0
+
+    def wait(self, timeout_ns):
+        self.waits += 1
+        end = time.monotonic_ns() + timeout_ns
+        wake = min(self.arriving[0], end) if self.arriving else end
+        time.sleep(max(wake - time.monotonic_ns(), 0) * 1e-9)
+
+    def serve(self):
+        while self.arriving and self.arriving[0] <= time.monotonic_ns():
+            self.taken.append(self.arriving.pop(0))
+
+
+@pytest.fixture
+def rclpy_running(monkeypatch):
+    """Waits for a condition end on shutdown: here rclpy is never initialised."""
+    monkeypatch.setattr(pacing, 'running', lambda: True)
+
+
+def test_a_wait_for_a_condition_wakes_for_each_message_and_serves_the_executor_between(
+        rclpy_running):
+    now = time.monotonic_ns()
+    readers = Readers([now + 1_000_000, now + 2_000_000, now + 3_000_000])
+    executor = Executor([now + 500_000])
+    found = Spinner(executor, readers).wait_for(lambda n: len(readers.taken) >= n, 2,
+                                                now + 1_000_000_000)
+    assert found == READY
+    assert time.monotonic_ns() - now < EXECUTOR_PERIOD_NS   # woken by the second message
+    assert readers.taken == [now + 1_000_000, now + 2_000_000]
+    assert executor.calls == 1   # once as the wait began: not once a message
+
+
+def test_a_wait_on_readers_serves_the_executor_every_period_and_does_not_poll(rclpy_running):
+    now = time.monotonic_ns()
+    readers, executor = Readers([]), Executor([now + 15_000_000])
+    Spinner(executor, readers).spin_for(3 * EXECUTOR_PERIOD_NS + 5_000_000, lambda: False)
+    assert executor.served_at[0][1] - executor.served_at[0][0] < EXECUTOR_PERIOD_NS
+    assert 4 <= executor.calls <= 5 and readers.waits <= 6
+
+
+def test_a_real_time_wait_takes_what_its_readers_hold_once_before_its_deadline():
+    now = time.monotonic_ns()
+    deadline = now + 5_000_000
+    readers = Readers([now + 1_000_000, deadline + 1_000_000])
+    Spinner(Executor([]), readers).wait_until(deadline)
+    assert readers.waits == 0   # the sample did not wake the wait
+    assert readers.taken == [now + 1_000_000]
+    assert readers.arriving == [deadline + 1_000_000]

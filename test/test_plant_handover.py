@@ -36,7 +36,7 @@ def run(arbiter, first, last, answers):
         for source, step in answers.get(k, ()):
             if source == B:
                 arbiter.hand_over(B)
-            arbiter.offer(source, step * STEP_NS, CORNER_NAMES, currents(source, step), [])
+            arbiter.offer(source, step * STEP_NS, CORNER_NAMES, currents(source, step), [], 0)
     return applied
 
 

@@ -134,8 +134,7 @@ class Tripped:
 
         from sus.nodes.plant_report import PlantReport
         self.now_ns = 0
-        self.arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False,
-                               clock=lambda: self.now_ns)
+        self.arbiter = Arbiter(STEP_NS, 3, 1.0, current_max_A=2.0, lockstep=False)
         self.plant, self.diagnostics = Plant(), Diagnostics()
         self.report = PlantReport(self.plant, self.diagnostics, Time(), 'realtime',
                                   STEP_NS / 1e9, self.arbiter, lambda: self.now_ns)
@@ -149,7 +148,8 @@ class Tripped:
             self.now_ns = self.k * STEP_NS
             self.arbiter.state_sent(self.k, self.now_ns)
             if self.k % 6 < 2:
-                self.arbiter.offer('/c', self.k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [])
+                self.arbiter.offer('/c', self.k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [],
+                                  self.now_ns)
             self.arbiter.select(self.k)
             self.step_report()
 
@@ -158,7 +158,8 @@ class Tripped:
         for _ in range(steps):
             self.now_ns = self.k * STEP_NS
             self.arbiter.state_sent(self.k, self.now_ns)
-            self.arbiter.offer('/c', self.k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [])
+            self.arbiter.offer('/c', self.k * STEP_NS, list(CORNER_NAMES), [0.5] * 8, [],
+                                  self.now_ns)
             self.arbiter.select(self.k)
             self.step_report()
 

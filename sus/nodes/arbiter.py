@@ -10,7 +10,6 @@ node drains and reports after the step.
 """
 
 import math
-import time
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -90,8 +89,6 @@ class Arbiter:
         At step k the command answers state k in lockstep, k - 1 in real time.
     owner : str
         The controller owning the dampers (its ``frame_id``); empty: the first to command.
-    clock : callable
-        Monotonic time [ns], for ``latency_ns``.
 
     Attributes
     ----------
@@ -109,22 +106,20 @@ class Arbiter:
     fail_safe_cause : str
         Why, while it is.
     latency_ns : int or None
-        From sending the newest state to receiving the command applied last, if that
-        command answers it (as the plant sees it); else None.
+        From sending a state to receiving the command applied last, which answers it (as
+        the plant sees it; late ones included); None if that state was never sent.
     counts : Counts
         The run's account (``start_run`` starts it afresh).
     events : list of Event
         What happened since ``drain_events`` last took them.
     """
 
-    def __init__(self, step_ns, watchdog_steps, fail_safe_A, current_max_A, lockstep, owner='',
-                 clock=time.monotonic_ns):
+    def __init__(self, step_ns, watchdog_steps, fail_safe_A, current_max_A, lockstep, owner=''):
         self.step_ns = step_ns
         self.watchdog_steps = watchdog_steps
         self.fail_safe_current = np.full(N_CORNERS, fail_safe_A)
         self.current_max_A = current_max_A
         self._normal_age = 0 if lockstep else 1
-        self._clock = clock
         self.current = np.zeros(N_CORNERS)   # the newest valid command, held until the next
         self.command_step = -1
         self.command_source = None           # the controller that sent it
@@ -135,7 +130,8 @@ class Arbiter:
         self._candidate_current = np.zeros(N_CORNERS)   # answers, not yet applied, and it
         self._offered = np.zeros(N_CORNERS)
         self.state_step = 0
-        self.state_sent_ns = 0               # when state_step went out, 0 before any
+        # When each state a command may answer went out (no older one is applied).
+        self._sent_ns = [0] * (watchdog_steps + 2)
         self.latency_ns = None
         self.events = []
         self.start_run()
@@ -153,9 +149,10 @@ class Arbiter:
         self._late_seen = self._rejected_seen = 0
 
     def state_sent(self, k, sent_ns):
-        """State ``k`` went out at ``sent_ns`` (monotonic): the newest a command may answer."""
+        """State ``k`` went out at ``sent_ns``, on the clock of the commands' reception times
+        (``offer``): the newest a command may answer."""
         self.state_step = k
-        self.state_sent_ns = sent_ns
+        self._sent_ns[k % len(self._sent_ns)] = sent_ns
 
     def drain_events(self):
         """The events since the last call, oldest first."""
@@ -175,9 +172,10 @@ class Arbiter:
 
     # Commands ------------------------------------------------------------------------------
 
-    def offer(self, source, stamp_ns, names, currents, efforts):
+    def offer(self, source, stamp_ns, names, currents, efforts, received_ns):
         """A command from ``source`` (its ``frame_id``) answering the state stamped
-        ``stamp_ns``: ``currents`` [A] and ``efforts`` [N] in the order of ``names``.
+        ``stamp_ns``: ``currents`` [A] and ``efforts`` [N] in the order of ``names``,
+        received at ``received_ns``.
 
         Returns what became of it: APPLIED, PENDING, STALE, LATE, IGNORED, DUPLICATE or
         REJECTED.
@@ -228,8 +226,8 @@ class Arbiter:
         _read_currents(names, currents, self.current)
         self.command_step = k
         self.command_source = source
-        self.latency_ns = self._clock() - self.state_sent_ns \
-            if k == now and self.state_sent_ns else None
+        sent_ns = self._sent_ns[k % len(self._sent_ns)]
+        self.latency_ns = received_ns - sent_ns if sent_ns else None
         return APPLIED
 
     def refuse(self, reason):

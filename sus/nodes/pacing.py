@@ -14,10 +14,10 @@ from sus.nodes.stopping import running
 # An idle vCPU wakes some 30 us after its timer (more under load): a real-time wait blocks
 # until this long before its deadline and spins on the clock for the rest, serving nothing.
 WAKE_EARLY_NS = 80_000
-# A wait that starts that late still takes up to this many callbacks already in (a step
-# brings a command and a road sample): a loop fallen behind would otherwise never again
-# hear from its controller.
-LATE_SERVES = 3
+# A node whose messages come through its own readers still answers its services (a
+# parameter set, sus switch's handover) within this long while it waits on those readers,
+# or while its loop runs late.
+EXECUTOR_PERIOD_NS = 10_000_000
 SERVE_TIMEOUT_S = 0.1
 REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
 
@@ -28,19 +28,27 @@ STOPPED = 'stopped'   # by a signal or shutdown
 
 
 class Spinner:
-    """Serves the callbacks of ``executor`` (rclpy) while a node waits.
+    """Serves the callbacks of ``executor`` (rclpy) while a node waits, and the messages of
+    its ``readers`` (sus.nodes.readers.OwnReaders), if it has any.
+
+    A wait for a condition or a time (spin_for, wait_for) blocks on the readers, handing
+    each message to its handler as it comes, and serves the executor every
+    EXECUTOR_PERIOD_NS. A real-time wait (wait_until) wakes for the executor alone and
+    takes what the readers hold once, just before its deadline.
 
     EventsExecutor.spin() is avoided: it does not serve callbacks reliably in this rclpy;
     spin_once with a timeout does.
     """
 
-    def __init__(self, executor):
+    def __init__(self, executor, readers=None):
         self.executor = executor
+        self.readers = readers
+        self._executor_due_ns = 0
 
     def serve(self):
         """Spin until a signal or shutdown."""
         while running():
-            self.executor.spin_once(timeout_sec=SERVE_TIMEOUT_S)
+            self._serve(int(SERVE_TIMEOUT_S * 1e9))
 
     def spin_for(self, duration_ns, done):
         """Serve callbacks for up to ``duration_ns`` or until ``done()``; False on shutdown."""
@@ -49,7 +57,7 @@ class Spinner:
             remaining = end - time.monotonic_ns()
             if remaining <= 0:
                 break
-            self.executor.spin_once(timeout_sec=remaining * 1e-9)
+            self._serve(remaining)
         return running()
 
     def repeat_until(self, done, period_ns, *actions):
@@ -63,20 +71,24 @@ class Spinner:
         return True
 
     def wait_until(self, deadline_ns):
-        """Serve callbacks as they come until ``deadline_ns`` on the monotonic clock; return
-        just after it.
+        """Serve the executor's callbacks as they come until ``deadline_ns`` on the
+        monotonic clock; return just after it.
 
         Blocked in the executor until WAKE_EARLY_NS before it (a wake-up per callback and
-        one for the deadline, none spent polling), then spinning on the clock alone: a
-        callback due in those last microseconds waits for the next step's wait. Called
-        late, it takes the callbacks already in (up to LATE_SERVES) and returns.
+        one for the deadline, none spent polling), then taking what the readers hold and
+        spinning on the clock for the rest: what comes in those last microseconds waits
+        for the next step's wait, as it would if it came just after the deadline. Called
+        late, it serves the executor if it is due (EXECUTOR_PERIOD_NS), takes what the
+        readers hold and returns.
         """
         executor = self.executor
-        if deadline_ns - WAKE_EARLY_NS <= time.monotonic_ns():
-            for _ in range(LATE_SERVES):
-                executor.spin_once(timeout_sec=0.0)
+        now = time.monotonic_ns()
+        if deadline_ns - WAKE_EARLY_NS <= now and now >= self._executor_due_ns:
+            self._serve_executor(now)
         while (remaining := deadline_ns - WAKE_EARLY_NS - time.monotonic_ns()) > 0:
             executor.spin_once(timeout_sec=remaining * 1e-9)
+        if self.readers is not None:
+            self.readers.serve()
         while time.monotonic_ns() < deadline_ns:
             pass
 
@@ -89,8 +101,24 @@ class Spinner:
             remaining = end_ns - time.monotonic_ns()
             if remaining <= 0:
                 return TIMED_OUT
-            self.executor.spin_once(timeout_sec=remaining * 1e-9)
+            self._serve(remaining)
         return READY
+
+    def _serve(self, timeout_ns):
+        """Block for up to ``timeout_ns`` until something comes, and serve it."""
+        readers = self.readers
+        if readers is None:
+            self.executor.spin_once(timeout_sec=timeout_ns * 1e-9)
+            return
+        now = time.monotonic_ns()
+        if now >= self._executor_due_ns:
+            self._serve_executor(now)
+        readers.wait(min(timeout_ns, self._executor_due_ns - now))
+        readers.serve()
+
+    def _serve_executor(self, now_ns):
+        self.executor.spin_once(timeout_sec=0.0)
+        self._executor_due_ns = now_ns + EXECUTOR_PERIOD_NS
 
 
 class DeadlinePacer:

@@ -34,6 +34,7 @@ from sus.nodes.pacing import DeadlinePacer, LockstepPacer, Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.plant_messages import RoadSamples, StateMessages
 from sus.nodes.plant_report import PlantReport
+from sus.nodes.readers import OwnReaders
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorOutputs
 from sus.topics import (
@@ -133,31 +134,38 @@ class PlantNode(Node):
         self.sensor_outputs = SensorOutputs(
             self, params, self.plant,
             STATE_QOS if realtime else LOCKSTEP_QOS) if publish_sensors else None
+        # Taken by the loop (sus.nodes.pacing.Spinner), never waking the executor: in real
+        # time once a step, when the plant steps.
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
-        self.create_subscription(JointState, COMMAND_TOPIC, self.on_command,
-                                 COMMAND_READER_QOS, raw=True)
-        self.create_subscription(JointState, ROAD_TOPIC, self.on_road, ROAD_QOS, raw=True)
+        self.inputs = OwnReaders(self)
+        self.inputs.add(JointState, ROAD_TOPIC, ROAD_QOS, self.on_road)
+        self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS, self.on_command)
 
-    # Subscriptions ---------------------------------------------------------------------
+    def destroy_node(self):
+        self.inputs.destroy()   # out of the node's list: destroy_node would miss them
+        super().destroy_node()
 
-    def on_road(self, data):
+    # Inputs ----------------------------------------------------------------------------
+
+    def on_road(self, data, _):
         sample = self.samples.read(data)
         if sample is None or not self.road.offer(sample.stamp_ns, sample.names, sample.position):
             self.report.counters.road_rejected += 1
 
-    def on_command(self, data):
+    def on_command(self, data, info):
         arbiter, command = self.arbiter, self.commands.read(data)
         if command is None:
             arbiter.refuse('not a sensor_msgs/JointState (its bytes do not deserialize)')
         elif arbiter.offer(command.frame_id, command.stamp_ns, command.names, command.position,
-                           command.effort) == APPLIED and arbiter.latency_ns is not None:
+                           command.effort, info['received_timestamp']) == APPLIED \
+                and arbiter.latency_ns is not None:
             self.report.counters.answered(arbiter.latency_ns)
 
     # The loop --------------------------------------------------------------------------
 
     def run(self, executor):
         """Wait for the road (and a controller), then run until the duration or shutdown."""
-        spinner = Spinner(executor)
+        spinner = Spinner(executor, self.inputs)
         fifo = tune_process(self.priority)
         if not self._start(spinner):
             return
@@ -219,7 +227,7 @@ class PlantNode(Node):
         /clock t_k if a tick is due; returns when the state went out (monotonic, ns)."""
         self.messages.set_stamp(k * self.step_ns)
         sent_ns = time.monotonic_ns()
-        self.arbiter.state_sent(k, sent_ns)
+        self.arbiter.state_sent(k, time.time_ns())   # the clock of DDS's reception times
         for publisher, frame in self.controllers_publishers:
             publisher.publish(frame.data())
         if k % self.clock_period_steps == 0:

@@ -1,17 +1,19 @@
 """Subscriptions a node takes from itself, never through its executor.
 
 The node still owns them, so the graph lists them as its subscriptions, but its executor
-neither wakes for them nor takes from them. Two nodes need that:
+neither wakes for them nor takes from them. Three nodes need that:
 - a controller, woken by one of its state topics, takes the others when it needs them
   (sus.nodes.controller);
 - the recorder keeps each message's info (its send time), which rclpy's EventsExecutor
-  cannot hand to a callback (sus.nodes.recorder).
+  cannot hand to a callback (sus.nodes.recorder);
+- the real-time plant takes its commands and road samples once a step, when it steps,
+  instead of being woken by each (sus.nodes.plant, sus.nodes.pacing).
 """
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
-def _never_called(message):
+def _never_called(*_):
     raise AssertionError('an own reader is never served by the executor')
 
 
@@ -23,9 +25,10 @@ class OwnReaders:
         self.subscriptions = []
         self._wait_set = None
 
-    def add(self, message_type, topic, qos):
-        """A new subscription of ``node`` to ``topic``, taken here only."""
-        subscription = self.node.create_subscription(message_type, topic, _never_called, qos,
+    def add(self, message_type, topic, qos, handler=_never_called):
+        """A new subscription of ``node`` to ``topic``, taken here only; ``serve`` hands
+        its messages to ``handler(data, info)``."""
+        subscription = self.node.create_subscription(message_type, topic, handler, qos,
                                                      raw=True)
         # Out of the node's list before its executor next looks at it.
         self.node._subscriptions.remove(subscription)
@@ -45,6 +48,14 @@ class OwnReaders:
         while (taken := self.take(subscription)) is not None:
             newest = taken[0]
         return newest
+
+    def serve(self):
+        """Hand every message held, oldest first, to its subscription's handler."""
+        take = self.take
+        for subscription in self.subscriptions:
+            handler = subscription.callback
+            while (taken := take(subscription)) is not None:
+                handler(*taken)
 
     def wait(self, timeout_ns, subscriptions=None):
         """Block until one of ``subscriptions`` (default: all) holds a message, for

@@ -86,7 +86,7 @@ class RoadParameters:
     profile: str = parameter(None, None, 'road profile; its parameters are in the section of '
                              'that name', choices=tuple(sorted(ROADS)))
     # With a tick's steps, below the depth of the road topic's QoS (sus.nodes.interface.
-    # ROAD_QOS), which the road node checks.
+    # ROAD_READER_QOS), which the road node checks.
     lead_steps: int = parameter('steps', (1, 100), 'how many plant steps beyond the next '
                                 '/clock tick the road is published')
     wait_for_node: str = _wait_for_node('answer /clock')

@@ -83,9 +83,17 @@ def set_stamp(stamp, ns):
 
 # -- QoS (docs/topics.md, "QoS") -----------------------------------------------------------
 
-# Every topic is reliable and volatile, keep-last; the depths below.
+# Every writer is reliable and volatile, keep-last; the depths below.
 RELIABILITY = 'reliable'
 DURABILITY = 'volatile'
+# What a loop reads (the states: controllers; commands and road samples: the plant; /clock:
+# the road) it takes best effort. A sample sent again comes too late for a loop, and a
+# reliable reader costs both sides an exchange of heartbeats and acknowledgements, each a
+# wake-up of a DDS thread (docs/deployment.md, "Best-effort loops"). Shared memory drops
+# nothing a reader keeps up with; over a network a lost sample is a step without it
+# (counted: a late command, a late road sample), not a wait for it to be sent again.
+# Observers (recorders, `ros2 topic echo`) read reliable, and the writers resend to them.
+LOOP_RELIABILITY = 'best_effort'
 # Writers keep their newest 5 s of samples (at 1 kHz) for the reliable readers that have
 # not acknowledged them: a sample the transport dropped on the way to a recorder starved of
 # CPU is sent again, not lost. A reader asks again after a writer's heartbeat, which Fast

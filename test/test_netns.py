@@ -99,6 +99,16 @@ def test_the_link_delay_shows_in_the_latency(delayed_link, start_node):
     print(f'latency with 1 ms each way: {summary[LOOP_KEYS["latency_us"]]} us')
 
 
+@pytest.mark.parametrize('delayed_link', [['--loss', '0.002']], indirect=True)
+def test_in_lockstep_a_lossy_link_costs_time_not_steps(delayed_link, start_node):
+    # The loops read best effort: what the link loses the plant asks for again (state k,
+    # the /clock tick) every 100 ms, and the controller answers the state asked again.
+    summary, output = run_loop(delayed_link, start_node, 'lockstep')
+    n = round(DURATION_S * 1000)
+    assert int(summary[LOOP_KEYS['steps']]) == n, output
+    assert int(summary[LOOP_KEYS['command_timeouts']]) == 0, output
+
+
 @pytest.mark.timed
 @pytest.mark.parametrize('delayed_link', [['--loss', '0.05']], indirect=True)
 def test_link_loss_brings_the_fail_safe_and_the_plant_recovers(delayed_link, start_node):

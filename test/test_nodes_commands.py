@@ -17,6 +17,7 @@ from sus.topics import (
 from sus_plant import CORNERS
 
 DOMAIN_ID = 137
+BEST_EFFORT_DOMAIN_ID = 223
 BAD_COMMANDS = {
     'nan': dict(name=list(CORNERS), position=[math.nan] + [0.5] * 7),
     'inf': dict(name=list(CORNERS), position=[math.inf] * 8),
@@ -56,3 +57,26 @@ def test_bad_commands_are_rejected_and_counted(start_node, recorder):
     states = record.messages(SUSPENSION_TOPIC)
     assert all(math.isfinite(x) for m in states for x in (*m.position, *m.velocity, *m.effort))
     assert 'command rejected' in plant.output()
+
+
+def test_a_controller_publishing_best_effort_is_heard(start_node, recorder):
+    # The loops read best effort (sus.topics.LOOP_RELIABILITY): a controller of the user's
+    # own with rclpy's sensor-data QoS matches the plant; a reliable reader would not.
+    from rclpy.qos import qos_profile_sensor_data
+
+    record = recorder(BEST_EFFORT_DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray})
+    publisher = record.node.create_publisher(JointState, COMMAND_TOPIC,
+                                             qos_profile_sensor_data)
+    start_node('road', BEST_EFFORT_DOMAIN_ID)
+    plant = start_node('plant', BEST_EFFORT_DOMAIN_ID, '-p', 'wait_for_controller:=false')
+    record.wait_for_publishers([DIAGNOSTICS_TOPIC])
+    assert record.spin_until(lambda: publisher.get_subscription_count() > 0, 30.0)
+    # Matched on this side; best effort drops what comes before the plant's side matches.
+    record.spin_until(lambda: False, 0.5)
+    for _ in range(3):
+        publisher.publish(JointState(**GOOD_COMMAND))
+        record.spin_until(lambda: False, 0.05)
+    record.raw[DIAGNOSTICS_TOPIC].clear()
+    assert record.spin_until(lambda: len(record.raw[DIAGNOSTICS_TOPIC]) >= 2, 10.0)
+    status = plant_statuses(record, LoopStatus)[-1]
+    assert status.commands_received == 3 and status.commands_rejected == 0, plant.output()

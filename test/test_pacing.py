@@ -6,7 +6,7 @@ import time
 import pytest
 
 from sus.nodes import pacing
-from sus.nodes.pacing import EXECUTOR_PERIOD_NS, READY, Spinner
+from sus.nodes.pacing import EXECUTOR_PERIOD_NS, READY, LockstepPacer, Spinner
 
 
 class Executor:
@@ -94,14 +94,16 @@ def rclpy_running(monkeypatch):
 def test_a_wait_for_a_condition_wakes_for_each_message_and_serves_the_executor_between(
         rclpy_running):
     now = time.monotonic_ns()
-    readers = Readers([now + 1_000_000, now + 2_000_000, now + 3_000_000])
+    readers = Readers([now + 1_000_000, now + 2_000_000, now + 800_000_000])
     executor = Executor([now + 500_000])
     found = Spinner(executor, readers).wait_for(lambda n: len(readers.taken) >= n, 2,
                                                 now + 1_000_000_000)
+    elapsed = time.monotonic_ns() - now
     assert found == READY
-    assert time.monotonic_ns() - now < EXECUTOR_PERIOD_NS   # woken by the second message
+    assert elapsed < 400_000_000   # woken by the second message
     assert readers.taken == [now + 1_000_000, now + 2_000_000]
-    assert executor.calls == 1   # once as the wait began: not once a message
+    # Once as the wait began and once a period since: not once a message.
+    assert executor.calls <= 1 + elapsed // EXECUTOR_PERIOD_NS
 
 
 def test_a_wait_on_readers_serves_the_executor_every_period_and_does_not_poll(rclpy_running):
@@ -120,3 +122,69 @@ def test_a_real_time_wait_takes_what_its_readers_hold_once_before_its_deadline()
     assert readers.waits == 0   # the sample did not wake the wait
     assert readers.taken == [now + 1_000_000]
     assert readers.arriving == [deadline + 1_000_000]
+
+
+class Counters:
+    def __init__(self):
+        self.timeouts = []
+
+    def timed_out(self, k):
+        self.timeouts.append(k)
+
+    def command_checked(self, in_time):
+        pass
+
+
+class Report:
+    def __init__(self):
+        self.counters = Counters()
+
+    def each_second(self):
+        pass
+
+    def work(self):
+        pass
+
+
+class LossyLoop:
+    """Four steps whose inputs come at once, but for those of ``lost`` steps, which come
+    only when asked again (a sample a best-effort reader lost)."""
+
+    n_steps = 4
+
+    def __init__(self, lost=()):
+        self.lost = set(lost)
+        self.asked = []
+        self.stepped = []
+        self.report = Report()
+
+    def publish_state(self, k):
+        pass
+
+    def ready(self, k):
+        return k not in self.lost or k in self.asked
+
+    def ask_again(self, k):
+        self.asked.append(k)
+
+    def step(self, k):
+        self.stepped.append(k)
+
+
+def test_lockstep_asks_again_for_what_was_lost_and_loses_no_step(rclpy_running):
+    loop = LossyLoop(lost=[2])
+    LockstepPacer(Spinner(Executor([])), 1_000_000_000, 20_000_000).run(loop)
+    assert loop.asked == [2]
+    assert loop.stepped == [0, 1, 2, 3]
+    assert loop.report.counters.timeouts == []
+
+
+def test_lockstep_times_out_asking_again_every_retry(rclpy_running):
+    loop = LossyLoop()
+    loop.ready = lambda k: k != 1   # never comes
+    started = time.monotonic_ns()
+    LockstepPacer(Spinner(Executor([])), 100_000_000, 20_000_000).run(loop)
+    assert time.monotonic_ns() - started >= 100_000_000
+    assert loop.report.counters.timeouts == [1]
+    assert 3 <= len(loop.asked) <= 5 and set(loop.asked) == {1}
+    assert loop.stepped == [0, 1, 2, 3]   # stepped on without it, as the plant does

@@ -89,8 +89,8 @@ def test_run_time_changeable_parameters_have_finite_physical_ranges():
 
 
 def test_lead_steps_fit_the_road_topic():
-    from sus.nodes.interface import ROAD_QOS
-    assert NODE_SCHEMAS['road']['lead_steps'].range == (1, ROAD_QOS.depth)
+    from sus.nodes.interface import ROAD_READER_QOS
+    assert NODE_SCHEMAS['road']['lead_steps'].range == (1, ROAD_READER_QOS.depth)
 
 
 #: Parameters every ROS node has.

@@ -20,7 +20,7 @@ from sus.cdr import joint_state_frame
 from sus.config import ConfigError
 from sus.nodes.interface import (
     ANY_MODE_WRITER_QOS,
-    STATE_QOS,
+    STATE_READER_QOS,
     JointStateInput,
     Publications,
     subscribed,
@@ -54,10 +54,11 @@ FIELD_SOURCES = {
     'deflection_rate': (SUSPENSION_TOPIC, 'velocity'),
 }
 SUCCESS = TransitionCallbackReturn.SUCCESS
-# How long a state waits for a topic that has not brought it when the last one has: a
-# sample lost on the way comes again after its writer's next heartbeat (20 ms,
-# config/fastdds.xml); one that took another route (a link that reorders), at once.
-CATCH_UP_NS = 50_000_000
+# How long a state waits for a topic that has not brought it when the last one has: one
+# that took another route (a link that reorders) comes at once; one lost on the way never
+# does (the loops read best effort, sus.topics.LOOP_RELIABILITY), and waiting for it
+# would hold the next states too.
+CATCH_UP_NS = 1_000_000
 
 
 class ControllerNode(LifecycleNode):
@@ -141,10 +142,10 @@ class ControllerNode(LifecycleNode):
         if self.sensing is not None:
             self.state_subscriptions = self.sensing.subscribe(self, self.on_estimate)
         else:
-            self.taken = {topic: self.readers.add(JointState, topic, STATE_QOS)
+            self.taken = {topic: self.readers.add(JointState, topic, STATE_READER_QOS)
                           for topic in self.taken_topics}
             self.state_subscriptions = [self.create_subscription(
-                JointState, self.woken_by, self.on_state, STATE_QOS, raw=True)]
+                JointState, self.woken_by, self.on_state, STATE_READER_QOS, raw=True)]
         self.get_logger().info(f'configured: {self.law_name}, handover {self.handover}')
         return super().on_configure(state)
 

@@ -22,6 +22,7 @@ from sus.topics import (
     DIAGNOSTICS_TOPIC,
     DURABILITY,
     LOCKSTEP_DEPTH,
+    LOOP_RELIABILITY,
     NS_PER_S,
     PUBLISHED,
     RELIABILITY,
@@ -33,25 +34,28 @@ from sus.topics import (
 )
 
 
-def _reliable(depth):
-    """Keep-last ``depth`` with the reliability and durability of every topic here
-    (sus.topics, docs/topics.md "QoS")."""
+def _keep_last(depth, reliability=RELIABILITY):
+    """Keep-last ``depth`` with the durability of every topic here and ``reliability``: a
+    writer's, or a loop's reader's (sus.topics, docs/topics.md "QoS")."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy[RELIABILITY.upper()],
+                      reliability=ReliabilityPolicy[reliability.upper()],
                       durability=DurabilityPolicy[DURABILITY.upper()])
 
 
 # The profiles of the depths sus.topics gives and explains.
-WRITER_QOS = _reliable(WRITER_DEPTH)
-LOCKSTEP_QOS = _reliable(LOCKSTEP_DEPTH)
+WRITER_QOS = _keep_last(WRITER_DEPTH)
+LOCKSTEP_QOS = _keep_last(LOCKSTEP_DEPTH)
 # The road and the controller do not know the mode: their writers keep as much as the
 # plant's in lockstep, a run that can outpace a recorder by seconds of samples.
 ANY_MODE_WRITER_QOS = LOCKSTEP_QOS
-STATE_QOS = _reliable(STATE_DEPTH)
-ROAD_QOS = _reliable(ROAD_READER_DEPTH)
-COMMAND_READER_QOS = _reliable(COMMAND_READER_DEPTH)
-CLOCK_QOS = _reliable(CLOCK_DEPTH)
-DIAGNOSTICS_QOS = _reliable(DIAGNOSTICS_DEPTH)
+STATE_QOS = _keep_last(STATE_DEPTH)
+CLOCK_QOS = _keep_last(CLOCK_DEPTH)
+DIAGNOSTICS_QOS = _keep_last(DIAGNOSTICS_DEPTH)
+# The loops' readers.
+STATE_READER_QOS = _keep_last(STATE_DEPTH, LOOP_RELIABILITY)
+CLOCK_READER_QOS = _keep_last(CLOCK_DEPTH, LOOP_RELIABILITY)
+ROAD_READER_QOS = _keep_last(ROAD_READER_DEPTH, LOOP_RELIABILITY)
+COMMAND_READER_QOS = _keep_last(COMMAND_READER_DEPTH, LOOP_RELIABILITY)
 
 def subscribed(node, publisher, subscriber_node):
     """True once ``subscriber_node`` subscribes to ``publisher``'s topic and every

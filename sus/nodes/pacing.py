@@ -162,12 +162,15 @@ class DeadlinePacer:
 
 class LockstepPacer:
     """Lockstep: step k waits until ``loop.ready(k)`` (its command and road sample are in),
-    for ``timeout_ns`` of wall time at most (a timeout, counted), then steps.
+    for ``timeout_ns`` of wall time at most (a timeout, counted), then steps. Every
+    ``retry_ns`` of the wait it calls ``loop.ask_again(k)``: a loop's reader takes best
+    effort, and a lost sample is asked for again rather than waited for.
     """
 
-    def __init__(self, spinner, timeout_ns):
+    def __init__(self, spinner, timeout_ns, retry_ns):
         self.spinner = spinner
         self.timeout_ns = timeout_ns
+        self.retry_ns = retry_ns
 
     def run(self, loop):
         """Run ``loop``'s steps (see PlantNode) until its last or shutdown: the numbers of
@@ -178,7 +181,7 @@ class LockstepPacer:
         k = 0
         while running():
             loop.publish_state(k)
-            found = self.spinner.wait_for(ready, k, time.monotonic_ns() + self.timeout_ns)
+            found = self._wait(loop, ready, k)
             if found == STOPPED:
                 break   # nothing counted
             if found == TIMED_OUT:
@@ -193,3 +196,11 @@ class LockstepPacer:
                 next_report += REPORT_NS
             report.work()
             k += 1
+
+    def _wait(self, loop, ready, k):
+        end = time.monotonic_ns() + self.timeout_ns
+        while True:
+            found = self.spinner.wait_for(ready, k, min(end, time.monotonic_ns() + self.retry_ns))
+            if found != TIMED_OUT or time.monotonic_ns() >= end:
+                return found
+            loop.ask_again(k)

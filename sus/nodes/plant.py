@@ -22,7 +22,7 @@ from sus.nodes.interface import (
     CLOCK_QOS,
     COMMAND_READER_QOS,
     LOCKSTEP_QOS,
-    ROAD_QOS,
+    ROAD_READER_QOS,
     STATE_QOS,
     WRITER_QOS,
     JointStateInput,
@@ -138,7 +138,7 @@ class PlantNode(Node):
         # time once a step, when the plant steps.
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
         self.inputs = OwnReaders(self)
-        self.inputs.add(JointState, ROAD_TOPIC, ROAD_QOS, self.on_road)
+        self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS, self.on_road)
         self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS, self.on_command)
 
     def destroy_node(self):
@@ -174,7 +174,7 @@ class PlantNode(Node):
         self.get_logger().info(f'running in {self.mode} mode at {NS_PER_S / self.step_ns:g} '
                                f'Hz{", SCHED_FIFO" if fifo else ""}{steps}{run}')
         pacer = DeadlinePacer(spinner, self.step_ns) if self.mode == 'realtime' \
-            else LockstepPacer(spinner, self.command_timeout_ns)
+            else LockstepPacer(spinner, self.command_timeout_ns, HANDSHAKE_RETRY_NS)
         freeze_heap()
         self.report.started_ns = time.monotonic_ns()
         pacer.run(self)
@@ -221,6 +221,19 @@ class PlantNode(Node):
     def ready(self, k):
         """Lockstep: step k can be taken (its command and the road sample for t_{k+1} in)."""
         return self.arbiter.command_step == k and (k == self.n_steps or self.road.has(k + 1))
+
+    def ask_again(self, k):
+        """Lockstep, step k still waiting: state k again if its command has not come, and
+        the /clock tick that asked for the road sample at t_{k+1} if that has not; a loop
+        reads best effort (sus.topics.LOOP_RELIABILITY), so either may have been lost."""
+        if self.arbiter.command_step != k:
+            for publisher, frame in self.controllers_publishers:
+                publisher.publish(frame.data())
+        if k != self.n_steps and not self.road.has(k + 1):
+            clock = self.messages.clock
+            clock.set_stamp((k - k % self.clock_period_steps) * self.step_ns)
+            self._publish_clock()
+            clock.set_stamp(k * self.step_ns)
 
     def publish_state(self, k):
         """Publish state k, the per-corner states first, as controllers wait for them, and

@@ -17,8 +17,8 @@ from sus.cdr import header_stamp_ns, joint_state_frame
 from sus.config import ConfigError
 from sus.nodes.interface import (
     ANY_MODE_WRITER_QOS,
-    CLOCK_QOS,
-    ROAD_QOS,
+    CLOCK_READER_QOS,
+    ROAD_READER_QOS,
     Publications,
     subscribed,
 )
@@ -54,12 +54,12 @@ class RoadNode(Node):
         self.step_s = self.step_ns / NS_PER_S
         self.clock_period_steps, self.lead = stepping['clock_period_steps'], own.lead_steps
         # A tick's samples must all fit in the plant's reader.
-        self.longest_period = ROAD_QOS.depth - 1 - self.lead
+        self.longest_period = ROAD_READER_QOS.depth - 1 - self.lead
         if self.clock_period_steps > self.longest_period:
             raise ConfigError(
                 f'{params.source("lead_steps")}: lead_steps: with plant.clock_period_steps '
                 f'{self.clock_period_steps} it must be below '
-                f'{ROAD_QOS.depth - self.clock_period_steps}, got {self.lead}')
+                f'{ROAD_READER_QOS.depth - self.clock_period_steps}, got {self.lead}')
         self.told_period = False
 
         def build(values):
@@ -81,7 +81,7 @@ class RoadNode(Node):
         self.publisher = self.publications.track(
             self.create_publisher(JointState, ROAD_TOPIC, ANY_MODE_WRITER_QOS))
         # Taken as bytes: the stamp is all a tick says.
-        self.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, CLOCK_QOS, raw=True)
+        self.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, CLOCK_READER_QOS, raw=True)
 
     def _use_road(self, road):
         self.road = road

@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 from sus.cdr import joint_state_frame
 from sus.config import ConfigError
-from sus.nodes.interface import STATE_QOS
+from sus.nodes.interface import STATE_READER_QOS
 from sus.topics import CORNER_NAMES, NS_PER_S, SENSOR_TOPICS, stamp_to_ns
 from sus_controller.estimator import ESTIMATED, VelocityEstimator
 from sus_plant import N_CORNERS
@@ -97,7 +97,7 @@ class SensorInput:
         self.logger = node.get_logger()
         return [node.create_subscription(
                     JointState, SENSOR_TOPICS[name],
-                    lambda message, name=name: self.on_reading(name, message), STATE_QOS)
+                    lambda message, name=name: self.on_reading(name, message), STATE_READER_QOS)
                 for name in ESTIMATOR_INPUTS]
 
     def on_reading(self, name, message):

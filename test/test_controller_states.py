@@ -91,20 +91,27 @@ def test_a_state_is_answered_once_every_topic_brought_it(controller, plant):
     assert stamps(commands) == [1_000_000]
 
 
-def test_a_topic_that_comes_after_the_one_that_wakes_is_waited_for(controller, plant):
-    from sus.nodes.controller import CATCH_UP_NS
+@pytest.fixture
+def catch_up_ns(monkeypatch):
+    """A wait for a lagging topic long enough to time on a loaded machine (1 ms shipped)."""
+    from sus.nodes import controller
 
+    monkeypatch.setattr(controller, 'CATCH_UP_NS', 400_000_000)
+    return controller.CATCH_UP_NS
+
+
+def test_a_topic_that_comes_after_the_one_that_wakes_is_waited_for(controller, plant,
+                                                                   catch_up_ns):
     publish, commands = plant
-    later = threading.Timer(CATCH_UP_NS / 4e9, publish, (2_000_000,))
+    later = threading.Timer(catch_up_ns / 4e9, publish, (2_000_000,))
     later.start()
     controller.on_state(state(2_000_000))
     later.join()
     assert stamps(commands) == [2_000_000]
 
 
-def test_a_topic_that_never_brings_the_state_is_not_waited_for_long(controller, plant):
-    from sus.nodes.controller import CATCH_UP_NS
-
+def test_a_topic_that_never_brings_the_state_is_not_waited_for_long(controller, plant,
+                                                                    catch_up_ns):
     publish, commands = plant
     publish(3_000_000)
     time.sleep(0.3)
@@ -112,19 +119,18 @@ def test_a_topic_that_never_brings_the_state_is_not_waited_for_long(controller, 
     controller.on_state(state(4_000_000))   # the other topic brought the one before only
     waited = time.monotonic() - start
     assert commands == []
-    assert CATCH_UP_NS / 1e9 <= waited < CATCH_UP_NS / 1e9 + 0.5
+    assert catch_up_ns / 1e9 <= waited < catch_up_ns / 1e9 + 0.5
 
 
-def test_bytes_that_are_no_state_on_the_other_topic_are_not_waited_behind(controller, plant):
+def test_bytes_that_are_no_state_on_the_other_topic_are_not_waited_behind(controller, plant,
+                                                                          catch_up_ns):
     """A stray publisher there would otherwise hold each state for the whole wait."""
-    from sus.nodes.controller import CATCH_UP_NS
-
     publish, commands = plant
     publish(b'not a state')
     time.sleep(0.3)
     start = time.monotonic()
     controller.on_state(state(5_000_000))
-    assert commands == [] and time.monotonic() - start < CATCH_UP_NS / 2e9
+    assert commands == [] and time.monotonic() - start < catch_up_ns / 2e9
 
 
 def test_state_0_is_answered_again_only_when_the_plant_still_asks(controller, plant):

@@ -5,13 +5,10 @@ from math import inf
 
 import numpy as np
 
+from sus_plant.corners import CORNERS, N_CORNERS
 from sus_plant.schema import parameter
 
 STANDARD_GRAVITY_M_PER_S2 = 9.80665
-
-#: Corner names in state order: axle 1 (front) to 4 (rear), left before right.
-CORNERS = tuple(f'axle{axle}_{side}' for axle in range(1, 5) for side in ('left', 'right'))
-N_CORNERS = len(CORNERS)
 
 
 class ParameterError(ValueError):

@@ -113,14 +113,14 @@ def test_sus_up_refuses_a_bag_folder_it_cannot_record_to_before_starting(
     assert (bag.read_text() if existing == 'file' else (bag / 'notes.txt').read_text()) == 'mine'
 
 
-def test_the_verbs_that_talk_to_a_running_node_set_start_without_numba():
+def test_the_verbs_that_talk_to_a_running_node_set_start_without_numba_or_numpy():
     """Beside the real-time nodes an ordinary process gets little CPU: loading numba made
-    `sus switch` start 2 s later there."""
+    `sus switch` start 2 s later there, numpy a tenth of a second."""
     import subprocess
     import sys
 
     code = ('import sys; import sus.cli.switch, sus.diagnostics, sus.topics; '
-            "print(sorted(m for m in ('numba', 'scipy', 'rclpy') if m in sys.modules))")
+            "print(sorted(m for m in ('numba', 'numpy', 'scipy', 'rclpy') if m in sys.modules))")
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, check=True)
     assert done.stdout.split() == ['[]']

@@ -248,3 +248,15 @@ def test_an_owed_status_takes_a_step_of_its_own():
     assert len(diagnostics.sent) == sent + 1 and plant.graph_queries == queries
     report.work()                         # then the 1 Hz parts, from the graph on
     assert plant.graph_queries > queries
+
+
+def test_a_new_reader_of_diagnostics_is_told_the_controller_status_with_the_next_step():
+    # sus switch waits for it before it swaps: at the next 1 Hz status it waited up to 1 s.
+    run = Tripped()
+    run.answered(300)
+    sent = len(run.diagnostics.sent)
+    run.report.new_reader()
+    run.report.work()
+    assert [type(status) for status in run.diagnostics.sent[sent]] == [ControllerStatus]
+    run.report.work()
+    assert len(run.diagnostics.sent) == sent + 1   # once, not each step

@@ -24,7 +24,7 @@ from sus.cli.arguments import domain_id
 from sus.diagnostics import StatusWatcher
 from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, resolved
 
-DISCOVERY_SETTLE_S = 0.5   # after the target is found, time for the other controllers
+DISCOVERY_SETTLE_S = 0.5   # from the start, time for the other controllers to be discovered
 # Both controllers stay active until the plant reports it follows the new one, or this long.
 HANDOVER_TIMEOUT_S = 2.0
 BASELINE_TIMEOUT_S = 3.0   # /diagnostics comes at 1 Hz, once discovered
@@ -70,6 +70,7 @@ class Switcher:
         self.node = node
         self.executor = executor
         self.timeout_s = timeout_s
+        self.started = time.monotonic()
         self.clients = {}
         # {plant: its newest ControllerStatus}: the swaps it counted, the controller it follows
         self.watcher = StatusWatcher()
@@ -211,7 +212,7 @@ class Switcher:
             if state != 'unconfigured':   # it has a publisher: once that is discovered,
                 # the other controllers have had time to be too
                 self.spin_until(lambda: target in self.publishers(topic))
-            self.spin_until(lambda: False, DISCOVERY_SETTLE_S)
+            self.spin_until(lambda: False, self.started + DISCOVERY_SETTLE_S - time.monotonic())
             outgoing = [name for name in self.active_controllers(topic) if name != target]
         outgoing = [node_name(name) for name in outgoing if node_name(name) != target]
         if state == 'unconfigured':

@@ -8,6 +8,7 @@ from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -87,16 +88,24 @@ class Publications:
     messages it published on each topic, so that a recording can be checked against it,
     and waits until every reliable reader has acknowledged them (``close``).
 
-    ``diagnostics`` is the node's /diagnostics publisher (counted too).
+    ``diagnostics`` is the node's /diagnostics publisher (counted too); given,
+    ``on_diagnostics_reader()`` is called (by the executor) each time a new reader of it
+    matches.
     """
 
-    def __init__(self, node, patience_s=ACK_PATIENCE_S):
+    def __init__(self, node, patience_s=ACK_PATIENCE_S, on_diagnostics_reader=None):
         self.node = node
         self.patience_ns = int(patience_s * NS_PER_S)
         self.publishers = []
         self.forgotten = Counter()   # {topic: count} of the publishers destroyed
-        self.diagnostics = self.track(
-            node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS))
+        events = PublisherEventCallbacks()
+        if on_diagnostics_reader is not None:
+            def matched(status):
+                if status.current_count_change > 0:
+                    on_diagnostics_reader()
+            events.matched = matched
+        self.diagnostics = self.track(node.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_QOS, event_callbacks=events))
 
     def track(self, publisher):
         """The CountingPublisher of ``publisher``, counted from now on."""

@@ -106,8 +106,9 @@ class PlantNode(Node):
         realtime = self.mode == 'realtime'
         # Counted, reported and acknowledged at the end; in lockstep a slow recorder may
         # still be far behind then.
-        self.publications = Publications(self, ACK_PATIENCE_S if realtime
-                                         else LOCKSTEP_ACK_PATIENCE_S)
+        self.publications = Publications(
+            self, ACK_PATIENCE_S if realtime else LOCKSTEP_ACK_PATIENCE_S,
+            on_diagnostics_reader=lambda: self.report.new_reader())
 
         def publisher(message_type, topic, realtime_qos):
             return self.publications.track(self.create_publisher(

@@ -281,9 +281,14 @@ class PlantReport:
                 self.status_owed = True
         self._send_owed_status()
 
+    def new_reader(self):
+        """A new reader of /diagnostics (``sus switch`` starting, which waits for it): the
+        controller status goes out with the next step's work, not at the next second."""
+        self.status_owed = True
+
     def _send_owed_status(self):
-        """Publish the controller status if a trip or resumption is owed and due; whether
-        it did."""
+        """Publish the controller status if one is owed (a trip, a resumption, a new reader)
+        and due; whether it did."""
         if self.status_owed and self.clock() - self.status_sent_ns >= WATCHDOG_STATUS_NS:
             self._publish(controller_status(self.name, self.arbiter))
             return True

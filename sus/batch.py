@@ -32,6 +32,7 @@ from sus_plant.batch import (
     batch_arrays,
     outputs_batch,
 )
+from sus_plant.corners import N_CORNERS
 from sus_plant.damper import bingham_current_for_damping
 from sus_plant.model import (
     HEAVE,
@@ -44,7 +45,6 @@ from sus_plant.model import (
     PITCH,
     ROLL,
 )
-from sus_plant.params import N_CORNERS
 
 #: Samples of road heights computed at once for each run: a bound on memory whatever the
 #: duration (41 MB for 64 runs), and a 10 s run in one block, so that the runs of a batch

@@ -5,7 +5,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.corners import N_CORNERS
+from sus_plant.params import ParameterError
 from sus_plant.schema import parameter, schema
 
 #: The quantities a law can read, in the row order of the measurement array its kernel takes.

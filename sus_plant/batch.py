@@ -20,6 +20,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from sus_plant.corners import N_CORNERS
 from sus_plant.damper import (
     BINGHAM,
     CURRENT_MAX,
@@ -54,7 +55,6 @@ from sus_plant.model import (
     WHEEL_POSITION,
     WHEEL_VELOCITY,
 )
-from sus_plant.params import N_CORNERS
 
 # Rows of a batch's parameter array, one column a run: the vehicle's ModelArrays, then the
 # damper's kernel_params. One array, not one a quantity, so that the compiler checks the

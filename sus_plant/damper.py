@@ -21,7 +21,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
-from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.corners import N_CORNERS
+from sus_plant.params import ParameterError
 from sus_plant.schema import Parameter, parameter, schema
 
 # Layout of kernel_params: the Bingham map and the model's code, then the Bouc-Wen entries.

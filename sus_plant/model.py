@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from sus_plant.corners import N_CORNERS
 from sus_plant.damper import (
     BOUC_WEN,
     COIL_TIME_CONSTANT,
@@ -33,7 +34,6 @@ from sus_plant.damper import (
     hysteresis_rate,
     steady_force,
 )
-from sus_plant.params import N_CORNERS
 
 #: The body's degrees of freedom, in their order wherever the body has three entries (the
 #: state, the outputs, the columns of the corner geometry G).

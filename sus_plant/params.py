@@ -5,7 +5,7 @@ from math import inf
 
 import numpy as np
 
-from sus_plant.corners import CORNERS, N_CORNERS
+from sus_plant.corners import N_CORNERS
 from sus_plant.schema import parameter
 
 STANDARD_GRAVITY_M_PER_S2 = 9.80665

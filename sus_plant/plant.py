@@ -5,9 +5,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from sus_plant.corners import N_CORNERS
 from sus_plant.integrator import E_HALF, F1, F2, F3, E, Q, etd_coefficients
 from sus_plant.model import forcing
-from sus_plant.params import N_CORNERS
 from sus_plant.schema import parameter
 
 # Rows of the plant's work array.

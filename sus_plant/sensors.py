@@ -11,7 +11,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sus_plant.params import N_CORNERS, STANDARD_GRAVITY_M_PER_S2, ParameterError
+from sus_plant.corners import N_CORNERS
+from sus_plant.params import STANDARD_GRAVITY_M_PER_S2, ParameterError
 from sus_plant.schema import Parameter, parameter, schema
 
 #: The vehicle's sensors, one per corner each: name -> (the plant output it measures, the

@@ -5,7 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sus_plant.params import CORNERS, ParameterError
+from sus_plant.corners import CORNERS
+from sus_plant.params import ParameterError
 from sus_plant.schema import parameter
 from sus_road.road import Road, TrackRoad, speed_parameter
 

@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.corners import N_CORNERS
+from sus_plant.params import ParameterError
 from sus_plant.schema import parameter
 
 #: Range of road heights [m]: half a metre each way is more than any road's and than the
@@ -21,7 +22,7 @@ class Road:
     """A road: ``heights(t)`` gives the height under each wheel [m] at time(s) t [s].
 
     For a scalar t the result has shape (8,); for an array of n times, (n, 8). Corner order
-    is that of sus_plant.params.CORNERS.
+    is that of sus_plant.corners.CORNERS.
     """
 
     def heights(self, time_s):

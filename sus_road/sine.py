@@ -4,7 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sus_plant.params import N_CORNERS, ParameterError
+from sus_plant.corners import N_CORNERS
+from sus_plant.params import ParameterError
 from sus_plant.schema import parameter
 from sus_road.road import HEIGHT_RANGE, Road, check_finite, check_positive
 

@@ -33,7 +33,7 @@ from sus_controller.law import (
     DampingRange,
     ratio_damping,
 )
-from sus_plant.params import N_CORNERS
+from sus_plant.corners import N_CORNERS
 from sus_plant.schema import parameter
 
 #: The measurement rows the gain acts on, in the order of its middle axis.

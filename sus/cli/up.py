@@ -138,7 +138,8 @@ def _run(args):
     # process a Ctrl-C came in the middle of starting included.
     note_signals()
     try:
-        progress = Progress(env, run_id, args.quiet)
+        # Quiet until the run starts: a status heard before is another run's.
+        progress = Progress(env, run_id, quiet=True)
         # Before anything starts: runs that share a domain take each other's messages.
         other_runs = progress.other_runs_before()
         if other_runs:
@@ -146,6 +147,7 @@ def _run(args):
                   f'({other_runs}): give this one a --domain-id of its own, or stop that one',
                   file=sys.stderr)
             return 2
+        progress.quiet = args.quiet
         if not args.quiet:
             print(f'sus up: run {run_id} on ROS domain {progress.domain_id}', flush=True)
         if args.record:

@@ -73,6 +73,7 @@ class Readers:
         self.arriving = sorted(arriving_at_ns)
         self.taken = []
         self.waits = 0
+        self.served = []   # the subscriptions each serve was asked for
 
     def wait(self, timeout_ns):
         self.waits += 1
@@ -80,7 +81,8 @@ class Readers:
         wake = min(self.arriving[0], end) if self.arriving else end
         time.sleep(max(wake - time.monotonic_ns(), 0) * 1e-9)
 
-    def serve(self):
+    def serve(self, subscriptions=None):
+        self.served.append(subscriptions)
         while self.arriving and self.arriving[0] <= time.monotonic_ns():
             self.taken.append(self.arriving.pop(0))
 
@@ -114,14 +116,11 @@ def test_a_wait_on_readers_serves_the_executor_every_period_and_does_not_poll(rc
     assert 4 <= executor.calls <= 5 and readers.waits <= 6
 
 
-def test_a_real_time_wait_takes_what_its_readers_hold_once_before_its_deadline():
+def test_a_real_time_wait_leaves_the_readers_to_the_loop():
     now = time.monotonic_ns()
-    deadline = now + 5_000_000
-    readers = Readers([now + 1_000_000, deadline + 1_000_000])
-    Spinner(Executor([]), readers).wait_until(deadline)
-    assert readers.waits == 0   # the sample did not wake the wait
-    assert readers.taken == [now + 1_000_000]
-    assert readers.arriving == [deadline + 1_000_000]
+    readers = Readers([now + 1_000_000])
+    Spinner(Executor([]), readers).wait_until(now + 5_000_000)
+    assert readers.waits == 0 and readers.served == []   # the sample did not wake the wait
 
 
 class Counters:

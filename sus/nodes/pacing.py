@@ -33,8 +33,8 @@ class Spinner:
 
     A wait for a condition or a time (spin_for, wait_for) blocks on the readers, handing
     each message to its handler as it comes, and serves the executor every
-    EXECUTOR_PERIOD_NS. A real-time wait (wait_until) wakes for the executor alone and
-    takes what the readers hold once, just before its deadline.
+    EXECUTOR_PERIOD_NS. A real-time wait (wait_until) wakes for the executor alone: the
+    loop takes what its readers hold once its state is out (``DeadlinePacer``).
 
     EventsExecutor.spin() is avoided: it does not serve callbacks reliably in this rclpy;
     spin_once with a timeout does.
@@ -75,11 +75,9 @@ class Spinner:
         monotonic clock; return just after it.
 
         Blocked in the executor until WAKE_EARLY_NS before it (a wake-up per callback and
-        one for the deadline, none spent polling), then taking what the readers hold and
-        spinning on the clock for the rest: what comes in those last microseconds waits
-        for the next step's wait, as it would if it came just after the deadline. Called
-        late, it serves the executor if it is due (EXECUTOR_PERIOD_NS), takes what the
-        readers hold and returns.
+        one for the deadline, none spent polling), then spinning on the clock alone: a
+        callback due in those last microseconds waits for the next step's wait. Called
+        late, it serves the executor if it is due (EXECUTOR_PERIOD_NS) and returns.
         """
         executor = self.executor
         now = time.monotonic_ns()
@@ -87,8 +85,6 @@ class Spinner:
             self._serve_executor(now)
         while (remaining := deadline_ns - WAKE_EARLY_NS - time.monotonic_ns()) > 0:
             executor.spin_once(timeout_sec=remaining * 1e-9)
-        if self.readers is not None:
-            self.readers.serve()
         while time.monotonic_ns() < deadline_ns:
             pass
 
@@ -133,8 +129,9 @@ class DeadlinePacer:
 
     def run(self, loop):
         """Run ``loop``'s steps (see PlantNode) until its last or shutdown: at step k state k
-        goes out, then the model advances with the latest command, which answers state
-        k - 1 when the controller kept up: a one-step delay, as in a vehicle.
+        goes out, the loop takes what came in since the last step (``take_inputs``), then
+        the model advances with the latest command, which answers state k - 1 when the
+        controller kept up: a one-step delay, as in a vehicle.
         """
         period = self.period_ns
         counters, report = loop.report.counters, loop.report
@@ -147,6 +144,7 @@ class DeadlinePacer:
             counters.state_out(loop.publish_state(k) - deadline, period)
             if k == loop.n_steps:
                 break
+            loop.take_inputs()   # once the state is out: taking costs it no lateness
             if k > 0:
                 counters.command_checked(loop.answered(k - 1))
             loop.step(k)

@@ -135,12 +135,15 @@ class PlantNode(Node):
         self.sensor_outputs = SensorOutputs(
             self, params, self.plant,
             STATE_QOS if realtime else LOCKSTEP_QOS) if publish_sensors else None
-        # Taken by the loop (sus.nodes.pacing.Spinner), never waking the executor: in real
-        # time once a step, when the plant steps.
+        # Taken by the loop, never waking the executor: in real time once a step
+        # (take_inputs), in lockstep and while starting as they come (sus.nodes.pacing).
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
         self.inputs = OwnReaders(self)
-        self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS, self.on_road)
-        self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS, self.on_command)
+        self.road_reader = self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS,
+                                           self.on_road)
+        self.command_reader = self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS,
+                                              self.on_command)
+        self.held = []   # (bytes, info) of commands answering the newest state (take_inputs)
 
     def destroy_node(self):
         self.inputs.destroy()   # out of the node's list: destroy_node would miss them
@@ -154,13 +157,33 @@ class PlantNode(Node):
             self.report.counters.road_rejected += 1
 
     def on_command(self, data, info):
-        arbiter, command = self.arbiter, self.commands.read(data)
+        self._offer(self.commands.read(data), info['received_timestamp'])
+
+    def _offer(self, command, received_ns):
+        arbiter = self.arbiter
         if command is None:
             arbiter.refuse('not a sensor_msgs/JointState (its bytes do not deserialize)')
         elif arbiter.offer(command.frame_id, command.stamp_ns, command.names, command.position,
-                           command.effort, info['received_timestamp']) == APPLIED \
+                           command.effort, received_ns) == APPLIED \
                 and arbiter.latency_ns is not None:
             self.report.counters.answered(arbiter.latency_ns)
+
+    def take_inputs(self):
+        """Real time, state k out: the road samples and commands that came since the last
+        step. A command answering state k itself is held until the next step: step k
+        applies the newest answer to an earlier state, the one-step delay of real time."""
+        self.inputs.serve([self.road_reader])
+        if self.held:
+            held, self.held = self.held, []
+            for data, info in held:
+                self.on_command(data, info)
+        newest_ns = self.arbiter.state_step * self.step_ns
+        while (taken := OwnReaders.take(self.command_reader)) is not None:
+            command = self.commands.read(taken[0])
+            if command is not None and command.stamp_ns == newest_ns:
+                self.held.append(taken)   # read again then
+            else:
+                self._offer(command, taken[1]['received_timestamp'])
 
     # The loop --------------------------------------------------------------------------
 

@@ -49,10 +49,11 @@ class OwnReaders:
             newest = taken[0]
         return newest
 
-    def serve(self):
-        """Hand every message held, oldest first, to its subscription's handler."""
+    def serve(self, subscriptions=None):
+        """Hand every message ``subscriptions`` (default: all) hold, oldest first, to each
+        one's handler."""
         take = self.take
-        for subscription in self.subscriptions:
+        for subscription in self.subscriptions if subscriptions is None else subscriptions:
             handler = subscription.callback
             while (taken := take(subscription)) is not None:
                 handler(*taken)

@@ -4,10 +4,12 @@ Starts road, plant and two controllers (passive active, onoff_skyhook inactive) 
 processes, swaps between them --swaps times through the standard lifecycle services (as
 ``sus switch`` does), one every --interval seconds, and prints the gap the plant reports on
 /diagnostics for each swap and their distribution, whole and from the new controller's first
-command on (the rest is the outgoing controller falling behind before it). It prints
-figures and checks nothing: the machine's load decides them.
+command on (the rest is the outgoing controller falling behind before it). With --cli each
+swap is a ``sus switch --to NODE`` process instead, and it prints how long each took, from
+its start to its exit. It prints figures and checks nothing: the machine's load decides
+them.
 
-    python benchmarks/swap.py [--swaps N] [--interval S] [--handover state|hold]
+    python benchmarks/swap.py [--swaps N] [--interval S] [--handover state|hold] [--cli]
                               [--domain-id N] [--logs DIR]
 """
 
@@ -19,6 +21,7 @@ import signal
 import statistics
 import subprocess
 import sys
+import time
 
 from sus.diagnostics import StatusWatcher
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
@@ -55,6 +58,8 @@ def main():
     parser.add_argument('--interval', type=float, default=1.0, metavar='S',
                         help='time between swaps [s] (default: %(default)s)')
     parser.add_argument('--handover', default='state', choices=('state', 'hold'))
+    parser.add_argument('--cli', action='store_true',
+                        help='swap with a sus switch process each time, and time it')
     parser.add_argument('--domain-id', type=int, default=190, metavar='N')
     parser.add_argument('--logs', metavar='DIR', help='write each node\'s log there')
     args = parser.parse_args()
@@ -76,6 +81,7 @@ def main():
     executor = EventsExecutor(context=context)
     executor.add_node(node)
     swaps = {}   # {step: (from, to, gap, steps of it after the new one's first command)}
+    switch_s = []   # how long each sus switch took, with --cli [s]
     watcher = StatusWatcher()
 
     def on_diagnostics(message):
@@ -105,7 +111,15 @@ def main():
         for i in range(args.swaps):
             switcher.spin_until(lambda: False, args.interval)
             old, new = laws[i % 2], laws[(i + 1) % 2]
-            switcher.switch(new, [old])
+            if not args.cli:
+                switcher.switch(new, [old])
+                continue
+            started = time.monotonic()
+            done = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'switch', '--to', new],
+                                  env=env, capture_output=True, text=True)
+            switch_s.append(time.monotonic() - started)
+            if done.returncode:
+                sys.exit(f'benchmark: sus switch --to {new}: {done.stderr.strip()}')
         switcher.spin_until(lambda: len(swaps) >= args.swaps, 3.0)
     finally:
         stop(processes)
@@ -122,6 +136,9 @@ def main():
         print(f'  {title} [steps]: {gaps}')
         print('    distribution: ' + ', '.join(f'{gap}: {counts[gap]}' for gap in sorted(counts))
               + (f'; median {statistics.median(gaps):g}' if gaps else ''))
+    if switch_s:
+        print(f'  sus switch [s]: {", ".join(f"{s:.2f}" for s in switch_s)}; '
+              f'median {statistics.median(switch_s):.2f}')
     last = watcher.loop
     if last is not None:
         latency = '/'.join(f'{v:.0f}' for v in last.latency_us)

@@ -132,8 +132,12 @@ def run(mode, duration_s, env, listener, load=(), standby=0):
             listener.spin(0.1)
         first = listener.last
         started = time.monotonic()
-        cpu_start = {name: cpu_seconds(p.pid) for name, p in measured.items()}
-        threads_start = {node: thread_cpu_seconds(p.pid) for node, p in processes.items()}
+        try:
+            cpu_start = {name: cpu_seconds(p.pid) for name, p in measured.items()}
+            threads_start = {node: thread_cpu_seconds(p.pid) for node, p in processes.items()}
+        except FileNotFoundError:   # a node has ended: the run is over
+            sys.exit(f'benchmark: the {mode} run ended before its CPU could be measured: '
+                     f'make it longer')
         policies = {node: kind_scheduling(threads) for node, threads in threads_start.items()}
         # A node's DDS threads end before it does: each thread's last reading is kept.
         threads_end = {node: dict(threads) for node, threads in threads_start.items()}
@@ -143,16 +147,23 @@ def run(mode, duration_s, env, listener, load=(), standby=0):
             if listener.last is not first and all(p.poll() is None
                                                   for p in measured.values()):
                 elapsed = time.monotonic() - started
-                cpu = {name: (cpu_seconds(p.pid) - cpu_start[name]) / elapsed
-                       for name, p in measured.items()}
-                for node, p in processes.items():
-                    threads_end[node].update(thread_cpu_seconds(p.pid))
+                try:
+                    cpu = {name: (cpu_seconds(p.pid) - cpu_start[name]) / elapsed
+                           for name, p in measured.items()}
+                    for node, p in processes.items():
+                        threads_end[node].update(thread_cpu_seconds(p.pid))
+                except FileNotFoundError:
+                    break   # a node ended meanwhile: the last readings stand
                 threads = {node: kind_shares(threads_start[node], threads_end[node], elapsed)
                            for node in processes}
         listener.spin(0.5)
+        processes['plant'].wait()
         if processes['plant'].returncode != 0 or listener.last is None:
             sys.exit(f'benchmark: the {mode} run failed (plant status '
                      f'{processes["plant"].returncode})')
+        if not cpu:
+            sys.exit(f'benchmark: the {mode} run ended before its CPU could be measured: '
+                     f'make it longer')
         return listener.last, cpu, threads, policies
     finally:
         stop(processes)

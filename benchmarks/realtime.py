@@ -158,6 +158,10 @@ def run(mode, duration_s, env, listener, load=(), standby=0):
                            for node in processes}
         listener.spin(0.5)
         processes['plant'].wait()
+        for node, process in processes.items():
+            if node != 'plant' and process.poll() is not None:
+                sys.exit(f'benchmark: {node} exited with status {process.returncode} during '
+                         f'the {mode} run')
         if processes['plant'].returncode != 0 or listener.last is None:
             sys.exit(f'benchmark: the {mode} run failed (plant status '
                      f'{processes["plant"].returncode})')

@@ -139,8 +139,8 @@ class PlantNode(Node):
         # (take_inputs), in lockstep and while starting as they come (sus.nodes.pacing).
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
         self.inputs = OwnReaders(self)
-        self.road_reader = self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS,
-                                           self.on_road)
+        self.road_readers = (self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS,
+                                             self.on_road),)
         self.command_reader = self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS,
                                               self.on_command)
         self.held = []   # (bytes, info) of commands answering the newest state (take_inputs)
@@ -172,7 +172,7 @@ class PlantNode(Node):
         """Real time, state k out: the road samples and commands that came since the last
         step. A command answering state k itself is held until the next step: step k
         applies the newest answer to an earlier state, the one-step delay of real time."""
-        self.inputs.serve([self.road_reader])
+        self.inputs.serve(self.road_readers)
         if self.held:
             held, self.held = self.held, []
             for data, info in held:

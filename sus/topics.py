@@ -89,7 +89,7 @@ DURABILITY = 'volatile'
 # What a loop reads (the states: controllers; commands and road samples: the plant; /clock:
 # the road) it takes best effort. A sample sent again comes too late for a loop, and a
 # reliable reader costs both sides an exchange of heartbeats and acknowledgements, each a
-# wake-up of a DDS thread (docs/deployment.md, "Best-effort loops"). Shared memory drops
+# wake-up of a DDS thread (docs/deployment.md, "Where the CPU goes"). Shared memory drops
 # nothing a reader keeps up with; over a network a lost sample is a step without it
 # (counted: a late command, a late road sample), not a wait for it to be sent again.
 # Observers (recorders, `ros2 topic echo`) read reliable, and the writers resend to them.

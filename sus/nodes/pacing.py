@@ -18,7 +18,7 @@ WAKE_EARLY_NS = 80_000
 # parameter set, sus switch's handover) within this long while it waits on those readers,
 # or while its loop runs late.
 EXECUTOR_PERIOD_NS = 10_000_000
-SERVE_TIMEOUT_S = 0.1
+SERVE_TIMEOUT_NS = 100_000_000
 REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
 
 # What Spinner.wait_for found.
@@ -48,7 +48,7 @@ class Spinner:
     def serve(self):
         """Spin until a signal or shutdown."""
         while running():
-            self._serve(int(SERVE_TIMEOUT_S * 1e9))
+            self._serve(SERVE_TIMEOUT_NS)
 
     def spin_for(self, duration_ns, done):
         """Serve callbacks for up to ``duration_ns`` or until ``done()``; False on shutdown."""

@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 
 from sus.cdr import joint_state_frame
 from sus.config import ConfigError
+from sus.nodes.graph import refuse_another_run
 from sus.nodes.interface import (
     ANY_MODE_WRITER_QOS,
     STATE_READER_QOS,
@@ -66,8 +67,10 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self, argv=None):
         super().__init__('controller')
+        self.created_ns = time.monotonic_ns()
         params = NodeParameters(self, argv)
         own = params.declare_own('controller')
+        self.run_id = own.run_id
         self.law_name = own.law
         self.handover = own.handover
         self.initial_state = own.initial_state
@@ -300,6 +303,8 @@ def run(node, executor):
     node.start()
     if node.initial_state != 'unconfigured' and node.law is None:
         raise ConfigError(f'{node.law_name}: configuring failed, see the log above')
+    if not node.run_id:
+        refuse_another_run(node, node.created_ns)   # configured: its command writer shows
     freeze_heap()
     Spinner(executor).serve()
 

@@ -2,12 +2,14 @@
 domain"): a second plant or road, or two controllers under one name. Runs that share a
 domain take each other's states, road samples and commands.
 
-``writers`` asks the graph; ``other_runs`` is the plain judgement of what it answered.
+``writers`` asks the graph; ``other_runs`` is the plain judgement of what it answered;
+``refuse_another_run`` is what a node started by hand does with it before it starts.
 """
 
+import time
 from collections import Counter
 
-from sus.topics import COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC
+from sus.topics import COMMAND_TOPIC, NS_PER_S, ROAD_TOPIC, SUSPENSION_TOPIC
 
 #: Where a run has one writer: its plant's states, its road's samples.
 SINGLE_WRITER_TOPICS = (SUSPENSION_TOPIC, ROAD_TOPIC)
@@ -21,6 +23,14 @@ BEFORE_A_RUN = {topic: 0 for topic in WATCHED_TOPICS}
 #: with placeholders until it has).
 UNNAMED = 'a node not yet named'
 _UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
+#: A node started beside running ones has seen them within this long: config/fastdds.xml
+#: has every participant announce itself every 0.5 s (a waiting plant was seen within
+#: 0.01-0.91 s).
+DISCOVERY_NS = 1_000_000_000
+
+
+class AnotherRun(Exception):
+    """The graph shows another run on a node's ROS domain."""
 
 
 def writers(node, topics=WATCHED_TOPICS):
@@ -49,3 +59,18 @@ def other_runs(found, allowed):
                      for name, count in sorted(Counter(names).items())
                      if count > 1 and name != UNNAMED]
     return '; '.join(problems)
+
+
+def refuse_another_run(node, created_ns):
+    """Raise AnotherRun, naming the domain and what the graph shows, if another run is on
+    ``node``'s ROS domain, looked at once DISCOVERY_NS have passed since ``created_ns``
+    (monotonic): what a node started by hand (no run id) does before it starts, so that it
+    neither joins nor disturbs a run it was not started for. The nodes of ``sus up`` and
+    ``sus bench`` skip it: their tool looked before it started them, and claims the domain.
+    """
+    time.sleep(max(created_ns + DISCOVERY_NS - time.monotonic_ns(), 0) / NS_PER_S)
+    found = other_runs(writers(node), IN_A_RUN)
+    if found:
+        raise AnotherRun(f'another run is on ROS domain {node.context.get_domain_id()} '
+                         f'({found}): give this node a ROS_DOMAIN_ID of its own, or a '
+                         f'namespace (--ros-args -r __ns:=/<name>)')

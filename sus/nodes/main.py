@@ -18,6 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from sus.config import ConfigError, config_dir
 from sus.node_parameters import NODES
+from sus.nodes.graph import AnotherRun
 from sus.nodes.parameters import check_params_files
 from sus.nodes.stopping import note_signals
 
@@ -45,7 +46,8 @@ def close_publications(node):
     return 0
 
 
-def run_node(program, make_node, run, args=None, end=close_publications, errors=(ConfigError,)):
+def run_node(program, make_node, run, args=None, end=close_publications,
+             errors=(ConfigError, AnotherRun)):
     """What every node process does: build the node from the command line (``make_node(
     argv)``), ``run(node, executor)`` until it is done or shut down (SIGINT and SIGTERM are
     noted, not raised: the loops ask sus.nodes.stopping.running()), ``end(node)`` (it
@@ -54,7 +56,7 @@ def run_node(program, make_node, run, args=None, end=close_publications, errors=
 
     Returns the status of ``end``, 0 if the context was shut down from outside, or 2 and one
     line (``program: error: <error>``) if one of ``errors``, a user's mistake (a bad
-    parameter, a bag that cannot be read), was raised.
+    parameter, a bag that cannot be read, a domain another run is on), was raised.
     """
     argv = sys.argv if args is None else args
     try:

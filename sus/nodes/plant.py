@@ -18,6 +18,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from sus.config import ConfigError
 from sus.nodes.arbiter import APPLIED, Arbiter
+from sus.nodes.graph import refuse_another_run
 from sus.nodes.interface import (
     CLOCK_QOS,
     COMMAND_READER_QOS,
@@ -63,6 +64,7 @@ class PlantNode(Node):
 
     def __init__(self, argv=None):
         super().__init__('plant')
+        self.created_ns = time.monotonic_ns()
         params, publish_sensors = self._declare_parameters(argv)
         vehicle = params.build('vehicle', VehicleParams.from_params)
         damper = params.build('damper', make_damper)
@@ -189,6 +191,8 @@ class PlantNode(Node):
 
     def run(self, executor):
         """Wait for the road (and a controller), then run until the duration or shutdown."""
+        if not self.run_id:
+            refuse_another_run(self, self.created_ns)
         spinner = Spinner(executor, self.inputs)
         fifo = tune_process(self.priority)
         if not self._start(spinner):

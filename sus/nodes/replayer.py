@@ -22,6 +22,7 @@ from sus.bag.topics import COMMAND, PLANT_TOPICS, stamp_ns
 from sus.cdr import header_stamp_ns
 from sus.nodes.main import run_node
 from sus.nodes.stopping import running, signals_received
+from sus.processes import new_run_id
 from sus_plant import CORNERS
 
 #: Time for the controller process to start and match our endpoints [s].
@@ -94,8 +95,11 @@ def replay(program, path, law, judge, timeout_s=2.0):
         return Harness(read_recording(bag, run_model(bag)), _samples(bag))
 
     def run(harness, executor):
+        # A run of its own (sus replay-test claimed the domain): the controller need not
+        # look for another before it starts (sus.nodes.graph.refuse_another_run).
         controller = subprocess.Popen([sys.executable, '-m', 'sus.nodes.controller',
-                                       '--ros-args', '-p', f'law:={law}'])
+                                       '--ros-args', '-p', f'law:={law}', '-p',
+                                       f'run_id:={new_run_id()}'])
         try:
             _wait_for(executor, lambda: harness.count_publishers(COMMAND) and any(
                 p.get_subscription_count() for p in harness.plant_publishers.values()),

@@ -7,6 +7,7 @@ plant waiting to start) or one going back (a new run) makes it re-send from t_k.
 """
 
 import sys
+import time
 
 import numpy as np
 from rclpy.node import Node
@@ -15,6 +16,7 @@ from sensor_msgs.msg import JointState
 
 from sus.cdr import header_stamp_ns, joint_state_frame
 from sus.config import ConfigError
+from sus.nodes.graph import refuse_another_run
 from sus.nodes.interface import (
     ANY_MODE_WRITER_QOS,
     CLOCK_READER_QOS,
@@ -41,8 +43,10 @@ class RoadNode(Node):
 
     def __init__(self, argv=None):
         super().__init__('road')
+        self.created_ns = time.monotonic_ns()
         params = NodeParameters(self, argv)
         own = params.declare_own('road')
+        self.run_id = own.run_id
         self.profile = own.profile
         self.wait_for_node = own.wait_for_node
         self.priority = own.realtime_priority
@@ -132,6 +136,8 @@ class RoadNode(Node):
 def run(node, executor):
     # A sample is due lead_steps after the tick asking for it: at ordinary priority beside
     # the real-time plant and controller the road starved, the plant stepping on stale ones.
+    if not node.run_id:
+        refuse_another_run(node, node.created_ns)
     tune_process(node.priority)
     freeze_heap()
     Spinner(executor).serve()

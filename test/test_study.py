@@ -10,6 +10,8 @@ import os
 import signal
 import subprocess
 import sys
+from dataclasses import replace
+from pathlib import Path
 
 import pytest
 import yaml
@@ -109,6 +111,12 @@ def test_ranges_expand_as_written(tmp_path):
     ({'axes': {GAIN: [1e4]}}, 'draws: 2 draws of a study without a random axis'),
     ({'axes': {MASS: {'normal': [2e4, 1e3]}}, 'draws': None},
      'draws: missing: a study with random axes'),
+    ({'histories': 'all'}, 'histories: expected a list of case numbers'),
+    ({'histories': [12]}, 'histories: case 12: the study has cases 0-11'),
+    ({'histories': [-1]}, 'histories: case -1: the study has cases 0-11'),
+    ({'histories': [3, 3]}, 'histories: a case is given twice'),
+    ({'histories': [3], 'mode': 'lockstep'}, 'histories: a study of the node set (lockstep) '
+                                             'keeps the bag of every run'),
 ])
 def test_a_bad_study_is_refused_naming_file_and_key(tmp_path, changes, message):
     document = {**SMALL, **changes}
@@ -218,6 +226,35 @@ def table_of(study, out, **how):
     rows = run_study(study, out, **how)
     write_table(study, rows, out)
     return (out / 'results.csv').read_text()
+
+
+def test_a_history_asked_for_is_its_rows_run_kept_as_a_bag(whole, tmp_path):
+    from sus.bag.analyze import read_recording, run_model
+    from sus.bag.reader import Bag
+
+    study, _, expected = whole
+    number = next(case.index for case in study.cases if case.law == 'continuous_skyhook'
+                  and case.draw == 1)
+    study = replace(study, histories=(number,))
+    out = tmp_path / 'out'
+    cut_short = out / 'runs' / f'case-{number:05d}.partial'   # by a killed sweep
+    cut_short.mkdir(parents=True)
+    (cut_short / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}')
+    assert table_of(study, out).splitlines()[0] == expected.splitlines()[0] + ',bag'
+    row = run_study(study, out)[number]   # from the parts on disk, the bag kept
+    bag = Bag(row['bag'])
+    assert Path(row['bag']) == (out / 'runs' / f'case-{number:05d}').resolve()
+    assert bag.custom['case'] == number
+    assert bag.custom['vehicle'][MASS] == study.cases[number].values[MASS]
+    assert bag.custom['controllers']['continuous_skyhook']['skyhook_gain_N_s_per_m'] == \
+        study.cases[number].values[GAIN]
+    model = run_model(bag)
+    recording = read_recording(bag, model)
+    assert set(recording.laws[:-1]) == {'continuous_skyhook'}   # each step's command
+    metrics = vehicle_ride_metrics(recording.run, model, study.start_s)
+    # The batch sums its metrics in another order than a history's (sus.batch).
+    assert metrics == pytest.approx({key: row[key] for key in metrics}, rel=1e-12)
+    assert [path.name for path in (out / 'runs').iterdir()] == [f'case-{number:05d}']
 
 
 def test_a_stopped_study_goes_on_where_it_stopped(whole, tmp_path):

@@ -7,6 +7,7 @@ import json
 import math
 import os
 import queue
+import shutil
 import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
@@ -317,7 +318,43 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
         done += len(rows)
         if progress:
             progress(done, total)
-    return parts.rows(len(all_chunks))
+    rows = parts.rows(len(all_chunks))
+    for number, bag in keep_histories(study, Path(out) / 'runs').items():
+        rows[number]['bag'] = str(bag.resolve())
+    return rows
+
+
+def keep_histories(study, folder):
+    """{case number: bag}: the time histories of the cases of ``study.histories``, each
+    run alone (as its row was, to the bit) and written as the bag its node-set run would
+    have recorded, ``folder``/case-NNNNN; one already there is kept."""
+    from sus.bag.describe import describe
+    from sus.bag.offline import write_run_bag
+
+    bags = {}
+    for number in study.histories:
+        case = study.cases[number]
+        bag = folder / f'case-{number:05d}'
+        if not bag.exists():
+            params = case_params(study, case)
+            model, options, law, road = build_case(params, case.law, case.road)
+            run = simulate(model, law, road, study.duration_s, **options)
+            # Written aside, then renamed: a bag cut short (Ctrl-C, a full disk) is made again.
+            partial = folder / f'{bag.name}.partial'
+            if partial.exists():
+                shutil.rmtree(partial)
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+                write_run_bag(run, partial, describe(
+                    'offline', case.road, controllers=[case.law], params=params, law=case.law,
+                    study=str(study.path), case=number, duration_s=study.duration_s))
+                os.replace(partial, bag)
+            except OSError as error:
+                raise ConfigError(f'{bag}: cannot keep the time history of case {number}: '
+                                  f'{error.strerror}; the table is kept, run the study '
+                                  f'again to go on') from error
+        bags[number] = bag
+    return bags
 
 
 def _completed(study, all_chunks, todo, workers, scheduler):

@@ -86,6 +86,9 @@ class Study:
     speed: SpeedSearch | None = None
     mode: str = 'offline'
     cases: list = field(default_factory=list)
+    # The cases whose time histories are kept (as bags); not part of the table, so not of
+    # the description: a study run again asking for others goes on.
+    histories: tuple = ()
 
     def description(self):
         """What defines the study's table, as plain values: two studies with the same
@@ -103,7 +106,7 @@ class Study:
 
 TOP_KEYS = {
     'grid': {'kind', 'mode', 'laws', 'roads', 'axes', 'draws', 'seed', 'duration_s',
-             'start_s', 'params_files'},
+             'start_s', 'params_files', 'histories'},
     'ride_limited_speed': {'kind', 'laws', 'road_classes', 'bump_heights_m', 'axes', 'draws',
                            'seed', 'start_s', 'params_files', 'speeds_m_per_s',
                            'tolerance_m_per_s', 'distance_m', 'absorbed_power_limit_W',
@@ -170,7 +173,27 @@ def load_study(name):
     study = Study(path, kind, laws, roads, axes, random_axes, draws, seed, duration_s,
                   start_s, base, speed, mode)
     study.cases = expand(study)
+    if kind == 'grid':
+        study.histories = _histories(reader, len(study.cases), mode)
     return study
+
+
+def _histories(reader, count, mode):
+    """The case numbers under ``histories``, each one of the study's ``count`` cases."""
+    numbers = reader.get('histories', [])
+    if not isinstance(numbers, list) or not all(
+            isinstance(n, int) and not isinstance(n, bool) for n in numbers):
+        reader.fail('histories', f'expected a list of case numbers (the case column of '
+                                 f'results.csv), got {numbers!r}')
+    if numbers and mode != 'offline':
+        reader.fail('histories', f'a study of the node set ({mode}) keeps the bag of every '
+                                 f'run (runs/) already')
+    for number in numbers:
+        if not 0 <= number < count:
+            reader.fail('histories', f'case {number}: the study has cases 0-{count - 1}')
+    if len(set(numbers)) < len(numbers):
+        reader.fail('histories', 'a case is given twice')
+    return tuple(numbers)
 
 
 def expand(study):

@@ -69,14 +69,22 @@ class NodeProcess:
         return self.log.read_text()
 
 
+#: The run a test's nodes belong to, as sus up names its runs: each test has a domain of its
+#: own, as a tool's run has, so its nodes need not look for another run before they start
+#: (a second each; sus.nodes.graph.refuse_another_run).
+TEST_RUN_ID = 'test'
+
+
 @pytest.fixture
 def start_node(tmp_path):
-    """start_node(node, domain_id, *ros_args, prefix=(), env=None) -> NodeProcess; all are
-    stopped at the end.
+    """start_node(node, domain_id, *ros_args, prefix=(), env=None, run_id=TEST_RUN_ID) ->
+    NodeProcess; all are stopped at the end. ``run_id=None``: a node started by hand.
     """
     started = []
 
-    def start(node, domain_id, *ros_args, prefix=(), env=None):
+    def start(node, domain_id, *ros_args, prefix=(), env=None, run_id=TEST_RUN_ID):
+        if run_id is not None:
+            ros_args = [*ros_args, '-p', f'run_id:={run_id}']
         process = NodeProcess(node, domain_id, list(ros_args), tmp_path, prefix, env)
         started.append(process)
         return process

@@ -36,9 +36,13 @@ CORE = {
     'sus.netns': (),
     'sus.plots': ('sus_plant',),
     'sus.batch': ('sus_plant', 'sus_controller', 'sus.metrics', 'sus.simulation'),
+    'sus.bag': ('sus_plant', 'sus_controller', 'sus_road', 'sus.config', 'sus.metrics',
+                'sus.simulation', 'sus.topics', 'sus.diagnostics', 'sus.html', 'sus.plots'),
     'sus.study': ('sus_plant', 'sus_controller', 'sus_road', 'sus.config', 'sus.metrics',
-                  'sus.simulation', 'sus.batch', 'sus.html', 'sus.plots'),
+                  'sus.simulation', 'sus.batch', 'sus.bag', 'sus.html', 'sus.plots'),
 }
+# The sus package itself holds only its version: any part may import that.
+PACKAGE_ROOT = ('sus', 'sus.__version__')
 
 
 def files(part):
@@ -103,7 +107,7 @@ def test_the_core_imports_no_ros_and_nothing_above_it(part):
     core parts listed for it."""
     def forbidden(module):
         first_party = module.split('.')[0] in PACKAGES
-        return is_ros(module) or first_party and not any(
+        return is_ros(module) or first_party and module not in PACKAGE_ROOT and not any(
             within(module, allowed) for allowed in (part, *CORE[part]))
 
     assert violations(files(part), forbidden) == []

@@ -1,5 +1,6 @@
 """A node started by hand onto a ROS domain that another run is on refuses to start, in one
-line naming the domain and what it saw (sus.nodes.graph.refuse_another_run)."""
+line naming the domain and what it saw (sus.nodes.graph.refuse_another_run). Every node here
+is started by hand: no run id."""
 
 import re
 import time
@@ -20,7 +21,7 @@ def refusal(node, domain_id, what):
 def test_a_second_plant_refuses_to_start(start_node, recorder):
     start_node('plant', 153, '-p', 'realtime_priority:=0')   # waits for its road
     recorder(153, {}).wait_for_publishers([SUSPENSION_TOPIC])
-    second = start_node('plant', 153, '-p', 'realtime_priority:=0')
+    second = start_node('plant', 153, '-p', 'realtime_priority:=0', run_id=None)
     assert second.wait(REFUSAL_S) == 2, second.output()
     assert refusal('plant', 153, 'suspension/state is published by /plant, /plant').search(
         second.output()), second.output()
@@ -30,7 +31,7 @@ def test_a_second_plant_refuses_to_start(start_node, recorder):
 def test_a_second_road_refuses_to_start(start_node, recorder):
     start_node('road', 154, '-p', 'realtime_priority:=0')
     recorder(154, {}).wait_for_publishers([ROAD_TOPIC])
-    second = start_node('road', 154, '-p', 'realtime_priority:=0')
+    second = start_node('road', 154, '-p', 'realtime_priority:=0', run_id=None)
     assert second.wait(REFUSAL_S) == 2, second.output()
     assert refusal('road', 154, 'road/heights is published by /road, /road').search(
         second.output()), second.output()
@@ -42,14 +43,17 @@ def test_a_controller_under_a_running_ones_name_refuses_and_the_next_of_a_swap_s
     start_node('controller', 156, '-p', 'realtime_priority:=0', '-p', 'law:=passive')
     recorder(156, {}).wait_for_publishers([SUSPENSION_TOPIC, COMMAND_TOPIC])
     same_name = start_node('controller', 156, '-p', 'realtime_priority:=0', '-p',
-                           'law:=passive')
-    next_one = start_node('controller', 156, '-r', '__node:=skyhook', '-p',
-                          'realtime_priority:=0', '-p', 'law:=continuous_skyhook', '-p',
-                          'initial_state:=inactive')
+                           'law:=passive', run_id=None)
     assert same_name.wait(REFUSAL_S) == 2, same_name.output()
     assert refusal('controller', 156, 'damper/command is published by 2 nodes named '
                    '/controller').search(same_name.output()), same_name.output()
-    # Looked at the graph alongside the refused one: it would have exited by now.
-    time.sleep(2 * DISCOVERY_NS / 1e9)
+    # Once that one has gone (while both were there, the domain held two runs' controllers).
+    next_one = start_node('controller', 156, '-r', '__node:=skyhook', '-p',
+                          'realtime_priority:=0', '-p', 'law:=continuous_skyhook', '-p',
+                          'initial_state:=inactive', run_id=None)
+    end = time.monotonic() + REFUSAL_S
+    while 'configured' not in next_one.output() and time.monotonic() < end:
+        time.sleep(0.1)
+    time.sleep(1.5 * DISCOVERY_NS / 1e9)   # past its look at the graph, which follows
     assert next_one.process.poll() is None, next_one.output()
     assert 'error' not in next_one.output(), next_one.output()

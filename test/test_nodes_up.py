@@ -145,7 +145,7 @@ def test_a_run_stops_at_once_when_another_comes_onto_its_domain(run, start_node)
     # A plant of a run started by a tool (a run id), as another host's sus up starts one: it
     # does not look before it starts, a plant started by hand would (test_nodes_another_run).
     start_node('plant', 226, '-p', 'realtime_priority:=0', '-p', 'wait_for_controller:=false',
-               '-p', 'run_id:=20261221T000000-0ther0')
+               run_id='20261221T000000-0ther0')
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
     # The newcomer may be seen before its name is.

@@ -274,6 +274,10 @@ def test_lifecycle_services_as_ros2_lifecycle_uses_them(start_node, recorder):
     assert call('change_state', request).success and get() == 'active'
     request = ChangeState.Request(transition=Transition(label='no_such_transition'))
     assert not call('change_state', request).success and get() == 'active'
+    # One the state has not, by id, as `ros2 lifecycle set` sends it: rclpy raised it out of
+    # the service, and the node died.
+    request = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_CONFIGURE))
+    assert not call('change_state', request).success and get() == 'active'
     assert set_('shutdown') is True and get() == 'finalized'
 
 

@@ -114,7 +114,7 @@ def test_ranges_expand_as_written(tmp_path):
     ({'histories': 'all'}, 'histories: expected a list of case numbers'),
     ({'histories': [12]}, 'histories: case 12: the study has cases 0-11'),
     ({'histories': [-1]}, 'histories: case -1: the study has cases 0-11'),
-    ({'histories': [3, 3]}, 'histories: a case is given twice'),
+    ({'histories': [3, 1, 3]}, 'histories: case 3 is given twice'),
     ({'histories': [3], 'mode': 'lockstep'}, 'histories: a study of the node set (lockstep) '
                                              'keeps the bag of every run'),
 ])
@@ -237,14 +237,19 @@ def test_a_history_asked_for_is_its_rows_run_kept_as_a_bag(whole, tmp_path):
                   and case.draw == 1)
     study = replace(study, histories=(number,))
     out = tmp_path / 'out'
-    cut_short = out / 'runs' / f'case-{number:05d}.partial'   # by a killed sweep
+    name = f'case-{number:05d}'
+    cut_short = out / 'runs' / '.partial' / name   # by a killed sweep
     cut_short.mkdir(parents=True)
     (cut_short / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}')
+    (out / 'runs' / name).mkdir()   # no bag
     assert table_of(study, out).splitlines()[0] == expected.splitlines()[0] + ',bag'
+    assert sorted(path.name for path in (out / 'runs').iterdir()) == [name]
+    assert sorted(path.name for path in (out / 'runs' / name).iterdir()) == [
+        f'{name}_0.mcap', 'metadata.yaml']
     row = run_study(study, out)[number]   # from the parts on disk, the bag kept
     bag = Bag(row['bag'])
-    assert Path(row['bag']) == (out / 'runs' / f'case-{number:05d}').resolve()
-    assert bag.custom['case'] == number
+    assert Path(row['bag']) == (out / 'runs' / name).resolve()
+    assert bag.custom['case'] == number and bag.custom['start_s'] == study.start_s
     assert bag.custom['vehicle'][MASS] == study.cases[number].values[MASS]
     assert bag.custom['controllers']['continuous_skyhook']['skyhook_gain_N_s_per_m'] == \
         study.cases[number].values[GAIN]
@@ -254,7 +259,16 @@ def test_a_history_asked_for_is_its_rows_run_kept_as_a_bag(whole, tmp_path):
     metrics = vehicle_ride_metrics(recording.run, model, study.start_s)
     # The batch sums its metrics in another order than a history's (sus.batch).
     assert metrics == pytest.approx({key: row[key] for key in metrics}, rel=1e-12)
-    assert [path.name for path in (out / 'runs').iterdir()] == [f'case-{number:05d}']
+
+    # Asked for another, the study keeps both in its table.
+    rows = run_study(replace(study, histories=(0,)), out)
+    assert [row['case'] for row in rows if 'bag' in row] == [0, number]
+    # Something else in the way is not taken for a bag, nor removed.
+    (out / 'runs' / 'case-00001').write_text('notes')
+    with pytest.raises(ConfigError, match=r'case-00001: in the way of the time history of '
+                                          r'case 1 \(not a bag\)'):
+        run_study(replace(study, histories=(1,)), out)
+    assert (out / 'runs' / 'case-00001').read_text() == 'notes'
 
 
 def test_a_stopped_study_goes_on_where_it_stopped(whole, tmp_path):

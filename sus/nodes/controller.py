@@ -11,6 +11,7 @@ applies its owner's commands (docs/topics.md, "Controllers").
 
 import sys
 import time
+from functools import partial
 
 import numpy as np
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
@@ -68,6 +69,10 @@ class ControllerNode(LifecycleNode):
     def __init__(self, argv=None):
         super().__init__('controller')
         self.created_ns = time.monotonic_ns()
+        # rclpy lets a transition the current state does not have (a configure while active,
+        # from `ros2 lifecycle set` or any process) raise out of the service: the node died.
+        service = self._service_change_state
+        service.callback = partial(self._refuse_unavailable, service.callback)
         params = NodeParameters(self, argv)
         own = params.declare_own('controller')
         self.run_id = own.run_id
@@ -107,6 +112,8 @@ class ControllerNode(LifecycleNode):
         self.sensing = SensorInput(params, self.law_name, law.reads) \
             if own.measurement == 'sensors' else None
         self.law = None
+        if not self.run_id:   # started by hand
+            refuse_another_run(self, 'controller', self.created_ns)
         self.publications = Publications(self)
         self.readers = OwnReaders(self)
 
@@ -118,6 +125,19 @@ class ControllerNode(LifecycleNode):
             self.trigger_activate()
 
     # Lifecycle ---------------------------------------------------------------------------
+
+    def _refuse_unavailable(self, change_state, request, response):
+        """Answer ``request`` as ``change_state`` does if its transition is one of the
+        current state's, else refuse it (success false), saying so."""
+        asked = request.transition
+        if not any(asked.label == label if asked.label else asked.id == transition_id
+                   for transition_id, label, *_ in self._state_machine.available_transitions):
+            self.get_logger().warning(
+                f'refused lifecycle transition {asked.label or asked.id}: the '
+                f'{self._state_machine.current_state[1]} state has no such transition')
+            response.success = False
+            return response
+        return change_state(request, response)
 
     def on_configure(self, state):
         self.law = self.build_law(self.params.section(self.law_name))
@@ -303,8 +323,6 @@ def run(node, executor):
     node.start()
     if node.initial_state != 'unconfigured' and node.law is None:
         raise ConfigError(f'{node.law_name}: configuring failed, see the log above')
-    if not node.run_id:
-        refuse_another_run(node, node.created_ns)   # configured: its command writer shows
     freeze_heap()
     Spinner(executor).serve()
 

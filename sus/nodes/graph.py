@@ -9,7 +9,7 @@ domain take each other's states, road samples and commands.
 import time
 from collections import Counter
 
-from sus.topics import COMMAND_TOPIC, NS_PER_S, ROAD_TOPIC, SUSPENSION_TOPIC
+from sus.topics import CLOCK_TOPIC, COMMAND_TOPIC, NS_PER_S, ROAD_TOPIC, SUSPENSION_TOPIC
 
 #: Where a run has one writer: its plant's states, its road's samples.
 SINGLE_WRITER_TOPICS = (SUSPENSION_TOPIC, ROAD_TOPIC)
@@ -19,6 +19,14 @@ WATCHED_TOPICS = SINGLE_WRITER_TOPICS + NAMED_WRITER_TOPICS
 #: The writers a running plant sees of its own run; before a run, none.
 IN_A_RUN = {SUSPENSION_TOPIC: 1, ROAD_TOPIC: 1}
 BEFORE_A_RUN = {topic: 0 for topic in WATCHED_TOPICS}
+#: What a node of each kind may see of its own run before it makes its writers: the plant
+#: a road, the road a plant, a controller both. The plant's /clock too: a plant whose states
+#: are remapped away from another's still ticks its road.
+BESIDE = {
+    'plant': {SUSPENSION_TOPIC: 0, ROAD_TOPIC: 1, CLOCK_TOPIC: 0},
+    'road': {SUSPENSION_TOPIC: 1, ROAD_TOPIC: 0, CLOCK_TOPIC: 1},
+    'controller': {SUSPENSION_TOPIC: 1, ROAD_TOPIC: 1, CLOCK_TOPIC: 1},
+}
 #: How a writer is named whose node's name has not been discovered yet (the rmw answers
 #: with placeholders until it has).
 UNNAMED = 'a node not yet named'
@@ -61,15 +69,23 @@ def other_runs(found, allowed):
     return '; '.join(problems)
 
 
-def refuse_another_run(node, created_ns):
+def refuse_another_run(node, kind, created_ns):
     """Raise AnotherRun, naming the domain and what the graph shows, if another run is on
-    ``node``'s ROS domain, looked at once DISCOVERY_NS have passed since ``created_ns``
-    (monotonic): what a node started by hand (no run id) does before it starts, so that it
-    neither joins nor disturbs a run it was not started for. The nodes of ``sus up`` and
-    ``sus bench`` skip it: their tool looked before it started them, and claims the domain.
+    ``node``'s ROS domain: more than a ``kind`` of node (BESIDE) sees of its own run, or
+    another node of its name. Looked at once DISCOVERY_NS have passed since ``created_ns``
+    (monotonic), before the node makes its writers: a node started by hand (no run id)
+    does this before it starts, so that it neither joins a run it was not started for nor
+    shows the run already there a second plant. The nodes of ``sus up`` and ``sus bench``
+    skip it: their tool looked before it started them, and claims the domain.
     """
     time.sleep(max(created_ns + DISCOVERY_NS - time.monotonic_ns(), 0) / NS_PER_S)
-    found = other_runs(writers(node), IN_A_RUN)
+    found = [other_runs(writers(node, (*WATCHED_TOPICS, CLOCK_TOPIC)), BESIDE[kind])]
+    name = node.get_fully_qualified_name()
+    namesakes = sum(f'{namespace.rstrip("/")}/{other}' == name
+                    for other, namespace in node.get_node_names_and_namespaces())
+    if namesakes > 1:
+        found.append(f'another node is named {name}')
+    found = '; '.join(problem for problem in found if problem)
     if found:
         raise AnotherRun(f'another run is on ROS domain {node.context.get_domain_id()} '
                          f'({found}): give this node a ROS_DOMAIN_ID of its own, or a '

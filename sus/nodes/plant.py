@@ -83,6 +83,8 @@ class PlantNode(Node):
                                owner=self.owner)
         params.watch_value('owner', _refuse_no_owner, self.arbiter.hand_over)
         self.road, self.messages = RoadSamples(self.step_ns), StateMessages()
+        if not self.run_id:   # started by hand
+            refuse_another_run(self, 'plant', self.created_ns)
         self._make_topics(params, publish_sensors)
         self.report = PlantReport(self, self.publications.diagnostics, self.messages.stamp,
                                   self.mode, self.step_s, self.arbiter, run_id=self.run_id)
@@ -191,8 +193,6 @@ class PlantNode(Node):
 
     def run(self, executor):
         """Wait for the road (and a controller), then run until the duration or shutdown."""
-        if not self.run_id:
-            refuse_another_run(self, self.created_ns)
         spinner = Spinner(executor, self.inputs)
         fifo = tune_process(self.priority)
         if not self._start(spinner):

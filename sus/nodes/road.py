@@ -81,6 +81,8 @@ class RoadNode(Node):
         # The first samples now: a road may draw itself, and its lookup be compiled, on its
         # first use, which would otherwise fall on the first tick.
         self._heights(0)
+        if not self.run_id:   # started by hand
+            refuse_another_run(self, 'road', self.created_ns)
         self.publications = Publications(self)
         self.publisher = self.publications.track(
             self.create_publisher(JointState, ROAD_TOPIC, ANY_MODE_WRITER_QOS))
@@ -136,8 +138,6 @@ class RoadNode(Node):
 def run(node, executor):
     # A sample is due lead_steps after the tick asking for it: at ordinary priority beside
     # the real-time plant and controller the road starved, the plant stepping on stale ones.
-    if not node.run_id:
-        refuse_another_run(node, node.created_ns)
     tune_process(node.priority)
     freeze_heap()
     Spinner(executor).serve()

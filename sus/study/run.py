@@ -327,34 +327,49 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
 def keep_histories(study, folder):
     """{case number: bag}: the time histories of the cases of ``study.histories``, each
     run alone (as its row was, to the bit) and written as the bag its node-set run would
-    have recorded, ``folder``/case-NNNNN; one already there is kept."""
+    have recorded, ``folder``/case-NNNNN, and those kept there by an earlier run of the
+    study. A bag already there is kept; a folder that is no bag is written again."""
     from sus.bag.describe import describe
     from sus.bag.offline import write_run_bag
 
-    bags = {}
     for number in study.histories:
         case = study.cases[number]
         bag = folder / f'case-{number:05d}'
-        if not bag.exists():
-            params = case_params(study, case)
-            model, options, law, road = build_case(params, case.law, case.road)
-            run = simulate(model, law, road, study.duration_s, **options)
-            # Written aside, then renamed: a bag cut short (Ctrl-C, a full disk) is made again.
-            partial = folder / f'{bag.name}.partial'
-            if partial.exists():
-                shutil.rmtree(partial)
-            try:
-                folder.mkdir(parents=True, exist_ok=True)
-                write_run_bag(run, partial, describe(
-                    'offline', case.road, controllers=[case.law], params=params, law=case.law,
-                    study=str(study.path), case=number, duration_s=study.duration_s))
-                os.replace(partial, bag)
-            except OSError as error:
-                raise ConfigError(f'{bag}: cannot keep the time history of case {number}: '
-                                  f'{error.strerror}; the table is kept, run the study '
-                                  f'again to go on') from error
-        bags[number] = bag
-    return bags
+        if _is_bag(bag):
+            continue
+        if bag.exists() and not bag.is_dir():
+            raise ConfigError(f'{bag}: in the way of the time history of case {number} (not '
+                              f'a bag): move it away, then run the study again')
+        params = case_params(study, case)
+        model, options, law, road = build_case(params, case.law, case.road)
+        run = simulate(model, law, road, study.duration_s, **options)
+        # Written aside, then moved in: a bag cut short (Ctrl-C, a full disk) is not taken
+        # for one, and is written again.
+        aside = folder / '.partial' / bag.name
+        try:
+            for unfinished in (aside, bag):
+                if unfinished.exists():
+                    shutil.rmtree(unfinished)
+            aside.parent.mkdir(parents=True, exist_ok=True)
+            write_run_bag(run, aside, describe(
+                'offline', case.road, controllers=[case.law], params=params, law=case.law,
+                study=str(study.path.resolve()), case=number, duration_s=study.duration_s,
+                start_s=study.start_s))
+            os.replace(aside, bag)
+        except OSError as error:
+            raise ConfigError(f'{error.filename or bag}: cannot keep the time history of '
+                              f'case {number}: {error.strerror}; the rows are kept, run the '
+                              f'study again to go on') from error
+    try:
+        (folder / '.partial').rmdir()
+    except OSError:
+        pass   # none made, or another sweep's bag in it
+    return {number: folder / f'case-{number:05d}' for number in range(len(study.cases))
+            if _is_bag(folder / f'case-{number:05d}')}
+
+
+def _is_bag(path):
+    return (path / 'metadata.yaml').is_file()
 
 
 def _completed(study, all_chunks, todo, workers, scheduler):

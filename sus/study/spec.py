@@ -10,6 +10,7 @@ error names the file and the key.
 
 import itertools
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -181,18 +182,20 @@ def load_study(name):
 def _histories(reader, count, mode):
     """The case numbers under ``histories``, each one of the study's ``count`` cases."""
     numbers = reader.get('histories', [])
-    if not isinstance(numbers, list) or not all(
-            isinstance(n, int) and not isinstance(n, bool) for n in numbers):
+    wrong = [numbers] if not isinstance(numbers, list) else [
+        n for n in numbers if isinstance(n, bool) or not isinstance(n, int)]
+    if wrong:
         reader.fail('histories', f'expected a list of case numbers (the case column of '
-                                 f'results.csv), got {numbers!r}')
+                                 f'results.csv), got {wrong[0]!r}')
     if numbers and mode != 'offline':
         reader.fail('histories', f'a study of the node set ({mode}) keeps the bag of every '
                                  f'run (runs/) already')
     for number in numbers:
         if not 0 <= number < count:
             reader.fail('histories', f'case {number}: the study has cases 0-{count - 1}')
-    if len(set(numbers)) < len(numbers):
-        reader.fail('histories', 'a case is given twice')
+    twice = sorted(number for number, times in Counter(numbers).items() if times > 1)
+    if twice:
+        reader.fail('histories', f'case {twice[0]} is given twice')
     return tuple(numbers)
 
 

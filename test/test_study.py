@@ -283,7 +283,7 @@ def test_a_stopped_study_goes_on_where_it_stopped(whole, tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         run_study(study, out, progress=stop_after_the_first_chunk)
-    kept = sorted(path.name for path in (out / 'parts').iterdir())
+    kept = sorted(path.name for path in (out / 'parts').glob('chunk-*'))
     assert kept == ['chunk-00000.json'] and seen == [0, 4]
     seen.clear()
     assert table_of(study, out, progress=lambda done, total: seen.append(done)) == expected
@@ -317,6 +317,16 @@ def test_a_folder_of_another_study_is_refused(whole, tmp_path):
     other = study_of(tmp_path, seed=9)
     with pytest.raises(ConfigError, match='holds the results of another study'):
         Parts(out, other)
+
+
+def test_a_folder_another_sweep_writes_is_refused(whole, tmp_path):
+    study, _, _ = whole
+    writing = Parts(tmp_path / 'out', study)   # as a sweep under way holds it
+    with pytest.raises(ConfigError, match=rf'{tmp_path / "out"}: another sweep \(pid '
+                                          rf'{os.getpid()}\) is writing it'):
+        run_study(study, tmp_path / 'out')
+    del writing
+    run_study(study, tmp_path / 'out')   # once it has ended
 
 
 def test_the_parquet_table_holds_the_csv_rows(whole):

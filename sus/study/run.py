@@ -3,6 +3,7 @@ processes or a dask.distributed cluster, each chunk's rows kept on disk as it en
 study stopped half way goes on where it stopped (docs/studies.md).
 """
 
+import fcntl
 import json
 import math
 import os
@@ -232,7 +233,9 @@ def ride_limited_speed(study, case):
 
 class Parts:
     """The study's folder: its description and each finished chunk's rows, one JSON file a
-    chunk, written whole or not at all."""
+    chunk, written whole or not at all. Held by one sweep at a time (a lock on
+    ``parts/.lock`` while the object lives): two writing one folder took each other's
+    unfinished files."""
 
     def __init__(self, out, study):
         self.folder = Path(out) / 'parts'
@@ -240,6 +243,7 @@ class Parts:
         marker = Path(out) / 'study.json'
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
+            self._lock = _hold(self.folder / '.lock', out)
             if marker.exists():
                 if marker.read_text() != description:
                     raise ConfigError(f'{out}: holds the results of another study (its '
@@ -276,6 +280,24 @@ class Parts:
         for number in range(count):
             rows += json.loads(self.path(number).read_text())
         return sorted(rows, key=lambda row: row['case'])
+
+
+def _hold(path, out):
+    """``path`` open and locked, this process's id written in it (the lock goes with the
+    file object); ConfigError naming the holder if another sweep holds it."""
+    lock = open(path, 'a+')
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.seek(0)
+        holder = lock.read(20).strip()
+        lock.close()
+        raise ConfigError(f'{out}: another sweep (pid {holder or "unknown"}) is writing it: '
+                          f'wait for it to end, or give another --out') from None
+    lock.truncate(0)
+    lock.write(str(os.getpid()))
+    lock.flush()
+    return lock
 
 
 def _write(path, text):

@@ -33,7 +33,7 @@ def test_a_second_plant_refuses_unseen_by_the_run_there(start_node):
     second = start_node('plant', 153, '-p', 'realtime_priority:=0', run_id=None)
     # Its states remapped away, it would still tick the road and follow the controller.
     remapped = start_node('plant', 153, '-p', 'realtime_priority:=0', '-r',
-                          'suspension/state:=other/state', run_id=None)
+                          f'{SUSPENSION_TOPIC}:=other/state', run_id=None)
     assert second.wait(REFUSAL_S) == 2, second.output()
     assert refused('plant', 153, f'{SUSPENSION_TOPIC} is published by /plant; .*another '
                    f'node is named /plant').search(second.output()), second.output()

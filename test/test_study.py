@@ -259,6 +259,9 @@ def test_a_history_asked_for_is_its_rows_run_kept_as_a_bag(whole, tmp_path):
     metrics = vehicle_ride_metrics(recording.run, model, study.start_s)
     # The batch sums its metrics in another order than a history's (sus.batch).
     assert metrics == pytest.approx({key: row[key] for key in metrics}, rel=1e-12)
+    # sus analyze scores the whole run, with the metrics of a row.
+    from sus.cli.analyze import analyse
+    assert set(analyse(row['bag'])[0]['continuous_skyhook']) == set(metrics)
 
     # Asked for another, the study keeps both in its table.
     rows = run_study(replace(study, histories=(0,)), out)

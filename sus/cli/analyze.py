@@ -46,8 +46,10 @@ def analyse(path, out=None, allow_damaged=False):
     for error in bag.damage:
         print(f'sus analyze: warning: {error}', file=sys.stderr)
     try:
+        # As sus.metrics.vehicle_ride_metrics scores the run: a study's row, a bench's.
         metrics = report.metrics_by_segment(
-            recording, travel_limit_m=model.vehicle.suspension_travel_limit_m)
+            recording, travel_limit_m=model.vehicle.suspension_travel_limit_m,
+            coil_resistance_ohm=model.damper.coil_resistance_ohm)
     except ValueError as error:
         raise ValueError(f'{path}: {error}') from None
     if out is not None:

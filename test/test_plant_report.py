@@ -260,3 +260,14 @@ def test_a_new_reader_of_diagnostics_is_told_the_controller_status_with_the_next
     assert [type(status) for status in run.diagnostics.sent[sent]] == [ControllerStatus]
     run.report.work()
     assert len(run.diagnostics.sent) == sent + 1   # once, not each step
+
+
+def test_a_new_reader_of_diagnostics_is_told_the_controller_status_before_the_run_too():
+    # A sus switch started while the plant waits for its road or controller waited 3 s.
+    run = Tripped()
+    sent = len(run.diagnostics.sent)
+    run.report.waiting()              # the handshake's, every 100 ms
+    assert len(run.diagnostics.sent) == sent
+    run.report.new_reader()
+    run.report.waiting()
+    assert [type(status) for status in run.diagnostics.sent[sent]] == [ControllerStatus]

@@ -54,7 +54,8 @@ def state(label):
 
 
 def switcher(monkeypatch, get_state, change_state):
-    monkeypatch.setattr(switch, 'RESEND_S', 0.01)
+    monkeypatch.setattr(switch, 'ASK_AGAIN_S', 0.01)
+    monkeypatch.setattr(switch, 'TRANSITION_ANSWER_S', 0.01)
     services = Services({'/c/get_state': get_state, '/c/change_state': change_state})
     return Switcher(services, services, timeout_s=1.0)
 

@@ -28,7 +28,13 @@ DISCOVERY_SETTLE_S = 0.5   # from the start, time for the other controllers to b
 # Both controllers stay active until the plant reports it follows the new one, or this long.
 HANDOVER_TIMEOUT_S = 2.0
 BASELINE_TIMEOUT_S = 3.0   # /diagnostics comes at 1 Hz, once discovered
-RESEND_S = 1.0   # an unanswered state query is sent again after this long
+# An unanswered state query or parameter set is sent again after this long: the answer a
+# service dropped never comes. Under a node set's load the first query of a new controller
+# was dropped twice: at 1 s a time that was 2 of the 5 s a swap took.
+ASK_AGAIN_S = 0.2
+# How long a transition's answer is waited for (a configure loads the law's kernel) before
+# its outcome is read from the state reached: a transition is never sent twice.
+TRANSITION_ANSWER_S = 1.0
 PLANT_COMMAND_TOPIC = resolved(COMMAND_TOPIC)   # in the root namespace
 # Below the nodes' loops (45-50) and a recorder (40): at ordinary priority beside them a swap
 # took 6-17 s, most of it waiting for CPU.
@@ -154,13 +160,13 @@ class Switcher:
 
     def _ask(self, name, service, request):
         """The answer of ``name``'s ``service`` to an idempotent ``request``, asked again
-        each RESEND_S: a service drops its answer to a client whose reply reader it has not
+        each ASK_AGAIN_S: a service drops its answer to a client whose reply reader it has not
         matched yet (Fast DDS's rmw waits 100 ms for it), which a loaded machine can take
         longer to discover. RuntimeError if none comes within the timeout.
         """
         end = time.monotonic() + self.timeout_s
         while (remaining := end - time.monotonic()) > 0:
-            answer = self._call(name, service, request, min(remaining, RESEND_S))
+            answer = self._call(name, service, request, min(remaining, ASK_AGAIN_S))
             if answer is not None:
                 return answer
         raise RuntimeError(f'{name}/{service}: no answer within {self.timeout_s:g} s')
@@ -176,7 +182,7 @@ class Switcher:
         describes is read from the state the node reached instead.
         """
         request = ChangeState.Request(transition=Transition(id=transition_id))
-        answer = self._call(name, 'change_state', request, RESEND_S)
+        answer = self._call(name, 'change_state', request, TRANSITION_ANSWER_S)
         done = answer.success if answer is not None else self.state(name) == goal
         if not done:
             raise RuntimeError(f'{name}: lifecycle transition {transition_id} refused')

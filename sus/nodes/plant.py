@@ -211,7 +211,7 @@ class PlantNode(Node):
     def _start(self, spinner):
         """The handshake (docs/topics.md, "Modes"): wait for ``wait_for_node`` to subscribe,
         repeat /clock t_0 until the road answers, then state 0 until a controller does."""
-        log, report = self.get_logger(), self.report.log_events
+        log, report = self.get_logger(), self.report.waiting
         if self.wait_for_node:
             log.info(f'waiting for {self.wait_for_node} to subscribe')
             outputs = [publisher for publisher, _ in (

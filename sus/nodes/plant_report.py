@@ -294,6 +294,13 @@ class PlantReport:
             return True
         return False
 
+    def waiting(self):
+        """What the plant does while it waits to start (the handshake): the events logged,
+        and the controller status told to a new reader of /diagnostics, so that ``sus
+        switch`` started meanwhile need not wait for the run."""
+        self.log_events()
+        self._send_owed_status()
+
     def log_events(self):
         """Log the events (at most MAX_EVENT_LINES) and the faults counted since the last
         call, at once (outside the loop)."""

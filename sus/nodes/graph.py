@@ -79,13 +79,13 @@ def refuse_another_run(node, kind, created_ns):
     skip it: their tool looked before it started them, and claims the domain.
     """
     time.sleep(max(created_ns + DISCOVERY_NS - time.monotonic_ns(), 0) / NS_PER_S)
-    found = [other_runs(writers(node, (*WATCHED_TOPICS, CLOCK_TOPIC)), BESIDE[kind])]
+    problems = [other_runs(writers(node, (*WATCHED_TOPICS, CLOCK_TOPIC)), BESIDE[kind])]
     name = node.get_fully_qualified_name()
     namesakes = sum(f'{namespace.rstrip("/")}/{other}' == name
                     for other, namespace in node.get_node_names_and_namespaces())
     if namesakes > 1:
-        found.append(f'another node is named {name}')
-    found = '; '.join(problem for problem in found if problem)
+        problems.append(f'another node is named {name}')
+    found = '; '.join(problem for problem in problems if problem)
     if found:
         raise AnotherRun(f'another run is on ROS domain {node.context.get_domain_id()} '
                          f'({found}): give this node a ROS_DOMAIN_ID of its own, or a '

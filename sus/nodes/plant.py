@@ -147,7 +147,7 @@ class PlantNode(Node):
                                              self.on_road),)
         self.command_reader = self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS,
                                               self.on_command)
-        self.held = []   # (bytes, info) of commands answering the newest state (take_inputs)
+        self.held = []   # (command, reception time) of those answering the newest state
 
     def destroy_node(self):
         self.inputs.destroy()   # out of the node's list: destroy_node would miss them
@@ -179,15 +179,16 @@ class PlantNode(Node):
         self.inputs.serve(self.road_readers)
         if self.held:
             held, self.held = self.held, []
-            for data, info in held:
-                self.on_command(data, info)
+            for command, received_ns in held:
+                self._offer(command, received_ns)
         newest_ns = self.arbiter.state_step * self.step_ns
         while (taken := OwnReaders.take(self.command_reader)) is not None:
-            command = self.commands.read(taken[0])
+            command = self.commands.read(taken[0])   # views on the bytes, which it keeps
+            received_ns = taken[1]['received_timestamp']
             if command is not None and command.stamp_ns == newest_ns:
-                self.held.append(taken)   # read again then
+                self.held.append((command, received_ns))
             else:
-                self._offer(command, taken[1]['received_timestamp'])
+                self._offer(command, received_ns)
 
     # The loop --------------------------------------------------------------------------
 

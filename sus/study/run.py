@@ -386,8 +386,12 @@ def keep_histories(study, folder):
         (folder / '.partial').rmdir()
     except OSError:
         pass   # none made, or another sweep's bag in it
-    return {number: folder / f'case-{number:05d}' for number in range(len(study.cases))
-            if _is_bag(folder / f'case-{number:05d}')}
+    # The folder listed once: a study of a million cases and no history is not a million
+    # looks.
+    listed = sorted(folder.glob('case-[0-9][0-9][0-9][0-9][0-9]')) if folder.is_dir() else []
+    numbered = {int(path.name[len('case-'):]): path for path in listed}
+    return {number: bag for number, bag in numbered.items()
+            if number < len(study.cases) and _is_bag(bag)}
 
 
 def _is_bag(path):

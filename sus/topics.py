@@ -102,10 +102,10 @@ WRITER_DEPTH = 5000
 # In lockstep the plant's writers keep every state until each reliable reader has it: a
 # slow recorder falls behind (and the plant waits for it at the end) but loses nothing.
 LOCKSTEP_DEPTH = 100_000
-# What a controller reads in real time, and its readers: keep-last 1, so that a reader gets
-# the newest sample, and one that missed a sample skips it rather than waits for it to be
-# sent again (with 5000 kept, a controller starved of CPU under load answered 109 of
-# 600 000 states, its readers never acknowledging the plant's).
+# A controller's state readers: keep-last 1, so that a late reader gets the newest sample.
+# The writers keep WRITER_DEPTH: with keep-last 1 a state the transport dropped on the way
+# to a recorder was never sent again (36-465 of each state topic lost in 20 s runs while a
+# second controller joined, none with 5000).
 STATE_DEPTH = 1
 # The plant's command reader: deep enough that another writer's commands (a second
 # controller during a swap, a stray publisher) cannot push the owner's out before the plant
@@ -113,8 +113,9 @@ STATE_DEPTH = 1
 COMMAND_READER_DEPTH = 10
 # The road runs ahead of the plant; the reader keeps every sample until it is due.
 ROAD_READER_DEPTH = 100
-# /clock drives the road in real time: shallow, as the states.
+# The road's /clock reader: shallow, as the states'.
 CLOCK_DEPTH = 10
+# The readers of /diagnostics (sus up, sus switch, sus bench); its writers keep WRITER_DEPTH.
 DIAGNOSTICS_DEPTH = 10
 # How long a node ending waits for reliable readers to acknowledge what it published [s].
 ACK_PATIENCE_S = 10.0

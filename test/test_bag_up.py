@@ -1,5 +1,7 @@
 """A run recorded by sus up --record: complete, analysable, replayable and playable."""
 
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -16,6 +18,7 @@ from sus.processes import RECORDED_TOPICS
 from sus.simulation import simulate
 from sus.topics import (
     APPLIED_TOPIC,
+    CLOCK_TOPIC,
     COMMAND_TOPIC,
     CONTROLLER_STATUS,
     DIAGNOSTICS_TOPIC,
@@ -249,3 +252,43 @@ def test_every_curve_of_the_plotjuggler_layout_is_in_a_recorded_bag(bag):
             assert len(getattr(message, field)) == len(message.name), curve
         else:
             assert resolves(message, segments), curve
+
+
+def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_path):
+    """The recorder stopped (SIGSTOP) for 0.3 s of a real-time run, long enough to fill its
+    shared-memory queue: the samples dropped meanwhile are sent again once it asks, every
+    topic whole. With the states and /clock kept 1 deep, some 250 of each were lost."""
+    path = tmp_path / 'run'
+    up = subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'up', '--mode', 'realtime',
+                           '--duration', '6', '--record', str(path)],
+                          env=ros_environment(164), stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True)
+    try:
+        for line in up.stdout:
+            if 'running in realtime mode' in line:
+                break
+        (recorder,) = [pid for pid in _children(up.pid)
+                       if b'sus.cli.main\0record' in _cmdline(pid)]
+        time.sleep(1.0)
+        os.kill(recorder, signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(recorder, signal.SIGCONT)
+        output = up.communicate(timeout=120)[0]
+    finally:
+        if up.poll() is None:   # stopped as Ctrl-C stops it, its nodes with it
+            up.send_signal(signal.SIGINT)
+            up.wait(timeout=60)
+    assert up.returncode == 0, output
+    counts = compare(Bag(path))
+    assert {resolved(SUSPENSION_TOPIC), resolved(CLOCK_TOPIC)} <= {c.topic for c in counts}
+    assert [(c.topic, c.lost) for c in counts if c.lost] == [], output
+
+
+def _children(pid):
+    with open(f'/proc/{pid}/task/{pid}/children') as children:
+        return [int(word) for word in children.read().split()]
+
+
+def _cmdline(pid):
+    with open(f'/proc/{pid}/cmdline', 'rb') as cmdline:
+        return cmdline.read()

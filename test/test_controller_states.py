@@ -49,11 +49,11 @@ def plant(controller):
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from sus.nodes.interface import STATE_QOS
+    from sus.nodes.interface import WRITER_QOS
 
     (taken,) = controller.taken_topics
     node = rclpy.create_node('plant', namespace=controller.get_namespace())
-    publisher = node.create_publisher(JointState, taken, STATE_QOS)
+    publisher = node.create_publisher(JointState, taken, WRITER_QOS)
     end = time.monotonic() + 20
     while publisher.get_subscription_count() < 1 and time.monotonic() < end:
         time.sleep(0.01)

@@ -64,7 +64,7 @@ def test_a_killed_node_is_forgotten_within_its_lease(start_node):
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from sus.nodes.interface import STATE_QOS
+    from sus.nodes.interface import WRITER_QOS
 
     assert 0 < lease_s() < 20   # Fast DDS: 20 s
     controller = start_node('controller', 220, '-p', 'law:=continuous_skyhook',
@@ -73,7 +73,7 @@ def test_a_killed_node_is_forgotten_within_its_lease(start_node):
     rclpy.init(context=context, domain_id=220)
     try:
         node = rclpy.create_node('plant_writer', context=context)
-        publisher = node.create_publisher(JointState, SUSPENSION_TOPIC, STATE_QOS)
+        publisher = node.create_publisher(JointState, SUSPENSION_TOPIC, WRITER_QOS)
         end = time.monotonic() + 30
         while publisher.get_subscription_count() == 0 and time.monotonic() < end:
             time.sleep(0.05)

@@ -19,7 +19,6 @@ from sus.topics import (
     CLOCK_DEPTH,
     COMMAND_READER_DEPTH,
     CORNER_NAMES,
-    DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
     DURABILITY,
     LOCKSTEP_DEPTH,
@@ -49,9 +48,7 @@ LOCKSTEP_QOS = _keep_last(LOCKSTEP_DEPTH)
 # The road and the controller do not know the mode: their writers keep as much as the
 # plant's in lockstep, a run that can outpace a recorder by seconds of samples.
 ANY_MODE_WRITER_QOS = LOCKSTEP_QOS
-STATE_QOS = _keep_last(STATE_DEPTH)
-CLOCK_QOS = _keep_last(CLOCK_DEPTH)
-DIAGNOSTICS_QOS = _keep_last(DIAGNOSTICS_DEPTH)
+DIAGNOSTICS_QOS = WRITER_QOS   # a status dropped on the way to a recorder is sent again
 # The loops' readers.
 STATE_READER_QOS = _keep_last(STATE_DEPTH, LOOP_RELIABILITY)
 CLOCK_READER_QOS = _keep_last(CLOCK_DEPTH, LOOP_RELIABILITY)

@@ -20,11 +20,9 @@ from sus.config import ConfigError
 from sus.nodes.arbiter import APPLIED, Arbiter
 from sus.nodes.graph import refuse_another_run
 from sus.nodes.interface import (
-    CLOCK_QOS,
     COMMAND_READER_QOS,
     LOCKSTEP_QOS,
     ROAD_READER_QOS,
-    STATE_QOS,
     WRITER_QOS,
     JointStateInput,
     Publications,
@@ -118,19 +116,17 @@ class PlantNode(Node):
             return self.publications.track(self.create_publisher(
                 message_type, topic, realtime_qos if realtime else LOCKSTEP_QOS))
 
-        # In real time, what a loop reads (states: controllers; /clock: the road) is kept
-        # shallow, so that a reader that missed a sample skips it instead of waiting for
-        # it to be sent again; what only observers read is kept for a recorder that lags.
-        # Published each state in this order, controllers' first; /clock every
-        # plant.clock_period_steps.
+        # Every writer keeps what a reliable reader that lags (a recorder) may still ask
+        # for again; the loops read best effort and never wait for a resend. Published each
+        # state in this order, controllers' first; /clock every plant.clock_period_steps.
         def publishers(*topics):
             return tuple((publisher(message_type, topic, qos), getattr(self.messages, name))
                          for message_type, topic, qos, name in topics)
 
         state_frames = {SUSPENSION_TOPIC: 'suspension', BODY_TOPIC: 'body', WHEEL_TOPIC: 'wheel'}
         self.controllers_publishers = publishers(
-            *((JointState, topic, STATE_QOS, state_frames[topic]) for topic in STATE_TOPICS))
-        self.clock_pub = publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+            *((JointState, topic, WRITER_QOS, state_frames[topic]) for topic in STATE_TOPICS))
+        self.clock_pub = publisher(Clock, CLOCK_TOPIC, WRITER_QOS)
         self.observers_publishers = publishers(
             (Imu, IMU_TOPIC, WRITER_QOS, 'imu'),
             (Odometry, ODOMETRY_TOPIC, WRITER_QOS, 'odometry'))
@@ -138,7 +134,7 @@ class PlantNode(Node):
         # Not among the outputs a recorder waits for (sus up --record need not record them).
         self.sensor_outputs = SensorOutputs(
             self, params, self.plant,
-            STATE_QOS if realtime else LOCKSTEP_QOS) if publish_sensors else None
+            WRITER_QOS if realtime else LOCKSTEP_QOS) if publish_sensors else None
         # Taken by the loop, never waking the executor: in real time once a step
         # (take_inputs), in lockstep and while starting as they come (sus.nodes.pacing).
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes

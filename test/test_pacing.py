@@ -160,6 +160,9 @@ class LossyLoop:
     def publish_state(self, k):
         pass
 
+    def state_sent(self):
+        pass
+
     def ready(self, k):
         return k not in self.lost or k in self.asked
 

@@ -27,29 +27,64 @@ def plant():
     rclpy.try_shutdown()
 
 
-def command(step, current):
+def command(step, current, controller='/controller'):
     message = JointState(name=list(CORNER_NAMES), position=[current] * len(CORNER_NAMES))
-    message.header.frame_id = '/controller'
+    message.header.frame_id = controller
     set_stamp(message.header.stamp, step * STEP_NS)
     return message
 
 
-def test_a_command_answering_the_state_just_sent_is_applied_from_the_next_step(plant):
+def matched_publisher(plant):
     publisher = plant.create_publisher(JointState, COMMAND_TOPIC, 10)
     deadline = time.monotonic() + 10.0
     while plant.count_publishers(COMMAND_TOPIC) == 0 or publisher.get_subscription_count() == 0:
         assert time.monotonic() < deadline
         time.sleep(0.05)
     time.sleep(0.5)   # matched on both sides: best effort drops what comes before
+    return publisher
+
+
+def test_a_command_answering_the_state_just_sent_is_applied_from_the_next_step(plant):
+    publisher = matched_publisher(plant)
     arbiter = plant.arbiter
-    arbiter.state_sent(5, time.time_ns())
-    publisher.publish(command(4, 0.4))   # the answer to state 4, a little late
+    plant.publish_state(4)
+    plant.state_sent()
+    plant.publish_state(5)   # as the real-time pacer does: state 5 out, then the taking
+    publisher.publish(command(4, 0.4))   # the answer to state 4
     publisher.publish(command(5, 0.5))   # to state 5, already in when the plant takes
     time.sleep(0.5)
     plant.take_inputs()
-    assert arbiter.command_step == 4 and arbiter.current[0] == 0.4
+    # Taken as having come before state 5: the freshest answer, not one a step late.
+    assert arbiter.state_step == 4 and arbiter.command_step == 4
+    assert arbiter.current[0] == 0.4 and arbiter.counts.late == 0
     assert len(plant.held) == 1
-    arbiter.state_sent(6, time.time_ns())
+    plant.state_sent()
+    plant.publish_state(6)
     plant.take_inputs()
     assert arbiter.command_step == 5 and arbiter.current[0] == 0.5
     assert plant.held == [] and arbiter.counts.received == 2
+
+
+def test_a_new_owner_answering_in_time_is_followed_from_the_next_step(plant):
+    """Make before break costs no step: a swap waited for the outgoing controller to fall
+    behind (seconds) while the plant took the new owner's answers as a step late."""
+    publisher = matched_publisher(plant)
+    arbiter = plant.arbiter
+
+    def step(k, *answers):
+        """As the real-time pacer: state k out, the answers that came meanwhile taken."""
+        plant.publish_state(k)
+        for controller in answers:
+            publisher.publish(command(k - 1, 0.5 if controller == '/a' else 1.5, controller))
+        time.sleep(0.3)
+        plant.take_inputs()
+        plant.state_sent()
+        return arbiter.select(k)[1]
+
+    plant.publish_state(0)
+    plant.state_sent()
+    assert step(1, '/a') == '/a'   # the first to command owns the dampers
+    arbiter.hand_over('/b')
+    assert step(2, '/a', '/b') == '/b'
+    assert arbiter.counts.late == 0
+    assert [event.kind for event in arbiter.drain_events()][-2:] == ['handover', 'swap']

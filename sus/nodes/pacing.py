@@ -143,8 +143,10 @@ class DeadlinePacer:
             self.spinner.wait_until(deadline)
             counters.state_out(loop.publish_state(k) - deadline, period)
             if k == loop.n_steps:
+                loop.state_sent()
                 break
             loop.take_inputs()   # once the state is out: taking costs it no lateness
+            loop.state_sent()   # after: what was taken came before state k
             if k > 0:
                 counters.command_checked(loop.answered(k - 1))
             loop.step(k)
@@ -179,6 +181,7 @@ class LockstepPacer:
         k = 0
         while running():
             loop.publish_state(k)
+            loop.state_sent()
             found = self._wait(loop, ready, k)
             if found == STOPPED:
                 break   # nothing counted

@@ -9,7 +9,6 @@ happened. docs/topics.md gives the contract.
 
 import sys
 import time
-from functools import partial
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -177,7 +176,7 @@ class PlantNode(Node):
             held, self.held = self.held, []
             for command, received_ns in held:
                 self._offer(command, received_ns)
-        newest_ns = self.arbiter.state_step * self.step_ns
+        newest_ns = self.published[0] * self.step_ns
         while (taken := OwnReaders.take(self.command_reader)) is not None:
             command = self.commands.read(taken[0])   # views on the bytes, which it keeps
             received_ns = taken[1]['received_timestamp']
@@ -231,11 +230,15 @@ class PlantNode(Node):
             return True
         log.info(f'waiting for a controller on {self.resolve_topic_name(COMMAND_TOPIC)}')
         if not spinner.repeat_until(lambda: self.arbiter.command_step == 0, HANDSHAKE_RETRY_NS,
-                                    partial(self.publish_state, 0), report):
+                                    self._state_0, report):
             return False
         report()
         self.report.start_run()
         return True
+
+    def _state_0(self):
+        self.publish_state(0)
+        self.state_sent()
 
     # What the pacers call (sus.nodes.pacing) -----------------------------------------------
 
@@ -262,10 +265,11 @@ class PlantNode(Node):
 
     def publish_state(self, k):
         """Publish state k, the per-corner states first, as controllers wait for them, and
-        /clock t_k if a tick is due; returns when the state went out (monotonic, ns)."""
+        /clock t_k if a tick is due; returns when the state went out (monotonic, ns). The
+        arbiter learns of it from ``state_sent``."""
         self.messages.set_stamp(k * self.step_ns)
         sent_ns = time.monotonic_ns()
-        self.arbiter.state_sent(k, time.time_ns())   # the clock of DDS's reception times
+        self.published = (k, time.time_ns())   # the clock of DDS's reception times
         for publisher, frame in self.controllers_publishers:
             publisher.publish(frame.data())
         if k % self.clock_period_steps == 0:
@@ -275,6 +279,12 @@ class PlantNode(Node):
         if self.sensor_outputs is not None:
             self.sensor_outputs.publish(k)
         return sent_ns
+
+    def state_sent(self):
+        """Tell the arbiter the state last published is out: a command taken from now on
+        may answer it. In real time the pacer tells it after taking the commands that came
+        during the step before (``take_inputs``), as the arbiter counts their age."""
+        self.arbiter.state_sent(*self.published)
 
     def _publish_clock(self):
         self.clock_pub.publish(self.messages.clock.data())

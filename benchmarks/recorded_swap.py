@@ -93,7 +93,7 @@ def run(args, folder):
              str(domain)], env=env, stdout=outputs['switch'], stderr=subprocess.STDOUT)
         switch_s = time.monotonic() - started
         sleep_until(time.monotonic() + args.kill_after)
-        killed_ns = None if processes['up'].poll() is not None else time.time_ns()
+        killed_ns = time.time_ns()
         processes[NAME].send_signal(signal.SIGKILL)
         processes['up'].wait(timeout=args.duration + PATIENCE_S)
     finally:
@@ -109,9 +109,12 @@ def report(bag, domain, switch_s, killed_ns):
     recorded = Bag(bag)
     watcher = StatusWatcher()
     trip = None   # the plant's first controller status with the fail-safe on after the kill
+    last_loop_ns = 0   # when the plant's last loop status came: the run's end
     for entry, message in recorded.decoded([DIAGNOSTICS_TOPIC], tolerate_damage=True):
         for status in watcher.feed(message):
-            if (trip is None and killed_ns is not None and entry.log_time_ns > killed_ns
+            if status is watcher.loop:
+                last_loop_ns = entry.log_time_ns
+            if (trip is None and entry.log_time_ns > killed_ns
                     and status is watcher.controller and status.fail_safe == 'engaged'):
                 trip = status
     loop, controller = watcher.loop, watcher.controller
@@ -126,7 +129,7 @@ def report(bag, domain, switch_s, killed_ns):
           f'p50/p99/p99.9/max {"/".join(f"{v:.0f}" for v in loop.lateness_us)} us, '
           f'commands in time {loop.commands_in_time_percent:.3f} %, road samples late '
           f'{loop.road_samples_late}, fail-safe events {controller.fail_safe_events}')
-    if killed_ns is None:
+    if killed_ns > last_loop_ns:
         print('the kill came after the run had ended: give a longer --duration')
     elif trip is None:
         print('after the kill: no fail-safe seen')

@@ -2,18 +2,33 @@
 
 ``sus up``, ``sus switch``, ``sus bench``, the bag tools and the benchmarks subscribe (or read
 a bag) and feed each DiagnosticArray to a StatusWatcher; it keeps the newest typed status of
-each node (sus.topics.parse) and says which are news. No rclpy here.
+each node (sus.topics.parse) and says which are news; ``sus up`` also feeds the news to a
+RecordingWatch. No rclpy here.
 """
 
 from collections import Counter
 
 from sus.topics import (
+    APPLIED_TOPIC,
+    IMU_TOPIC,
+    ODOMETRY_TOPIC,
     PLANT_NODE,
+    STATE_TOPICS,
     ControllerStatus,
     LoopStatus,
     PublishedReport,
+    RecorderStatus,
     parse,
+    resolved,
 )
+
+#: What the plant publishes every step, in either mode.
+STEP_TOPICS = tuple(resolved(topic) for topic in (*STATE_TOPICS, IMU_TOPIC, ODOMETRY_TOPIC,
+                                                    APPLIED_TOPIC))
+#: A topic of STEP_TOPICS that a recorder has recorded nothing more of while the plant
+#: stepped this many times is no longer recorded (3 s at 1 kHz: a recorder that lags, or
+#: was stopped for a while, still records more each second of its statuses).
+STALL_STEPS = 3000
 
 
 class StatusWatcher:
@@ -65,3 +80,37 @@ class StatusWatcher:
                 self.published[status.node] = status
             news.append(status)
         return news
+
+
+class RecordingWatch:
+    """Whether the recorder ``recorder`` (its node name) still records what the plant
+    publishes every step; fed each status StatusWatcher.feed gives as news.
+
+    ``stalled`` says which topics of STEP_TOPICS it has recorded nothing more of while the
+    plant stepped ``patience_steps`` or more ('' while there are none). A recorder that
+    runs and reports may still have been given up on by the transport: after the recorder
+    had been stopped (SIGSTOP) for 1.5 s, shared memory sent it nothing more in 2 of 4 runs.
+    A topic it has recorded nothing of yet is not watched.
+    """
+
+    def __init__(self, recorder, patience_steps=STALL_STEPS):
+        self.recorder = recorder
+        self.patience_steps = patience_steps
+        self.steps = None   # the plant's, in its newest loop status
+        self._grown = {}   # {topic: (messages recorded, the plant's steps when it grew)}
+        self.stalled = ''
+
+    def feed(self, status):
+        if isinstance(status, LoopStatus) and status.node == PLANT_NODE:
+            self.steps = status.steps
+        elif (isinstance(status, RecorderStatus) and status.node == self.recorder
+              and status.topic in STEP_TOPICS and status.count and self.steps is not None):
+            if status.count != self._grown.get(status.topic, (None,))[0]:
+                self._grown[status.topic] = (status.count, self.steps)
+        if self.stalled or self.steps is None:
+            return
+        stalled = sorted(topic for topic, (_, since) in self._grown.items()
+                         if self.steps - since >= self.patience_steps)
+        if stalled:
+            self.stalled = (f'the recorder has recorded nothing more of {", ".join(stalled)} '
+                            f'while the plant stepped {self.patience_steps} times')

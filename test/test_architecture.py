@@ -31,6 +31,7 @@ CORE = {
     'sus.nodes.arbiter': ('sus_plant', 'sus.topics'),
     'sus.html': (),
     'sus.domain': (),
+    'sus.run_control': (),
     'sus.nodes.realtime': (),
     'sus.delay_line': ('sus.nodes.realtime',),
     'sus.netns': (),

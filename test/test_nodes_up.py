@@ -216,3 +216,25 @@ def test_the_run_id_is_said_by_sus_up_and_the_plant_and_kept_in_the_bag(run, tmp
     loop_statuses = [status for _, message in recorded.decoded([DIAGNOSTICS_TOPIC])
                      for status in watcher.feed(message) if isinstance(status, LoopStatus)]
     assert loop_statuses and {status.run_id for status in loop_statuses} == {run_id}
+
+
+def test_sus_switch_asks_the_runs_sus_up(run, start_node):
+    """sus switch of the user who started the run is carried out by sus up's node, which
+    has discovered the run, instead of joining the domain (sus.run_control)."""
+    process = run(173, '--mode', 'realtime', '--road', 'bump')   # until stopped
+    for line in process.stdout:
+        if 'running in realtime mode' in line:
+            break
+    start_node('controller', 173, '-r', '__node:=hand', '-p', 'law:=passive',
+               '-p', 'initial_state:=inactive', '-p', 'realtime_priority:=0', run_id=None)
+    switch = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'switch', '--to', 'hand',
+                             '--domain-id', '173'], env=ros_environment(0),
+                            capture_output=True, text=True, timeout=120)
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    assert switch.returncode == 0, switch.stdout + switch.stderr + output
+    active, swap = switch.stdout.splitlines()
+    assert active == f'sus switch: /hand active, /controller inactive (by sus up, pid ' \
+                     f'{process.pid})'
+    assert re.fullmatch(r'plant: swap /controller -> /hand at step \d+, gap \d+ steps', swap)
+    assert process.returncode == 0, output

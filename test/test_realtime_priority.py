@@ -96,3 +96,27 @@ def test_sus_switch_runs_real_time_below_the_recorder():
     finally:
         switch.kill()
         switch.wait()
+
+
+CHILD_PROBE = '''
+import json, os, subprocess, sys
+from sus.nodes.realtime import tune_process
+fifo = tune_process(20, children_ordinary=True)
+child = subprocess.run([sys.executable, '-c', 'import os; print(os.sched_getscheduler(0))'],
+                       capture_output=True, text=True, check=True)
+print(json.dumps({'fifo': fifo, 'self': os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK,
+                  'child': int(child.stdout)}))
+'''
+
+
+def test_a_real_time_process_can_start_ordinary_children():
+    """As sus up runs: real time, so that its node keeps discovering the run beside the
+    loops for sus switch; the nodes and the recorder it starts set their own priorities,
+    from an ordinary start."""
+    result = subprocess.run([sys.executable, '-c', CHILD_PROBE], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout.splitlines()[-1])
+    if not report['fifo']:
+        pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+    assert report == {'fifo': True, 'self': os.SCHED_FIFO, 'child': os.SCHED_OTHER}

@@ -14,13 +14,14 @@ plant reports it.
 import os
 import sys
 import time
+from argparse import ArgumentTypeError
 
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
-from sus.cli.arguments import domain_id
+from sus.cli.arguments import domain_id, environment_domain_id, positive_float
 from sus.diagnostics import StatusWatcher
 from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, resolved
 
@@ -36,6 +37,7 @@ ASK_AGAIN_S = 0.2
 # its outcome is read from the state reached: a transition is never sent twice.
 TRANSITION_ANSWER_S = 1.0
 PLANT_COMMAND_TOPIC = resolved(COMMAND_TOPIC)   # in the root namespace
+RUN_TIMEOUT_MAX_S = 60.0   # the longest --timeout a run of sus up carries out a switch with
 # Below the nodes' loops (45-50) and a recorder (40): at ordinary priority beside them a swap
 # took 6-17 s, most of it waiting for CPU.
 PRIORITY = 30
@@ -51,7 +53,7 @@ def add_arguments(parser):
                         help='the plant\'s command topic (default: %(default)s)')
     parser.add_argument('--domain-id', type=domain_id, metavar='N',
                         help='ROS_DOMAIN_ID (default: the environment\'s)')
-    parser.add_argument('--timeout', type=float, default=10.0, metavar='S',
+    parser.add_argument('--timeout', type=positive_float, default=10.0, metavar='S',
                         help='longest wait for a node or a transition [s] '
                              '(default: %(default)s)')
     parser.add_argument('--realtime-priority', type=int, default=PRIORITY, choices=range(100),
@@ -68,21 +70,26 @@ def node_name(name):
 class Switcher:
     """Lifecycle service calls from ``node``, spun by ``executor``, and the swaps the plants
     report on /diagnostics.
+
+    ``watcher``: a StatusWatcher ``node`` feeds already (sus up's), else one of its own;
+    ``started``: when ``node`` joined the graph (time.monotonic()), default now.
     """
 
-    def __init__(self, node, executor, timeout_s=10.0):
-        from diagnostic_msgs.msg import DiagnosticArray
-
+    def __init__(self, node, executor, timeout_s=10.0, watcher=None, started=None):
         self.node = node
         self.executor = executor
         self.timeout_s = timeout_s
-        self.started = time.monotonic()
+        self.started = time.monotonic() if started is None else started
         self.clients = {}
+        if watcher is None:
+            from diagnostic_msgs.msg import DiagnosticArray
+
+            watcher = StatusWatcher()
+            node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, watcher.feed,
+                                     DIAGNOSTICS_DEPTH)
         # {plant: its newest ControllerStatus}: the swaps it counted, the controller it follows
-        self.watcher = StatusWatcher()
-        self.plants = self.watcher.controllers
-        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.watcher.feed,
-                                 DIAGNOSTICS_DEPTH)
+        self.watcher = watcher
+        self.plants = watcher.controllers
 
     def swap_to(self, target, since):
         """The swap to ``target`` a plant reported after ``since`` (a copy of ``plants``),
@@ -239,7 +246,87 @@ class Switcher:
         return outgoing
 
 
+def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
+    """Swap to ``target`` through ``switcher`` and wait for a plant to report it; (exit
+    status, lines for stdout, lines for stderr), as sus switch prints them."""
+    from rclpy.exceptions import NameValidationException
+
+    target = node_name(target)
+    since = dict(switcher.plants)   # so that only the swap made here is reported
+    out = []
+    try:
+        deactivated = switcher.switch(target, outgoing, topic)
+        out.append(f'sus switch: {target} active'
+                   + (f', {", ".join(deactivated)} inactive' if deactivated else ''))
+        if not switcher.spin_until(lambda: switcher.swap_to(target, since),
+                                   HANDOVER_TIMEOUT_S):
+            raise RuntimeError(f'no plant reported a swap to {target} within '
+                               f'{HANDOVER_TIMEOUT_S:g} s')
+        out.append(switcher.swap_to(target, since))
+        return 0, out, []
+    except RuntimeError as error:
+        return 1, out, [f'sus switch: error: {error}']
+    except NameValidationException as error:   # a node or topic name that is none
+        return 1, out, [f'sus switch: error: {str(error).splitlines()[0]}']
+
+
+def request(args):
+    """The switch as a request to the run's sus up (sus.run_control)."""
+    return {'switch': {'to': args.to, 'from': args.outgoing, 'topic': args.command_topic,
+                       'timeout_s': args.timeout}}
+
+
+def answer(switcher, request):
+    """sus up's answer to a ``request`` of sus switch, carried out by ``switcher``."""
+    from sus.run_control import ControlError
+
+    try:
+        spec = request['switch']
+        target, outgoing, topic = spec['to'], spec['from'], spec['topic']
+        timeout_s = float(spec['timeout_s'])
+        if not isinstance(target, str) or not isinstance(topic, str) or not (
+                outgoing is None or isinstance(outgoing, list)
+                and all(isinstance(name, str) for name in outgoing)):
+            raise TypeError
+    except (KeyError, TypeError, ValueError):
+        raise ControlError('not a switch request') from None
+    # The run's loop waits for the answer: a recorder or a plant that ends meanwhile is
+    # seen only after it.
+    if not 0 < timeout_s <= RUN_TIMEOUT_MAX_S:
+        raise ControlError(f'--timeout must be above 0 and at most {RUN_TIMEOUT_MAX_S:g} s '
+                           f'for a run of sus up')
+    switcher.timeout_s = timeout_s
+    status, out, err = carry_out(switcher, target, outgoing, topic)
+    if out:
+        out[0] += f' (by sus up, pid {os.getpid()})'
+    return {'status': status, 'stdout': out, 'stderr': err}
+
+
 def main(args):
+    from sus import run_control
+
+    try:
+        domain = args.domain_id if args.domain_id is not None else environment_domain_id()
+    except ArgumentTypeError as error:
+        print(f'sus switch: error: {error}', file=sys.stderr)
+        return 2
+    try:
+        # Longer than the run takes to answer: its waits, each within the timeout.
+        answered = run_control.request(domain, request(args), 4 * args.timeout)
+    except run_control.ControlError as error:
+        print(f'sus switch: error: {error}', file=sys.stderr)
+        return 1
+    if answered is not None:
+        if 'error' in answered:
+            print(f'sus switch: error: {answered["error"]}', file=sys.stderr)
+            return 1
+        _print(answered['stdout'], answered['stderr'])
+        return answered['status']
+    return _switch_in_the_domain(args)
+
+
+def _switch_in_the_domain(args):
+    """No sus up listens for the domain (nodes started by hand, by ros2 launch): join it."""
     from sus.nodes.realtime import tune_process
 
     tune_process(args.realtime_priority)   # before rclpy: its threads inherit it
@@ -254,25 +341,21 @@ def main(args):
     node = rclpy.create_node('sus_switch', context=context)
     executor = EventsExecutor(context=context)
     executor.add_node(node)
-    target = node_name(args.to)
     switcher = Switcher(node, executor, args.timeout)
     try:
         # The plants' swap counts before, so that only the swap made here is reported.
         switcher.spin_until(lambda: switcher.plants, BASELINE_TIMEOUT_S)
-        since = dict(switcher.plants)
-        outgoing = switcher.switch(target, args.outgoing, args.command_topic)
-        print(f'sus switch: {target} active'
-              + (f', {", ".join(outgoing)} inactive' if outgoing else ''))
-        if not switcher.spin_until(lambda: switcher.swap_to(target, since),
-                                   HANDOVER_TIMEOUT_S):
-            raise RuntimeError(f'no plant reported a swap to {target} within '
-                               f'{HANDOVER_TIMEOUT_S:g} s')
-        print(switcher.swap_to(target, since))
-        return 0
-    except RuntimeError as error:
-        print(f'sus switch: error: {error}', file=sys.stderr)
-        return 1
+        status, out, err = carry_out(switcher, args.to, args.outgoing, args.command_topic)
+        _print(out, err)
+        return status
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def _print(out, err):
+    for line in out:
+        print(line)
+    for line in err:
+        print(line, file=sys.stderr)

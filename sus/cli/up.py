@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from sus.cli.arguments import domain_id, run_domains, run_duration
-from sus.diagnostics import StatusWatcher
+from sus.diagnostics import RecordingWatch, StatusWatcher
 from sus.processes import (
     RECORDED_SENSOR_TOPICS,
     RECORDED_TOPICS,
@@ -32,6 +32,7 @@ from sus.processes import (
     start,
     stop,
 )
+from sus.run_control import ControlServer
 from sus.topics import (
     DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
@@ -128,18 +129,24 @@ def main(args):
 
 
 def _run(args):
+    from sus.cli.switch import PRIORITY as SWITCH_PRIORITY
+    from sus.nodes.realtime import tune_process
     from sus.nodes.stopping import note_signals, signals_received
 
     env = ros_environment(args.domain_id)
     run_id = new_run_id()
-    recorder, processes, progress, description = {}, {}, None, None
+    recorder, processes, progress, description, control = {}, {}, None, None, None
     fault = ''   # why the run was stopped before its end
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
     # process a Ctrl-C came in the middle of starting included.
     note_signals()
     try:
         # Quiet until the run starts: a status heard before is another run's.
-        progress = Progress(env, run_id, quiet=True)
+        progress = Progress(env, run_id, quiet=True,
+                            recorder=RECORDER_NODE if args.record else None)
+        # Above ordinary processes, so that its node keeps up with discovering the run for
+        # sus switch (below the nodes and the recorder); the nodes it starts set their own.
+        tune_process(SWITCH_PRIORITY, children_ordinary=True)
         # Before anything starts: runs that share a domain take each other's messages.
         other_runs = progress.other_runs_before()
         if other_runs:
@@ -150,6 +157,8 @@ def _run(args):
         progress.quiet = args.quiet
         if not args.quiet:
             print(f'sus up: run {run_id} on ROS domain {progress.domain_id}', flush=True)
+        # sus switch of this user reaches the nodes through this run's node, discovered.
+        control = ControlServer(progress.domain_id)
         if args.record:
             # The recorder subscribes to its fixed topics before any node publishes.
             description = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
@@ -164,6 +173,7 @@ def _run(args):
             processes[node] = start(command, env)
         while not signals_received():
             progress.show(POLL_S)
+            control.serve(progress.answer)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
             if 'plant' in ended or any(code != 0 for code in ended.values()):
                 break
@@ -177,12 +187,17 @@ def _run(args):
                 fault = f'the recorder ended during the run (status ' \
                         f'{recorder["recorder"].returncode}); {args.record} holds what it ' \
                         f'wrote until then (sus bag info, sus bag repair)'
+            elif progress.recording.stalled:
+                fault = f'{progress.recording.stalled}; {args.record} holds what it ' \
+                        f'recorded until then (sus bag info)'
             if fault:
                 print(f'sus up: error: {fault}', file=sys.stderr)
                 break
     finally:
         if signals_received():
             print('sus up: stopping', file=sys.stderr)
+        if control is not None:
+            control.close()
         if progress is not None:
             progress.close()
         codes = stop(processes, program='sus up')
@@ -218,10 +233,11 @@ def loop_line(status):
 
 class Progress:
     """Prints a line per 1 Hz /diagnostics message of the plant, and one per change of the
-    controller it follows or of its watchdog.
+    controller it follows or of its watchdog; watches the recording of the recorder named
+    ``recorder`` (None: no recording).
     """
 
-    def __init__(self, env, run_id, quiet=False):
+    def __init__(self, env, run_id, quiet=False, recorder=None):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
@@ -242,6 +258,7 @@ class Progress:
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.watcher = StatusWatcher()
+        self.recording = RecordingWatch(recorder)
         self.quiet = quiet
 
     def other_runs_before(self):
@@ -258,6 +275,7 @@ class Progress:
 
     def on_diagnostics(self, message):
         for status in self.watcher.feed(message):
+            self.recording.feed(status)
             if status.node != PLANT_NODE:
                 continue
             if isinstance(status, LoopStatus):
@@ -275,6 +293,15 @@ class Progress:
                 print(f'[step {status.step}] controller: {status.message}', flush=True)
             elif isinstance(status, LoopStatus):
                 print(loop_line(status), flush=True)
+
+    def answer(self, request):
+        """The answer to a request of sus switch (sus.run_control), carried out by this
+        node, which has discovered the run."""
+        from sus.cli.switch import Switcher, answer
+
+        switcher = Switcher(self.node, self.executor, watcher=self.watcher,
+                            started=self.started_ns * 1e-9)
+        return answer(switcher, request)
 
     def close(self):
         import rclpy

@@ -11,14 +11,15 @@ import numpy as np
 PR_SET_TIMERSLACK = 29
 
 
-def tune_process(priority):
+def tune_process(priority, children_ordinary=False):
     """Timer slack of 1 ns, and SCHED_FIFO at ``priority`` (1-99) if permitted.
 
     The calling thread (the loop) gets ``priority``; the threads the process started before
     (DDS's reception and events, which rclpy starts with the node) one less, so that they
     deliver the loop's messages in time without preempting it. Returns True if the process
     runs SCHED_FIFO. Where the scheduler refuses (no CAP_SYS_NICE, a container), the process
-    carries on as it was.
+    carries on as it was. ``children_ordinary``: the processes and threads it starts from
+    now on do not inherit the priority (SCHED_RESET_ON_FORK).
     """
     try:
         ctypes.CDLL(None).prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0)
@@ -27,12 +28,13 @@ def tune_process(priority):
     if priority <= 0:
         return False
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        policy = os.SCHED_FIFO | (os.SCHED_RESET_ON_FORK if children_ordinary else 0)
+        os.sched_setscheduler(0, policy, os.sched_param(priority))
     except (OSError, AttributeError):
         return False
     for thread in other_threads():
         try:
-            os.sched_setscheduler(thread, os.SCHED_FIFO, os.sched_param(max(1, priority - 1)))
+            os.sched_setscheduler(thread, policy, os.sched_param(max(1, priority - 1)))
         except OSError:
             pass   # it ended meanwhile
     return True

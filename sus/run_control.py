@@ -1,0 +1,151 @@
+"""A running ``sus up``'s control socket: ``sus switch`` of the same user reaches the run
+through it instead of joining the ROS domain.
+
+A new participant takes seconds to discover a running node set well enough to call its
+services; ``sus up`` has discovered it already. So ``sus up`` listens on a Unix socket named
+after its domain, in a folder only its user can enter (mode 0700, owned by the user, else no
+socket is used), and answers requests of processes of that user alone (SO_PEERCRED). A
+request and its answer are one JSON object, one line each. No rclpy here.
+"""
+
+import json
+import os
+import socket
+import stat
+import struct
+import tempfile
+from pathlib import Path
+
+#: The longest a request may be [bytes], and the longest a client may take to send it [s]:
+#: the run's loop waits for it.
+MAX_REQUEST_BYTES = 64 * 1024
+REQUEST_TIMEOUT_S = 0.5
+
+
+class ControlError(Exception):
+    """A request the run could not take, or an answer that is not one."""
+
+
+def folder():
+    """The folder of this user's run sockets; None where it is not this user's alone, or
+    the system cannot tell a socket's peer (not Linux)."""
+    if not hasattr(socket, 'SO_PEERCRED'):
+        return None
+    path = Path(tempfile.gettempdir()) / f'sus-{os.getuid()}'
+    try:
+        path.mkdir(mode=0o700, exist_ok=True)
+        info = path.lstat()
+    except OSError:
+        return None
+    private = stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() \
+        and not info.st_mode & 0o077
+    return path if private else None
+
+
+def socket_path(domain_id):
+    """Where the run on ``domain_id`` listens; None where this user has no private folder."""
+    base = folder()
+    return None if base is None else base / f'domain-{domain_id}.sock'
+
+
+class ControlServer:
+    """The socket of the run on ``domain_id``; ``serve`` answers what has come.
+
+    Only the process holding the domain's claim (sus.domain) makes one, so a socket file
+    already there is a dead run's and is replaced. ``path`` is None where no socket could
+    be made: the run goes on without it.
+    """
+
+    def __init__(self, domain_id):
+        self.path = socket_path(domain_id)
+        self._socket = None
+        if self.path is None:
+            return
+        try:
+            self.path.unlink(missing_ok=True)
+            self._socket = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            self._socket.bind(str(self.path))
+            self._socket.listen()
+            self._socket.setblocking(False)
+        except OSError:
+            self.close()
+
+    def serve(self, answer):
+        """Answer each request waiting with ``answer(request) -> dict``; a request from
+        another user is closed unanswered, a malformed one answered with its error."""
+        if self._socket is None:
+            return
+        while True:
+            try:
+                connection, _ = self._socket.accept()
+            except (BlockingIOError, InterruptedError):
+                return
+            with connection:
+                if _peer_uid(connection) != os.getuid():
+                    continue
+                try:
+                    connection.settimeout(REQUEST_TIMEOUT_S)
+                    request = _read_line(connection)
+                    reply = answer(request)
+                except ControlError as error:
+                    reply = {'error': str(error)}
+                except OSError:
+                    continue   # the client went away
+                try:
+                    connection.sendall(json.dumps(reply).encode() + b'\n')
+                except OSError:
+                    pass
+
+    def close(self):
+        if self._socket is not None:
+            self._socket.close()
+            self._socket = None
+            if self.path is not None:
+                self.path.unlink(missing_ok=True)
+
+
+def request(domain_id, message, timeout_s):
+    """The answer (a dict) of the run on ``domain_id`` to ``message``, None where no run
+    listens there; ControlError if the answer does not come within ``timeout_s``."""
+    path = socket_path(domain_id)
+    if path is None:
+        return None
+    client = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    with client:
+        try:
+            client.connect(str(path))
+        except (FileNotFoundError, ConnectionRefusedError):
+            return None
+        try:
+            client.settimeout(timeout_s)
+            client.sendall(json.dumps(message).encode() + b'\n')
+            return _read_line(client)
+        except (OSError, ControlError) as error:
+            raise ControlError(f'the run on ROS domain {domain_id} did not answer: '
+                               f'{error}') from None
+
+
+def _read_line(connection):
+    """One JSON object, ended by a newline, from ``connection``."""
+    data = b''
+    while not data.endswith(b'\n'):
+        chunk = connection.recv(4096)
+        if not chunk:
+            break
+        data += chunk
+        if len(data) > MAX_REQUEST_BYTES:
+            raise ControlError(f'more than {MAX_REQUEST_BYTES} bytes')
+    try:
+        value = json.loads(data)
+    except ValueError:
+        raise ControlError('not a JSON line') from None
+    if not isinstance(value, dict):
+        raise ControlError('not a JSON object')
+    return value
+
+
+def _peer_uid(connection):
+    """The user id of the process at the other end of a Unix socket (Linux)."""
+    credentials = connection.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED,
+                                        struct.calcsize('3i'))
+    return struct.unpack('3i', credentials)[1]

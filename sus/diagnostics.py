@@ -25,9 +25,11 @@ from sus.topics import (
 #: What the plant publishes every step, in either mode.
 STEP_TOPICS = tuple(resolved(topic) for topic in (*STATE_TOPICS, IMU_TOPIC, ODOMETRY_TOPIC,
                                                     APPLIED_TOPIC))
-#: A topic of STEP_TOPICS that a recorder has recorded nothing more of while the plant
-#: stepped this many times is no longer recorded (3 s at 1 kHz: a recorder that lags, or
-#: was stopped for a while, still records more each second of its statuses).
+#: A topic of STEP_TOPICS that a recorder has recorded nothing more of over this many of its
+#: statuses in a row (one a second), while the plant stepped STALL_STEPS times or more, is
+#: no longer recorded: a recorder that lags, or was stopped for a while, still records more
+#: each second, and a lockstep plant may step thousands of times a second.
+STALL_REPORTS = 5
 STALL_STEPS = 3000
 
 
@@ -86,18 +88,19 @@ class RecordingWatch:
     """Whether the recorder ``recorder`` (its node name) still records what the plant
     publishes every step; fed each status StatusWatcher.feed gives as news.
 
-    ``stalled`` says which topics of STEP_TOPICS it has recorded nothing more of while the
-    plant stepped ``patience_steps`` or more ('' while there are none). A recorder that
-    runs and reports may still have been given up on by the transport: after the recorder
-    had been stopped (SIGSTOP) for 1.5 s, shared memory sent it nothing more in 2 of 4 runs.
-    A topic it has recorded nothing of yet is not watched.
+    ``stalled`` says which topics of STEP_TOPICS it has recorded nothing more of over
+    STALL_REPORTS of its statuses while the plant stepped STALL_STEPS times or more ('' while
+    there are none). A recorder that runs and reports may still have been given up on by
+    the transport: after the recorder had been stopped (SIGSTOP) for 1.5 s, shared memory
+    sent it nothing more in 2 of 4 runs. A topic it has recorded nothing of yet is not
+    watched.
     """
 
-    def __init__(self, recorder, patience_steps=STALL_STEPS):
+    def __init__(self, recorder):
         self.recorder = recorder
-        self.patience_steps = patience_steps
         self.steps = None   # the plant's, in its newest loop status
-        self._grown = {}   # {topic: (messages recorded, the plant's steps when it grew)}
+        # {topic: [messages recorded, the plant's steps when that grew, statuses since]}
+        self._grown = {}
         self.stalled = ''
 
     def feed(self, status):
@@ -105,12 +108,16 @@ class RecordingWatch:
             self.steps = status.steps
         elif (isinstance(status, RecorderStatus) and status.node == self.recorder
               and status.topic in STEP_TOPICS and status.count and self.steps is not None):
-            if status.count != self._grown.get(status.topic, (None,))[0]:
-                self._grown[status.topic] = (status.count, self.steps)
+            grown = self._grown.get(status.topic)
+            if grown is None or status.count != grown[0]:
+                self._grown[status.topic] = [status.count, self.steps, 0]
+            else:
+                grown[2] += 1
         if self.stalled or self.steps is None:
             return
-        stalled = sorted(topic for topic, (_, since) in self._grown.items()
-                         if self.steps - since >= self.patience_steps)
+        stalled = sorted(topic for topic, (_, since, reports) in self._grown.items()
+                         if reports >= STALL_REPORTS and self.steps - since >= STALL_STEPS)
         if stalled:
             self.stalled = (f'the recorder has recorded nothing more of {", ".join(stalled)} '
-                            f'while the plant stepped {self.patience_steps} times')
+                            f'over {STALL_REPORTS} s while the plant stepped '
+                            f'{self.steps - min(self._grown[t][1] for t in stalled)} times')

@@ -14,10 +14,11 @@ import socket
 import stat
 import struct
 import tempfile
+import time
 from pathlib import Path
 
-#: The longest a request may be [bytes], and the longest a client may take to send it [s]:
-#: the run's loop waits for it.
+#: The longest a request may be [bytes], and the longest a client may take to connect and
+#: send it [s]: the run's loop waits for it.
 MAX_REQUEST_BYTES = 64 * 1024
 REQUEST_TIMEOUT_S = 0.5
 
@@ -71,30 +72,30 @@ class ControlServer:
             self.close()
 
     def serve(self, answer):
-        """Answer each request waiting with ``answer(request) -> dict``; a request from
-        another user is closed unanswered, a malformed one answered with its error."""
+        """Answer the oldest request waiting, if any, with ``answer(request) -> dict``: one
+        a call, so that the run's loop goes on between two. A request from another user is
+        closed unanswered; one that is malformed, or that ``answer`` fails on, is answered
+        with why: nothing a client sends stops the run."""
         if self._socket is None:
             return
-        while True:
-            try:
-                connection, _ = self._socket.accept()
-            except (BlockingIOError, InterruptedError):
+        try:
+            connection, _ = self._socket.accept()
+        except OSError:   # none waiting, or one that went away
+            return
+        with connection:
+            if _peer_uid(connection) != os.getuid():
                 return
-            with connection:
-                if _peer_uid(connection) != os.getuid():
-                    continue
-                try:
-                    connection.settimeout(REQUEST_TIMEOUT_S)
-                    request = _read_line(connection)
-                    reply = answer(request)
-                except ControlError as error:
-                    reply = {'error': str(error)}
-                except OSError:
-                    continue   # the client went away
-                try:
-                    connection.sendall(json.dumps(reply).encode() + b'\n')
-                except OSError:
-                    pass
+            try:
+                request = _read_line(connection, time.monotonic() + REQUEST_TIMEOUT_S)
+                reply = answer(request)
+            except OSError:
+                return   # the client went away, or sent too slowly
+            except Exception as error:   # said to the client: the run goes on
+                reply = {'error': str(error) or type(error).__name__}
+            try:
+                connection.sendall(json.dumps(reply).encode() + b'\n')
+            except OSError:
+                pass
 
     def close(self):
         if self._socket is not None:
@@ -106,29 +107,32 @@ class ControlServer:
 
 def request(domain_id, message, timeout_s):
     """The answer (a dict) of the run on ``domain_id`` to ``message``, None where no run
-    listens there; ControlError if the answer does not come within ``timeout_s``."""
+    listens there (or its socket cannot be reached); ControlError if the answer does not
+    come within ``timeout_s`` (a run that ends meanwhile closes the socket at once)."""
     path = socket_path(domain_id)
     if path is None:
         return None
     client = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     with client:
+        client.settimeout(REQUEST_TIMEOUT_S)
         try:
             client.connect(str(path))
-        except (FileNotFoundError, ConnectionRefusedError):
+        except OSError:   # none there, a dead run's file, a path too long
             return None
         try:
-            client.settimeout(timeout_s)
             client.sendall(json.dumps(message).encode() + b'\n')
-            return _read_line(client)
+            return _read_line(client, time.monotonic() + timeout_s)
         except (OSError, ControlError) as error:
             raise ControlError(f'the run on ROS domain {domain_id} did not answer: '
                                f'{error}') from None
 
 
-def _read_line(connection):
-    """One JSON object, ended by a newline, from ``connection``."""
+def _read_line(connection, deadline):
+    """One JSON object, ended by a newline, from ``connection`` by ``deadline``
+    (time.monotonic()); TimeoutError after it."""
     data = b''
     while not data.endswith(b'\n'):
+        connection.settimeout(max(deadline - time.monotonic(), 1e-3))
         chunk = connection.recv(4096)
         if not chunk:
             break
@@ -137,7 +141,7 @@ def _read_line(connection):
             raise ControlError(f'more than {MAX_REQUEST_BYTES} bytes')
     try:
         value = json.loads(data)
-    except ValueError:
+    except (ValueError, RecursionError):
         raise ControlError('not a JSON line') from None
     if not isinstance(value, dict):
         raise ControlError('not a JSON object')

@@ -76,7 +76,7 @@ def test_a_new_owner_answering_in_time_is_followed_from_the_next_step(plant):
         plant.publish_state(k)
         for controller in answers:
             publisher.publish(command(k - 1, 0.5 if controller == '/a' else 1.5, controller))
-        time.sleep(0.3)
+        time.sleep(0.5)   # delivered (best effort, matched: nothing lost on this host)
         plant.take_inputs()
         plant.state_sent()
         return arbiter.select(k)[1]

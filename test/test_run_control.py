@@ -3,6 +3,7 @@
 import os
 import socket
 import threading
+import time
 
 import pytest
 
@@ -59,7 +60,35 @@ def test_what_is_no_request_is_answered_with_why():
         big = b'{"a": "' + b'x' * run_control.MAX_REQUEST_BYTES + b'"}\n'
         assert send(big) == (b'{"error": "more than %d bytes"}\n'
                              % run_control.MAX_REQUEST_BYTES)
+        assert send(b'[' * 60_000 + b'\n') == b'{"error": "not a JSON line"}\n'
         assert send(b'{}\n') == b'{"ok": true}\n'   # the server still serves
+    finally:
+        server.close()
+
+
+def test_an_answer_that_fails_is_said_and_the_run_goes_on():
+    server = run_control.ControlServer(DOMAIN_ID)
+
+    def fails(request):
+        raise ValueError('topic name is invalid')
+
+    try:
+        answer = served(server, fails, lambda: run_control.request(DOMAIN_ID, {}, 5.0))
+        assert answer == {'error': 'topic name is invalid'}
+    finally:
+        server.close()
+
+
+def test_a_client_that_sends_nothing_holds_the_run_for_the_request_timeout_at_most():
+    server = run_control.ControlServer(DOMAIN_ID)
+    try:
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as client:
+            client.connect(str(server.path))
+            client.sendall(b'{"to"')   # and no more
+            started = time.monotonic()
+            server.serve(lambda request: pytest.fail('answered'))
+            assert time.monotonic() - started < 10 * run_control.REQUEST_TIMEOUT_S
+            assert client.recv(4096) == b''   # closed unanswered
     finally:
         server.close()
 

@@ -264,13 +264,13 @@ def test_the_watcher_keeps_each_nodes_report():
 
 
 def test_a_recording_that_stops_growing_while_the_plant_steps_is_stalled():
-    from sus.diagnostics import STALL_STEPS, RecordingWatch
+    from sus.diagnostics import STALL_REPORTS, STALL_STEPS, RecordingWatch
 
     applied, command = resolved(topics.APPLIED_TOPIC), resolved(topics.COMMAND_TOPIC)
     watch = RecordingWatch('recorder')
 
     def seconds(n, counts, steps_per_s=1000, recorder='recorder'):
-        """n seconds of statuses, the plant's first; counts(k) -> {topic: count}."""
+        """n seconds of statuses, the plant's first; counts(steps) -> {topic: count}."""
         for _ in range(n):
             steps = (watch.steps or 0) + steps_per_s
             watch.feed(LoopStatus(topics.PLANT_NODE, OK, 'ok', steps=steps))
@@ -279,15 +279,20 @@ def test_a_recording_that_stops_growing_while_the_plant_steps_is_stalled():
         return watch.stalled
 
     # Nothing recorded yet (the plant waits, or never publishes it) is not watched.
-    assert seconds(5, lambda steps: {applied: 0}, steps_per_s=0) == ''
-    assert seconds(5, lambda steps: {applied: 0}) == ''
+    assert seconds(10, lambda steps: {applied: 0}, steps_per_s=0) == ''
+    assert seconds(10, lambda steps: {applied: 0}) == ''
     # Growing, if behind; commands that stop (no controller) are not watched.
     assert seconds(5, lambda steps: {applied: steps // 2, command: 5}) == ''
-    last = watch.steps // 2
+    # A lockstep plant, thousands of steps between two statuses of a recorder keeping up.
+    assert seconds(5, lambda steps: {applied: steps}, steps_per_s=5000) == ''
+    last = watch.steps
+    # A plant that stands still: nothing to record.
+    assert seconds(2 * STALL_REPORTS, lambda steps: {applied: last}, steps_per_s=0) == ''
+    # Stepping again with nothing more recorded: not until STALL_STEPS steps.
     assert seconds(STALL_STEPS // 1000 - 1, lambda steps: {applied: last}) == ''
     # Another node's statuses say nothing of this recorder.
     assert seconds(1, lambda steps: {applied: steps}, recorder='other') == (
-        f'the recorder has recorded nothing more of {applied} while the plant stepped '
-        f'{STALL_STEPS} times')
+        f'the recorder has recorded nothing more of {applied} over {STALL_REPORTS} s while '
+        f'the plant stepped {STALL_STEPS} times')
     # Said once: it stays as it was first said.
     assert seconds(3, lambda steps: {applied: last}) == watch.stalled

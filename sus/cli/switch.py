@@ -72,14 +72,17 @@ class Switcher:
     report on /diagnostics.
 
     ``watcher``: a StatusWatcher ``node`` feeds already (sus up's), else one of its own;
-    ``started``: when ``node`` joined the graph (time.monotonic()), default now.
+    ``started``: when ``node`` joined the graph (time.monotonic()), default now;
+    ``interrupted()``: True once every wait is to end at once (sus up stopping).
     """
 
-    def __init__(self, node, executor, timeout_s=10.0, watcher=None, started=None):
+    def __init__(self, node, executor, timeout_s=10.0, watcher=None, started=None,
+                 interrupted=lambda: False):
         self.node = node
         self.executor = executor
         self.timeout_s = timeout_s
         self.started = time.monotonic() if started is None else started
+        self.interrupted = interrupted
         self.clients = {}
         if watcher is None:
             from diagnostic_msgs.msg import DiagnosticArray
@@ -160,7 +163,7 @@ class Switcher:
         end = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
         while not done():
             remaining = end - time.monotonic()
-            if remaining <= 0:
+            if remaining <= 0 or self.interrupted():
                 return False
             self.executor.spin_once(timeout_sec=min(remaining, 0.05))
         return True
@@ -290,12 +293,11 @@ def answer(switcher, request):
             raise TypeError
     except (KeyError, TypeError, ValueError):
         raise ControlError('not a switch request') from None
+    if not timeout_s > 0:
+        raise ControlError('not a switch request')
     # The run's loop waits for the answer: a recorder or a plant that ends meanwhile is
     # seen only after it.
-    if not 0 < timeout_s <= RUN_TIMEOUT_MAX_S:
-        raise ControlError(f'--timeout must be above 0 and at most {RUN_TIMEOUT_MAX_S:g} s '
-                           f'for a run of sus up')
-    switcher.timeout_s = timeout_s
+    switcher.timeout_s = min(timeout_s, RUN_TIMEOUT_MAX_S)
     status, out, err = carry_out(switcher, target, outgoing, topic)
     if out:
         out[0] += f' (by sus up, pid {os.getpid()})'
@@ -311,8 +313,12 @@ def main(args):
         print(f'sus switch: error: {error}', file=sys.stderr)
         return 2
     try:
-        # Longer than the run takes to answer: its waits, each within the timeout.
-        answered = run_control.request(domain, request(args), 4 * args.timeout)
+        # Longer than the run may take: a wait within the timeout for each node asked,
+        # and the fixed ones of a swap. A run that ends meanwhile closes the socket.
+        answered = run_control.request(
+            domain, request(args),
+            10 * min(args.timeout, RUN_TIMEOUT_MAX_S) + 2 * HANDOVER_TIMEOUT_S
+            + 3 * TRANSITION_ANSWER_S)
     except run_control.ControlError as error:
         print(f'sus switch: error: {error}', file=sys.stderr)
         return 1

@@ -259,6 +259,7 @@ class Progress:
         self.executor.add_node(self.node)
         self.watcher = StatusWatcher()
         self.recording = RecordingWatch(recorder)
+        self.switcher = None   # sus switch's, made at its first request
         self.quiet = quiet
 
     def other_runs_before(self):
@@ -296,12 +297,15 @@ class Progress:
 
     def answer(self, request):
         """The answer to a request of sus switch (sus.run_control), carried out by this
-        node, which has discovered the run."""
+        node, which has discovered the run; its clients are kept for the next one."""
         from sus.cli.switch import Switcher, answer
+        from sus.nodes.stopping import signals_received
 
-        switcher = Switcher(self.node, self.executor, watcher=self.watcher,
-                            started=self.started_ns * 1e-9)
-        return answer(switcher, request)
+        if self.switcher is None:
+            self.switcher = Switcher(self.node, self.executor, watcher=self.watcher,
+                                     started=self.started_ns * 1e-9,
+                                     interrupted=signals_received)
+        return answer(self.switcher, request)
 
     def close(self):
         import rclpy

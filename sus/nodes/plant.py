@@ -137,6 +137,7 @@ class PlantNode(Node):
         # Taken by the loop, never waking the executor: in real time once a step
         # (take_inputs), in lockstep and while starting as they come (sus.nodes.pacing).
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
+        self.published = (0, 0)   # (k, sent [ns]) of the newest state out
         self.inputs = OwnReaders(self)
         self.road_readers = (self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS,
                                              self.on_road),)

@@ -61,7 +61,7 @@ class PlantNode(Node):
 
     def __init__(self, argv=None):
         super().__init__('plant')
-        self.created_ns = time.monotonic_ns()
+        created_ns = time.monotonic_ns()   # when it joined the graph
         params, publish_sensors = self._declare_parameters(argv)
         vehicle = params.build('vehicle', VehicleParams.from_params)
         damper = params.build('damper', make_damper)
@@ -81,7 +81,7 @@ class PlantNode(Node):
         params.watch_value('owner', _refuse_no_owner, self.arbiter.hand_over)
         self.road, self.messages = RoadSamples(self.step_ns), StateMessages()
         if not self.run_id:   # started by hand
-            refuse_another_run(self, 'plant', self.created_ns)
+            refuse_another_run(self, 'plant', created_ns)
         self._make_topics(params, publish_sensors)
         self.report = PlantReport(self, self.publications.diagnostics, self.messages.stamp,
                                   self.mode, self.step_s, self.arbiter, run_id=self.run_id)
@@ -111,33 +111,34 @@ class PlantNode(Node):
             self, ACK_PATIENCE_S if realtime else LOCKSTEP_ACK_PATIENCE_S,
             on_diagnostics_reader=lambda: self.report.new_reader())
 
-        def publisher(message_type, topic, realtime_qos):
-            return self.publications.track(self.create_publisher(
-                message_type, topic, realtime_qos if realtime else LOCKSTEP_QOS))
-
         # Every writer keeps what a reliable reader that lags (a recorder) may still ask
-        # for again; the loops read best effort and never wait for a resend. Published each
-        # state in this order, controllers' first; /clock every plant.clock_period_steps.
+        # for again; the loops read best effort and never wait for a resend.
+        writer_qos = WRITER_QOS if realtime else LOCKSTEP_QOS
+
+        def publisher(message_type, topic):
+            return self.publications.track(self.create_publisher(
+                message_type, topic, writer_qos))
+
+        # Published each state in this order, controllers' first; /clock every
+        # plant.clock_period_steps.
         def publishers(*topics):
-            return tuple((publisher(message_type, topic, qos), getattr(self.messages, name))
-                         for message_type, topic, qos, name in topics)
+            return tuple((publisher(message_type, topic), getattr(self.messages, name))
+                         for message_type, topic, name in topics)
 
         state_frames = {SUSPENSION_TOPIC: 'suspension', BODY_TOPIC: 'body', WHEEL_TOPIC: 'wheel'}
         self.controllers_publishers = publishers(
-            *((JointState, topic, WRITER_QOS, state_frames[topic]) for topic in STATE_TOPICS))
-        self.clock_pub = publisher(Clock, CLOCK_TOPIC, WRITER_QOS)
+            *((JointState, topic, state_frames[topic]) for topic in STATE_TOPICS))
+        self.clock_pub = publisher(Clock, CLOCK_TOPIC)
         self.observers_publishers = publishers(
-            (Imu, IMU_TOPIC, WRITER_QOS, 'imu'),
-            (Odometry, ODOMETRY_TOPIC, WRITER_QOS, 'odometry'))
-        self.applied_pub = publisher(JointState, APPLIED_TOPIC, WRITER_QOS)
+            (Imu, IMU_TOPIC, 'imu'), (Odometry, ODOMETRY_TOPIC, 'odometry'))
+        self.applied_pub = publisher(JointState, APPLIED_TOPIC)
         # Not among the outputs a recorder waits for (sus up --record need not record them).
         self.sensor_outputs = SensorOutputs(
-            self, params, self.plant,
-            WRITER_QOS if realtime else LOCKSTEP_QOS) if publish_sensors else None
+            self, params, self.plant, writer_qos) if publish_sensors else None
         # Taken by the loop, never waking the executor: in real time once a step
         # (take_inputs), in lockstep and while starting as they come (sus.nodes.pacing).
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
-        self.published = (0, 0)   # (k, sent [ns]) of the newest state out
+        self.published_step = self.published_ns = 0   # the newest state out, when
         self.inputs = OwnReaders(self)
         self.road_readers = (self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS,
                                              self.on_road),)
@@ -177,7 +178,7 @@ class PlantNode(Node):
             held, self.held = self.held, []
             for command, received_ns in held:
                 self._offer(command, received_ns)
-        newest_ns = self.published[0] * self.step_ns
+        newest_ns = self.published_step * self.step_ns
         while (taken := OwnReaders.take(self.command_reader)) is not None:
             command = self.commands.read(taken[0])   # views on the bytes, which it keeps
             received_ns = taken[1]['received_timestamp']
@@ -270,7 +271,8 @@ class PlantNode(Node):
         arbiter learns of it from ``state_sent``."""
         self.messages.set_stamp(k * self.step_ns)
         sent_ns = time.monotonic_ns()
-        self.published = (k, time.time_ns())   # the clock of DDS's reception times
+        self.published_step = k
+        self.published_ns = time.time_ns()   # the clock of DDS's reception times
         for publisher, frame in self.controllers_publishers:
             publisher.publish(frame.data())
         if k % self.clock_period_steps == 0:
@@ -285,7 +287,7 @@ class PlantNode(Node):
         """Tell the arbiter the state last published is out: a command taken from now on
         may answer it. In real time the pacer tells it after taking the commands that came
         during the step before (``take_inputs``), as the arbiter counts their age."""
-        self.arbiter.state_sent(*self.published)
+        self.arbiter.state_sent(self.published_step, self.published_ns)
 
     def _publish_clock(self):
         self.clock_pub.publish(self.messages.clock.data())

@@ -68,14 +68,13 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self, argv=None):
         super().__init__('controller')
-        self.created_ns = time.monotonic_ns()
+        created_ns = time.monotonic_ns()   # when it joined the graph
         # rclpy lets a transition the current state does not have (a configure while active,
         # from `ros2 lifecycle set` or any process) raise out of the service: the node died.
         service = self._service_change_state
         service.callback = partial(self._refuse_unavailable, service.callback)
         params = NodeParameters(self, argv)
         own = params.declare_own('controller')
-        self.run_id = own.run_id
         self.law_name = own.law
         self.handover = own.handover
         self.initial_state = own.initial_state
@@ -112,8 +111,8 @@ class ControllerNode(LifecycleNode):
         self.sensing = SensorInput(params, self.law_name, law.reads) \
             if own.measurement == 'sensors' else None
         self.law = None
-        if not self.run_id:   # started by hand
-            refuse_another_run(self, 'controller', self.created_ns)
+        if not own.run_id:   # started by hand
+            refuse_another_run(self, 'controller', created_ns)
         self.publications = Publications(self)
         self.readers = OwnReaders(self)
 

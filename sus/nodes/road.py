@@ -43,10 +43,9 @@ class RoadNode(Node):
 
     def __init__(self, argv=None):
         super().__init__('road')
-        self.created_ns = time.monotonic_ns()
+        created_ns = time.monotonic_ns()   # when it joined the graph
         params = NodeParameters(self, argv)
         own = params.declare_own('road')
-        self.run_id = own.run_id
         self.profile = own.profile
         self.wait_for_node = own.wait_for_node
         self.priority = own.realtime_priority
@@ -81,8 +80,8 @@ class RoadNode(Node):
         # The first samples now: a road may draw itself, and its lookup be compiled, on its
         # first use, which would otherwise fall on the first tick.
         self._heights(0)
-        if not self.run_id:   # started by hand
-            refuse_another_run(self, 'road', self.created_ns)
+        if not own.run_id:   # started by hand
+            refuse_another_run(self, 'road', created_ns)
         self.publications = Publications(self)
         self.publisher = self.publications.track(
             self.create_publisher(JointState, ROAD_TOPIC, ANY_MODE_WRITER_QOS))

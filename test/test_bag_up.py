@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from node_processes import ros_environment
+from node_processes import node_processes, ros_environment
 
 from sus.bag.analyze import read_recording, run_model
 from sus.bag.published import compare
@@ -267,8 +267,7 @@ def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_pat
         for line in up.stdout:
             if 'running in realtime mode' in line:
                 break
-        (recorder,) = [pid for pid in _children(up.pid)
-                       if b'sus.cli.main\0record' in _cmdline(pid)]
+        (recorder,) = node_processes(164, recorder=True)
         time.sleep(1.0)
         os.kill(recorder, signal.SIGSTOP)
         time.sleep(0.3)
@@ -282,13 +281,3 @@ def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_pat
     counts = compare(Bag(path))
     assert {resolved(SUSPENSION_TOPIC), resolved(CLOCK_TOPIC)} <= {c.topic for c in counts}
     assert [(c.topic, c.lost) for c in counts if c.lost] == [], output
-
-
-def _children(pid):
-    with open(f'/proc/{pid}/task/{pid}/children') as children:
-        return [int(word) for word in children.read().split()]
-
-
-def _cmdline(pid):
-    with open(f'/proc/{pid}/cmdline', 'rb') as cmdline:
-        return cmdline.read()

@@ -115,7 +115,8 @@ COMMAND_READER_DEPTH = 10
 ROAD_READER_DEPTH = 100
 # The road's /clock reader: shallow, as the states'.
 CLOCK_DEPTH = 10
-# The readers of /diagnostics (sus up, sus switch, sus bench); its writers keep WRITER_DEPTH.
+# The readers of /diagnostics (sus up, sus switch, sus bench); the road's, plant's and
+# controllers' writers of it keep WRITER_DEPTH.
 DIAGNOSTICS_DEPTH = 10
 # How long a node ending waits for reliable readers to acknowledge what it published [s].
 ACK_PATIENCE_S = 10.0

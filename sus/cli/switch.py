@@ -289,12 +289,10 @@ def answer(switcher, request):
         timeout_s = float(spec['timeout_s'])
         if not isinstance(target, str) or not isinstance(topic, str) or not (
                 outgoing is None or isinstance(outgoing, list)
-                and all(isinstance(name, str) for name in outgoing)):
+                and all(isinstance(name, str) for name in outgoing)) or not timeout_s > 0:
             raise TypeError
     except (KeyError, TypeError, ValueError):
         raise ControlError('not a switch request') from None
-    if not timeout_s > 0:
-        raise ControlError('not a switch request')
     # The run's loop waits for the answer: a recorder or a plant that ends meanwhile is
     # seen only after it.
     switcher.timeout_s = min(timeout_s, RUN_TIMEOUT_MAX_S)

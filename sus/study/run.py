@@ -395,7 +395,9 @@ def keep_histories(study, folder):
 
 
 def _is_bag(path):
-    return (path / 'metadata.yaml').is_file()
+    from sus.bag import metadata
+
+    return (path / metadata.FILE_NAME).is_file()
 
 
 def _completed(study, all_chunks, todo, workers, scheduler):

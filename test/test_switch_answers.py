@@ -1,5 +1,6 @@
 """``sus switch`` against services that drop answers, as a service does to a client whose
-reply reader it has not matched yet: state queries are sent again, transitions are not.
+reply reader it has not matched yet: state queries are sent again, transitions are not; and
+its clients, made ahead of a swap.
 """
 
 import pytest
@@ -34,13 +35,20 @@ class DroppingService:
 
 
 class Services:
-    """The node and executor a Switcher uses, with ``services`` for clients."""
+    """The node and executor a Switcher uses, with ``services`` for clients, and
+    ``graph`` ([(service name, [types])]) for the services on the graph."""
 
-    def __init__(self, services):
+    def __init__(self, services, graph=()):
         self.services = services
+        self.graph = list(graph)
+        self.made = []
 
     def create_client(self, kind, name):
+        self.made.append(name)
         return self.services[name]
+
+    def get_service_names_and_types(self):
+        return self.graph
 
     def create_subscription(self, *args):
         pass
@@ -94,3 +102,22 @@ def test_no_answer_at_all_ends_at_the_timeout(monkeypatch):
     get_state = DroppingService([None] * 1000)
     with pytest.raises(RuntimeError, match='no answer within 1 s'):
         switcher(monkeypatch, get_state, DroppingService([])).state('/c')
+
+
+def test_clients_are_made_ahead_for_lifecycle_nodes_and_plants_only():
+    lifecycle = ['lifecycle_msgs/srv/ChangeState']
+    graph = [('/c/change_state', lifecycle), ('/c/get_state', ['lifecycle_msgs/srv/GetState']),
+             ('/ns/plant/set_parameters', ['rcl_interfaces/srv/SetParameters']),
+             ('/road/set_parameters', ['rcl_interfaces/srv/SetParameters']),
+             ('/fake/change_state', ['std_srvs/srv/Trigger'])]
+    services = Services({name: DroppingService([]) for name in (
+        '/c/get_state', '/c/change_state', '/ns/plant/set_parameters')}, graph)
+    switcher = Switcher(services, services, timeout_s=1.0)
+    switcher.plants['plant'] = None   # a plant that reports on /diagnostics
+    switcher.prepare()
+    switcher.prepare()
+    assert sorted(services.made) == ['/c/change_state', '/c/get_state',
+                                     '/ns/plant/set_parameters']
+    switcher.connect('/c')
+    switcher.connect('/ns/plant', switch.PLANT_SERVICES)
+    assert len(services.made) == 3   # the clients made ahead, not new ones

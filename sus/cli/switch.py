@@ -37,6 +37,12 @@ ASK_AGAIN_S = 0.2
 # its outcome is read from the state reached: a transition is never sent twice.
 TRANSITION_ANSWER_S = 1.0
 PLANT_COMMAND_TOPIC = resolved(COMMAND_TOPIC)   # in the root namespace
+LIFECYCLE_SERVICES = (('get_state', GetState), ('change_state', ChangeState))
+PLANT_SERVICES = (('set_parameters', SetParameters),)
+# Each service's clients are made with those of the others of its group.
+SERVICE_GROUP = {service: group for group in (LIFECYCLE_SERVICES, PLANT_SERVICES)
+                 for service, _ in group}
+CHANGE_STATE_TYPE = 'lifecycle_msgs/srv/ChangeState'
 RUN_TIMEOUT_MAX_S = 60.0   # the longest --timeout a run of sus up carries out a switch with
 # Below the nodes' loops (45-50) and a recorder (40): at ordinary priority beside them a swap
 # took 6-17 s, most of it waiting for CPU.
@@ -105,21 +111,35 @@ class Switcher:
                 return f'{plant}: swap {status.last_swap}'
         return None
 
-    def connect(self, name, services=(('get_state', GetState), ('change_state', ChangeState))):
+    def connect(self, name, services=LIFECYCLE_SERVICES):
         """The clients of ``services`` ((name, type) pairs) of node ``name``, once all are
-        ready (default: the lifecycle services).
-
-        All are made at the first contact: a client made later, in the middle of a swap,
-        would wait for discovery again.
-        """
-        if name not in self.clients:
-            self.clients[name] = {service: self.node.create_client(kind, f'{name}/{service}')
-                                  for service, kind in services}
-        clients = self.clients[name]
+        ready (default: the lifecycle services)."""
+        clients = self._clients(name, services)
         if not self.spin_until(lambda: all(c.service_is_ready() for c in clients.values())):
             raise RuntimeError(f'no {", ".join(clients)} service of {name} within '
                                f'{self.timeout_s:g} s')
         return clients
+
+    def _clients(self, name, services):
+        """{service: its client} of node ``name``, made at the first contact and kept: a
+        client made later, in the middle of a swap, would wait for discovery again."""
+        for service, kind in services:
+            if (name, service) not in self.clients:
+                self.clients[name, service] = self.node.create_client(kind,
+                                                                      f'{name}/{service}')
+        return {service: self.clients[name, service] for service, _ in services}
+
+    def prepare(self):
+        """Make, without waiting for them, the clients of every lifecycle node and plant
+        on the graph that has none yet, so that they are discovered before a swap asks
+        them: made in the middle of a swap, a client of a controller started meanwhile
+        waited 1.5-3.6 s on a loaded machine, and its first answers were dropped."""
+        for service, types in self.node.get_service_names_and_types():
+            name, _, kind = service.rpartition('/')
+            if kind == 'change_state' and CHANGE_STATE_TYPE in types:
+                self._clients(name, LIFECYCLE_SERVICES)
+            elif kind == 'set_parameters' and name.rpartition('/')[2] in self.plants:
+                self._clients(name, PLANT_SERVICES)
 
     def plants_on(self, topic):
         """Fully qualified names of the plants commanded on ``topic`` (its subscribers that
@@ -135,7 +155,7 @@ class Switcher:
                                f'{DIAGNOSTICS_TOPIC} within {self.timeout_s:g} s')
         plants = found()
         for plant in plants:
-            self.connect(plant, (('set_parameters', SetParameters),))
+            self.connect(plant, PLANT_SERVICES)
         return plants
 
     def hand_over(self, target, topic):
@@ -152,7 +172,7 @@ class Switcher:
 
     def _call(self, name, service, request, timeout_s):
         """The answer of ``name``'s ``service`` to ``request``, or None after ``timeout_s``."""
-        client = self.connect(name)[service]
+        client = self.connect(name, SERVICE_GROUP[service])[service]
         future = client.call_async(request)
         if self.spin_until(future.done, timeout_s):
             return future.result()

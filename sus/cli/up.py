@@ -44,7 +44,11 @@ from sus_controller import LAWS
 from sus_road import ROADS
 
 NODES = ('road', 'controller', 'plant')
-POLL_S = 0.2
+# How often the run's loop looks at its processes and at sus switch's socket [s]: a switch
+# waits for it.
+POLL_S = 0.05
+# How often sus up makes clients for the controllers that joined the graph [s].
+PREPARE_SWITCH_S = 1.0
 # How long the graph is listened to before a run starts: the other run's nodes announce
 # themselves within it (about 0.3 s on an idle machine, 2 s seen under load).
 DISCOVERY_S = 2.5
@@ -173,6 +177,7 @@ def _run(args):
             processes[node] = start(command, env)
         while not signals_received():
             progress.show(POLL_S)
+            progress.prepare_switch()
             control.serve(progress.answer)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
             if 'plant' in ended or any(code != 0 for code in ended.values()):
@@ -243,6 +248,9 @@ class Progress:
         from rclpy.experimental import EventsExecutor
         from rclpy.signals import SignalHandlerOptions
 
+        from sus.cli.switch import Switcher
+        from sus.nodes.stopping import signals_received
+
         self.context = rclpy.Context()
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
         rclpy.init(context=self.context, domain_id=domain_id,
@@ -259,7 +267,10 @@ class Progress:
         self.executor.add_node(self.node)
         self.watcher = StatusWatcher()
         self.recording = RecordingWatch(recorder)
-        self.switcher = None   # sus switch's, made at its first request
+        # sus switch's: its clients are kept from one request to the next.
+        self.switcher = Switcher(self.node, self.executor, watcher=self.watcher,
+                                 started=self.started_ns * 1e-9, interrupted=signals_received)
+        self.prepared_s = -PREPARE_SWITCH_S
         self.quiet = quiet
 
     def other_runs_before(self):
@@ -295,16 +306,17 @@ class Progress:
             elif isinstance(status, LoopStatus):
                 print(loop_line(status), flush=True)
 
+    def prepare_switch(self):
+        """Once every PREPARE_SWITCH_S, the clients of the controllers that joined the graph
+        (Switcher.prepare): a switch to one of them waits for no discovery."""
+        if time.monotonic() - self.prepared_s >= PREPARE_SWITCH_S:
+            self.switcher.prepare()
+            self.prepared_s = time.monotonic()
+
     def answer(self, request):
         """The answer to a request of sus switch (sus.run_control), carried out by this
-        node, which has discovered the run; its clients are kept for the next one."""
-        from sus.cli.switch import Switcher, answer
-        from sus.nodes.stopping import signals_received
-
-        if self.switcher is None:
-            self.switcher = Switcher(self.node, self.executor, watcher=self.watcher,
-                                     started=self.started_ns * 1e-9,
-                                     interrupted=signals_received)
+        node, which has discovered the run."""
+        from sus.cli.switch import answer
         return answer(self.switcher, request)
 
     def close(self):

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Fast DDS settings of every sus node (sus.nodes.main.run_node sets
-     FASTRTPS_DEFAULT_PROFILES_FILE to this file unless the environment names one).
+<!-- Fast DDS settings of every participant sus makes, its nodes' and its tools' (sus.fast_dds
+     sets FASTRTPS_DEFAULT_PROFILES_FILE to this file unless the environment names one).
      A reliable sample lost on the way (a full shared-memory buffer) is sent again once its
      writer's heartbeat tells the reader it is missing: every 3 s by default, longer than a
      lockstep step waits (command_timeout_s). Every 20 ms here. ROS QoS still applies.

@@ -1,6 +1,7 @@
 import pytest
 
 from sus.config import default_files, load_law, load_model, load_road
+from sus.fast_dds import use_fast_dds_profiles
 
 # The node tests' fixtures (start_node, recorder) live beside their helpers.
 pytest_plugins = ('node_processes',)
@@ -31,6 +32,10 @@ def steal_share(start, end):
 
 
 def pytest_configure(config):
+    # The participants of the tests, and the processes they start, announce themselves as
+    # sus's own do: with Fast DDS's default (every 3 s) a node started beside a test's
+    # recorder learnt of it up to 3 s late, after a bag's play had begun.
+    use_fast_dds_profiles()
     config.addinivalue_line('markers', 'timed: depends on the machine keeping time; reruns, '
                                        'and a failure under host steal is a skip saying so')
     config.stash[_STEAL_AT_START] = cpu_ticks()

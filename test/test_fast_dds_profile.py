@@ -1,23 +1,26 @@
-"""config/fastdds.xml: Fast DDS reads it without a word, every sus node runs with it
-unless the environment names a profile of its own, and a node killed is forgotten by the
+"""config/fastdds.xml: Fast DDS reads it without a word, every sus node and tool runs with
+it unless the environment names a profile of its own, and a node killed is forgotten by the
 others within the lease it sets."""
 
+import ast
 import os
 import signal
 import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ElementTree
+from pathlib import Path
 
 from sus.config import config_dir
-from sus.nodes.main import FAST_DDS_PROFILES, FAST_DDS_PROFILES_VARIABLE
+from sus.fast_dds import FAST_DDS_PROFILES, FAST_DDS_PROFILES_VARIABLE
 from sus.topics import SUSPENSION_TOPIC
 
 PROFILES = config_dir() / FAST_DDS_PROFILES
 A_PUBLISHER = ('import rclpy; from std_msgs.msg import String; rclpy.init(); '
                "rclpy.create_node('probe').create_publisher(String, 'probe', 10)")
 # What a node started through run_node finds in its environment.
-A_NODE = ('import os, sys; from sus.nodes.main import run_node, FAST_DDS_PROFILES_VARIABLE\n'
+A_NODE = ('import os, sys; from sus.nodes.main import run_node\n'
+          'from sus.fast_dds import FAST_DDS_PROFILES_VARIABLE\n'
           'def make(argv):\n'
           '    print(os.environ[FAST_DDS_PROFILES_VARIABLE]); sys.exit(0)\n'
           "run_node('probe', make, None)\n")
@@ -47,6 +50,26 @@ def test_every_node_runs_with_it_unless_the_environment_names_one(tmp_path):
     assert run(A_NODE).strip() == str(PROFILES)
     own = str(tmp_path / 'mine.xml')
     assert run(A_NODE, **{FAST_DDS_PROFILES_VARIABLE: own}).strip() == own
+
+
+def calls(function, name):
+    """Line numbers of the calls of ``name`` (a dotted name) in ``function`` (an ast node)."""
+    return [node.lineno for node in ast.walk(function) if isinstance(node, ast.Call)
+            and ast.unparse(node.func) == name]
+
+
+def test_every_participant_of_the_package_is_made_with_it():
+    """A participant that announces itself every 3 s (Fast DDS's default) is learnt of late
+    by a node started beside it: sus up's node, sus switch's, sus bench's included."""
+    package = Path(__file__).resolve().parents[1] / 'sus'
+    made = []
+    for path in sorted(package.rglob('*.py')):
+        for function in ast.walk(ast.parse(path.read_text())):
+            if isinstance(function, ast.FunctionDef) and (inits := calls(function, 'rclpy.init')):
+                made.append(function.name)
+                chosen = calls(function, 'use_fast_dds_profiles')
+                assert chosen and min(chosen) < min(inits), f'{path}: {function.name}'
+    assert {'run_node', '_switch_in_the_domain', '__init__'} <= set(made)
 
 
 def lease_s():

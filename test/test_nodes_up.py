@@ -175,15 +175,12 @@ while True:
 def test_a_plant_of_another_run_is_refused_by_its_run_id(run, recorder):
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from sus.config import config_dir
-    from sus.nodes.main import FAST_DDS_PROFILES, FAST_DDS_PROFILES_VARIABLE
     from sus.topics import DIAGNOSTICS_TOPIC
 
-    # Announcing itself as often as a sus node does.
-    env = {**ros_environment(217),
-           FAST_DDS_PROFILES_VARIABLE: str(config_dir() / FAST_DDS_PROFILES)}
-    foreign = subprocess.Popen([sys.executable, '-c', FOREIGN_PLANT], env=env,
-                               start_new_session=True)
+    # Announcing itself as often as a sus node does (the suite's processes have sus's Fast
+    # DDS profile: test/conftest.py).
+    foreign = subprocess.Popen([sys.executable, '-c', FOREIGN_PLANT],
+                               env=ros_environment(217), start_new_session=True)
     try:
         recorder(217, {DIAGNOSTICS_TOPIC: DiagnosticArray}).wait_for_publishers(
             [DIAGNOSTICS_TOPIC])

@@ -287,6 +287,9 @@ class _PlantWatch:
         from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
 
+        from sus.fast_dds import use_fast_dds_profiles
+
+        use_fast_dds_profiles()
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']),
                    signal_handler_options=SignalHandlerOptions.NO)

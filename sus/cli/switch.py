@@ -358,7 +358,10 @@ def _switch_in_the_domain(args):
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    from sus.fast_dds import use_fast_dds_profiles
+
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    use_fast_dds_profiles()
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=args.domain_id,
                signal_handler_options=SignalHandlerOptions.NO)

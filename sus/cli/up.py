@@ -249,8 +249,10 @@ class Progress:
         from rclpy.signals import SignalHandlerOptions
 
         from sus.cli.switch import Switcher
+        from sus.fast_dds import use_fast_dds_profiles
         from sus.nodes.stopping import signals_received
 
+        use_fast_dds_profiles()
         self.context = rclpy.Context()
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
         rclpy.init(context=self.context, domain_id=domain_id,

@@ -8,7 +8,6 @@ end.
 """
 
 import faulthandler
-import os
 import sys
 
 import rclpy
@@ -16,15 +15,12 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from sus.config import ConfigError, config_dir
+from sus.config import ConfigError
+from sus.fast_dds import use_fast_dds_profiles
 from sus.node_parameters import NODES
 from sus.nodes.graph import AnotherRun
 from sus.nodes.parameters import check_params_files
 from sus.nodes.stopping import note_signals
-
-# Fast DDS's settings of every sus node (config/fastdds.xml says why); a user's own win.
-FAST_DDS_PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
-FAST_DDS_PROFILES = 'fastdds.xml'
 
 # How long a node may take to end beyond its wait for acknowledgements [s], and to be torn
 # down after it: past it, it prints where it hangs and exits with status 1, rather than wait
@@ -60,7 +56,7 @@ def run_node(program, make_node, run, args=None, end=close_publications,
     """
     argv = sys.argv if args is None else args
     try:
-        os.environ.setdefault(FAST_DDS_PROFILES_VARIABLE, str(config_dir() / FAST_DDS_PROFILES))
+        use_fast_dds_profiles()
     except ConfigError as error:
         print(f'{program}: error: {error}', file=sys.stderr)
         return 2

@@ -25,8 +25,8 @@ EXTRAS = {
     'ros': ['ros-jazzy-rclpy[fastrtps]>=7.1,<8', 'ros-jazzy-common-interfaces>=5,<6'],
     # Parquet tables and a dask.distributed cluster for ``sus sweep``.
     'study': ['pyarrow>=14', 'distributed>=2024.1'],
-    'test': ['pytest>=8,<10', 'pytest-rerunfailures>=14,<17', 'hypothesis>=6,<7',
-             'colcon-common-extensions>=0.3,<1', 'colcon-ros>=0.5,<1'],
+    'test': ['pytest>=8,<10', 'pytest-rerunfailures>=14,<17', 'pytest-xdist>=3.5,<4',
+             'hypothesis>=6,<7', 'colcon-common-extensions>=0.3,<1', 'colcon-ros>=0.5,<1'],
 }
 
 setup(

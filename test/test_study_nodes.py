@@ -3,6 +3,7 @@ and controller nodes on a ROS domain of its worker's, its rows those of the offl
 
 import csv
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -119,8 +120,9 @@ def test_a_case_with_another_run_on_its_domain_says_so_and_scores_nothing(
     recorder(212, {}).wait_for_publishers([SUSPENSION_TOPIC])
     row, = run_study(study_of(tmp_path, laws=['passive'], duration_s=4.0), tmp_path / 'out',
                      run_on_nodes=run_on_nodes, domain_id=212)
-    assert row['problems'].startswith('another run was on the ROS domain (suspension/state '
-                                      'is published by /plant, /plant)'), row['problems']
+    # The other plant may be seen before its name is.
+    assert re.match(r'another run was on the ROS domain \(suspension/state is published by '
+                    r'/plant, (/plant|a node not yet named)\)', row['problems']), row['problems']
     assert 'cg_acceleration_rms_m_per_s2' not in row
 
 

@@ -1,3 +1,5 @@
+import signal
+
 import pytest
 
 from sus.config import default_files, load_law, load_model, load_road
@@ -32,6 +34,11 @@ def steal_share(start, end):
 
 
 def pytest_configure(config):
+    # The tests stop what they start with SIGINT, as Ctrl-C does. A suite started with SIGINT
+    # ignored (a background job of a shell script) would pass that on to every process it
+    # starts, and a Python program that relies on KeyboardInterrupt (sus sweep) would run on.
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     # The participants of the tests, and the processes they start, announce themselves as
     # sus's own do: with Fast DDS's default (every 3 s) a node started beside a test's
     # recorder learnt of it up to 3 s late, after a bag's play had begun.

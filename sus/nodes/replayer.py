@@ -2,7 +2,10 @@
 
 The controller node (``python -m sus.nodes.controller --ros-args -p law:=LAW``) runs as a
 child process. Samples go out one stamp at a time and the harness waits for the command
-with that stamp before the next (lockstep), so the comparison does not depend on timing.
+with that stamp before the next (lockstep), so the comparison does not depend on timing. An
+unanswered sample goes again, as the plant repeats a state: the controller sends its answer
+again, so that a state or a command lost on the way (the loop topics are best effort) costs
+time, not a sample.
 """
 
 import signal
@@ -27,7 +30,7 @@ from sus_plant import CORNERS
 
 #: Time for the controller process to start and match our endpoints [s].
 STARTUP_S = 20.0
-REPEAT_S = 0.1   # the first sample is sent again this often until answered
+REPEAT_S = 0.1   # an unanswered sample is sent again this often
 
 
 @dataclass
@@ -104,22 +107,17 @@ def replay(program, path, law, judge, timeout_s=2.0):
             _wait_for(executor, lambda: harness.count_publishers(COMMAND) and any(
                 p.get_subscription_count() for p in harness.plant_publishers.values()),
                       STARTUP_S, 'the controller node did not come up')
-            # The first sample again until it is answered, as the plant repeats state 0: the
-            # controller may not read every topic or be active yet (it answers a state once).
+            # The first sample may wait longer: the controller may not read every topic or
+            # be active yet.
             first, messages = harness.samples[0] if harness.samples else (None, [])
-            give_up = time.monotonic() + STARTUP_S
-            while messages and first not in harness.answers and running():
-                if time.monotonic() > give_up:
-                    raise RuntimeError('the controller did not answer the first sample '
-                                       f'within {STARTUP_S:g} s')
-                harness.publish(messages)
-                _wait_for(executor, lambda: first in harness.answers, REPEAT_S, None)
+            if messages and not _ask(harness, executor, first, messages, STARTUP_S) \
+                    and running():
+                raise RuntimeError('the controller did not answer the first sample '
+                                   f'within {STARTUP_S:g} s')
             for stamp, messages in harness.samples[1:]:
                 if not running():
                     break
-                harness.publish(messages)
-                _wait_for(executor, lambda stamp=stamp: stamp in harness.answers, timeout_s,
-                          None)
+                _ask(harness, executor, stamp, messages, timeout_s)
         finally:
             controller.send_signal(signal.SIGINT)
             try:
@@ -142,6 +140,18 @@ def _samples(bag):
         by_stamp.setdefault(header_stamp_ns(message.data), []).append(
             (message.topic, message.data))
     return sorted(by_stamp.items())
+
+
+def _ask(harness, executor, stamp, messages, timeout_s):
+    """Publish one sample's ``messages`` every REPEAT_S until the command answering
+    ``stamp`` comes, for at most ``timeout_s``; True if it came."""
+    give_up = time.monotonic() + timeout_s
+    while running() and time.monotonic() < give_up:
+        harness.publish(messages)
+        _wait_for(executor, lambda: stamp in harness.answers, REPEAT_S, None)
+        if stamp in harness.answers:
+            return True
+    return False
 
 
 def _wait_for(executor, condition, timeout_s, error):

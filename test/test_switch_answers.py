@@ -42,10 +42,14 @@ class Services:
         self.services = services
         self.graph = list(graph)
         self.made = []
+        self.destroyed = []
 
     def create_client(self, kind, name):
         self.made.append(name)
-        return self.services[name]
+        return self.services.get(name) or DroppingService([])
+
+    def destroy_client(self, client):
+        self.destroyed.append(client)
 
     def get_service_names_and_types(self):
         return self.graph
@@ -121,3 +125,17 @@ def test_clients_are_made_ahead_for_lifecycle_nodes_and_plants_only():
     switcher.connect('/c')
     switcher.connect('/ns/plant', switch.PLANT_SERVICES)
     assert len(services.made) == 3   # the clients made ahead, not new ones
+    # A node that left: its clients go, the others stay.
+    services.graph = graph[2:]
+    switcher.prepare()
+    assert services.destroyed == [services.services['/c/get_state'],
+                                  services.services['/c/change_state']]
+    assert sorted(switcher.clients) == [('/ns/plant', 'set_parameters')]
+
+
+def test_a_graph_flooded_with_lifecycle_nodes_gets_clients_for_a_few_only(monkeypatch):
+    monkeypatch.setattr(switch, 'PREPARED_NODES_MAX', 4)
+    services = Services({}, [(f'/stray_{n:04d}/change_state', [switch.CHANGE_STATE_TYPE])
+                             for n in range(1000)])
+    Switcher(services, services, timeout_s=1.0).prepare()
+    assert len(services.made) == 4 * len(switch.LIFECYCLE_SERVICES)

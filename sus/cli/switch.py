@@ -43,6 +43,9 @@ PLANT_SERVICES = (('set_parameters', SetParameters),)
 SERVICE_GROUP = {service: group for group in (LIFECYCLE_SERVICES, PLANT_SERVICES)
                  for service, _ in group}
 CHANGE_STATE_TYPE = 'lifecycle_msgs/srv/ChangeState'
+# The most nodes clients are made ahead for: a graph that has more (a stray participant
+# advertising services by the thousand) leaves the rest to be reached when named.
+PREPARED_NODES_MAX = 32
 RUN_TIMEOUT_MAX_S = 60.0   # the longest --timeout a run of sus up carries out a switch with
 # Below the nodes' loops (45-50) and a recorder (40): at ordinary priority beside them a swap
 # took 6-17 s, most of it waiting for CPU.
@@ -130,16 +133,22 @@ class Switcher:
         return {service: self.clients[name, service] for service, _ in services}
 
     def prepare(self):
-        """Make, without waiting for them, the clients of every lifecycle node and plant
-        on the graph that has none yet, so that they are discovered before a swap asks
-        them: made in the middle of a swap, a client of a controller started meanwhile
-        waited 1.5-3.6 s on a loaded machine, and its first answers were dropped."""
+        """Make, without waiting for them, the clients of the lifecycle nodes and plants on
+        the graph (PREPARED_NODES_MAX at most), so that they are discovered before a swap
+        asks them: made in the middle of a swap, a client of a controller started
+        meanwhile waited 1.5-3.6 s on a loaded machine, and its first answers were
+        dropped. The clients of nodes that left the graph are destroyed."""
+        on_graph = {}
         for service, types in self.node.get_service_names_and_types():
             name, _, kind = service.rpartition('/')
             if kind == 'change_state' and CHANGE_STATE_TYPE in types:
-                self._clients(name, LIFECYCLE_SERVICES)
+                on_graph[name] = LIFECYCLE_SERVICES
             elif kind == 'set_parameters' and name.rpartition('/')[2] in self.plants:
-                self._clients(name, PLANT_SERVICES)
+                on_graph[name] = PLANT_SERVICES
+        for name, service in [key for key in self.clients if key[0] not in on_graph]:
+            self.node.destroy_client(self.clients.pop((name, service)))
+        for name in sorted(on_graph)[:PREPARED_NODES_MAX]:
+            self._clients(name, on_graph[name])
 
     def plants_on(self, topic):
         """Fully qualified names of the plants commanded on ``topic`` (its subscribers that

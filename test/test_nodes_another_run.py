@@ -50,8 +50,9 @@ def test_a_second_road_refuses_to_start(start_node, recorder):
     recorder(154, {}).wait_for_publishers([ROAD_TOPIC])
     second = start_node('road', 154, '-p', 'realtime_priority:=0', run_id=None)
     assert second.wait(REFUSAL_S) == 2, second.output()
-    assert refused('road', 154, f'{ROAD_TOPIC} is published by /road; another node is named '
-                   '/road').search(second.output()), second.output()
+    # The running road may be seen before its name is.
+    assert refused('road', 154, f'{ROAD_TOPIC} is published by (/road; another node is named '
+                   '/road|a node not yet named)').search(second.output()), second.output()
 
 
 def test_a_controller_named_as_a_running_one_refuses_and_the_next_of_a_swap_starts(

@@ -130,7 +130,7 @@ def compiled_for_every_law(loop, signature):
     return loop
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def _closed_loop(x, road, substeps, coefficients, m, damper_params, law, law_params,
                  measured_outputs, record, current, force, work):
     """The loop of ``simulate``, compiled: what Plant.step and DampingLaw.update do, per step."""

@@ -181,7 +181,7 @@ class DampingLaw:
         return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def ratio_damping(demand_force, rate, damping_min, damping_max):
     """Damping [N s/m] that makes c * rate equal ``demand_force`` [N] where the damper can.
 

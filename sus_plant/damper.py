@@ -34,7 +34,7 @@ DAMPING_MIN, DAMPING_MAX, CURRENT_MAX, YIELD_FORCE_MAX, YIELD_VELOCITY, TIME_CON
 BINGHAM, BOUC_WEN = 0, 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def bingham_coefficient(current, params):
     """(damping [N s/m], yield force [N]) of the Bingham map at coil current [A]."""
     fraction = current / params[CURRENT_MAX]
@@ -42,14 +42,14 @@ def bingham_coefficient(current, params):
     return damping, params[YIELD_FORCE_MAX] * fraction
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def bingham_coefficients(current, params, damping, yield_force):
     """Fill damping [N s/m] and yield force [N] per corner for coil currents [A]."""
     for i in range(current.shape[0]):
         damping[i], yield_force[i] = bingham_coefficient(current[i], params)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def steady_force(damping, yield_force, velocity, yield_velocity):
     """f_ss = c v + f_y tanh(v / v_y) [N] for one corner."""
     force = damping * velocity
@@ -58,7 +58,7 @@ def steady_force(damping, yield_force, velocity, yield_velocity):
     return force
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def bouc_wen_force(coil_current, hysteresis, velocity, params):
     """c0(u) v + alpha(u) z [N] for one corner at coil current u [A], z [m], v [m/s]."""
     fraction = coil_current / params[CURRENT_MAX]
@@ -68,7 +68,7 @@ def bouc_wen_force(coil_current, hysteresis, velocity, params):
     return damping * velocity + alpha * hysteresis
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def hysteresis_rate(hysteresis, velocity, params):
     """dz/dt = v - gamma |v| z |z| - beta v z^2 [m/s] (Bouc-Wen with A = 1, n = 2)."""
     z = hysteresis
@@ -76,7 +76,7 @@ def hysteresis_rate(hysteresis, velocity, params):
             - params[GAMMA] * abs(velocity) * z * abs(z))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def bingham_current_for_damping(damping, velocity, params, current):
     """Fill ``current`` [A] so that f_ss(I, v) = damping * v, clipped to [0, I_max].
 

@@ -199,7 +199,7 @@ class VehicleModel:
         return Outputs.from_vector(vector)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def _corner(x, road, m, c):
     """Corner c at state x: body position and velocity at the mount, deflection, its rate,
     suspension force (spring + damper, pulling body and wheel together) and tyre force."""
@@ -215,7 +215,9 @@ def _corner(x, road, m, c):
     return position, velocity, deflection, rate, suspension, tyre
 
 
-@njit(cache=True)
+# Inlined into its callers: a call passes its eight arrays field by field, which cost the
+# plant step as much again as the forcing itself.
+@njit(cache=True, error_model='numpy', inline='always')
 def forcing(x, road, current, m, damper_params, out):
     """dx/dt + decay_rate * x into ``out``, with coil currents ``current`` [A] commanded.
 
@@ -259,14 +261,15 @@ def forcing(x, road, current, m, damper_params, out):
         out[body_acceleration + j] *= m.inverse_body_inertia[j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def outputs(x, road, m, out):
     """Fill the flat output vector ``out`` (layout OUTPUT_FIELDS) at state ``x``."""
     n_corners = road.shape[0]  # not N_CORNERS: see forcing
-    out[OUT_BODY_POSITION] = x[BODY_POSITION]
-    out[OUT_BODY_VELOCITY] = x[BODY_VELOCITY]
     body_acceleration = OUT_BODY_ACCELERATION.start
-    out[OUT_BODY_ACCELERATION] = 0.0  # generalised forces, summed below, then over the inertias
+    for j in range(N_BODY):   # element loops: see forcing
+        out[OUT_BODY_POSITION.start + j] = x[BODY_POSITION.start + j]
+        out[OUT_BODY_VELOCITY.start + j] = x[BODY_VELOCITY.start + j]
+        out[body_acceleration + j] = 0.0  # generalised forces, summed below, then / inertias
     for c in range(n_corners):
         position, velocity, deflection, rate, suspension, tyre = _corner(x, road, m, c)
         for j in range(N_BODY):

@@ -94,7 +94,7 @@ class Plant:
         return self.model.outputs(self.state, self.road_m)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def advance(x, current, road_start, road_end, substeps, coefficients, m, damper_params, work):
     """One plant step of ``substeps`` ETDRK4 steps, in place on ``x``.
 

@@ -106,7 +106,7 @@ def _tracks(road_class, n_points, seed, wavenumber_min, wavenumber_max):
     return tracks
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def _interpolate(tracks, distance, length_m, out):
     """Heights of both tracks at each ``distance`` [m] into ``out`` (n, 2): linear between
     the points, the road repeating after ``length_m``, flat before its start."""

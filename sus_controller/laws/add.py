@@ -43,7 +43,7 @@ SH_ADD_ALPHA, SH_ADD_LOW, SH_ADD_HIGH = kernel_indices(
     'damping_max_N_s_per_m')
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def add(measured, params, damping):
     low, high = params[ADD_LOW], params[ADD_HIGH]
     acceleration, rate = measured[CORNER_ACCELERATION], measured[DEFLECTION_RATE]
@@ -51,7 +51,7 @@ def add(measured, params, damping):
         damping[i] = high if acceleration[i] * rate[i] > 0.0 else low
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def skyhook_add(measured, params, damping):
     alpha, low, high = params[SH_ADD_ALPHA], params[SH_ADD_LOW], params[SH_ADD_HIGH]
     velocity, acceleration = measured[CORNER_VELOCITY], measured[CORNER_ACCELERATION]

@@ -30,7 +30,7 @@ GAIN, LOW, HIGH = kernel_indices(GroundhookParameters, 'groundhook_gain_N_s_per_
                                  'damping_min_N_s_per_m', 'damping_max_N_s_per_m')
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def groundhook(measured, params, damping):
     gain, low, high = params[GAIN], params[LOW], params[HIGH]
     wheel, rate = measured[WHEEL_VELOCITY], measured[DEFLECTION_RATE]

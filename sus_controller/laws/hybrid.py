@@ -29,7 +29,7 @@ ALPHA, GAIN, LOW, HIGH = kernel_indices(HybridParameters, 'alpha', 'gain_N_s_per
                                         'damping_min_N_s_per_m', 'damping_max_N_s_per_m')
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def hybrid(measured, params, damping):
     alpha, gain, low, high = params[ALPHA], params[GAIN], params[LOW], params[HIGH]
     body, wheel = measured[CORNER_VELOCITY], measured[WHEEL_VELOCITY]

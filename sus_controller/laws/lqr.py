@@ -133,7 +133,7 @@ def corner_gain(vehicle, state_gain):
                      state_gain[:, body_rate] @ to_body, state_gain[:, wheel_rate]], axis=1)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def clipped_lqr(measured, params, damping):
     low, high = params[LOW], params[HIGH]
     n_corners = damping.shape[0]

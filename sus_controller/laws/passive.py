@@ -17,7 +17,7 @@ class PassiveParameters:
 (DAMPING,) = kernel_indices(PassiveParameters, 'damping_N_s_per_m')
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def passive(measured, params, damping):
     for i in range(damping.shape[0]):
         damping[i] = params[DAMPING]

@@ -42,7 +42,7 @@ SKYHOOK_GAIN, SKYHOOK_LOW, SKYHOOK_HIGH = kernel_indices(
     'damping_max_N_s_per_m')
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def onoff_skyhook(measured, params, damping):
     high, low = params[ONOFF_HIGH], params[ONOFF_LOW]
     velocity, rate = measured[CORNER_VELOCITY], measured[DEFLECTION_RATE]
@@ -50,7 +50,7 @@ def onoff_skyhook(measured, params, damping):
         damping[i] = high if velocity[i] * rate[i] > 0.0 else low
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def continuous_skyhook(measured, params, damping):
     gain, low, high = params[SKYHOOK_GAIN], params[SKYHOOK_LOW], params[SKYHOOK_HIGH]
     velocity, rate = measured[CORNER_VELOCITY], measured[DEFLECTION_RATE]

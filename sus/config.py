@@ -2,7 +2,8 @@
 
 A params file maps node names (or the wildcard ``/**``) to ``ros__parameters``; nested
 mappings become dotted parameter names, as ROS 2 does. The nodes read the same files
-through ``--ros-args --params-file``. Every value is checked by the core object it builds
+through ``--ros-args --params-file``, and the numbers here are theirs (sus.params_yaml:
+``44e3`` is a number). Every value is checked by the core object it builds
 and against the range of its schema entry (SECTIONS).
 """
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import yaml
 
+from sus import params_yaml
 from sus_controller.estimator import EstimatorParameters, VelocityEstimator
 from sus_controller.laws import LAWS, make_law
 from sus_plant import ParameterError, VehicleModel, VehicleParams, make_damper
@@ -68,7 +70,7 @@ def read_yaml(path, what=''):
     """The YAML document of the file ``path``; ConfigError naming the file (as holding
     ``what``, e.g. 'suite') if it cannot be read or is not YAML."""
     try:
-        return yaml.safe_load(Path(path).read_text())
+        return params_yaml.load(Path(path).read_text())
     except UnicodeDecodeError as error:
         raise ConfigError(f'{path}: not a text file (byte {error.start} is not UTF-8)') from None
     except OSError as error:

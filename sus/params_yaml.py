@@ -1,0 +1,36 @@
+"""YAML read as ROS 2 reads a params file: its numbers are those of ROS 2's parser.
+
+PyYAML follows YAML 1.1: a float needs a dot and a signed exponent (``1.0e+4``), and
+``1_000`` and ``1:30`` are numbers. ROS 2's params-file parser (rcl) takes ``10e3`` and
+``1e-3`` for doubles, and the other two for strings. The offline tools read the params files
+the nodes read, so they take the same numbers.
+"""
+
+import re
+
+import yaml
+
+INT = 'tag:yaml.org,2002:int'
+FLOAT = 'tag:yaml.org,2002:float'
+
+
+class ParamsLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with rcl's integers (decimal, octal, hex) and doubles."""
+
+    yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers if tag not in (INT, FLOAT)]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+
+
+# Integers first: 10 is an integer, 10.0 and 10e0 are doubles.
+ParamsLoader.add_implicit_resolver(
+    INT, re.compile(r'^[-+]?(?:0|[1-9][0-9]*|0[0-7]+|0x[0-9a-fA-F]+)$'), list('-+0123456789'))
+ParamsLoader.add_implicit_resolver(
+    FLOAT, re.compile(r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?'
+                      r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$'),
+    list('-+.0123456789'))
+
+
+def load(text):
+    """The YAML document ``text`` (a str), numbers read as ROS 2 reads them."""
+    return yaml.load(text, Loader=ParamsLoader)

@@ -1,0 +1,67 @@
+"""The offline tools read a params file's numbers as the nodes do: ROS 2's own parser (rcl,
+through a node's parameter overrides) is the reference."""
+
+import subprocess
+import sys
+
+import pytest
+
+from sus import params_yaml
+from sus.config import default_files, load_law, load_model
+from sus_controller.laws.skyhook import SKYHOOK_GAIN
+
+DOMAIN_ID = 119
+# Spellings of numbers and of what is not one, each as a params-file value.
+SPELLINGS = ['10e3', '1.0e+4', '8e5', '1e-3', '-2E5', '+3e2', '.5', '5.', '10', '-7', '0',
+             '1.5', '010', '0x1F', '.inf', '-.inf', '.nan', '1_000', '1:30', 'inf_x', '1e3x',
+             'e3', '1_0e3', 'true', 'off', 'text', "'10e3'"]
+
+
+def rcl_values(tmp_path, spellings):
+    """{name: (type name, value)} that a node reads from a params file of ``spellings``."""
+    names = [f'p{i}' for i in range(len(spellings))]
+    path = tmp_path / 'numbers.yaml'
+    path.write_text('/**:\n  ros__parameters:\n' + ''.join(
+        f'    {name}: {spelling}\n' for name, spelling in zip(names, spellings)))
+    script = (
+        'import sys, rclpy\n'
+        'from rclpy.node import Node\n'
+        f'rclpy.init(args=["--ros-args", "--params-file", {str(path)!r}], '
+        f'domain_id={DOMAIN_ID})\n'
+        'node = Node("numbers", automatically_declare_parameters_from_overrides=True)\n'
+        f'for name in {names!r}:\n'
+        '    value = node.get_parameter(name).value\n'
+        '    print(name, type(value).__name__, repr(value))\n'
+        'node.destroy_node()\n'
+        'rclpy.shutdown()\n')
+    result = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                            timeout=60, check=True)
+    return {name: (kind, value) for name, kind, value in
+            (line.split(' ', 2) for line in result.stdout.splitlines())}
+
+
+def test_numbers_are_read_as_rcl_reads_them(tmp_path):
+    expected = rcl_values(tmp_path, SPELLINGS)
+    assert expected['p0'] == ('float', '10000.0')   # the case this is about: rcl's double
+    for i, spelling in enumerate(SPELLINGS):
+        value = params_yaml.load(spelling)
+        assert (type(value).__name__, repr(value)) == expected[f'p{i}'], spelling
+
+
+def test_a_gain_written_as_ros_writes_it_loads(tmp_path):
+    path = tmp_path / 'gains.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    continuous_skyhook:\n'
+                    '      skyhook_gain_N_s_per_m: 30e3\n    vehicle:\n'
+                    '      sprung_mass_kg: 2.1e4\n')
+    model, _ = load_model(default_files('vehicle') + [path])
+    assert model.vehicle.sprung_mass_kg == 21000.0
+    law = load_law('continuous_skyhook', model.damper,
+                   default_files('controllers') + [path])
+    assert law.params[SKYHOOK_GAIN] == 30000.0
+
+
+@pytest.mark.parametrize('text, value', [('1e-3', 0.001), ('10', 10), ('C', 'C')])
+def test_a_command_line_value_is_read_as_ros_reads_it(text, value):
+    from sus.cli.arguments import key_value
+
+    assert key_value(f'name={text}') == ('name', value)

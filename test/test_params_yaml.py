@@ -22,9 +22,9 @@ def rcl_values(tmp_path, spellings):
     names = [f'p{i}' for i in range(len(spellings))]
     path = tmp_path / 'numbers.yaml'
     path.write_text('/**:\n  ros__parameters:\n' + ''.join(
-        f'    {name}: {spelling}\n' for name, spelling in zip(names, spellings)))
+        f'    {name}: {spelling}\n' for name, spelling in zip(names, spellings, strict=True)))
     script = (
-        'import sys, rclpy\n'
+        'import rclpy\n'
         'from rclpy.node import Node\n'
         f'rclpy.init(args=["--ros-args", "--params-file", {str(path)!r}], '
         f'domain_id={DOMAIN_ID})\n'

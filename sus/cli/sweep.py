@@ -40,8 +40,10 @@ class Progress:
         self.start = time.monotonic()
         self.first_done = None
         self.printed = -every_s
+        self.done = 0
 
     def __call__(self, done, total):
+        self.done = done
         now = time.monotonic() - self.start
         if self.first_done is None:
             self.first_done = done   # runs already on disk take no time
@@ -109,8 +111,16 @@ def main(args):
         if first is not None:
             from sus.bench.study import run_on_nodes
             nodes = {'run_on_nodes': run_on_nodes, 'domain_id': first}
-        rows = run_study(study, out, args.workers, args.scheduler,
-                         None if args.quiet else Progress(), **nodes)
+        progress = None if args.quiet else Progress()
+        try:
+            rows = run_study(study, out, args.workers, args.scheduler, progress, **nodes)
+        except KeyboardInterrupt:
+            kept = '' if progress is None else f'{progress.done} of {len(study.cases)} '
+            if progress is not None and progress.stream.isatty():
+                print(file=progress.stream)   # after the progress line, not on it
+            print(f'sus sweep: stopped; the {kept}runs that ended are kept in {out}: the same '
+                  f'command goes on from them', file=sys.stderr)
+            raise
     for path in write_report(study, rows, out, time.monotonic() - start):
         print(f'wrote {path}')
     return 0

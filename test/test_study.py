@@ -20,7 +20,7 @@ from sus.cli.sweep import Progress
 from sus.config import ConfigError, default_files, load_law, load_model, load_road
 from sus.metrics import vehicle_ride_metrics
 from sus.simulation import simulate
-from sus.study.report import design_axes, designs, pareto_front
+from sus.study.report import design_axes, designs, metric_grid, pareto_front, plot_map
 from sus.study.run import Parts, chunks, run_case, run_study
 from sus.study.spec import load_study
 
@@ -402,17 +402,31 @@ def test_progress_says_what_is_done_and_what_is_left():
     assert lines[2].startswith('sus sweep: 12/12 runs (100 %)') and 'left' not in lines[2]
 
 
+def test_a_map_cell_is_the_median_over_the_other_axes(tmp_path):
+    rows = [{'law': 'l', 'road': 'r', 'x': x, 'y': y, 'z': z, 'm': 10 * x + y + z}
+            for x in (1.0, 2.0) for y in (5, 6) for z in (0.0, 1.0, 5.0)]
+    rows.append({'law': 'p', 'road': 'r', 'x': None, 'y': 5, 'z': 0.0, 'm': 1.0})
+    xs, ys, medians = metric_grid(rows, 'x', 'y', 'm')
+    assert xs == [1.0, 2.0] and ys == [5, 6]   # law p has no x: not on the map
+    assert medians.tolist() == [[16.0, 26.0], [17.0, 27.0]]   # z's median is 1
+    plot_map(rows, 'x', 'y', tmp_path / 'map.png', metrics=('m',))
+    assert (tmp_path / 'map.png').stat().st_size > 0
+
+
 def test_sus_sweep_writes_its_table_plots_and_summary(tmp_path):
-    path = write(tmp_path, {**SMALL, 'draws': 1, 'axes': {GAIN: [1e4, 4.4e4],
+    speed = 'iso8608.speed_m_per_s'
+    path = write(tmp_path, {**SMALL, 'draws': 1, 'axes': {GAIN: [1e4, 4.4e4], speed: [10, 20],
                                                           MASS: {'normal': [2.2e4, 1e3]}}})
     out = tmp_path / 'out'
     done = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--out',
                            str(out)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     names = {p.name for p in out.iterdir()}
+    grid_map = f'map_{GAIN.replace(".", "_")}_{speed.replace(".", "_")}.png'
     assert {'results.csv', 'summary.md', 'summary.html', 'pareto.png', 'study.json',
-            f'against_{GAIN.replace(".", "_")}.png'} <= names
-    assert done.stderr.splitlines()[-1] == 'sus sweep: 3/3 runs (100 %), 0:00:0' + \
+            f'against_{GAIN.replace(".", "_")}.png', grid_map} <= names
+    assert f']({grid_map})' in (out / 'summary.md').read_text()
+    assert done.stderr.splitlines()[-1] == 'sus sweep: 6/6 runs (100 %), 0:00:0' + \
         done.stderr.splitlines()[-1][-1]
     bad = write(tmp_path, {**SMALL, 'axes': {'vehicle.mass': [1.0]}}, 'bad.yaml')
     refused = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'sweep', str(bad)],

@@ -12,6 +12,8 @@ from sus.html import write_html
 OBJECTIVES = ('wk_rms_m_per_s2', 'ntf_range', 'suspension_travel_max_m')
 #: The metrics plotted against each numeric axis of a grid study.
 PLOTTED = OBJECTIVES + ('absorbed_power_W',)
+#: Grid axes whose pairs are mapped: three give three maps, more would give many.
+MAPPED_AXES = 3
 INPUTS = ('case', 'law', 'road', 'draw')
 
 
@@ -134,6 +136,61 @@ def plot_axis(rows, axis, path, metrics=PLOTTED):
     _save(figure, path)
 
 
+def grid_axes(study):
+    """The grid axes with more than one numeric value, in the study's order: the pairs of
+    the first MAPPED_AXES of them are mapped."""
+    return [name for name in numeric_axes(study) if name in study.axes][:MAPPED_AXES]
+
+
+def metric_grid(rows, x_axis, y_axis, metric):
+    """(x values, y values, medians (n_y, n_x)) of ``metric`` over the rows that have both
+    axes: each cell the median over the other axes and draws, NaN where none ran."""
+    mine = [row for row in rows if row.get(x_axis) is not None and row.get(y_axis) is not None]
+    xs = sorted({row[x_axis] for row in mine})
+    ys = sorted({row[y_axis] for row in mine})
+    cells = {}
+    for row in mine:
+        cells.setdefault((row[y_axis], row[x_axis]), []).append(row[metric])
+    medians = np.array([[np.median(cells[y, x]) if (y, x) in cells else np.nan for x in xs]
+                        for y in ys], dtype=float)
+    return xs, ys, medians
+
+
+def plot_map(rows, x_axis, y_axis, path, metrics=PLOTTED):
+    """Each metric over the two axes, a row of panels per metric and a column per law and
+    road both axes apply to: cells at the axes' values, coloured and labelled with the
+    median over the other axes and draws, one colour scale a metric."""
+    from sus.plots import plt
+
+    groups = [(law, road) for law, road in sorted({(row['law'], row['road']) for row in rows})
+              if any(row['law'] == law and row['road'] == road and row.get(x_axis) is not None
+                     and row.get(y_axis) is not None for row in rows)]
+    roads = {road for _, road in groups}
+    figure, panels = plt.subplots(len(metrics), len(groups), squeeze=False,
+                                  figsize=(1.5 + 3.5 * len(groups), 2.8 * len(metrics)),
+                                  layout='constrained')
+    for panel_row, metric in zip(panels, metrics, strict=True):
+        grids = [metric_grid([row for row in rows if (row['law'], row['road']) == group],
+                             x_axis, y_axis, metric) for group in groups]
+        low = np.nanmin([np.nanmin(values) for _, _, values in grids])
+        high = np.nanmax([np.nanmax(values) for _, _, values in grids])
+        for panel, (law, road), (xs, ys, values) in zip(panel_row, groups, grids, strict=True):
+            image = panel.imshow(values, origin='lower', aspect='auto', vmin=low, vmax=high)
+            for (i, j), value in np.ndenumerate(values):
+                if math.isfinite(value):
+                    bright = high > low and (value - low) / (high - low) > 0.6
+                    panel.text(j, i, f'{value:.3g}', ha='center', va='center', fontsize=6,
+                               color='black' if bright else 'white')
+            panel.set_xticks(range(len(xs)), [f'{x:g}' for x in xs], fontsize=7)
+            panel.set_yticks(range(len(ys)), [f'{y:g}' for y in ys], fontsize=7)
+            panel.set_title(law if len(roads) == 1 else f'{law}, {road}', fontsize=8)
+            panel.set_xlabel(x_axis, fontsize=7)
+            panel.set_ylabel(y_axis, fontsize=7)
+        figure.colorbar(image, ax=panel_row.tolist(), label=metric)
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+
+
 def plot_pareto(table, front, path):
     """Comfort against road holding, each design a point (its means over the conditions),
     the front's designs ringed with their name and travel."""
@@ -223,6 +280,14 @@ def write_report(study, rows, out, elapsed_s):
             plot_axis(rows, axis, out / name)
             lines += [f'## Against {axis}', '', f'![{axis}]({name})', '']
             written.append(out / name)
+        mapped = grid_axes(study)
+        for i, x_axis in enumerate(mapped):
+            for y_axis in mapped[i + 1:]:
+                name = f'map_{x_axis.replace(".", "_")}_{y_axis.replace(".", "_")}.png'
+                plot_map(rows, x_axis, y_axis, out / name)
+                lines += [f'## Over {x_axis} and {y_axis}', '', f'![{x_axis}, {y_axis}]({name})',
+                          '']
+                written.append(out / name)
         written.append(out / 'pareto.png')
     else:
         plot_speeds(rows, out / 'speeds.png')

@@ -6,7 +6,9 @@ PyYAML follows YAML 1.1: a float needs a dot and a signed exponent (``1.0e+4``),
 the nodes read, so they take the same numbers.
 """
 
+import math
 import re
+import sys
 
 import yaml
 
@@ -29,6 +31,23 @@ ParamsLoader.add_implicit_resolver(
     FLOAT, re.compile(r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?'
                       r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$'),
     list('-+.0123456789'))
+
+
+def _double(loader, node):
+    """A double as rcl's strtod reads it: one outside a double's range (``1e400``, and
+    ``1e-400`` or ``1e-310``, which would underflow to zero or a subnormal) is no number
+    there, so it stays a string here, which a schema refuses in one line."""
+    value = loader.construct_yaml_float(node)
+    text = node.value.lower()
+    if 'inf' in text or 'nan' in text:
+        return value
+    underflow = value == 0.0 and text.split('e')[0].strip('+-.0') != ''
+    if not math.isfinite(value) or 0.0 < abs(value) < sys.float_info.min or underflow:
+        return node.value
+    return value
+
+
+ParamsLoader.add_constructor(FLOAT, _double)
 
 
 def load(text):

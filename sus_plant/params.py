@@ -63,6 +63,15 @@ class VehicleParams:
             raise ParameterError(
                 f'axle_positions_m must run from front (largest) to rear, got {list(axles)!r}')
         object.__setattr__(self, 'axle_positions_m', tuple(float(x) for x in axles))
+        with np.errstate(divide='ignore', invalid='ignore'):
+            loads = self.static_corner_loads_N()
+        if not np.all(np.isfinite(loads) & (loads > 0.0)):
+            # The loads divide the tyre forces (normalised tyre force): each must be > 0.
+            lowest = np.nanmin(loads) if np.any(np.isfinite(loads)) else np.nan
+            raise ParameterError(
+                f'axle_positions_m {list(axles)!r} leave a wheel without load at rest (lowest '
+                f'static corner load {lowest:.4g} N): the axles must lie on both sides of the '
+                f'CG')
 
     @classmethod
     def from_params(cls, **params):

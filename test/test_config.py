@@ -56,6 +56,12 @@ HEAD = '/**:\n  ros__parameters:\n'
     (HEAD + '    vehicel:\n      sprung_mass_kg: 1.0\n',
      'override.yaml: vehicel.sprung_mass_kg: unknown section'),
     (HEAD + '    sprung_mass_kg: 1.0\n', 'override.yaml: sprung_mass_kg: unknown section'),
+    # The CG ahead of every axle: the rear wheels would hang from the body.
+    (HEAD + '    vehicle:\n      axle_positions_m: [10.0, 9.5, 9.0, 8.5]\n',
+     r'override.yaml.*vehicle: axle_positions_m \[10.0, 9.5, 9.0, 8.5\] leave a wheel without '
+     r'load at rest \(lowest static corner load -5.698e\+05 N\)'),
+    (HEAD + '    vehicle:\n      axle_positions_m: [1.0, 1.0, 1.0, 1.0]\n',
+     r'vehicle: axle_positions_m \[1.0, 1.0, 1.0, 1.0\] leave a wheel without load at rest'),
 ])
 def test_bad_values_name_key_and_file(tmp_path, text, message):
     from sus.config import default_files

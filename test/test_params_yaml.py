@@ -7,14 +7,15 @@ import sys
 import pytest
 
 from sus import params_yaml
-from sus.config import default_files, load_law, load_model
+from sus.config import ConfigError, default_files, load_law, load_model
 from sus_controller.laws.skyhook import SKYHOOK_GAIN
 
 DOMAIN_ID = 119
 # Spellings of numbers and of what is not one, each as a params-file value.
 SPELLINGS = ['10e3', '1.0e+4', '8e5', '1e-3', '-2E5', '+3e2', '.5', '5.', '10', '-7', '0',
              '1.5', '010', '0x1F', '.inf', '-.inf', '.nan', '1_000', '1:30', 'inf_x', '1e3x',
-             'e3', '1_0e3', 'true', 'off', 'text', "'10e3'"]
+             'e3', '1_0e3', 'true', 'off', 'text', "'10e3'", '1e400', '-1.8e308', '1e-400',
+             '1e-310', '0e-400', '0.0', '-0.0', '2.2250738585072014e-308']
 
 
 def rcl_values(tmp_path, spellings):
@@ -65,3 +66,32 @@ def test_a_command_line_value_is_read_as_ros_reads_it(text, value):
     from sus.cli.arguments import key_value
 
     assert key_value(f'name={text}') == ('name', value)
+
+
+def test_a_recording_s_metadata_reads_numbers_as_its_command_line_does(tmp_path):
+    from argparse import Namespace
+
+    from sus.cli.record import _custom
+
+    path = tmp_path / 'run.yaml'
+    path.write_text('gain: 44e3\nnote: 1_000\n')
+    custom = _custom(Namespace(metadata_file=path, metadata=[('mass', 2.2e4)]))
+    assert (custom['gain'], custom['note'], custom['mass']) == (44000.0, '1_000', 22000.0)
+    path.write_text('gain: [1\n')
+    with pytest.raises(ConfigError, match=f'^{path}: not valid YAML'):
+        _custom(Namespace(metadata_file=path, metadata=[]))
+
+
+@pytest.mark.parametrize('text', ['!!int 1e3', '!!timestamp x', '[' * 2000, '[1'])
+def test_what_yaml_cannot_build_is_one_line(tmp_path, text):
+    import argparse
+
+    from sus.cli.arguments import key_value
+    from sus.config import read_yaml
+
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=f'^{path}: not valid YAML'):
+        read_yaml(path)
+    with pytest.raises(argparse.ArgumentTypeError, match='is not a YAML value'):
+        key_value(f'name={text}')

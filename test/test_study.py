@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from sus.config import ConfigError, default_files, load_law, load_model, load_ro
 from sus.metrics import vehicle_ride_metrics
 from sus.simulation import simulate
 from sus.study.report import design_axes, designs, metric_grid, pareto_front, plot_map
-from sus.study.run import Parts, chunks, run_case, run_study
+from sus.study.run import Parts, Stopped, chunks, run_case, run_study
 from sus.study.spec import load_study
 
 GAIN = 'continuous_skyhook.skyhook_gain_N_s_per_m'
@@ -284,13 +285,55 @@ def test_a_stopped_study_goes_on_where_it_stopped(whole, tmp_path):
         if done > 0:
             raise KeyboardInterrupt
 
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(Stopped) as stopped:
         run_study(study, out, progress=stop_after_the_first_chunk)
     kept = sorted(path.name for path in (out / 'parts').glob('chunk-*'))
     assert kept == ['chunk-00000.json'] and seen == [0, 4]
+    assert (stopped.value.kept, stopped.value.total) == (4, len(study.cases))
     seen.clear()
     assert table_of(study, out, progress=lambda done, total: seen.append(done)) == expected
     assert seen[0] == 4 and seen[-1] == len(study.cases)
+
+
+@pytest.mark.parametrize('where, stop, said', [
+    ('sus.study.run.run_study', Stopped(4, 8),
+     'sus sweep: stopped; 4 of 8 runs are kept in {out}: the same command goes on from them'),
+    ('sus.study.run.check', KeyboardInterrupt(), 'sus sweep: stopped; nothing was run'),
+    ('sus.study.report.write_report', KeyboardInterrupt(),
+     'sus sweep: stopped; while writing the report; every run is kept in {out}: the same '
+     'command writes it'),
+])
+def test_a_stopped_sweep_says_what_it_leaves(tmp_path, monkeypatch, capsys, where, stop, said):
+    from sus.cli.main import main
+
+    def stopped(*_, **__):
+        raise stop
+    monkeypatch.setattr(where, stopped)
+    if where.endswith('write_report'):
+        monkeypatch.setattr('sus.study.run.run_study', lambda *_, **__: [])
+    out = tmp_path / 'out'
+    assert main(['sweep', str(write(tmp_path, SMALL)), '--out', str(out), '--quiet']) == 130
+    assert capsys.readouterr().err.splitlines()[-1] == said.format(out=out)
+
+
+def test_a_table_stopped_half_way_leaves_the_one_before(whole, tmp_path, monkeypatch):
+    import sus.study.report
+    from sus.study.report import write_table
+
+    study, _, expected = whole
+    out = tmp_path / 'out'
+    assert table_of(study, out) == expected
+    written = []
+
+    def text(value):
+        written.append(value)
+        if len(written) == 100:
+            raise KeyboardInterrupt   # Ctrl-C, half way through the rows
+        return repr(value) if isinstance(value, float) else str(value)
+    monkeypatch.setattr(sus.study.report, '_text', text)
+    with pytest.raises(KeyboardInterrupt):
+        write_table(study, run_study(study, out), out)
+    assert (out / 'results.csv').read_text() == expected
 
 
 def test_two_workers_give_the_same_table(whole, tmp_path):
@@ -406,11 +449,31 @@ def test_a_map_cell_is_the_median_over_the_other_axes(tmp_path):
     rows = [{'law': 'l', 'road': 'r', 'x': x, 'y': y, 'z': z, 'm': 10 * x + y + z}
             for x in (1.0, 2.0) for y in (5, 6) for z in (0.0, 1.0, 5.0)]
     rows.append({'law': 'p', 'road': 'r', 'x': None, 'y': 5, 'z': 0.0, 'm': 1.0})
-    xs, ys, medians = metric_grid(rows, 'x', 'y', 'm')
-    assert xs == [1.0, 2.0] and ys == [5, 6]   # law p has no x: not on the map
-    assert medians.tolist() == [[16.0, 26.0], [17.0, 27.0]]   # z's median is 1
+    rows.append({'law': 'l', 'road': 'r', 'x': 3.0, 'y': 6, 'z': 0.0, 'm': None})  # diverged
+    xs, ys, medians, runs = metric_grid(rows, 'x', 'y', 'm')
+    assert xs == [1.0, 2.0, 3.0] and ys == [5, 6]   # law p has no x: not on the map
+    assert medians[:, :2].tolist() == [[16.0, 26.0], [17.0, 27.0]]   # z's median is 1
+    assert math.isnan(medians[0, 2]) and math.isnan(medians[1, 2])
+    assert runs.tolist() == [[3, 3, 0], [3, 3, 1]]   # (3, 5) never ran, (3, 6) diverged
     plot_map(rows, 'x', 'y', tmp_path / 'map.png', metrics=('m',))
     assert (tmp_path / 'map.png').stat().st_size > 0
+
+
+def test_a_report_maps_only_axes_that_ran_together(tmp_path):
+    from sus.study.report import write_report
+
+    ground = 'groundhook.groundhook_gain_N_s_per_m'
+    study = study_of(tmp_path, laws=['continuous_skyhook', 'groundhook'], draws=1,
+                     axes={GAIN: [1e4, 2e4], ground: [1e4, 2e4]})
+    out = tmp_path / 'out'
+    written = {path.name for path in write_report(study, run_study(study, out), out, 0.0)}
+    assert {'summary.md', f'against_{GAIN.replace(".", "_")}.png'} <= written
+    assert not [name for name in written if name.startswith('map_')]   # no run has both
+    # Every run failed (a node-set study): the summary says so, and draws nothing.
+    failed = [{'case': 0, 'law': 'groundhook', 'road': 'iso8608', 'draw': 0, GAIN: None,
+               ground: 1e4, 'problems': 'the plant did not start'}]
+    write_report(study, failed, out, 0.0)
+    assert '## Runs that failed' in (out / 'summary.md').read_text()
 
 
 def test_sus_sweep_writes_its_table_plots_and_summary(tmp_path):
@@ -436,6 +499,32 @@ def test_sus_sweep_writes_its_table_plots_and_summary(tmp_path):
         f'sus sweep: error: {bad}: axes: vehicle.mass: unknown parameter of vehicle (known: '
         + refused.stderr.split('(known: ')[1].strip()]
     assert not (tmp_path / 'sweep_bad').exists()
+
+
+def test_a_sigterm_stops_the_workers_runs_instead_of_waiting_for_them(tmp_path):
+    # A chunk of 4 runs of 10 h each takes about a minute: a sweep that waited for the
+    # chunks under way would take that long to stop.
+    path = write(tmp_path, {**SMALL, 'duration_s': 36000.0, 'draws': 1,
+                            'axes': {'iso8608.seed': list(range(1, 17))}})
+    out = tmp_path / 'out'
+    sweep = subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--out',
+                              str(out), '--workers', '2'], stderr=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    try:
+        assert sweep.stderr.readline().startswith(f'{path}: grid, 32 runs')
+        assert sweep.stderr.readline().startswith('sus sweep: 0/32 runs')   # under way
+        time.sleep(2.0)
+        sweep.send_signal(signal.SIGTERM)
+        stopped_at = time.monotonic()
+        _, said = sweep.communicate(timeout=60)
+        took_s = time.monotonic() - stopped_at
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+            sweep.wait()
+    assert sweep.returncode == 130
+    assert said.splitlines()[-1].startswith('sus sweep: stopped; 0 of 32 runs are kept')
+    assert took_s < 20.0
 
 
 def test_a_killed_worker_is_one_line_and_keeps_what_ended(whole, tmp_path):

@@ -187,7 +187,7 @@ def test_ctrl_c_stops_the_runs_under_way_and_a_second_sweep_runs_them_afresh(tmp
             sweep.wait()
     assert sweep.returncode == 130, output
     assert 'sus sweep: stopping the runs under way (1)' in output
-    assert output.splitlines()[-1] == (f'sus sweep: stopped; the runs that ended are kept in '
+    assert output.splitlines()[-1] == (f'sus sweep: stopped; 0 of 1 runs are kept in '
                                        f'{tmp_path / "out"}: the same command goes on from them')
     assert node_processes(213) == node_processes(213, recorder=True) == []
     assert not list((tmp_path / 'out' / 'parts').glob('chunk-*'))

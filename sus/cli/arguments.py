@@ -72,12 +72,17 @@ def run_domains(flag, count, program, naming='--domain-id or ROS_DOMAIN_ID'):
 def key_value(text):
     """``name=value`` with value parsed as YAML, as ROS 2 parses ``-p name:=value`` (so 0.1
     and 1e-1 are floats, C a string)."""
+    import yaml
+
     from sus import params_yaml
 
     name, sep, value = text.partition('=')
     if not sep or not name:
         raise argparse.ArgumentTypeError(f'{text!r} is not of the form name=value')
-    return name, params_yaml.load(value)
+    try:
+        return name, params_yaml.load(value)
+    except (yaml.YAMLError, ValueError, TypeError, AttributeError, RecursionError):
+        raise argparse.ArgumentTypeError(f'{text!r}: {value!r} is not a YAML value') from None
 
 
 def run_duration(text):

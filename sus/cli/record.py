@@ -76,16 +76,11 @@ def record(output, topics=(), custom=None, max_duration_s=None, max_size_bytes=N
 
 def _custom(args):
     from sus import __version__
-    from sus.config import ConfigError
+    from sus.config import ConfigError, read_yaml
 
     custom = {'sus_version': __version__, 'mode': 'record'}
     if args.metadata_file:
-        import yaml
-
-        try:
-            loaded = yaml.safe_load(args.metadata_file.read_text())
-        except (OSError, yaml.YAMLError) as error:
-            raise ConfigError(f"{args.metadata_file}: cannot read: {error}") from error
+        loaded = read_yaml(args.metadata_file, 'metadata')
         if not isinstance(loaded, dict):
             raise ConfigError(f"{args.metadata_file}: expected a YAML mapping")
         custom.update(loaded)

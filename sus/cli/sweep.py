@@ -40,10 +40,8 @@ class Progress:
         self.start = time.monotonic()
         self.first_done = None
         self.printed = -every_s
-        self.done = 0
 
     def __call__(self, done, total):
-        self.done = done
         now = time.monotonic() - self.start
         if self.first_done is None:
             self.first_done = done   # runs already on disk take no time
@@ -89,7 +87,7 @@ def _clock(seconds):
 def main(args):
     from sus.config import ConfigError
     from sus.study.report import write_report
-    from sus.study.run import run_study
+    from sus.study.run import Stopped, run_study
     from sus.study.spec import load_study
 
     cores = os.cpu_count() or 1
@@ -111,16 +109,28 @@ def main(args):
         if first is not None:
             from sus.bench.study import run_on_nodes
             nodes = {'run_on_nodes': run_on_nodes, 'domain_id': first}
-        progress = None if args.quiet else Progress()
         try:
-            rows = run_study(study, out, args.workers, args.scheduler, progress, **nodes)
-        except KeyboardInterrupt:
-            kept = '' if progress is None else f'{progress.done} of {len(study.cases)} '
-            if progress is not None and progress.stream.isatty():
-                print(file=progress.stream)   # after the progress line, not on it
-            print(f'sus sweep: stopped; the {kept}runs that ended are kept in {out}: the same '
-                  f'command goes on from them', file=sys.stderr)
+            rows = run_study(study, out, args.workers, args.scheduler,
+                             None if args.quiet else Progress(), **nodes)
+        except Stopped as stopped:
+            _stopped(f'{stopped.kept} of {stopped.total} runs are kept in {out}: the same '
+                     f'command goes on from them')
             raise
-    for path in write_report(study, rows, out, time.monotonic() - start):
-        print(f'wrote {path}')
+        except KeyboardInterrupt:
+            _stopped('nothing was run')
+            raise
+    try:
+        for path in write_report(study, rows, out, time.monotonic() - start):
+            print(f'wrote {path}')
+    except KeyboardInterrupt:
+        _stopped(f'while writing the report; every run is kept in {out}: the same command '
+                 f'writes it')
+        raise
     return 0
+
+
+def _stopped(what):
+    """Say, on a line of its own, what a stopped sweep leaves."""
+    if sys.stderr.isatty():
+        print(file=sys.stderr)   # after a progress line, not on it
+    print(f'sus sweep: stopped; {what}', file=sys.stderr)

@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from sus import params_yaml
 from sus.bag import qos, schema
 from sus.bag.errors import BagError
 from sus.bag.stats import TopicStats, table
@@ -93,7 +94,6 @@ class Recorder(Node):
         self.discover()
 
     def _from_parameters(self):
-        import yaml
         from rclpy.parameter import Parameter
 
         output = self.declare_parameter(
@@ -101,7 +101,7 @@ class Recorder(Node):
         topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY).value or []
         duration = self.declare_parameter('max_duration_s', 0.0).value
         size = self.declare_parameter('max_size_bytes', 0).value
-        custom = yaml.safe_load(self.declare_parameter('metadata', '{}').value) or {}
+        custom = params_yaml.load(self.declare_parameter('metadata', '{}').value) or {}
         return BagWriter(output, custom, duration or None, size or None), topics
 
     # -- subscribing ---------------------------------------------------------------------

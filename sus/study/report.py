@@ -3,6 +3,7 @@ a Markdown summary with its HTML page (docs/studies.md)."""
 
 import csv
 import math
+import os
 
 import numpy as np
 
@@ -14,6 +15,8 @@ OBJECTIVES = ('wk_rms_m_per_s2', 'ntf_range', 'suspension_travel_max_m')
 PLOTTED = OBJECTIVES + ('absorbed_power_W',)
 #: Grid axes whose pairs are mapped: three give three maps, more would give many.
 MAPPED_AXES = 3
+#: Cells of a map's panel labelled with their value; a larger grid is colour alone.
+LABELLED_CELLS = 144
 INPUTS = ('case', 'law', 'road', 'draw')
 
 
@@ -27,15 +30,19 @@ def columns(study, rows):
 
 
 def write_table(study, rows, out):
-    """results.csv (and results.parquet if pyarrow is there); the paths written."""
+    """results.csv (and results.parquet if pyarrow is there), each written aside and moved
+    in: a table cut short (Ctrl-C, a full disk) never stands for the study's; the paths
+    written."""
     names = columns(study, rows)
     path = out / 'results.csv'
-    with path.open('w', newline='') as stream:
+    aside = _aside(path)
+    with aside.open('w', newline='') as stream:
         writer = csv.writer(stream)
         writer.writerow(names)
         for row in rows:
             writer.writerow(['' if row.get(name) is None else _text(row[name])
                              for name in names])
+    os.replace(aside, path)
     written = [path]
     try:
         import pyarrow
@@ -43,8 +50,14 @@ def write_table(study, rows, out):
     except ImportError:
         return written
     table = pyarrow.table({name: [row.get(name) for row in rows] for name in names})
-    pyarrow.parquet.write_table(table, out / 'results.parquet')
-    return written + [out / 'results.parquet']
+    path = out / 'results.parquet'
+    pyarrow.parquet.write_table(table, _aside(path))
+    os.replace(_aside(path), path)
+    return written + [path]
+
+
+def _aside(path):
+    return path.with_name(path.name + '.tmp')
 
 
 def _text(value):
@@ -143,28 +156,37 @@ def grid_axes(study):
 
 
 def metric_grid(rows, x_axis, y_axis, metric):
-    """(x values, y values, medians (n_y, n_x)) of ``metric`` over the rows that have both
-    axes: each cell the median over the other axes and draws, NaN where none ran."""
+    """(x values, y values, medians (n_y, n_x), runs (n_y, n_x)) of ``metric`` over the rows
+    that have both axes: each cell the median over the other axes and draws (NaN where a
+    run diverged) and how many runs it has (0: none ran, its median NaN)."""
     mine = [row for row in rows if row.get(x_axis) is not None and row.get(y_axis) is not None]
     xs = sorted({row[x_axis] for row in mine})
     ys = sorted({row[y_axis] for row in mine})
     cells = {}
     for row in mine:
-        cells.setdefault((row[y_axis], row[x_axis]), []).append(row[metric])
+        value = row.get(metric)
+        cells.setdefault((row[y_axis], row[x_axis]), []).append(
+            np.nan if value is None else value)
     medians = np.array([[np.median(cells[y, x]) if (y, x) in cells else np.nan for x in xs]
                         for y in ys], dtype=float)
-    return xs, ys, medians
+    runs = np.array([[len(cells.get((y, x), ())) for x in xs] for y in ys])
+    return xs, ys, medians, runs
+
+
+def map_groups(rows, x_axis, y_axis):
+    """The (law, road) pairs with runs that have both axes: a map's columns."""
+    return sorted({(row['law'], row['road']) for row in rows
+                   if row.get(x_axis) is not None and row.get(y_axis) is not None})
 
 
 def plot_map(rows, x_axis, y_axis, path, metrics=PLOTTED):
     """Each metric over the two axes, a row of panels per metric and a column per law and
-    road both axes apply to: cells at the axes' values, coloured and labelled with the
-    median over the other axes and draws, one colour scale a metric."""
+    road of ``map_groups`` (there must be one): cells at the axes' values, coloured by the
+    median over the other axes and draws on one scale a metric (its finite values), each
+    labelled with it on a grid of at most LABELLED_CELLS; a cell none ran is blank."""
     from sus.plots import plt
 
-    groups = [(law, road) for law, road in sorted({(row['law'], row['road']) for row in rows})
-              if any(row['law'] == law and row['road'] == road and row.get(x_axis) is not None
-                     and row.get(y_axis) is not None for row in rows)]
+    groups = map_groups(rows, x_axis, y_axis)
     roads = {road for _, road in groups}
     figure, panels = plt.subplots(len(metrics), len(groups), squeeze=False,
                                   figsize=(1.5 + 3.5 * len(groups), 2.8 * len(metrics)),
@@ -172,23 +194,31 @@ def plot_map(rows, x_axis, y_axis, path, metrics=PLOTTED):
     for panel_row, metric in zip(panels, metrics, strict=True):
         grids = [metric_grid([row for row in rows if (row['law'], row['road']) == group],
                              x_axis, y_axis, metric) for group in groups]
-        low = np.nanmin([np.nanmin(values) for _, _, values in grids])
-        high = np.nanmax([np.nanmax(values) for _, _, values in grids])
-        for panel, (law, road), (xs, ys, values) in zip(panel_row, groups, grids, strict=True):
-            image = panel.imshow(values, origin='lower', aspect='auto', vmin=low, vmax=high)
-            for (i, j), value in np.ndenumerate(values):
-                if math.isfinite(value):
-                    bright = high > low and (value - low) / (high - low) > 0.6
-                    panel.text(j, i, f'{value:.3g}', ha='center', va='center', fontsize=6,
-                               color='black' if bright else 'white')
-            panel.set_xticks(range(len(xs)), [f'{x:g}' for x in xs], fontsize=7)
-            panel.set_yticks(range(len(ys)), [f'{y:g}' for y in ys], fontsize=7)
+        finite = np.concatenate([values[np.isfinite(values)] for _, _, values, _ in grids])
+        low, high = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+        for panel, (law, road), (xs, ys, values, runs) in zip(panel_row, groups, grids,
+                                                               strict=True):
+            image = panel.imshow(np.where(np.isfinite(values), values, np.nan), origin='lower',
+                                 aspect='auto', vmin=low, vmax=high)
+            if values.size <= LABELLED_CELLS:
+                for (i, j), value in np.ndenumerate(values):
+                    if runs[i, j]:
+                        bright = math.isfinite(value) and high > low and \
+                            (value - low) / (high - low) > 0.6
+                        panel.text(j, i, f'{value:.3g}', ha='center', va='center', fontsize=6,
+                                   color='black' if bright else 'white')
+            panel.set_xticks(range(len(xs)), [_tick(x) for x in xs], fontsize=7)
+            panel.set_yticks(range(len(ys)), [_tick(y) for y in ys], fontsize=7)
             panel.set_title(law if len(roads) == 1 else f'{law}, {road}', fontsize=8)
             panel.set_xlabel(x_axis, fontsize=7)
             panel.set_ylabel(y_axis, fontsize=7)
         figure.colorbar(image, ax=panel_row.tolist(), label=metric)
     figure.savefig(path, dpi=90)
     plt.close(figure)
+
+
+def _tick(value):
+    return f'{value:.10g}' if isinstance(value, float) else str(value)
 
 
 def plot_pareto(table, front, path):
@@ -276,6 +306,8 @@ def write_report(study, rows, out, elapsed_s):
                   f'marked.', '', '![Pareto front](pareto.png)', '',
                   _designs_table(table, front), '']
         for axis in numeric_axes(study):
+            if all(row.get(axis) is None for row in rows):
+                continue   # an axis of laws or roads of which no run is left
             name = f'against_{axis.replace(".", "_")}.png'
             plot_axis(rows, axis, out / name)
             lines += [f'## Against {axis}', '', f'![{axis}]({name})', '']
@@ -283,6 +315,8 @@ def write_report(study, rows, out, elapsed_s):
         mapped = grid_axes(study)
         for i, x_axis in enumerate(mapped):
             for y_axis in mapped[i + 1:]:
+                if not map_groups(rows, x_axis, y_axis):
+                    continue   # no run has both: the axes of two laws, or of two roads
                 name = f'map_{x_axis.replace(".", "_")}_{y_axis.replace(".", "_")}.png'
                 plot_map(rows, x_axis, y_axis, out / name)
                 lines += [f'## Over {x_axis} and {y_axis}', '', f'![{x_axis}, {y_axis}]({name})',

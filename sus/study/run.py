@@ -15,7 +15,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_compl
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import replace
 from functools import partial
-from multiprocessing import get_context
+from multiprocessing import active_children, get_context
 from pathlib import Path
 
 from sus.batch import simulate_batch
@@ -231,6 +231,15 @@ def ride_limited_speed(study, case):
             'criterion_value': value, 'search': found, 'runs': runs}
 
 
+class Stopped(KeyboardInterrupt):
+    """A study stopped (Ctrl-C, SIGTERM) once its folder was taken: ``kept`` of its
+    ``total`` runs are on disk, and running it again goes on from them."""
+
+    def __init__(self, kept, total):
+        super().__init__(kept, total)
+        self.kept, self.total = kept, total
+
+
 class Parts:
     """The study's folder: its description and each finished chunk's rows, one JSON file a
     chunk, written whole or not at all. Held by one sweep at a time (a lock on
@@ -274,6 +283,15 @@ class Parts:
                               f' the chunks before it are kept, run the study again to go '
                               f'on') from error
 
+    def kept(self, all_chunks):
+        """The runs of ``all_chunks`` (the study's, in order) whose rows are on disk."""
+        return sum(len(cases) for number, cases in enumerate(all_chunks)
+                   if self.done(number, cases))
+
+    def release(self):
+        """Let another sweep take the folder."""
+        self._lock.close()
+
     def rows(self, count):
         """Every row of chunks 0..count-1, in case order."""
         rows = []
@@ -314,7 +332,8 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
     ``scheduler`` (an address such as tcp://host:8786). A study of the node set runs each
     case by ``run_on_nodes`` (sus.bench.study.run_on_nodes: the core knows no ROS),
     ``workers`` at once, on ROS domains ``domain_id`` on, their bags in ``out``/runs.
-    ``progress(done, total)`` is called as chunks end.
+    ``progress(done, total)`` is called as chunks end. Stopped (KeyboardInterrupt) once
+    ``out`` is taken, it raises Stopped.
     """
     if study.mode != 'offline' and scheduler is not None:
         raise ConfigError(f'{study.path}: mode: a study of the node set ({study.mode}) runs '
@@ -324,6 +343,18 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
     check(study)
     parts = Parts(out, study)
     all_chunks = chunks(study.cases, chunk_runs(study))
+    try:
+        return _run_parts(study, out, parts, all_chunks, progress, workers, scheduler,
+                          run_on_nodes, domain_id)
+    except KeyboardInterrupt:
+        raise Stopped(parts.kept(all_chunks), len(study.cases)) from None
+    finally:
+        parts.release()
+
+
+def _run_parts(study, out, parts, all_chunks, progress, workers, scheduler, run_on_nodes,
+               domain_id):
+    """run_study once ``out`` is taken."""
     todo = [number for number in range(len(all_chunks))
             if not parts.done(number, all_chunks[number])]
     done = len(study.cases) - sum(len(all_chunks[number]) for number in todo)
@@ -421,6 +452,12 @@ def _completed(study, all_chunks, todo, workers, scheduler):
         except BrokenProcessPool:
             raise ConfigError('a worker process died (killed, or out of memory); the chunks '
                               'that ended are kept, run the study again to go on') from None
+        except KeyboardInterrupt:
+            # A SIGTERM reaches this process alone (Ctrl-C, the whole group): the runs under
+            # way are stopped too, not waited for.
+            for worker in active_children():
+                worker.terminate()
+            raise
         finally:
             # Stopped (Ctrl-C, an error): the chunks not started are dropped, not run.
             pool.shutdown(wait=True, cancel_futures=True)

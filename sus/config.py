@@ -76,9 +76,7 @@ def read_yaml(path, what=''):
     except OSError as error:
         raise ConfigError(f'{path}: cannot read{" " + what if what else ""}: '
                           f'{error.strerror}') from error
-    except (yaml.YAMLError, ValueError, TypeError, AttributeError, RecursionError) as error:
-        # The others come from PyYAML's constructors: a tag it cannot build (!!int 1e3,
-        # !!timestamp x), a document nested too deep.
+    except yaml.YAMLError as error:
         raise ConfigError(f'{path}: not valid YAML: {error}') from error
 
 

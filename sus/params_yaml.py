@@ -51,5 +51,11 @@ ParamsLoader.add_constructor(FLOAT, _double)
 
 
 def load(text):
-    """The YAML document ``text`` (a str), numbers read as ROS 2 reads them."""
-    return yaml.load(text, Loader=ParamsLoader)
+    """The YAML document ``text`` (a str), numbers read as ROS 2 reads them; yaml.YAMLError
+    for a text PyYAML cannot build too (a tag it cannot construct, ``!!int 1e3`` or
+    ``!!timestamp x``, or a document nested too deep), which its constructors raise as
+    other errors."""
+    try:
+        return yaml.load(text, Loader=ParamsLoader)
+    except (ValueError, TypeError, AttributeError, RecursionError) as error:
+        raise yaml.YAMLError(f'{type(error).__name__}: {error}') from error

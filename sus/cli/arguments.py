@@ -81,7 +81,7 @@ def key_value(text):
         raise argparse.ArgumentTypeError(f'{text!r} is not of the form name=value')
     try:
         return name, params_yaml.load(value)
-    except (yaml.YAMLError, ValueError, TypeError, AttributeError, RecursionError):
+    except yaml.YAMLError:
         raise argparse.ArgumentTypeError(f'{text!r}: {value!r} is not a YAML value') from None
 
 

@@ -3,11 +3,11 @@ a Markdown summary with its HTML page (docs/studies.md)."""
 
 import csv
 import math
-import os
 
 import numpy as np
 
 from sus.html import write_html
+from sus.study.run import written_aside
 
 #: The Pareto front's objectives, all lower-better: comfort, road holding, travel.
 OBJECTIVES = ('wk_rms_m_per_s2', 'ntf_range', 'suspension_travel_max_m')
@@ -34,30 +34,22 @@ def write_table(study, rows, out):
     in: a table cut short (Ctrl-C, a full disk) never stands for the study's; the paths
     written."""
     names = columns(study, rows)
-    path = out / 'results.csv'
-    aside = _aside(path)
-    with aside.open('w', newline='') as stream:
+    csv_path, parquet_path = out / 'results.csv', out / 'results.parquet'
+    with written_aside(csv_path) as aside, aside.open('w', newline='') as stream:
         writer = csv.writer(stream)
         writer.writerow(names)
         for row in rows:
             writer.writerow(['' if row.get(name) is None else _text(row[name])
                              for name in names])
-    os.replace(aside, path)
-    written = [path]
     try:
         import pyarrow
         import pyarrow.parquet
     except ImportError:
-        return written
+        return [csv_path]
     table = pyarrow.table({name: [row.get(name) for row in rows] for name in names})
-    path = out / 'results.parquet'
-    pyarrow.parquet.write_table(table, _aside(path))
-    os.replace(_aside(path), path)
-    return written + [path]
-
-
-def _aside(path):
-    return path.with_name(path.name + '.tmp')
+    with written_aside(parquet_path) as aside:
+        pyarrow.parquet.write_table(table, aside)
+    return [csv_path, parquet_path]
 
 
 def _text(value):

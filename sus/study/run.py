@@ -13,6 +13,7 @@ import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import replace
 from functools import partial
 from multiprocessing import active_children, get_context
@@ -243,7 +244,7 @@ class Stopped(KeyboardInterrupt):
 class Parts:
     """The study's folder: its description and each finished chunk's rows, one JSON file a
     chunk, written whole or not at all. Held by one sweep at a time (a lock on
-    ``parts/.lock`` while the object lives): two writing one folder took each other's
+    ``parts/.lock`` until ``release``): two writing one folder took each other's
     unfinished files."""
 
     def __init__(self, out, study):
@@ -318,10 +319,18 @@ def _hold(path, out):
     return lock
 
 
-def _write(path, text):
+@contextmanager
+def written_aside(path):
+    """A path beside ``path`` to write, moved onto ``path`` once the block ends without an
+    error: a file cut short (Ctrl-C, a full disk) never stands for the one it replaces."""
     temporary = path.with_name(path.name + '.tmp')
-    temporary.write_text(text)
+    yield temporary
     os.replace(temporary, path)
+
+
+def _write(path, text):
+    with written_aside(path) as temporary:
+        temporary.write_text(text)
 
 
 def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes=None,
@@ -343,38 +352,32 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
     check(study)
     parts = Parts(out, study)
     all_chunks = chunks(study.cases, chunk_runs(study))
-    try:
-        return _run_parts(study, out, parts, all_chunks, progress, workers, scheduler,
-                          run_on_nodes, domain_id)
-    except KeyboardInterrupt:
-        raise Stopped(parts.kept(all_chunks), len(study.cases)) from None
-    finally:
-        parts.release()
-
-
-def _run_parts(study, out, parts, all_chunks, progress, workers, scheduler, run_on_nodes,
-               domain_id):
-    """run_study once ``out`` is taken."""
-    todo = [number for number in range(len(all_chunks))
-            if not parts.done(number, all_chunks[number])]
-    done = len(study.cases) - sum(len(all_chunks[number]) for number in todo)
     total = len(study.cases)
-    if progress:
-        progress(done, total)
-    if study.mode == 'offline':
-        completed = _completed(study, all_chunks, todo, workers, scheduler)
-    else:
-        completed = _on_node_sets(study, all_chunks, todo, (run_on_nodes, Path(out) / 'runs'),
-                                  range(domain_id, domain_id + workers))
-    for number, rows in completed:
-        parts.save(number, rows)
-        done += len(rows)
+    try:
+        todo = [number for number in range(len(all_chunks))
+                if not parts.done(number, all_chunks[number])]
+        done = total - sum(len(all_chunks[number]) for number in todo)
         if progress:
             progress(done, total)
-    rows = parts.rows(len(all_chunks))
-    for number, bag in keep_histories(study, Path(out) / 'runs').items():
-        rows[number]['bag'] = str(bag.resolve())
-    return rows
+        if study.mode == 'offline':
+            completed = _completed(study, all_chunks, todo, workers, scheduler)
+        else:
+            completed = _on_node_sets(study, all_chunks, todo,
+                                      (run_on_nodes, Path(out) / 'runs'),
+                                      range(domain_id, domain_id + workers))
+        for number, rows in completed:
+            parts.save(number, rows)
+            done += len(rows)
+            if progress:
+                progress(done, total)
+        rows = parts.rows(len(all_chunks))
+        for number, bag in keep_histories(study, Path(out) / 'runs').items():
+            rows[number]['bag'] = str(bag.resolve())
+        return rows
+    except KeyboardInterrupt:
+        raise Stopped(parts.kept(all_chunks), total) from None
+    finally:
+        parts.release()
 
 
 def keep_histories(study, folder):

@@ -166,9 +166,13 @@ def metric_grid(rows, x_axis, y_axis, metric):
 
 
 def map_groups(rows, x_axis, y_axis):
-    """The (law, road) pairs with runs that have both axes: a map's columns."""
-    return sorted({(row['law'], row['road']) for row in rows
-                   if row.get(x_axis) is not None and row.get(y_axis) is not None})
+    """{(law, road): its rows} of the runs that have both axes, in law and road order: a
+    map's columns."""
+    groups = {}
+    for row in rows:
+        if row.get(x_axis) is not None and row.get(y_axis) is not None:
+            groups.setdefault((row['law'], row['road']), []).append(row)
+    return dict(sorted(groups.items()))
 
 
 def plot_map(rows, x_axis, y_axis, path, metrics=PLOTTED):
@@ -184,8 +188,7 @@ def plot_map(rows, x_axis, y_axis, path, metrics=PLOTTED):
                                   figsize=(1.5 + 3.5 * len(groups), 2.8 * len(metrics)),
                                   layout='constrained')
     for panel_row, metric in zip(panels, metrics, strict=True):
-        grids = [metric_grid([row for row in rows if (row['law'], row['road']) == group],
-                             x_axis, y_axis, metric) for group in groups]
+        grids = [metric_grid(mine, x_axis, y_axis, metric) for mine in groups.values()]
         finite = np.concatenate([values[np.isfinite(values)] for _, _, values, _ in grids])
         low, high = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
         for panel, (law, road), (xs, ys, values, runs) in zip(panel_row, groups, grids,

@@ -60,7 +60,8 @@ def calls(function, name):
 
 def test_every_participant_of_the_package_is_made_with_it():
     """A participant that announces itself every 3 s (Fast DDS's default) is learnt of late
-    by a node started beside it: sus up's node, sus switch's, sus bench's included."""
+    by a node started beside it: sus up's node, sus switch's, sus bench's included, which
+    tool_node makes."""
     package = Path(__file__).resolve().parents[1] / 'sus'
     made = []
     for path in sorted(package.rglob('*.py')):
@@ -69,7 +70,10 @@ def test_every_participant_of_the_package_is_made_with_it():
                 made.append(function.name)
                 chosen = calls(function, 'use_fast_dds_profiles')
                 assert chosen and min(chosen) < min(inits), f'{path}: {function.name}'
-    assert {'run_node', '_switch_in_the_domain', '__init__'} <= set(made)
+    assert {'run_node', 'tool_node'} <= set(made)
+    tools = [path.relative_to(package).as_posix() for path in sorted(package.rglob('*.py'))
+             if calls(ast.parse(path.read_text()), 'tool_node')]
+    assert {'cli/up.py', 'cli/switch.py', 'bench/run.py'} <= set(tools)
 
 
 def lease_s():

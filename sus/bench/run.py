@@ -281,20 +281,15 @@ class _PlantWatch:
     """Follows the plant's /diagnostics: its simulated time, for progress and start-up."""
 
     def __init__(self, env):
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
-        from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
 
-        from sus.fast_dds import use_fast_dds_profiles
+        from sus.nodes.main import tool_node
 
-        use_fast_dds_profiles()
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']),
-                   signal_handler_options=SignalHandlerOptions.NO)
         # A name per domain: node sets run side by side in one process (sus sweep).
-        self.node = rclpy.create_node(f'sus_bench_{env["ROS_DOMAIN_ID"]}', context=self.context)
+        self.context, self.node = tool_node(f'sus_bench_{env["ROS_DOMAIN_ID"]}',
+                                            int(env['ROS_DOMAIN_ID']))
         self.watcher = StatusWatcher()
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.watcher.feed,
                                       DIAGNOSTICS_DEPTH)

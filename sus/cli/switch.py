@@ -365,16 +365,11 @@ def _switch_in_the_domain(args):
     tune_process(args.realtime_priority)   # before rclpy: its threads inherit it
     import rclpy
     from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
 
-    from sus.fast_dds import use_fast_dds_profiles
+    from sus.nodes.main import tool_node
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    use_fast_dds_profiles()
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=args.domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('sus_switch', context=context)
+    context, node = tool_node('sus_switch', args.domain_id)
     executor = EventsExecutor(context=context)
     executor.add_node(node)
     switcher = Switcher(node, executor, args.timeout)

@@ -243,22 +243,16 @@ class Progress:
     """
 
     def __init__(self, env, run_id, quiet=False, recorder=None):
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
-        from rclpy.signals import SignalHandlerOptions
 
         from sus.cli.switch import Switcher
-        from sus.fast_dds import use_fast_dds_profiles
+        from sus.nodes.main import tool_node
         from sus.nodes.stopping import signals_received
 
-        use_fast_dds_profiles()
-        self.context = rclpy.Context()
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
-        rclpy.init(context=self.context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        self.context, self.node = tool_node('sus_up', domain_id)
         self.domain_id = self.context.get_domain_id()
-        self.node = rclpy.create_node('sus_up', context=self.context)
         self.started_ns = time.monotonic_ns()
         self.run_id = run_id
         # What a plant said of other runs on the domain, or a plant of another run.

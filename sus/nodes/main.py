@@ -4,7 +4,8 @@ The road, plant and controller, the recorder (``sus record``, ``ros2 run sus rec
 the player (``sus play``, ``ros2 run sus player``) and the replay harness (``sus
 replay-test``) all run through it, so that each ends alike on SIGINT or SIGTERM (see
 sus.nodes.stopping), says a user's mistake in one line and exits rather than hangs at its
-end.
+end. A tool's own node (sus up's, sus switch's, sus bench's) is made by ``tool_node``, with
+the nodes' Fast DDS profile.
 """
 
 import faulthandler
@@ -40,6 +41,17 @@ def close_publications(node):
     watch_end(node.publications.patience_ns / 1e9)
     node.publications.close()
     return 0
+
+
+def tool_node(name, domain_id=None):
+    """(context, node ``name``) of a tool's own participant on ``domain_id`` (default
+    ROS_DOMAIN_ID): sus's Fast DDS profile, as the nodes have (sus.fast_dds), in a context
+    of its own, the signals left to the tool. ConfigError if sus's config/ is not found."""
+    use_fast_dds_profiles()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
+    return context, rclpy.create_node(name, context=context)
 
 
 def run_node(program, make_node, run, args=None, end=close_publications,

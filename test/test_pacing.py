@@ -126,6 +126,7 @@ def test_a_real_time_wait_leaves_the_readers_to_the_loop():
 class Counters:
     def __init__(self):
         self.timeouts = []
+        self.steps_spinning = 0
 
     def timed_out(self, k):
         self.timeouts.append(k)
@@ -190,3 +191,70 @@ def test_lockstep_times_out_asking_again_every_retry(rclpy_running):
     assert loop.report.counters.timeouts == [1]
     assert 3 <= len(loop.asked) <= 5 and set(loop.asked) == {1}
     assert loop.stepped == [0, 1, 2, 3]   # stepped on without it, as the plant does
+
+
+def test_a_spinning_wait_takes_what_comes_without_blocking_and_still_serves_the_executor(
+        rclpy_running):
+    now = time.monotonic_ns()
+    readers = Readers([now + 3_000_000 + n * 4_000_000 for n in range(5)])
+    executor = Executor([now + 5_000_000])
+    found = Spinner(executor, readers).wait_for(lambda n: len(readers.taken) >= n, 5,
+                                                now + 1_000_000_000, spin_ns=50_000_000)
+    assert found == READY and len(readers.taken) == 5
+    assert readers.waits == 0   # never blocked
+    # Served as the spin began and when due again, not on each turn of the spin.
+    assert [ready for ready, _ in executor.served_at] == [now + 5_000_000]
+    assert 2 <= executor.calls <= 3
+
+
+def test_a_spin_that_ends_without_the_message_blocks_for_it(rclpy_running):
+    now = time.monotonic_ns()
+    readers = Readers([now + 6_000_000])
+    found = Spinner(Executor([]), readers).wait_for(lambda n: len(readers.taken) >= n, 1,
+                                                    now + 1_000_000_000, spin_ns=2_000_000)
+    assert found == READY and readers.taken == [now + 6_000_000]
+    assert readers.waits == 1   # blocked once the spin ended, until it came
+
+
+class Clock:
+    """A monotonic clock stand-in whose steps take ``blocked_ns`` each while the waits
+    block and ``spun_ns`` while they spin."""
+
+    def __init__(self, waits, blocked_ns, spun_ns):
+        self.waits, self.blocked_ns, self.spun_ns = waits, blocked_ns, spun_ns
+        self.now = 0
+
+    def __call__(self):
+        return self.now
+
+    def step(self, k):
+        spin = self.waits.spin_ns(k)
+        self.now += self.spun_ns if spin else self.blocked_ns
+        return spin
+
+
+@pytest.mark.parametrize(('blocked_ns', 'spun_ns', 'then_spinning'), [
+    (200_000, 130_000, True),   # a CPU free for the controller: spinning saves the wake-up
+    (300_000, 600_000, False),   # none: spinning starves it
+])
+def test_lockstep_waits_spin_only_where_timing_both_found_it_faster(blocked_ns, spun_ns,
+                                                                    then_spinning):
+    waits = pacing.SpinOrBlock(trial_steps=10, every=100)
+    clock = Clock(waits, blocked_ns, spun_ns)
+    waits.clock = clock
+    trial = [bool(clock.step(k)) for k in range(20)]
+    assert trial == [False] * 10 + [True] * 10   # each way in turn
+    assert [bool(clock.step(k)) for k in range(20, 100)] == [then_spinning] * 80
+    # Timed again each period: the faster way then is the one kept.
+    clock.blocked_ns, clock.spun_ns = spun_ns, blocked_ns
+    assert [bool(clock.step(k)) for k in range(100, 200)][20:] == [not then_spinning] * 80
+
+
+def test_lockstep_counts_the_steps_whose_wait_spun(rclpy_running):
+    loop = LossyLoop()
+    pacer = LockstepPacer(Spinner(Executor([]), Readers([])), 1_000_000_000, 20_000_000)
+    pacer.waits = pacing.SpinOrBlock(trial_steps=1, every=100)
+    pacer.run(loop)
+    # Step 1's wait spun (the trial's), those of steps 2 to 4 (the last state) as the trial
+    # chose.
+    assert loop.report.counters.steps_spinning in (1, 4)

@@ -4,7 +4,8 @@ a timeout or shutdown.
 ``Spinner`` is the one strategy every wait here goes through (spin_once with timeouts,
 blocked in the executor between callbacks; a short spin on the clock before a real-time
 deadline), so that changing it changes all of them. On it,
-``DeadlinePacer`` runs the plant's steps in real time and ``LockstepPacer`` in lockstep.
+``DeadlinePacer`` runs the plant's steps in real time and ``LockstepPacer`` in lockstep,
+whose waits ``SpinOrBlock`` chooses to spin or block by timing both.
 """
 
 import time
@@ -20,6 +21,14 @@ WAKE_EARLY_NS = 80_000
 EXECUTOR_PERIOD_NS = 10_000_000
 SERVE_TIMEOUT_NS = 100_000_000
 REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
+# A lockstep step waits for its command blocked on its readers, woken when it comes, or
+# spinning on them for up to SPIN_NS. Spinning saves the wake-up, a context switch this
+# dear on a VM that lockstep ran 1.7x faster, when a CPU is free for the controller; and
+# starves the controller's DDS threads when none is (two node sets on two CPUs ran at half
+# speed). So both are timed, TRIAL_STEPS steps each, every TRIAL_EVERY steps.
+SPIN_NS = 500_000
+TRIAL_STEPS = 250
+TRIAL_EVERY = 10_000
 
 # What Spinner.wait_for found.
 READY = 'ready'
@@ -88,9 +97,12 @@ class Spinner:
         while time.monotonic_ns() < deadline_ns:
             pass
 
-    def wait_for(self, ready, argument, end_ns):
+    def wait_for(self, ready, argument, end_ns, spin_ns=0):
         """Serve callbacks until ``ready(argument)`` (no closure to make per call) or
-        ``end_ns`` on the monotonic clock: READY, TIMED_OUT or STOPPED."""
+        ``end_ns`` on the monotonic clock: READY, TIMED_OUT or STOPPED. For its first
+        ``spin_ns`` it spins on its readers, taking what they hold, instead of blocking."""
+        if spin_ns and self.readers is not None:
+            self._spin(ready, argument, min(end_ns, time.monotonic_ns() + spin_ns))
         while not ready(argument):
             if not running():
                 return STOPPED
@@ -99,6 +111,13 @@ class Spinner:
                 return TIMED_OUT
             self._serve(remaining)
         return READY
+
+    def _spin(self, ready, argument, end_ns):
+        serve = self.readers.serve
+        while not ready(argument) and (now := time.monotonic_ns()) < end_ns:
+            if now >= self._executor_due_ns:
+                self._serve_executor(now)
+            serve()
 
     def _serve(self, timeout_ns):
         """Block for up to ``timeout_ns`` until something comes, and serve it."""
@@ -160,6 +179,29 @@ class DeadlinePacer:
             k += 1
 
 
+class SpinOrBlock:
+    """Whether a lockstep step's wait spins (``spin_ns``), timed both ways as the run goes:
+    every ``every`` steps, ``trial_steps`` steps blocking, then as many spinning; the
+    faster holds until the next trial."""
+
+    def __init__(self, trial_steps=TRIAL_STEPS, every=TRIAL_EVERY, clock=time.monotonic_ns):
+        self.trial_steps, self.every, self.clock = trial_steps, every, clock
+        self.spinning = False
+        self._blocking_from = self._spinning_from = 0
+
+    def spin_ns(self, k):
+        """How long step ``k``'s wait spins before it blocks [ns]."""
+        phase = k % self.every
+        if phase == 0:
+            self._blocking_from, self.spinning = self.clock(), False
+        elif phase == self.trial_steps:
+            self._spinning_from, self.spinning = self.clock(), True
+        elif phase == 2 * self.trial_steps:
+            now = self.clock()
+            self.spinning = now - self._spinning_from < self._spinning_from - self._blocking_from
+        return SPIN_NS if self.spinning else 0
+
+
 class LockstepPacer:
     """Lockstep: step k waits until ``loop.ready(k)`` (its command and road sample are in),
     for ``timeout_ns`` of wall time at most (a timeout, counted), then steps. Every
@@ -171,18 +213,22 @@ class LockstepPacer:
         self.spinner = spinner
         self.timeout_ns = timeout_ns
         self.retry_ns = retry_ns
+        self.waits = SpinOrBlock()
 
     def run(self, loop):
         """Run ``loop``'s steps (see PlantNode) until its last or shutdown: the numbers of
         sus.simulation.simulate."""
         counters, report = loop.report.counters, loop.report
         ready = loop.ready   # bound once: no method object made per step
+        spin_ns = self.waits.spin_ns
         next_report = time.monotonic_ns() + REPORT_NS
         k = 0
         while running():
             loop.publish_state(k)
             loop.state_sent()
-            found = self._wait(loop, ready, k)
+            spin = spin_ns(k)
+            counters.steps_spinning += spin > 0
+            found = self._wait(loop, ready, k, spin)
             if found == STOPPED:
                 break   # nothing counted
             if found == TIMED_OUT:
@@ -198,10 +244,12 @@ class LockstepPacer:
             report.work()
             k += 1
 
-    def _wait(self, loop, ready, k):
+    def _wait(self, loop, ready, k, spin_ns):
         end = time.monotonic_ns() + self.timeout_ns
         while True:
-            found = self.spinner.wait_for(ready, k, min(end, time.monotonic_ns() + self.retry_ns))
+            found = self.spinner.wait_for(ready, k, min(end, time.monotonic_ns() + self.retry_ns),
+                                          spin_ns)
             if found != TIMED_OUT or time.monotonic_ns() >= end:
                 return found
             loop.ask_again(k)
+            spin_ns = 0   # asked again: the answer is a retry away

@@ -55,6 +55,7 @@ class LoopCounters:
     road_late: int = 0
     road_late_before_window: int = 0   # road_late when the window began
     road_rejected: int = 0
+    steps_spinning: int = 0   # lockstep steps whose wait spun (sus.nodes.pacing)
 
     def state_out(self, lateness_ns, period_ns):
         """A state went out ``lateness_ns`` after its deadline."""
@@ -122,6 +123,7 @@ def run_summary(mode, counters, arbiter, step_s, started_ns):
         (keys['command_timeouts'], str(counters.command_timeouts)),
         (keys['road_samples_late'], str(counters.road_late)),
         (keys['road_samples_rejected'], str(counters.road_rejected)),
+        (keys['steps_spinning'], str(counters.steps_spinning)),
     ]
 
 

@@ -1,8 +1,7 @@
-"""The direction of the imports, read from the sources with ast (nothing is imported): the
-core stays plain Python and numpy under everything else, only the CLI imports the CLI, and
-neither the package nor the tests lean on the benchmarks.
-
-Every import counts, those inside functions too.
+"""The architecture, read from the sources with ast (nothing is imported): the direction of
+the imports (the core stays plain Python and numpy under everything else, only the CLI
+imports the CLI, neither the package nor the tests lean on the benchmarks; every import
+counts, those inside functions too), and how every compiled kernel is built.
 """
 
 import ast
@@ -129,3 +128,24 @@ def test_neither_the_package_nor_the_tests_import_the_benchmarks_or_the_test_har
     assert violations(package_files(), lambda module: module.split('.')[0] in
                       benchmarks | harness) == []
     assert violations(tests, lambda module: module.split('.')[0] in benchmarks) == []
+
+
+def test_every_kernel_is_cached_and_compiled_with_numpys_error_model():
+    # numpy's error model: its divisions carry no zero check, which keeps each array's
+    # reference count alive across the kernel (docs/model.md).
+    decorators = [(f'{path.relative_to(ROOT)}:{node.lineno}', decorator)
+                  for path in package_files()
+                  for node in ast.walk(ast.parse(path.read_text(), str(path)))
+                  if isinstance(node, ast.FunctionDef)
+                  for decorator in node.decorator_list if 'njit' in ast.unparse(decorator)]
+    assert len(decorators) >= 25   # the sources are read: the kernels of every part
+
+    def options(decorator):
+        if not isinstance(decorator, ast.Call):
+            return {}
+        return {keyword.arg: ast.literal_eval(keyword.value) for keyword in decorator.keywords}
+
+    built_otherwise = [where for where, decorator in decorators
+                       if not {'cache': True, 'error_model': 'numpy'}.items()
+                       <= options(decorator).items()]
+    assert built_otherwise == []

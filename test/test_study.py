@@ -522,7 +522,7 @@ def test_a_sigterm_stops_the_workers_runs_instead_of_waiting_for_them(tmp_path):
         if sweep.poll() is None:
             sweep.kill()
             sweep.wait()
-    assert sweep.returncode == 130
+    assert sweep.returncode == 128 + signal.SIGTERM
     assert said.splitlines()[-1].startswith('sus sweep: stopped; 0 of 32 runs are kept')
     assert took_s < 20.0
 

@@ -97,7 +97,13 @@ def main(args):
     study = load_study(args.study)
     # A SIGTERM stops a study as Ctrl-C does: the runs under way stopped, the chunks that
     # ended kept.
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    terminated = []
+
+    def terminate(number, frame):
+        terminated.append(number)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminate)
     domains = nullcontext()
     if study.mode != 'offline':
         domains = run_domains(_first_domain(args), args.workers, 'sus sweep')
@@ -113,24 +119,23 @@ def main(args):
             rows = run_study(study, out, args.workers, args.scheduler,
                              None if args.quiet else Progress(), **nodes)
         except Stopped as stopped:
-            _stopped(f'{stopped.kept} of {stopped.total} runs are kept in {out}: the same '
-                     f'command goes on from them')
-            raise
+            return _stopped(f'{stopped.kept} of {stopped.total} runs are kept in {out}: the '
+                            f'same command goes on from them', terminated)
         except KeyboardInterrupt:
-            _stopped('nothing was run')
-            raise
+            return _stopped('nothing was run', terminated)
     try:
         for path in write_report(study, rows, out, time.monotonic() - start):
             print(f'wrote {path}')
     except KeyboardInterrupt:
-        _stopped(f'while writing the report; every run is kept in {out}: the same command '
-                 f'writes it')
-        raise
+        return _stopped(f'while writing the report; every run is kept in {out}: the same '
+                        f'command writes it', terminated)
     return 0
 
 
-def _stopped(what):
-    """Say, on a line of its own, what a stopped sweep leaves."""
+def _stopped(what, terminated):
+    """Say, on a line of its own, what a stopped sweep leaves; its exit status, as a shell
+    gives a process a signal ended: 128 + SIGTERM if ``terminated``, else 128 + SIGINT."""
     if sys.stderr.isatty():
         print(file=sys.stderr)   # after a progress line, not on it
     print(f'sus sweep: stopped; {what}', file=sys.stderr)
+    return 128 + (signal.SIGTERM if terminated else signal.SIGINT)

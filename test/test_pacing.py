@@ -243,7 +243,7 @@ def test_lockstep_waits_spin_only_where_timing_both_found_it_faster(blocked_ns, 
     clock = Clock(waits, blocked_ns, spun_ns)
     waits.clock = clock
     trial = [bool(clock.step(k)) for k in range(20)]
-    assert trial == [False] * 10 + [True] * 10   # each way in turn
+    assert trial == [True] * 10 + [False] * 10   # each way in turn
     assert [bool(clock.step(k)) for k in range(20, 100)] == [then_spinning] * 80
     # Timed again each period: the faster way then is the one kept.
     clock.blocked_ns, clock.spun_ns = spun_ns, blocked_ns
@@ -255,6 +255,6 @@ def test_lockstep_counts_the_steps_whose_wait_spun(rclpy_running):
     pacer = LockstepPacer(Spinner(Executor([]), Readers([])), 1_000_000_000, 20_000_000)
     pacer.waits = pacing.SpinOrBlock(trial_steps=1, every=100)
     pacer.run(loop)
-    # Step 1's wait spun (the trial's), those of steps 2 to 4 (the last state) as the trial
-    # chose.
+    # Step 0's wait spun (the trial's), step 1's blocked, those of steps 2 to 4 (the last
+    # state) as the trial chose.
     assert loop.report.counters.steps_spinning in (1, 4)

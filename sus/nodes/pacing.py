@@ -181,24 +181,25 @@ class DeadlinePacer:
 
 class SpinOrBlock:
     """Whether a lockstep step's wait spins (``spin_ns``), timed both ways as the run goes:
-    every ``every`` steps, ``trial_steps`` steps blocking, then as many spinning; the
-    faster holds until the next trial."""
+    every ``every`` steps, ``trial_steps`` steps spinning, then as many blocking; the
+    faster holds until the next trial. The first steps of a run are slower (first calls):
+    they fall on the spinning ones, so that a doubt leaves the waits blocking."""
 
     def __init__(self, trial_steps=TRIAL_STEPS, every=TRIAL_EVERY, clock=time.monotonic_ns):
         self.trial_steps, self.every, self.clock = trial_steps, every, clock
         self.spinning = False
-        self._blocking_from = self._spinning_from = 0
+        self._spinning_from = self._blocking_from = 0
 
     def spin_ns(self, k):
         """How long step ``k``'s wait spins before it blocks [ns]."""
         phase = k % self.every
         if phase == 0:
-            self._blocking_from, self.spinning = self.clock(), False
-        elif phase == self.trial_steps:
             self._spinning_from, self.spinning = self.clock(), True
+        elif phase == self.trial_steps:
+            self._blocking_from, self.spinning = self.clock(), False
         elif phase == 2 * self.trial_steps:
             now = self.clock()
-            self.spinning = now - self._spinning_from < self._spinning_from - self._blocking_from
+            self.spinning = self._blocking_from - self._spinning_from < now - self._blocking_from
         return SPIN_NS if self.spinning else 0
 
 

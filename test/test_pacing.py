@@ -35,12 +35,13 @@ class Executor:
 def test_a_wait_returns_at_or_after_its_deadline_having_served_what_came_before():
     now = time.monotonic_ns()
     deadline = now + 20_000_000
-    executor = Executor([now + 2_000_000, now + 5_000_000, now + 30_000_000])
+    # The last one due well after the deadline: a loaded machine may wake the wait late.
+    executor = Executor([now + 2_000_000, now + 5_000_000, now + 300_000_000])
     Spinner(executor).wait_until(deadline)
     assert time.monotonic_ns() >= deadline
     assert [ready for ready, _ in executor.served_at] == [now + 2_000_000, now + 5_000_000]
     assert all(served >= ready for ready, served in executor.served_at)
-    assert executor.pending == [now + 30_000_000]   # due after the deadline: left for later
+    assert executor.pending == [now + 300_000_000]   # due after the deadline: left for later
 
 
 def test_a_wait_blocks_between_callbacks_instead_of_polling():

@@ -62,9 +62,11 @@ def ros_environment(domain_id=None):
 
 def start(command, env, **popen_args):
     """Start ``command`` in a session of its own, holding this process's domain claims
-    (sus.domain) while it runs; returns the Popen."""
-    return subprocess.Popen(command, env=env, start_new_session=True,
-                            pass_fds=held_descriptors(), **popen_args)
+    (sus.domain) while it runs, and ending with this process (SIGTERM, sus.with_parent)
+    should it be killed; returns the Popen."""
+    return subprocess.Popen(
+        [sys.executable, '-m', 'sus.with_parent', str(os.getpid()), *command], env=env,
+        start_new_session=True, pass_fds=held_descriptors(), **popen_args)
 
 
 def stop(processes, timeout_s=STOP_TIMEOUT_S, program='sus'):

@@ -32,6 +32,7 @@ CORE = {
     'sus.html': (),
     'sus.domain': (),
     'sus.run_control': (),
+    'sus.with_parent': (),
     'sus.fast_dds': ('sus.config',),
     'sus.nodes.realtime': (),
     'sus.delay_line': ('sus.nodes.realtime',),

@@ -1,0 +1,41 @@
+"""Runs a command that ends with the process that started it.
+
+    python -m sus.with_parent PID COMMAND [ARG ...]
+
+The kernel sends this process SIGTERM when its parent ends (Linux's PR_SET_PDEATHSIG,
+which outlives the exec of COMMAND); if the parent, PID, is gone already, COMMAND is not
+run. So a ``sus up`` or ``sus bench`` that is killed (SIGKILL, out of memory) leaves no
+node set running on its domain, and its recorder closes the bag, as on a Ctrl-C. No rclpy
+here.
+"""
+
+import ctypes
+import os
+import signal
+import sys
+
+PR_SET_PDEATHSIG = 1
+
+
+def end_with(parent_pid):
+    """SIGTERM to this process when its parent ends; False if ``parent_pid`` is no longer
+    its parent."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass   # not Linux: the command runs as it would without
+    return os.getppid() == parent_pid
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) < 2 or not argv[0].isdigit():
+        print('usage: python -m sus.with_parent PID COMMAND [ARG ...]', file=sys.stderr)
+        return 2
+    if not end_with(int(argv[0])):
+        return 1   # started by a process that ended meanwhile
+    os.execvp(argv[1], argv[1:])
+
+
+if __name__ == '__main__':
+    sys.exit(main())

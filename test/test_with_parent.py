@@ -1,0 +1,65 @@
+"""A node set's processes end with the program that started them, killed or not."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+# A parent that starts a child as sus up starts its nodes, says the child's PID, then waits.
+PARENT = textwrap.dedent('''
+    import os, sys, time
+    from sus.processes import start
+    child = start([sys.executable, '-c', 'import time; time.sleep(60)'], dict(os.environ))
+    print(child.pid, flush=True)
+    time.sleep(60)
+''')
+
+
+def ended_within(pid, timeout_s):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_a_node_set_started_by_a_killed_program_ends_with_it():
+    parent = subprocess.Popen([sys.executable, '-c', PARENT], stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    try:
+        time.sleep(0.5)   # the child runs: it did not end by itself
+        assert not ended_within(child, 0.0)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait()
+        # Not reaped by the test (a grandchild): gone once init reaps it.
+        assert ended_within(child, 5.0)
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+            parent.wait()
+        try:
+            os.kill(child, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def test_a_command_whose_parent_has_gone_is_not_run(tmp_path):
+    marker = tmp_path / 'ran'
+    code = subprocess.run([sys.executable, '-m', 'sus.with_parent', '1', sys.executable, '-c',
+                           f'open({str(marker)!r}, "w")'], check=False).returncode
+    assert code == 1 and not marker.exists()   # PID 1 is not its parent
+
+
+def test_the_command_runs_in_its_place_with_its_arguments_and_status():
+    command = [sys.executable, '-c', 'import sys; print(sys.argv[1:]); sys.exit(3)', 'a b', '--x']
+    done = subprocess.run([sys.executable, '-c', textwrap.dedent(f'''
+        import os, subprocess, sys
+        sys.exit(subprocess.run(['{sys.executable}', '-m', 'sus.with_parent', str(os.getpid()),
+                                 *{command!r}]).returncode)
+    ''')], capture_output=True, text=True, check=False)
+    assert done.returncode == 3 and done.stdout == "['a b', '--x']\n"

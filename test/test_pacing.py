@@ -259,3 +259,28 @@ def test_lockstep_counts_the_steps_whose_wait_spun(rclpy_running):
     # Step 0's wait spun (the trial's), step 1's blocked, those of steps 2 to 4 (the last
     # state) as the trial chose.
     assert loop.report.counters.steps_spinning in (1, 4)
+
+
+def test_lockstep_lets_its_readers_catch_up_every_backlog_steps(rclpy_running):
+    loop = LossyLoop()
+    looked = []   # (step about to be published, acknowledged)
+
+    def acknowledged():
+        looked.append(len(loop.stepped))
+        return len(looked) % 3 == 0   # a recorder two looks behind each time
+
+    loop.acknowledged = acknowledged
+    LockstepPacer(Spinner(Executor([]), Readers([])), 1_000_000_000, 20_000_000,
+                  backlog_steps=2).run(loop)
+    assert looked == [2, 2, 2, 4, 4, 4]   # before states 2 and 4, until caught up
+    assert loop.stepped == [0, 1, 2, 3]
+
+
+def test_lockstep_steps_on_when_its_readers_do_not_catch_up_within_the_timeout(rclpy_running):
+    loop = LossyLoop()
+    loop.acknowledged = lambda: False   # a recorder stopped (SIGSTOP)
+    started = time.monotonic_ns()
+    LockstepPacer(Spinner(Executor([]), Readers([])), 30_000_000, 20_000_000,
+                  backlog_steps=2).run(loop)
+    assert time.monotonic_ns() - started >= 2 * 30_000_000
+    assert loop.stepped == [0, 1, 2, 3] and loop.report.counters.timeouts == []

@@ -42,6 +42,8 @@ def _keep_last(depth, reliability=RELIABILITY):
                       durability=DurabilityPolicy[DURABILITY.upper()])
 
 
+NOW = Duration()   # a wait_for_all_acked that only looks
+
 # The profiles of the depths sus.topics gives and explains.
 WRITER_QOS = _keep_last(WRITER_DEPTH)
 LOCKSTEP_QOS = _keep_last(LOCKSTEP_DEPTH)
@@ -132,6 +134,10 @@ class Publications:
             name=status_name(self.node.get_name(), PUBLISHED), hardware_id=self.node.get_name(),
             message=f'{sum(counts.values())} messages on {len(counts)} topics',
             values=[KeyValue(key=topic, value=str(count)) for topic, count in counts.items()])
+
+    def acknowledged(self):
+        """Whether every reliable reader has acknowledged all that was published."""
+        return all(counted.wait_for_all_acked(NOW) for counted in self.publishers)
 
     def close(self):
         """Publish the counts, then wait (up to the patience in all) for the

@@ -29,6 +29,12 @@ REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
 SPIN_NS = 500_000
 TRIAL_STEPS = 250
 TRIAL_EVERY = 10_000
+# Lockstep outruns a recorder: every BACKLOG_STEPS steps it waits until its reliable readers
+# have acknowledged all it published, looking every ACK_POLL_NS. Unbounded, the backlog grew
+# until a recorder starved of CPU was given up on by the transport (its lease ran out), and
+# Fast DDS slowed down with it (5000 to 500 steps a second over 40 s).
+BACKLOG_STEPS = 1000
+ACK_POLL_NS = 1_000_000
 
 # What Spinner.wait_for found.
 READY = 'ready'
@@ -207,13 +213,16 @@ class LockstepPacer:
     """Lockstep: step k waits until ``loop.ready(k)`` (its command and road sample are in),
     for ``timeout_ns`` of wall time at most (a timeout, counted), then steps. Every
     ``retry_ns`` of the wait it calls ``loop.ask_again(k)``: a loop's reader takes best
-    effort, and a lost sample is asked for again rather than waited for.
+    effort, and a lost sample is asked for again rather than waited for. Every
+    ``backlog_steps`` steps it waits, for ``timeout_ns`` at most, until
+    ``loop.acknowledged()``: a recorder has caught up.
     """
 
-    def __init__(self, spinner, timeout_ns, retry_ns):
+    def __init__(self, spinner, timeout_ns, retry_ns, backlog_steps=BACKLOG_STEPS):
         self.spinner = spinner
         self.timeout_ns = timeout_ns
         self.retry_ns = retry_ns
+        self.backlog_steps = backlog_steps
         self.waits = SpinOrBlock()
 
     def run(self, loop):
@@ -225,6 +234,8 @@ class LockstepPacer:
         next_report = time.monotonic_ns() + REPORT_NS
         k = 0
         while running():
+            if k and k % self.backlog_steps == 0:
+                self._wait_for_acknowledgements(loop)
             loop.publish_state(k)
             loop.state_sent()
             spin = spin_ns(k)
@@ -245,6 +256,12 @@ class LockstepPacer:
             report.work()
             k += 1
 
+    def _wait_for_acknowledgements(self, loop):
+        end = time.monotonic_ns() + self.timeout_ns
+        while not loop.acknowledged() and time.monotonic_ns() < end:
+            if not self.spinner.spin_for(ACK_POLL_NS, _never):
+                return
+
     def _wait(self, loop, ready, k, spin_ns):
         end = time.monotonic_ns() + self.timeout_ns
         while True:
@@ -254,3 +271,7 @@ class LockstepPacer:
                 return found
             loop.ask_again(k)
             spin_ns = 0   # asked again: the answer is a retry away
+
+
+def _never():
+    return False

@@ -252,6 +252,10 @@ class PlantNode(Node):
         """Lockstep: step k can be taken (its command and the road sample for t_{k+1} in)."""
         return self.arbiter.command_step == k and (k == self.n_steps or self.road.has(k + 1))
 
+    def acknowledged(self):
+        """Lockstep: every reliable reader (a recorder) has all the plant published."""
+        return self.publications.acknowledged()
+
     def ask_again(self, k):
         """Lockstep, step k still waiting: state k again if its command has not come, and
         the /clock tick that asked for the road sample at t_{k+1} if that has not; a loop

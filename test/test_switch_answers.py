@@ -139,3 +139,38 @@ def test_a_graph_flooded_with_lifecycle_nodes_gets_clients_for_a_few_only(monkey
                              for n in range(1000)])
     Switcher(services, services, timeout_s=1.0).prepare()
     assert len(services.made) == 4 * len(switch.LIFECYCLE_SERVICES)
+
+
+class SwitchedAlready:
+    """A Switcher stand-in whose plant follows ``following``, owned by it: a swap to it
+    changes nothing, so the plant reports none."""
+
+    def __init__(self, following):
+        from sus.topics import OK, ControllerStatus
+
+        self.plants = {'plant': ControllerStatus('plant', OK, '', controller=following,
+                                                 owner=following, swaps=0)}
+        self.waited = False
+
+    def switch(self, target, outgoing, topic):
+        return []
+
+    def spin_until(self, done, timeout_s=None):
+        self.waited = True
+        return done()
+
+    def swap_to(self, target, since):
+        return None
+
+
+def test_a_switch_to_the_controller_in_charge_says_so_and_succeeds():
+    status, out, err = switch.carry_out(SwitchedAlready('/controller'), 'controller')
+    assert (status, out, err) == (
+        0, ['sus switch: /controller active', 'plant: follows /controller already'], [])
+
+
+def test_a_switch_the_plant_does_not_report_is_a_failure():
+    switcher = SwitchedAlready('/controller')
+    status, _, err = switch.carry_out(switcher, 'other')
+    assert status == 1 and switcher.waited
+    assert err == ['sus switch: error: no plant reported a swap to /other within 2 s']

@@ -290,6 +290,11 @@ def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         deactivated = switcher.switch(target, outgoing, topic)
         out.append(f'sus switch: {target} active'
                    + (f', {", ".join(deactivated)} inactive' if deactivated else ''))
+        following = [plant for plant, status in since.items()
+                     if status.controller == target and status.owner == target]
+        if following:   # no swap to report: it had the dampers already
+            out.extend(f'{plant}: follows {target} already' for plant in following)
+            return 0, out, []
         if not switcher.spin_until(lambda: switcher.swap_to(target, since),
                                    HANDOVER_TIMEOUT_S):
             raise RuntimeError(f'no plant reported a swap to {target} within '

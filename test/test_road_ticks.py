@@ -83,7 +83,20 @@ def test_a_plant_ticking_less_often_is_followed(started):
     sent.take()
     node.on_clock(tick(20))
     assert sent.take() == list(range(TICK_STEPS + LEAD_STEPS + 1, 20 + 20 + LEAD_STEPS + 1))
+    assert not node.told_period   # one tick may have been lost on the way
+    node.on_clock(tick(40))
+    node.on_clock(tick(60))
+    assert sent.take() == list(range(20 + 20 + LEAD_STEPS + 1, 60 + 20 + LEAD_STEPS + 1))
     assert node.told_period
+    node.destroy_node()
+
+
+def test_a_tick_lost_on_the_way_is_no_other_period(started):
+    node = road(started)
+    node.publisher = Sent()
+    for k in (0, 10, 30, 40, 60, 70, 80):   # ticks 20 and 50 lost
+        node.on_clock(tick(k))
+    assert not node.told_period
     node.destroy_node()
 
 

@@ -36,6 +36,7 @@ from sus_road import make_road
 CHUNK_STEPS = 100
 # A Clock's CDR bytes: the encapsulation, then its stamp.
 CLOCK_BYTES = 12
+TOLD_AFTER_TICKS = 3
 
 
 class RoadNode(Node):
@@ -63,6 +64,7 @@ class RoadNode(Node):
                 f'{params.source("lead_steps")}: lead_steps: with plant.clock_period_steps '
                 f'{self.clock_period_steps} it must be below '
                 f'{ROAD_READER_QOS.depth - self.clock_period_steps}, got {self.lead}')
+        self.longer_ticks = 0   # ticks in a row that came further apart than the period
         self.told_period = False
 
         def build(values):
@@ -116,16 +118,21 @@ class RoadNode(Node):
             self.wait_for_node = ''
         if k <= self.last_tick:
             self.published = k - 1
-        period = self.clock_period_steps
-        if self.last_tick >= 0 and period < k - self.last_tick <= self.longest_period:
+        period, apart = self.clock_period_steps, k - self.last_tick
+        if self.last_tick >= 0 and period < apart <= self.longest_period:
             # A plant with a longer period than this node's (another params file) is
-            # followed, so that its steps still find their samples; said once.
-            period = k - self.last_tick
-            if not self.told_period:
+            # followed, so that its steps still find their samples; said once it is seen
+            # on TOLD_AFTER_TICKS ticks in a row, not for a tick lost on the way (best
+            # effort) or the plant's asking again.
+            self.longer_ticks += 1
+            period = apart
+            if self.longer_ticks >= TOLD_AFTER_TICKS and not self.told_period:
                 self.told_period = True
                 self.get_logger().warning(
                     f'/clock ticks every {period} steps, plant.clock_period_steps here is '
                     f'{self.clock_period_steps}: give the road the plant\'s parameters')
+        else:
+            self.longer_ticks = 0
         self.last_tick = k
         for j in range(max(self.published + 1, k), k + period + self.lead + 1):
             self.heights[:] = self._heights(j)

@@ -1,8 +1,9 @@
+import importlib
 import json
 
 import pytest
 
-from sus.cli.main import build_parser, main
+from sus.cli.main import VERBS, build_parser, main
 from sus.config import load_model
 from sus.processes import RECORDED_TOPICS
 
@@ -13,6 +14,13 @@ def test_help_lists_verbs(capsys):
     assert stop.value.code == 0
     out = capsys.readouterr().out
     assert 'paper' in out and 'simulate' in out
+
+
+@pytest.mark.parametrize('verb', VERBS)
+def test_each_verb_is_summed_up_in_the_first_line_of_its_docstring(verb):
+    # The help shows that line alone: a summary wrapped onto a second one is cut short.
+    module = importlib.import_module(f'sus.cli.{verb.replace("-", "_")}')
+    assert '\n' not in module.__doc__.strip().split('\n\n')[0]
 
 
 def test_simulate_prints_metrics_as_json(capsys, tmp_path):

@@ -1,5 +1,4 @@
-"""Run a design study (a study file's grid, ranges and draws), offline or on the node set,
-and write its table, plots and summary."""
+"""Run a design study (grid, ranges, draws) offline or on the node set: table, plots, summary."""
 
 import argparse
 import os

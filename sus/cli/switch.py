@@ -1,5 +1,4 @@
-"""Swap the controller driving the plant, while it runs: activate one, hand it the dampers,
-deactivate the others.
+"""Swap the controller driving the plant while it runs: hand one the dampers, stop the rest.
 
 Make before break: the named controller is made the owner of the dampers (the plant's
 ``owner`` parameter), then activated (configured before, if it was not); the plant takes it

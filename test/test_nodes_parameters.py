@@ -67,6 +67,8 @@ def test_run_time_changes_are_checked(start_node, recorder):
     result = set_parameter('continuous_skyhook.damping_max_N_s_per_m', ParameterValue(
         type=ParameterType.PARAMETER_DOUBLE, double_value=1000.0))   # below damping_min
     assert not result.successful and 'damping_min' in result.reason, result.reason
+    # Named as the set it came from, not as the file that holds another value.
+    assert result.reason.startswith('(parameter set): continuous_skyhook.'), result.reason
     result = set_parameter('law', ParameterValue(type=ParameterType.PARAMETER_STRING,
                                                  string_value='passive'))
     assert not result.successful and 'read-only' in result.reason

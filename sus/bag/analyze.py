@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sus.bag.errors import BagError
 from sus.bag.topics import (
     APPLIED,
     APPLIED_FIELDS,
@@ -20,6 +21,8 @@ from sus.bag.topics import (
     stamp_ns,
 )
 from sus.simulation import Run
+from sus.topics import CORNER_NAMES, JOINT_STATE
+from sus_plant import N_CORNERS
 from sus_plant.model import N_OUTPUTS, outputs
 
 #: Rows gathered before they are stacked into one array (bounds the per-row overhead).
@@ -69,10 +72,12 @@ def run_model(bag):
     from sus.config import build_model, default_files, load_params
 
     params = load_params(default_files('vehicle'))
-    vehicle = bag.custom.get('vehicle')
-    if isinstance(vehicle, dict):
-        source = Path(f'{bag.path} (metadata)')
-        params.update({name: (value, source) for name, value in vehicle.items()})
+    vehicle = bag.custom.get('vehicle', {})
+    if not isinstance(vehicle, dict):
+        raise BagError(f'{bag.path}: the run description\'s vehicle is not a mapping of '
+                       f'parameters but {vehicle!r}')
+    source = Path(f'{bag.path} (metadata)')
+    params.update({name: (value, source) for name, value in vehicle.items()})
     return build_model(params)[0]
 
 
@@ -85,6 +90,7 @@ def read_recording(bag, model, tolerate_damage=False):
     series = {topic: _Series() for topic in fields}
     widths = {}
     for message, decoded in bag.decoded(series, tolerate_damage):
+        _check(bag, message, decoded, fields[message.topic])
         values = arrays(decoded, fields[message.topic])
         if message.topic == COMMAND and not values['force_N'].size:
             values['force_N'] = _NO_FORCE   # the force demand is optional (docs/topics.md)
@@ -96,6 +102,27 @@ def read_recording(bag, model, tolerate_damage=False):
         raise ValueError(f'{bag.path}: no messages on {", ".join(missing)}; '
                          f'is this a recording of the sus plant?')
     return _join(series, widths, model)
+
+
+def _check(bag, message, decoded, fields):
+    """ValueError unless ``decoded`` is a JointState of the 8 corners, in their order, with
+    a value per corner in each field read: one value too few or too many would shift the
+    others into the wrong columns."""
+    if message.type != JOINT_STATE:
+        raise ValueError(f'{_where(bag, message)}: is {message.type}, not {JOINT_STATE}')
+    if list(decoded.name) != CORNER_NAMES:
+        raise ValueError(f'{_where(bag, message)}: corner names {list(decoded.name)}, not '
+                         f'{CORNER_NAMES}')
+    for name, read_as in zip(('position', 'velocity', 'effort'), fields, strict=True):
+        count = len(getattr(decoded, name))
+        # The force demand is optional (docs/topics.md).
+        if read_as is not None and count != N_CORNERS and (read_as, count) != ('force_N', 0):
+            raise ValueError(f'{_where(bag, message)}: {name} has {count} values, not '
+                             f'{N_CORNERS}')
+
+
+def _where(bag, message):
+    return f'{bag.path}: {message.topic} message at log time {message.log_time_ns} ns'
 
 
 def _join(series, widths, model):

@@ -10,7 +10,18 @@ class DamagedFile(BagError):
 
     def __init__(self, path, offset, reason):
         super().__init__(f'{path}: {reason} at byte offset {offset}; '
-                         f'`sus bag repair` recovers the messages before it')
+                         f'`sus bag repair` recovers every intact message')
         self.path = path
         self.offset = offset
         self.reason = reason
+
+
+class UnlistedFile(BagError):
+    """A file of a bag folder that its metadata.yaml does not list: the one a killed
+    recorder was writing (metadata.yaml is written at each split)."""
+
+    def __init__(self, path):
+        super().__init__(f'{path}: not listed in metadata.yaml, unfinished (recorder killed?); '
+                         f'`sus bag repair` takes it in')
+        self.path = path
+

@@ -5,7 +5,8 @@ The run description (vehicle, road, controllers, mode, version) travels twice: a
 YAML document) and as an MCAP metadata record named ``sus`` in every file of the bag.
 """
 
-from pathlib import Path
+import contextlib
+from pathlib import Path, PurePosixPath
 
 import yaml
 
@@ -32,14 +33,28 @@ def _flow_yaml(value):
     return text.removesuffix('\n...')
 
 
-def decode_custom(strings):
-    """Inverse of encode_custom: strings that hold YAML become values again."""
+def decode_custom(strings, source='the run description'):
+    """Inverse of encode_custom: strings that hold YAML become values again.
+
+    A string written as a YAML collection (encode_custom's of any value but a string) that
+    does not parse, cut short, is BagError naming ``source`` and the key, as is custom data
+    that is no mapping of strings.
+    """
+    if not strings:
+        return {}
+    if not isinstance(strings, dict):
+        raise BagError(f'{source}: custom_data is not a mapping of strings')
     decoded = {}
-    for key, text in (strings or {}).items():
+    for key, text in strings.items():
         try:
             decoded[key] = yaml.safe_load(text)
         except yaml.YAMLError:
+            if text.lstrip().startswith(('{', '[')):
+                raise BagError(f'{source}: custom_data {key}: not valid YAML (cut short?)') \
+                    from None
             decoded[key] = text
+        except AttributeError:   # not a string
+            raise BagError(f'{source}: custom_data {key}: not a string but {text!r}') from None
     return decoded
 
 
@@ -107,11 +122,18 @@ def dump(information):
 
 
 def write(folder, information):
-    """Write ``folder/metadata.yaml`` atomically (a crash leaves the old one or none)."""
+    """Write ``folder/metadata.yaml`` atomically (a crash leaves the old one or none);
+    BagError, with no temporary file left, if it cannot be written whole."""
     path = Path(folder) / FILE_NAME
     tmp = path.with_suffix('.yaml.tmp')
-    tmp.write_text(dump({'rosbag2_bagfile_information': information}))
-    tmp.replace(path)
+    try:
+        tmp.write_text(dump({'rosbag2_bagfile_information': information}))
+        tmp.replace(path)
+    except OSError as error:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        state = 'the one there is left as it was' if path.exists() else 'there is none'
+        raise BagError(f'{path}: cannot write: {error.strerror}; {state}') from None
 
 
 def read(folder):
@@ -121,8 +143,23 @@ def read(folder):
         document = yaml.safe_load(path.read_text())
     except OSError as error:
         raise BagError(f'{path}: cannot read: {error.strerror}') from error
+    except UnicodeDecodeError:
+        raise BagError(f'{path}: not text (not UTF-8)') from None
     except yaml.YAMLError as error:
         raise BagError(f'{path}: not valid YAML: {error}') from error
-    if not isinstance(document, dict) or 'rosbag2_bagfile_information' not in document:
+    if not isinstance(document, dict) or not isinstance(
+            document.get('rosbag2_bagfile_information'), dict):
         raise BagError(f'{path}: no rosbag2_bagfile_information mapping')
     return document['rosbag2_bagfile_information']
+
+
+def file_names(information, folder):
+    """The ``relative_file_paths`` of ``information``: file names in ``folder``, nothing
+    else (a path outside it would read another bag under this bag's description)."""
+    names = information.get('relative_file_paths')
+    if not isinstance(names, list) or len(set(map(str, names))) < len(names) or not all(
+            isinstance(name, str) and PurePosixPath(name).name == name
+            and name not in ('', '.', '..') for name in names):
+        raise BagError(f'{Path(folder) / FILE_NAME}: relative_file_paths must be a list of '
+                       f'distinct file names in the bag folder, not {names!r}')
+    return names

@@ -34,8 +34,8 @@ def reports(bag):
 def compare(bag):
     """[TopicCount] per topic the reporting nodes published on, by topic name.
 
-    The recorded counts are those of the bag's metadata.yaml (counted by its writer), or
-    counted in the files without one. On /diagnostics only the messages of the reporting
+    The recorded counts are those of the files (metadata.yaml's may be stale, or not
+    say what a damaged file lost). On /diagnostics only the messages of the reporting
     nodes count (a message is a node's when its first status is named ``<node>: ...``), as
     others, the recorder's own included, send no report.
     """
@@ -43,11 +43,7 @@ def compare(bag):
     totals = Counter()
     for counts in published.values():
         totals.update(counts)
-    if bag.information:
-        recorded = Counter({entry['topic_metadata']['name']: entry['message_count']
-                            for entry in bag.information['topics_with_message_count']})
-    else:
-        recorded = Counter(message.topic for message in bag.messages(tolerate_damage=True))
+    recorded = Counter(message.topic for message in bag.messages(tolerate_damage=True))
     recorded[DIAGNOSTICS_TOPIC] = sum(diagnostics[node] for node in published)
     return [TopicCount(topic, totals[topic], recorded[topic]) for topic in sorted(totals)]
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from mcap.records import Channel, Message, Metadata, Schema
 
 from sus.bag import metadata
-from sus.bag.errors import BagError, DamagedFile
+from sus.bag.errors import BagError, DamagedFile, UnlistedFile
 from sus.bag.records import scan
 
 
@@ -39,6 +39,8 @@ class Bag:
     def __init__(self, path):
         self.path = Path(path)
         self.information = None
+        #: Files of the folder that metadata.yaml does not list (sus.bag.errors.UnlistedFile).
+        self.unlisted = []
         if self.path.is_file():
             self.files = [self.path]
         elif self.path.is_dir():
@@ -56,56 +58,78 @@ class Bag:
         self._custom = None
 
     def _folder_files(self):
-        if (self.path / metadata.FILE_NAME).is_file():
-            self.information = metadata.read(self.path)
-            if self.information.get('storage_identifier') != 'mcap':
-                raise BagError(f'{self.path}: storage is '
-                               f'{self.information.get("storage_identifier")!r}, not mcap')
-            files = [self.path / name for name in self.information['relative_file_paths']]
-            missing = [str(f) for f in files if not f.is_file()]
-            if missing:
-                raise BagError(f'{self.path}: metadata.yaml lists missing files: '
-                               f'{", ".join(missing)}')
-            return files
-        return sorted(self.path.glob('*.mcap'), key=_file_index)
+        found = sorted(self.path.glob('*.mcap'), key=_file_index)
+        if not (self.path / metadata.FILE_NAME).is_file():
+            return found
+        self.information = metadata.read(self.path)
+        if self.information.get('storage_identifier') != 'mcap':
+            raise BagError(f'{self.path}: storage is '
+                           f'{self.information.get("storage_identifier")!r}, not mcap')
+        names = metadata.file_names(self.information, self.path)
+        files = [self.path / name for name in names]
+        missing = [str(f) for f in files if not f.is_file()]
+        if missing:
+            raise BagError(f'{self.path}: metadata.yaml lists missing files: '
+                           f'{", ".join(missing)}')
+        self.unlisted = [f for f in found if f.name not in names]
+        return files + self.unlisted
 
     @property
     def custom(self):
-        """The run description: metadata.yaml custom_data, else the MCAP ``sus`` record."""
+        """The run description: metadata.yaml custom_data, else the MCAP ``sus`` record.
+
+        BagError where a value does not parse, or where the two disagree.
+        """
         if self._custom is None:
-            strings = (self.information or {}).get('custom_data') or {}
-            if not strings:
-                strings = next((record.metadata for _, record in _safe_scan(self.files[0])
-                                if isinstance(record, Metadata)
-                                and record.name == metadata.CUSTOM_RECORD), {})
-            self._custom = metadata.decode_custom(strings)
+            listed = metadata.decode_custom((self.information or {}).get('custom_data'),
+                                            self.path / metadata.FILE_NAME)
+            recorded = metadata.decode_custom(
+                next((record.metadata for _, record in _safe_scan(self.files[0])
+                      if isinstance(record, Metadata)
+                      and record.name == metadata.CUSTOM_RECORD), {}), self.files[0])
+            differing = [key for key in {**listed, **recorded}
+                         if listed.get(key) != recorded.get(key)]
+            if listed and recorded and differing:
+                raise BagError(f'{self.path / metadata.FILE_NAME} and {self.files[0]} describe '
+                               f'different runs (custom_data {", ".join(differing)})')
+            self._custom = listed or recorded
         return self._custom
 
     def messages(self, topics=None, tolerate_damage=False):
         """Yield BagMessage of ``topics`` (all if None) over all files, in file order.
 
         With ``tolerate_damage`` a damaged file yields what precedes the damage, the error
-        is appended to ``self.damage`` and reading goes on with the next file; otherwise
-        the DamagedFile error propagates.
+        is added to ``self.damage`` (once) and reading goes on with the next file; otherwise
+        the DamagedFile error propagates. A file metadata.yaml does not list is damage too
+        (UnlistedFile), read after the listed ones.
         """
         wanted = None if topics is None else set(topics)
         for path in self.files:
-            channels = {}
             try:
-                for _, record in scan(path):
-                    if isinstance(record, Message):
-                        channel = channels.get(record.channel_id)
-                        if channel is not None:
-                            yield BagMessage(channel[0], channel[1], record.log_time,
-                                             record.publish_time, record.data)
-                    elif isinstance(record, Schema):
-                        self._schemas[record.id, path] = record
-                    elif isinstance(record, Channel):
-                        channels[record.id] = self._channel(path, record, wanted)
+                if path in self.unlisted:
+                    self._damaged(UnlistedFile(path), tolerate_damage)
+                yield from self._file_messages(path, wanted)
             except DamagedFile as error:
-                if not tolerate_damage:
-                    raise
-                self.damage.append(error)
+                self._damaged(error, tolerate_damage)
+
+    def _damaged(self, error, tolerate_damage):
+        if not tolerate_damage:
+            raise error
+        if str(error) not in map(str, self.damage):
+            self.damage.append(error)
+
+    def _file_messages(self, path, wanted):
+        channels = {}
+        for _, record in scan(path):
+            if isinstance(record, Message):
+                channel = channels.get(record.channel_id)
+                if channel is not None:
+                    yield BagMessage(channel[0], channel[1], record.log_time,
+                                     record.publish_time, record.data)
+            elif isinstance(record, Schema):
+                self._schemas[record.id, path] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = self._channel(path, record, wanted)
 
     def _channel(self, path, channel, wanted):
         if wanted is not None and channel.topic not in wanted:
@@ -137,7 +161,13 @@ class Bag:
         for message in self.messages(topics, tolerate_damage):
             if store is None or message.type not in store.fielddefs:
                 store = self.typestore()
-            yield message, store.deserialize_cdr(message.data, message.type)
+            try:
+                decoded = store.deserialize_cdr(message.data, message.type)
+            except Exception as error:   # rosbags raises several kinds on bytes out of shape
+                raise BagError(f'{self.path}: {message.topic} message at log time '
+                               f'{message.log_time_ns} ns cannot be deserialised as '
+                               f'{message.type} ({error})') from None
+            yield message, decoded
 
 
 def _file_index(path):

@@ -1,34 +1,44 @@
 """Repairing a bag whose writer was killed: complete each cut MCAP file, rewrite metadata.yaml.
 
-A damaged file is scanned up to the damage (sus.bag.records); its schemas, channels,
-metadata and complete messages are written to a new file beside it, which is read back
-and checked, and only then takes the original's name, the original being kept as
-``<name>.mcap.damaged``. A repair that fails (a full disk) leaves the original as it was,
-and one never replaces a kept original. metadata.yaml is then rebuilt from all files, so
-that rosbag2, rosbags and sus read the bag again.
+A damaged file is read past its damage (sus.bag.records.salvage: a damaged chunk skipped,
+reading resumed at the next whole one); its schemas, channels, metadata and complete
+messages are written to a new file beside it, which is read back and checked, and only
+then takes the original's name, the original being kept as ``<name>.mcap.damaged``. A
+repair that fails (a full disk) leaves the original as it was, and one never replaces a
+kept original. metadata.yaml is then rebuilt from all files, the offered QoS of the old one
+kept, so that rosbag2, rosbags and sus read the bag again. A complete bag (every file
+whole and listed) is left as it is.
 """
 
+import contextlib
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
 from sus.bag import metadata, qos
 from sus.bag.errors import BagError, DamagedFile
 from sus.bag.reader import _file_index
-from sus.bag.records import scan
+from sus.bag.records import salvage
 from sus.bag.writer import CHUNK_SIZE_BYTES, LIBRARY, Topic
 
 
 @dataclass
 class FileReport:
-    """What repair found in one file: messages kept, and the damage if there was some."""
+    """What repair found in one file: messages kept, and the damage if there was some.
+
+    ``damage`` holds (DamagedFile, the offset reading resumed at or None) per stretch
+    skipped; ``dropped`` the messages lost with them, where the file's summary said how
+    many it held (None where it cannot say: cut off, or no summary).
+    """
 
     path: Path
     message_count: int
-    damage: DamagedFile = None
+    damage: list = field(default_factory=list)
+    dropped: int = None
 
 
 class _Contents:
@@ -39,13 +49,13 @@ class _Contents:
         self.channels = {}
         self.metadata = []
         self.messages = []
-        self.damage = None
+        self.damage = []
 
     @classmethod
     def of(cls, path):
         contents = cls()
         try:
-            for _, record in scan(path):
+            for offset, record in salvage(path):
                 if isinstance(record, Message):
                     contents.messages.append(record)
                 elif isinstance(record, Schema):
@@ -54,9 +64,19 @@ class _Contents:
                     contents.channels[record.id] = record
                 elif isinstance(record, Metadata):
                     contents.metadata.append(record)
-        except DamagedFile as error:
-            contents.damage = error
+                elif isinstance(record, DamagedFile):
+                    contents.damage.append((record, offset))
+        except DamagedFile as error:   # not an MCAP file at all
+            contents.damage.append((error, None))
         return contents
+
+    def offer(self, offered):
+        """Let the channels say the QoS of ``offered`` {topic: profiles} (the old
+        metadata.yaml's: a killed recorder learnt them after it made its first channels)."""
+        for channel in self.channels.values():
+            if channel.topic in offered:
+                channel.metadata = {**channel.metadata,
+                                    'offered_qos_profiles': qos.dump(offered[channel.topic])}
 
     @property
     def custom(self):
@@ -66,24 +86,61 @@ class _Contents:
 
 
 def repair(folder):
-    """Repair the bag in ``folder``; returns a FileReport per MCAP file, in order."""
+    """Repair the bag in ``folder``: (a FileReport per MCAP file in order, whether
+    metadata.yaml was rewritten)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise BagError(f'{folder}: not a bag folder')
     paths = sorted(folder.glob('*.mcap'), key=_file_index)
     if not paths:
         raise BagError(f'{folder}: no .mcap file to repair')
+    listed = _listed(folder)
+    offered = _offered(listed)
     reports, files, topics, custom = [], [], {}, {}
     for path in paths:
         contents = _Contents.of(path)
-        if contents.damage is not None:
+        contents.offer(offered)
+        report = FileReport(path, len(contents.messages), contents.damage)
+        if contents.damage:
+            report.dropped = _dropped(path, contents)
             _replace(contents, path)
-        reports.append(FileReport(path, len(contents.messages), contents.damage))
+        reports.append(report)
         files.append(_file_entry(path, contents.messages))
         _count_topics(contents, topics)
         custom = custom or contents.custom
-    metadata.write(folder, metadata.bag_information(files, list(topics.values()), custom))
-    return reports
+    whole = listed is not None and not any(r.damage for r in reports) and \
+        listed.get('relative_file_paths') == [p.name for p in paths]
+    if not whole:
+        metadata.write(folder, metadata.bag_information(files, list(topics.values()), custom))
+    return reports, not whole
+
+
+def _listed(folder):
+    """The bag's metadata.yaml as it is, None if there is none or it does not read."""
+    try:
+        return metadata.read(folder)
+    except BagError:
+        return None
+
+
+def _offered(listed):
+    """{topic: offered QoS profiles} of ``listed`` (the old metadata.yaml, or None)."""
+    entries = (listed or {}).get('topics_with_message_count')
+    topics = [entry.get('topic_metadata') for entry in entries if isinstance(entry, dict)] \
+        if isinstance(entries, list) else []
+    return {topic['name']: topic['offered_qos_profiles'] for topic in topics
+            if isinstance(topic, dict) and topic.get('name') and
+            topic.get('offered_qos_profiles')}
+
+
+def _dropped(path, contents):
+    """Messages the file's summary counts that ``contents`` lacks, None without one."""
+    try:
+        with open(path, 'rb') as stream:
+            count = make_reader(stream).get_summary().statistics.message_count
+    except Exception:   # no summary (a cut file) or a damaged one: mcap raises several kinds
+        return None
+    return count - len(contents.messages)
 
 
 def _replace(contents, path):
@@ -97,16 +154,17 @@ def _replace(contents, path):
     try:
         _rewrite(contents, new, path.name)
         written = _Contents.of(new)
-        if written.damage is not None or len(written.messages) != len(contents.messages):
+        if written.damage or len(written.messages) != len(contents.messages):
             raise BagError(f'{new}: the rewritten file does not read back whole '
                            f'({len(written.messages)} of {len(contents.messages)} messages)')
         os.link(path, kept)
         os.replace(new, path)
     except OSError as error:
         raise BagError(f'{path}: cannot write its repaired copy ({error.strerror}); the '
-                       'original is left as it was') from error
+                       'original is left as it was') from None
     finally:
-        new.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):   # a read-only folder has none to remove
+            new.unlink(missing_ok=True)
 
 
 def _rewrite(contents, path, name):

@@ -4,12 +4,31 @@ from pathlib import Path
 
 from sus.metrics import even_step, ride_metrics, weighted
 
+#: A bag covering less than this share of its run description's duration_s is a part of it.
+WHOLE_SHARE = 0.99
+
 
 def metrics_by_segment(recording, **options):
-    """{segment label: ride_metrics} of a Recording's segments; ``options`` are
-    ride_metrics' keyword arguments (travel_limit_m, coil_resistance_ohm)."""
-    return {label: ride_metrics(run, **options) for label, run in recording.segments.items()
-            if len(run.time_s) >= 2}
+    """{segment label: ride_metrics and the time it covers, ``covered_s``} of a Recording's
+    segments; ``options`` are ride_metrics' keyword arguments (travel_limit_m,
+    coil_resistance_ohm)."""
+    return {label: {**ride_metrics(run, **options), 'covered_s': covered_s(run)}
+            for label, run in recording.segments.items() if len(run.time_s) >= 2}
+
+
+def covered_s(run):
+    """The time the samples of ``run`` cover [s]: a step each."""
+    return len(run.time_s) * even_step(run.time_s) if len(run.time_s) >= 2 else 0.0
+
+
+def partial(bag, recording):
+    """The line saying that ``bag`` covers clearly less than the duration_s of its run
+    description, '' if it does not (or has none)."""
+    duration = bag.custom.get('duration_s')
+    covered = covered_s(recording.run)
+    if isinstance(duration, (int, float)) and covered < WHOLE_SHARE * duration:
+        return f'{bag.path}: the bag covers {covered:.3f} s of the run\'s {duration} s'
+    return ''
 
 
 def psd_plot(segments, path):
@@ -84,8 +103,11 @@ def markdown(bag, recording, metrics, figures):
     run = recording.run
     lines = [f'# {Path(bag.path).name}', '',
              f'{len(run.time_s)} samples, {run.time_s[0]:.3f} s to {run.time_s[-1]:.3f} s; '
-             f'{recording.dropped_samples} incomplete samples dropped.', '',
-             '## Run description', '']
+             f'{recording.dropped_samples} incomplete samples dropped.', '']
+    part = partial(bag, recording)
+    if part:
+        lines += [f'**Part of the run only**: {part}.', '']
+    lines += ['## Run description', '']
     for key, value in bag.custom.items():
         if isinstance(value, dict):
             lines.append(f'- **{key}**: ' + ', '.join(f'{k}={v}' for k, v in value.items()))

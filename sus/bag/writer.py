@@ -3,7 +3,9 @@
 Each file has profile ``ros2``, one ``ros2msg`` schema per type with the nested definitions,
 one ``cdr`` channel per topic with ``offered_qos_profiles`` and ``topic_type_hash`` in its
 metadata, the ``sus`` metadata record (the run description) at its start and the ``rosbag2``
-metadata record (the bag's metadata.yaml content so far) at its end, as rosbag2 does.
+metadata record (the bag's metadata.yaml content so far) at its end, as rosbag2 does. A
+channel is registered at its topic's first message in the file, so that it offers what
+metadata.yaml says: rosbags reads only the channels whose QoS is metadata.yaml's.
 Chunks are closed every ``flush_period_s`` of log time so that a killed writer loses at most
 that much (see sus.bag.repair).
 """
@@ -85,7 +87,7 @@ class BagWriter:
         self.files = []
         self._stream = None
         self._mcap = None
-        self._channels = []
+        self._channels = {}   # {topic handle: its channel in the open file}
         self._last_flush_ns = None
         self._open_file()
 
@@ -103,14 +105,17 @@ class BagWriter:
                       schema.message_definition(type_name))
         self.topics.append(topic)
         self.counts.append(0)
-        self._channels.append(self._register(topic))
         return len(self.topics) - 1
 
     def offered(self, handle, qos_profiles):
         """The profiles the publishers of topic ``handle`` offer, learnt after it was added
-        (a recorder that subscribed before they came): metadata.yaml and the rosbag2 record
-        say them; the file's channel keeps what it was added with."""
-        self.topics[handle].qos = list(qos_profiles)
+        (a recorder that subscribed before they came): metadata.yaml, the rosbag2 record and
+        the channels say them from now on. A channel already used in the open file is
+        followed by a new one; the messages before it stay on the old one, which rosbags,
+        matching channels with metadata.yaml, does not read."""
+        if list(qos_profiles) != self.topics[handle].qos:
+            self.topics[handle].qos = list(qos_profiles)
+            self._channels.pop(handle, None)
 
     def write(self, handle, log_time_ns, data, publish_time_ns=None, sequence=0):
         """Append one serialized (CDR) message of topic ``handle`` received at ``log_time_ns``."""
@@ -118,7 +123,7 @@ class BagWriter:
         if current.count and self._should_split(current, log_time_ns):
             self._split()
             current = self.files[-1]
-        self._mcap.add_message(self._channels[handle], log_time_ns, data,
+        self._mcap.add_message(self._channel(handle), log_time_ns, data,
                                log_time_ns if publish_time_ns is None else publish_time_ns,
                                sequence)
         if not current.count:
@@ -168,7 +173,6 @@ class BagWriter:
         # A metadata.yaml after each split keeps the finished files listed if we are killed.
         metadata.write(self.folder, self.information())
         self._open_file()
-        self._channels = [self._register(topic) for topic in self.topics]
 
     def _open_file(self):
         name = f'{self.folder.name}_{len(self.files)}.mcap'
@@ -179,15 +183,25 @@ class BagWriter:
         if self.custom:
             self._mcap.add_metadata(metadata.CUSTOM_RECORD, self.custom)
         self._schemas = {}
+        self._channels = {}
         self.files.append(_FileStats(name))
         self._last_flush_ns = None
 
     def _finish_file(self):
+        for handle in range(len(self.topics)):   # a topic without a message is listed too
+            self._channel(handle)
         self._mcap.add_metadata(metadata.ROSBAG2_RECORD, {
             'serialized_metadata': metadata.dump(self.information())})
         self._mcap.finish()
         self._stream.close()
         self._mcap = None
+
+    def _channel(self, handle):
+        """The channel of topic ``handle`` in the open file, registered at its first use."""
+        channel = self._channels.get(handle)
+        if channel is None:
+            channel = self._channels[handle] = self._register(self.topics[handle])
+        return channel
 
     def _register(self, topic):
         schema_id = self._schemas.get(topic.type)

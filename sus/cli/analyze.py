@@ -2,6 +2,7 @@
 
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 
@@ -20,6 +21,8 @@ def main(args):
 
     try:
         bags = _bags(args.bag)
+        if args.out is not None:
+            _check_writable(args.out)
         results = {path: analyse(path, args.out and (args.out / path.name if len(bags) > 1
                                                      else args.out), args.allow_damaged)
                    for path in bags}
@@ -52,6 +55,9 @@ def analyse(path, out=None, allow_damaged=False):
             coil_resistance_ohm=model.damper.coil_resistance_ohm)
     except ValueError as error:
         raise ValueError(f'{path}: {error}') from None
+    part = report.partial(bag, recording)
+    if part:
+        print(f'sus analyze: warning: {part}', file=sys.stderr)
     if out is not None:
         name = Path(path).name
         figures = report.write_figures(recording, out, name)
@@ -59,6 +65,18 @@ def analyse(path, out=None, allow_damaged=False):
         page.write_text(report.markdown(bag, recording, metrics, figures))
         print(f'wrote {page} and {write_html(page)}')
     return metrics, bag.custom
+
+
+def _check_writable(out):
+    """BagError unless the report can be written into ``out``: said before the analysis,
+    not after it."""
+    from sus.bag.errors import BagError
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=out).close()
+    except OSError as error:
+        raise BagError(f'{out}: cannot write the report there: {error.strerror}') from None
 
 
 def _bags(path):

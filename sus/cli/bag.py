@@ -1,6 +1,10 @@
-"""Bag utilities: ``info`` (topics, counts, what the nodes published, run description) and
-``repair`` (after a kill)."""
+"""Inspect a bag (info) or repair one after a crash (repair).
 
+``info`` prints topics, counts, what the nodes published and the run description;
+``repair`` completes cut MCAP files and rewrites metadata.yaml.
+"""
+
+import os
 import sys
 from pathlib import Path
 
@@ -21,20 +25,33 @@ def main(args):
     except BagError as error:
         print(f'sus bag {args.bag_command}: error: {error}', file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (`| head`): nothing more to say, and no one to say it to.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141   # 128 + SIGPIPE, as a shell reports it
 
 
 def _repair(path):
     from sus.bag.repair import repair
 
-    for report in repair(path):
-        if report.damage is None:
-            print(f'{report.path.name}: complete, {report.message_count} messages')
+    reports, rewritten = repair(path)
+    for report in reports:
+        if report.damage:
+            print(f'{report.path.name}: ' + '; '.join(map(_skipped, report.damage))
+                  + f'; rewrote {report.message_count} complete messages'
+                  + (f', dropped {report.dropped} messages' if report.dropped else '')
+                  + f' (original kept as {report.path.name}.damaged)')
         else:
-            print(f'{report.path.name}: {report.damage.reason} at byte offset '
-                  f'{report.damage.offset}; rewrote {report.message_count} complete messages '
-                  f'(original kept as {report.path.name}.damaged)')
-    print(f'wrote {path / "metadata.yaml"}')
+            print(f'{report.path.name}: complete, {report.message_count} messages')
+    print(f'wrote {path / "metadata.yaml"}' if rewritten else
+          f'{path / "metadata.yaml"} lists every file whole: left as it was')
     return 0
+
+
+def _skipped(damage):
+    error, resumed = damage
+    return f'{error.reason} at byte offset {error.offset}' + (
+        f', skipped to byte offset {resumed}' if resumed is not None else '')
 
 
 def _info(path):

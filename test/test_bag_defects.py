@@ -1,0 +1,450 @@
+"""Bags a killed recorder, a full disk, a bit flip or another tool leave: each read whole or
+refused in one line, never silently half."""
+
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from sus.bag import metadata, qos
+from sus.bag.errors import BagError
+from sus.bag.reader import Bag
+from sus.bag.topics import APPLIED, COMMAND, PLANT_TOPICS
+from sus.bag.writer import BagWriter
+from sus.cli.main import main
+from sus.topics import DIAGNOSTICS_TOPIC, JOINT_STATE, PUBLISHED, status_name
+from sus_plant import CORNERS
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+HEADER = 'std_msgs/msg/Header'
+#: What the graph gives of a remote publisher: DDS does not tell its history and depth.
+OFFERED = [qos.profile(history='unknown', depth=0)]
+
+
+def _header(i):
+    header, time = STORE.types[HEADER], STORE.types['builtin_interfaces/msg/Time']
+    return bytes(STORE.serialize_cdr(header(time(i // 1000, i % 1000 * 1_000_000), f'm{i}'),
+                                     HEADER))
+
+
+def _headers_bag(path, n, close=True, **options):
+    """A bag of ``n`` headers on /h, 1 ms apart; without ``close`` as a killed recorder
+    leaves it (what the OS holds, no summary, no final metadata.yaml)."""
+    writer = BagWriter(path, custom={'mode': 'test'}, **options)
+    topic = writer.add_topic('/h', HEADER)
+    writer.offered(topic, OFFERED)
+    for i in range(n):
+        writer.write(topic, 10**18 + i * 1_000_000, _header(i))
+    if close:
+        writer.close()
+    else:
+        writer._stream.flush()
+    return path
+
+
+def _joint_state(k, position, velocity, effort, frame='', names=CORNERS):
+    js = STORE.types[JOINT_STATE]
+    header, time = STORE.types['std_msgs/msg/Header'], STORE.types['builtin_interfaces/msg/Time']
+    message = js(header(time(k // 1000, k % 1000 * 1_000_000), frame), list(names),
+                 *(np.asarray(v, dtype=float) for v in (position, velocity, effort)))
+    return bytes(STORE.serialize_cdr(message, JOINT_STATE))
+
+
+def _plant_bag(path, n=2000, custom=None, change=None):
+    """A bag of the plant's topics over ``n`` steps of 1 ms; ``change(topic, k, data)``
+    gives the bytes actually written."""
+    corner = np.arange(1, 9)
+    with BagWriter(path, custom=custom) as writer:
+        topics = [*PLANT_TOPICS, APPLIED, COMMAND]
+        handles = {topic: writer.add_topic(topic, JOINT_STATE) for topic in topics}
+        for k in range(n):
+            x, v = 0.01 * np.sin(k / 50) * corner, 0.5 * np.cos(k / 50) * corner
+            values = {topics[0]: (x, v, x * 1000), topics[1]: (x, v, []),
+                      topics[2]: (0.5 * x, 0.5 * v, -x * 1e4), APPLIED: (np.ones(8), [], []),
+                      COMMAND: (np.ones(8), [], [])}
+            for topic, fields in values.items():
+                data = _joint_state(k, *fields, frame='passive' if topic in (APPLIED, COMMAND)
+                                    else '')
+                if change is not None:
+                    data = change(topic, k, data)
+                writer.write(handles[topic], k * 1_000_000 + 1, data)
+    return path
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1, err
+    for needle in needles:
+        assert str(needle) in err, err
+    return err
+
+
+def _records(path):
+    """[(offset, opcode, length)] of the top-level records of an MCAP file."""
+    data = path.read_bytes()
+    records, offset = [], 8
+    while offset < len(data) - 8:
+        opcode, length = struct.unpack_from('<BQ', data, offset)
+        records.append((offset, opcode, length))
+        offset += 9 + length
+    return records
+
+
+# -- 1. the file a killed recorder was writing -----------------------------------------
+
+
+@pytest.fixture
+def killed_split(tmp_path):
+    """A bag split every 0.5 s whose recorder was killed: metadata.yaml lists the
+    finished files only."""
+    return _headers_bag(tmp_path / 'killsplit', 12000, close=False, max_duration_s=0.5)
+
+
+def test_the_file_metadata_yaml_does_not_list_is_read_and_reported(killed_split, capsys):
+    listed = metadata.read(killed_split)['relative_file_paths']
+    unlisted = killed_split / f'killsplit_{len(listed)}.mcap'
+    assert unlisted.is_file() and unlisted.name not in listed
+    bag = Bag(killed_split)
+    assert bag.files[-1] == unlisted
+    data = [m.data for m in bag.messages(tolerate_damage=True)]
+    assert len(data) > 11000 and data == [_header(i) for i in range(len(data))]
+    assert any('not listed in metadata.yaml' in str(e) and str(unlisted) in str(e)
+               for e in bag.damage)
+    assert main(['bag', 'info', str(killed_split)]) == 1
+    out = capsys.readouterr().out
+    assert f'({len(listed) + 1} file(s)' in out and 'not listed in metadata.yaml' in out
+    with pytest.raises(BagError, match='sus bag repair'):
+        list(Bag(killed_split).messages())
+    assert main(['analyze', str(killed_split)]) == 2
+    _one_line_error(capsys, unlisted, 'sus bag repair')
+    assert main(['bag', 'repair', str(killed_split)]) == 0
+    repaired = Bag(killed_split)
+    assert repaired.information['relative_file_paths'] == listed + [unlisted.name]
+    assert [m.data for m in repaired.messages()] == data
+
+
+@pytest.mark.parametrize('paths', [['/etc/x_0.mcap'], ['../other/other_0.mcap'],
+                                   ['sub/bag_0.mcap'], ['..'], ['bag_0.mcap', 'bag_0.mcap'],
+                                   'bag_0.mcap', 3, None])
+def test_relative_file_paths_must_be_file_names_in_the_folder(tmp_path, capsys, paths):
+    path = _headers_bag(tmp_path / 'bag', 10)
+    other = _headers_bag(tmp_path / 'other', 20)
+    (path / 'sub').mkdir()
+    shutil.copy(other / 'other_0.mcap', path / 'sub' / 'bag_0.mcap')
+    information = metadata.read(path)
+    if paths is None:
+        del information['relative_file_paths']
+    else:
+        information['relative_file_paths'] = paths
+    metadata.write(path, information)
+    with pytest.raises(BagError, match='relative_file_paths'):
+        Bag(path)
+    assert main(['bag', 'info', str(path)]) == 2
+    _one_line_error(capsys, path / 'metadata.yaml', 'relative_file_paths')
+
+
+# -- 2. offered QoS in metadata.yaml and the channels alike ------------------------------
+
+
+@pytest.mark.parametrize('first', [0, 1])
+def test_rosbags_reads_a_bag_of_publishers_that_offered_other_qos(tmp_path, first):
+    """``first`` messages come before the offers are known (on a channel of the recorder's
+    request, which rosbags does not read): the channels after say what metadata.yaml does."""
+    writer = BagWriter(tmp_path / 'offered')
+    topic = writer.add_topic('/h', HEADER)
+    for i in range(10):
+        if i == first:
+            writer.offered(topic, OFFERED)
+        writer.write(topic, i + 1, _header(i))
+    writer.close()
+    with AnyReader([tmp_path / 'offered'], default_typestore=STORE) as reader:
+        assert sum(1 for _ in reader.messages()) == 10 - first
+        assert reader.connections[0].ext.offered_qos_profiles[0].depth == 0
+    assert len(list(Bag(tmp_path / 'offered').messages())) == 10
+    with open(tmp_path / 'offered' / 'offered_0.mcap', 'rb') as stream:
+        channels = make_reader(stream).get_summary().channels.values()
+        assert [c.metadata['offered_qos_profiles'] for c in channels][first:] == [
+            qos.dump(OFFERED)]
+
+
+# -- 3. repair keeps what follows the damage ----------------------------------------------
+
+
+@pytest.fixture
+def many_chunks(tmp_path):
+    path = _headers_bag(tmp_path / 'chunks', 16000, flush_period_s=0.1)
+    chunks = [r for r in _records(path / 'chunks_0.mcap') if r[1] == 0x06]
+    assert len(chunks) > 20
+    return path, chunks
+
+
+@pytest.mark.parametrize('where', ['body', 'length'])
+def test_repair_keeps_every_intact_chunk_after_a_damaged_one(many_chunks, capsys, where):
+    path, chunks = many_chunks
+    file = path / 'chunks_0.mcap'
+    offset, _, length = chunks[5]
+    data = bytearray(file.read_bytes())
+    # A flip in the body fails the chunk's CRC; one in its length field loses the framing.
+    data[offset + 9 + length // 2 if where == 'body' else offset + 8] ^= 0x10
+    file.write_bytes(bytes(data))
+    assert main(['bag', 'repair', str(path)]) == 0
+    out = capsys.readouterr().out
+    recovered = [m.data for m in Bag(path).messages()]
+    lost = [_header(i) for i in range(16000) if _header(i) not in set(recovered)]
+    assert 0 < len(lost) <= 16000 // len(chunks) * 2
+    assert recovered == [_header(i) for i in range(16000) if _header(i) not in set(lost)]
+    assert f'dropped {len(lost)} messages' in out and f'byte offset {offset}' in out
+
+
+def test_analyze_of_a_bag_repaired_with_a_hole_is_refused(tmp_path, capsys):
+    path = _plant_bag(tmp_path / 'hole', n=3000)
+    file = path / 'hole_0.mcap'
+    chunks = [r for r in _records(file) if r[1] == 0x06]
+    offset, _, length = chunks[len(chunks) // 2]
+    data = bytearray(file.read_bytes())
+    data[offset + 9 + length // 2] ^= 0x01
+    file.write_bytes(bytes(data))
+    assert main(['bag', 'repair', str(path)]) == 0
+    capsys.readouterr()
+    assert main(['analyze', str(path)]) == 2
+    _one_line_error(capsys, 'must be evenly spaced')
+
+
+def test_analyze_says_when_the_bag_covers_less_than_the_run(tmp_path, capsys):
+    path = _plant_bag(tmp_path / 'part', custom={'duration_s': 4.0})
+    assert main(['analyze', str(path), '--json']) == 0
+    captured = capsys.readouterr()
+    assert captured.err.count('\n') == 1
+    assert 'warning' in captured.err and '2.000 s of the run\'s 4.0 s' in captured.err
+    metrics = json.loads(captured.out)[str(path)]
+    assert metrics['passive']['covered_s'] == pytest.approx(2.0)
+    whole = _plant_bag(tmp_path / 'whole', custom={'duration_s': 2.0})
+    assert main(['analyze', str(whole), '--json']) == 0
+    assert capsys.readouterr().err == ''
+
+
+# -- 4. JointStates the analysis cannot place ---------------------------------------------
+
+
+@pytest.mark.parametrize('bad, needle', [
+    (lambda k: _joint_state(k, np.zeros(7), np.zeros(9), []), 'position has 7 values, not 8'),
+    (lambda k: _joint_state(k, np.zeros(8), np.zeros(8), [], names=CORNERS[::-1]),
+     'corner names'),
+])
+def test_a_joint_state_the_analysis_cannot_place_is_refused(tmp_path, capsys, bad, needle):
+    body = list(PLANT_TOPICS)[1]
+
+    def change(topic, k, data):
+        return bad(k) if topic == body and k == 1000 else data
+
+    path = _plant_bag(tmp_path / 'bad', change=change)
+    assert main(['analyze', str(path)]) == 2
+    _one_line_error(capsys, path, body, 'log time 1000000001', needle)
+
+
+def test_another_type_on_a_plant_topic_is_refused(tmp_path, capsys):
+    path = tmp_path / 'string'
+    with BagWriter(path) as writer:
+        handle = writer.add_topic(list(PLANT_TOPICS)[0], 'std_msgs/msg/String')
+        writer.write(handle, 1, bytes(STORE.serialize_cdr(
+            STORE.types['std_msgs/msg/String'](data='hi'), 'std_msgs/msg/String')))
+    assert main(['analyze', str(path)]) == 2
+    _one_line_error(capsys, 'std_msgs/msg/String', JOINT_STATE)
+
+
+def test_a_message_that_does_not_deserialise_is_one_line(tmp_path, capsys):
+    suspension = list(PLANT_TOPICS)[0]
+
+    def change(topic, k, data):
+        if topic != suspension or k != 10:
+            return data
+        data = bytearray(data)
+        names_at = (16 + struct.unpack_from('<I', data, 12)[0] + 3) & ~3
+        struct.pack_into('<I', data, names_at, 0x7fffffff)
+        return bytes(data)
+
+    path = _plant_bag(tmp_path / 'huge', n=50, change=change)
+    assert main(['analyze', str(path)]) == 2
+    _one_line_error(capsys, path, suspension, 'cannot be deserialised')
+
+
+# -- 5. the run description ---------------------------------------------------------------
+
+
+def _edit_custom(path, key, text):
+    information = metadata.read(path)
+    information['custom_data'][key] = text
+    metadata.write(path, information)
+
+
+def test_a_vehicle_description_cut_short_is_refused(tmp_path, capsys):
+    path = _plant_bag(tmp_path / 'cut', n=100,
+                      custom={'vehicle': {'vehicle.sprung_mass_kg': 21000.0,
+                                          'vehicle.track_width_m': 2.4}})
+    _edit_custom(path, 'vehicle', '{vehicle.sprung_mass_kg: 21000.0, vehicle.tr')
+    assert main(['analyze', str(path)]) == 2
+    _one_line_error(capsys, path / 'metadata.yaml', 'custom_data vehicle', 'not valid YAML')
+
+
+def test_a_description_that_is_no_mapping_is_refused(tmp_path, capsys):
+    path = _plant_bag(tmp_path / 'list', n=100, custom={'vehicle': [1, 2]})
+    assert main(['analyze', str(path)]) == 2
+    _one_line_error(capsys, path, 'vehicle')
+
+
+def test_metadata_yaml_and_the_file_disagreeing_on_the_run_is_refused(tmp_path, capsys):
+    path = _plant_bag(tmp_path / 'twice', n=100,
+                      custom={'vehicle': {'vehicle.sprung_mass_kg': 21000.0}})
+    _edit_custom(path, 'vehicle', '{vehicle.sprung_mass_kg: 30000.0}')
+    assert main(['analyze', str(path)]) == 2
+    _one_line_error(capsys, path / 'metadata.yaml', path / 'twice_0.mcap', 'vehicle')
+
+
+# -- 6. a cut summary ---------------------------------------------------------------------
+
+
+def test_a_file_cut_in_its_summary_is_damaged_and_repaired(tmp_path, capsys):
+    path = _headers_bag(tmp_path / 'tail', 2000)
+    file = path / 'tail_0.mcap'
+    os.truncate(file, file.stat().st_size - 1)
+    assert main(['bag', 'info', str(path)]) == 1
+    assert 'summary' in capsys.readouterr().out
+    assert main(['bag', 'repair', str(path)]) == 0
+    assert 'rewrote 2000' in capsys.readouterr().out
+    with open(file, 'rb') as stream:
+        assert sum(1 for _ in make_reader(stream).iter_messages()) == 2000
+    with AnyReader([path], default_typestore=STORE) as reader:
+        assert sum(1 for _ in reader.messages()) == 2000
+
+
+# -- 7. repair of a whole bag, and what a rewrite keeps -----------------------------------
+
+
+def test_repair_leaves_a_complete_bag_as_it_is(tmp_path, capsys):
+    path = _headers_bag(tmp_path / 'whole', 3000, max_duration_s=1.0)
+    before = {p.name: p.read_bytes() for p in path.iterdir()}
+    assert main(['bag', 'repair', str(path)]) == 0
+    assert 'complete' in capsys.readouterr().out
+    assert {p.name: p.read_bytes() for p in path.iterdir()} == before
+
+
+def test_a_rewritten_metadata_yaml_keeps_the_offered_qos(killed_split):
+    assert main(['bag', 'repair', str(killed_split)]) == 0
+    topics = metadata.read(killed_split)['topics_with_message_count']
+    assert [t['topic_metadata']['offered_qos_profiles'] for t in topics] == [OFFERED]
+
+
+# -- 8. a full disk; counts from the files ------------------------------------------------
+
+
+def test_a_full_disk_while_writing_metadata_yaml_is_one_line(killed_split, monkeypatch,
+                                                             capsys):
+    from pathlib import Path
+
+    before = (killed_split / 'metadata.yaml').read_bytes()
+    real = Path.write_text
+
+    def disk_full(self, text, *args, **kwargs):
+        if self.name != 'metadata.yaml.tmp':
+            return real(self, text, *args, **kwargs)
+        real(self, '')
+        raise OSError(28, 'No space left on device')
+
+    monkeypatch.setattr(Path, 'write_text', disk_full)
+    assert main(['bag', 'repair', str(killed_split)]) == 2
+    _one_line_error(capsys, killed_split / 'metadata.yaml', 'No space left on device',
+                    'left as it was')
+    assert not (killed_split / 'metadata.yaml.tmp').exists()
+    assert (killed_split / 'metadata.yaml').read_bytes() == before
+
+
+def test_bag_info_counts_what_the_files_hold(tmp_path, capsys):
+    diagnostic_array = STORE.types['diagnostic_msgs/msg/DiagnosticArray']
+    status, pair = (STORE.types['diagnostic_msgs/msg/DiagnosticStatus'],
+                    STORE.types['diagnostic_msgs/msg/KeyValue'])
+    header, time = STORE.types['std_msgs/msg/Header'], STORE.types['builtin_interfaces/msg/Time']
+    report = diagnostic_array(header(time(0, 0), ''), [status(
+        0, status_name('source', PUBLISHED), '', '', [pair('/h', '10'), pair(DIAGNOSTICS_TOPIC, '1')])])
+    path = tmp_path / 'counted'
+    with BagWriter(path) as writer:
+        h = writer.add_topic('/h', HEADER)
+        d = writer.add_topic(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
+        for i in range(10):
+            writer.write(h, i + 1, _header(i))
+        writer.write(d, 20, bytes(STORE.serialize_cdr(
+            report, 'diagnostic_msgs/msg/DiagnosticArray')))
+    information = metadata.read(path)
+    information['topics_with_message_count'][0]['message_count'] = 7
+    metadata.write(path, information)
+    assert main(['bag', 'info', str(path)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith('  /h '))
+    assert line.split()[1:] == ['10', '10', 'complete']
+
+
+# -- 9. one line, not a traceback ---------------------------------------------------------
+
+
+def test_repair_in_a_read_only_folder_is_one_line(tmp_path, monkeypatch, capsys):
+    from pathlib import Path
+
+    import sus.bag.repair
+
+    path = _headers_bag(tmp_path / 'ro', 3000, close=False)
+
+    def read_only(*args, **kwargs):
+        raise OSError(30, 'Read-only file system')
+
+    monkeypatch.setattr(sus.bag.repair, '_rewrite', read_only)
+    monkeypatch.setattr(Path, 'unlink', read_only)
+    assert main(['bag', 'repair', str(path)]) == 2
+    _one_line_error(capsys, path / 'ro_0.mcap', 'Read-only file system', 'left as it was')
+
+
+def test_analyze_into_a_folder_it_cannot_write_fails_before_the_analysis(tmp_path, capsys,
+                                                                         monkeypatch):
+    import sus.bag.analyze
+
+    path = _plant_bag(tmp_path / 'bag', n=100)
+    (tmp_path / 'file').write_text('')
+    monkeypatch.setattr(sus.bag.analyze, 'read_recording', None)   # never reached
+    assert main(['analyze', str(path), '--out', str(tmp_path / 'file' / 'out')]) == 2
+    _one_line_error(capsys, tmp_path / 'file' / 'out')
+
+
+def test_a_binary_metadata_yaml_is_one_line(tmp_path, capsys):
+    path = _headers_bag(tmp_path / 'binary', 10)
+    (path / 'metadata.yaml').write_bytes(bytes(range(128, 256)))
+    assert main(['bag', 'info', str(path)]) == 2
+    _one_line_error(capsys, path / 'metadata.yaml')
+
+
+def test_bag_info_into_a_closed_pipe_is_quiet(tmp_path):
+    path = _plant_bag(tmp_path / 'bag', n=200)
+    result = subprocess.run(f'{sys.executable} -m sus.cli.main bag info {path} | head -1',
+                            shell=True, capture_output=True, text=True, timeout=120)
+    assert result.stdout.startswith('bag: ') and result.stderr == ''
+
+
+# -- 10. what info and help say -----------------------------------------------------------
+
+
+def test_bag_info_says_each_damage_once(tmp_path, capsys):
+    path = _headers_bag(tmp_path / 'killed', 3000, close=False)
+    assert main(['bag', 'info', str(path)]) == 1
+    assert capsys.readouterr().out.count('damaged:') == 1
+
+
+def test_bag_help_is_a_whole_sentence():
+    from sus.cli.main import build_parser
+
+    parser = build_parser(['bag'])
+    verb = parser._subparsers._group_actions[0].choices['bag']
+    assert verb.description.endswith('.') and 'repair' in verb.description

@@ -132,3 +132,62 @@ def test_the_verbs_that_talk_to_a_running_node_set_start_without_numba_or_numpy(
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, check=True)
     assert done.stdout.split() == ['[]']
+
+
+def reported_bag(path, published, recorded):
+    """A bag of ``recorded`` headers on /h whose node reported ``published`` on it."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from sus.bag.writer import BagWriter
+    from sus.topics import DIAGNOSTICS_TOPIC, PUBLISHED, status_name
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = store.types
+    stamp = types['builtin_interfaces/msg/Time']
+    report = types['diagnostic_msgs/msg/DiagnosticArray'](
+        types['std_msgs/msg/Header'](stamp(0, 0), ''),
+        [types['diagnostic_msgs/msg/DiagnosticStatus'](
+            0, status_name('road', PUBLISHED), '', '',
+            [types['diagnostic_msgs/msg/KeyValue']('/h', str(published)),
+             types['diagnostic_msgs/msg/KeyValue'](DIAGNOSTICS_TOPIC, '1')])])
+    with BagWriter(path) as writer:
+        headers = writer.add_topic('/h', 'std_msgs/msg/Header')
+        diagnostics = writer.add_topic(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
+        for i in range(recorded):
+            writer.write(headers, i + 1, bytes(store.serialize_cdr(
+                types['std_msgs/msg/Header'](stamp(0, i), ''), 'std_msgs/msg/Header')))
+        writer.write(diagnostics, recorded + 1, bytes(store.serialize_cdr(
+            report, 'diagnostic_msgs/msg/DiagnosticArray')))
+    return path
+
+
+def test_sus_up_says_what_its_bag_lacks_of_what_the_nodes_published(tmp_path):
+    from sus.cli.up import losses
+
+    assert losses(reported_bag(tmp_path / 'whole', 10, 10)) == ''
+    short = reported_bag(tmp_path / 'short', 10, 7)
+    assert losses(short) == (f'{short} lacks 3 of the 11 messages the nodes published '
+                             f'(/h 3): sus bag info')
+
+
+def test_sus_up_finds_a_plant_or_recorder_silent_before_the_runs_end_only():
+    import time
+    from types import SimpleNamespace
+
+    from sus.cli.up import SILENCE_S, Progress
+
+    def silent(sim_s, duration_s, **heard_s_ago):
+        now = time.monotonic()
+        progress = SimpleNamespace(plant_sim_s=sim_s, heard_s={
+            node: now - ago for node, ago in heard_s_ago.items()})
+        found = Progress.silent(progress, duration_s)
+        return found and (found[0], round(found[1]))
+
+    held = SILENCE_S + 1
+    assert silent(0.0, 10.0) is None   # nothing heard yet: starting
+    assert silent(3.0, 10.0, plant=0.5, recorder=0.5) is None
+    assert silent(3.0, 10.0, plant=held, recorder=0.5) == ('plant', held)   # held mid-run
+    assert silent(3.0, 10.0, plant=0.5, recorder=held) == ('recorder', held)   # stopped
+    assert silent(3.0, 0.0, plant=held) == ('plant', held)   # an endless run
+    # Ended: the nodes wait for acknowledgements.
+    assert silent(10.0, 10.0, plant=held, recorder=held) is None

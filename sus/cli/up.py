@@ -52,6 +52,12 @@ PREPARE_SWITCH_S = 1.0
 # How long the graph is listened to before a run starts: the other run's nodes announce
 # themselves within it (about 0.3 s on an idle machine, 2 s seen under load).
 DISCOVERY_S = 2.5
+# A plant or a recorder that has reported nothing for this long before the run's end is
+# held: each reports every second of wall time. Seen: a recorder stopped (SIGSTOP), which
+# holds each write of the plant to it over Fast DDS's shared memory (docs/deployment.md),
+# and once stopped for longer than the lease (config/fastdds.xml) is forgotten by the
+# writers, losing what they publish meanwhile.
+SILENCE_S = 5.0
 
 
 def add_arguments(parser):
@@ -195,6 +201,11 @@ def _run(args):
             elif progress.recording.stalled:
                 fault = f'{progress.recording.stalled}; {args.record} holds what it ' \
                         f'recorded until then (sus bag info)'
+            elif silent := progress.silent(args.duration):
+                fault = f'the {silent[0]} has reported nothing for {silent[1]:.0f} s (stopped, ' \
+                        f'or starved of CPU: docs/deployment.md)' + (
+                            f'; {args.record} holds what it recorded until then (sus bag '
+                            f'info)' if args.record else '')
             if fault:
                 print(f'sus up: error: {fault}', file=sys.stderr)
                 break
@@ -212,7 +223,33 @@ def _run(args):
     failed = [node for node, code in codes.items() if code not in (0, -signal.SIGINT)]
     for node in failed:
         print(f'sus up: error: {node} exited with status {codes[node]}', file=sys.stderr)
+    if args.record and not (failed or fault):
+        # What went wrong above says already that the bag is short.
+        fault = losses(args.record)
+        if fault:
+            print(f'sus up: error: {fault}', file=sys.stderr)
     return 1 if failed or fault else 0
+
+
+def losses(bag):
+    """What ``bag`` lacks of what the nodes reported publishing at their end ('' if
+    nothing): a recording that lost messages says so, whatever the recorder saw."""
+    from sus.bag.errors import BagError
+    from sus.bag.published import compare
+    from sus.bag.reader import Bag
+
+    try:
+        counts = compare(Bag(bag))
+    except BagError as error:
+        return str(error)
+    if not counts:
+        return f'{bag} holds no node\'s report of what it published: what it lacks is not known'
+    lost = [count for count in counts if count.lost]
+    if not lost:
+        return ''
+    return (f'{bag} lacks {sum(c.lost for c in lost)} of the '
+            f'{sum(c.published for c in counts)} messages the nodes published ('
+            + ', '.join(f'{c.topic} {c.lost}' for c in lost) + '): sus bag info')
 
 
 def loop_line(status):
@@ -268,6 +305,9 @@ class Progress:
                                  started=self.started_ns * 1e-9, interrupted=signals_received)
         self.prepared_s = -PREPARE_SWITCH_S
         self.quiet = quiet
+        self.recorder = recorder
+        self.heard_s = {}   # {the plant, the recorder: when its newest status came (monotonic)}
+        self.plant_sim_s = 0.0   # the simulated time the plant's newest loop status gave
 
     def other_runs_before(self):
         """What the graph shows of another run on the domain ('' if nothing), once this
@@ -284,6 +324,8 @@ class Progress:
     def on_diagnostics(self, message):
         for status in self.watcher.feed(message):
             self.recording.feed(status)
+            if status.node == self.recorder:
+                self.heard_s[status.node] = time.monotonic()
             if status.node != PLANT_NODE:
                 continue
             if isinstance(status, LoopStatus):
@@ -293,6 +335,8 @@ class Progress:
                     continue
                 if status.other_runs:
                     self.other_runs = status.other_runs
+                self.heard_s[PLANT_NODE] = time.monotonic()
+                self.plant_sim_s = status.sim_time_s or 0.0
 
             if self.quiet:
                 continue
@@ -301,6 +345,16 @@ class Progress:
                 print(f'[step {status.step}] controller: {status.message}', flush=True)
             elif isinstance(status, LoopStatus):
                 print(loop_line(status), flush=True)
+
+    def silent(self, duration_s):
+        """(the plant or the recorder, seconds) if one, heard before, has reported nothing
+        for longer than SILENCE_S while the plant's run of ``duration_s`` (0: endless) has
+        not ended; else None."""
+        if 0 < duration_s <= self.plant_sim_s:
+            return None
+        now = time.monotonic()
+        return next(((node, now - heard) for node, heard in self.heard_s.items()
+                     if now - heard > SILENCE_S), None)
 
     def prepare_switch(self):
         """Once every PREPARE_SWITCH_S, the clients of the controllers that joined the graph

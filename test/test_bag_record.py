@@ -256,3 +256,18 @@ def test_a_recorder_that_cannot_write_ends_at_once_saying_what_the_bag_holds(con
     assert re.fullmatch(rf'sus record: error: cannot write to {re.escape(str(path))}: \[Errno '
                         r'28\] No space left on device; it holds at most the \d+ messages '
                         r'written before \(sus bag info, sus bag repair\)', lines[0]), lines[0]
+
+
+def test_a_stamp_sent_again_leaves_the_gaps_counted():
+    # The plant repeats state 0 until a controller answers: that turned gap counting off,
+    # so a recording that lost a third of its states showed no gap.
+    from sus.bag.stats import TopicStats
+
+    stats = TopicStats()
+    stamps = [0, 0, 0, *range(1, 60), *range(65, 100)]   # steps of 1 ms; 5 lost
+    for stamp in stamps:
+        stats.add(0, 10, stamp * 1_000_000)
+    assert stats.sequential and (stats.gaps, stats.missing) == (1, 5)
+    stats.add(0, 10, 50 * 1_000_000)   # going back: another publisher, a restart
+    assert not stats.sequential
+

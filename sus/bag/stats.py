@@ -2,9 +2,11 @@
 
 A gap is detected from the stamps: the nominal period of a topic is the most common stamp
 step over its first messages; a later step of k periods (k >= 2, to the nearest period)
-means k - 1 missing messages. Topics without a header stamp get counts and rates only, and
-so do topics whose stamps go back (several publishers, as on /diagnostics, or a restart):
-their steps say nothing about loss.
+means k - 1 missing messages. A stamp repeated is a message sent again (the plant repeats
+state 0 and its first /clock tick until answered, and a lockstep state it asks again for).
+Topics without a header stamp get counts and rates only, and so do topics whose stamps go
+back (several publishers, as on /diagnostics, a restart, the road sending again from a
+repeated tick): their steps say nothing about loss.
 """
 
 from collections import Counter
@@ -45,7 +47,9 @@ class TopicStats:
         self._last_stamp = stamp_ns
 
     def _step(self, step):
-        if step <= 0:
+        if step == 0:
+            return
+        if step < 0:
             self.backwards += 1
         elif not self.period_ns:
             self._steps[round(step / BIN_NS)] += 1

@@ -191,3 +191,19 @@ def test_sus_up_finds_a_plant_or_recorder_silent_before_the_runs_end_only():
     assert silent(3.0, 0.0, plant=held) == ('plant', held)   # an endless run
     # Ended: the nodes wait for acknowledgements.
     assert silent(10.0, 10.0, plant=held, recorder=held) is None
+
+
+@pytest.mark.parametrize('verb, extra', [('play', []),
+                                         ('replay-test', ['--controller', 'passive'])])
+def test_play_and_replay_test_refuse_a_domain_id_dds_cannot_take(capsys, verb, extra):
+    with pytest.raises(SystemExit) as stop:
+        main([verb, 'bag', *extra, '--domain-id=233'])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1].endswith(
+        "'233' is not a ROS domain id (0 to 232)")
+
+
+def test_bag_info_exits_1_for_a_bag_that_lacks_what_the_nodes_published(tmp_path, capsys):
+    assert main(['bag', 'info', str(reported_bag(tmp_path / 'whole', 10, 10))]) == 0
+    assert main(['bag', 'info', str(reported_bag(tmp_path / 'short', 10, 7))]) == 1
+    assert '  /h                                    10         7  lost 3' in capsys.readouterr().out

@@ -1,7 +1,8 @@
 """Inspect a bag (info) or repair one after a crash (repair).
 
-``info`` prints topics, counts, what the nodes published and the run description;
-``repair`` completes cut MCAP files and rewrites metadata.yaml.
+``info`` prints topics, counts, what the nodes published and the run description, and
+exits 1 if the bag is damaged or lacks messages the nodes reported publishing; ``repair``
+completes cut MCAP files and rewrites metadata.yaml.
 """
 
 import os
@@ -75,8 +76,12 @@ def _info(path):
         for count in counts:
             print(f'  {count.topic:<30} {count.published:>9} {count.recorded:>9}  '
                   f'{f"lost {count.lost}" if count.lost else "complete"}')
+        # A node killed, or its report lost: what it published is not known.
+        reported = {count.topic for count in counts}
+        for topic in sorted(set(stats) - reported):
+            print(f'  {topic:<30} {"?":>9} {stats[topic].count:>9}  no node reported it')
     for key, value in bag.custom.items():
         print(f'{key}: {value}')
     for error in bag.damage:
         print(f'damaged: {error}')
-    return 1 if bag.damage else 0
+    return 1 if bag.damage or any(count.lost for count in counts) else 0

@@ -18,6 +18,7 @@ stops it at once.
 
 import collections
 import importlib
+import os
 import sys
 import threading
 import time
@@ -271,14 +272,22 @@ RELIABLE_REQUEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
 def spin(recorder, executor):
     """Record until SIGINT / SIGTERM, then drain what DDS holds for the recorder (the ``run``
     of run_node, which notes the signals instead of letting rclpy shut the context down
-    before the drain): the first signal ends recording, a second one the drain."""
+    before the drain): the first signal ends recording, a second one the drain.
+
+    A recorder whose parent ended (a killed sus up: sus.with_parent) was stopped with the
+    nodes, not after them: it drains until they have gone too, their end-of-run reports
+    recorded, rather than until the first lull.
+    """
+    parent = os.getppid()
     while running(recorder.context):
         recorder.take(SPIN_TIMEOUT_S)
         executor.spin_once(timeout_sec=0)   # the node's services
         recorder.housekeeping()
         recorder.check_writing()   # a recorder that cannot write ends at once
+    orphaned = os.getppid() != parent
     stopped = idle_since = time.monotonic()
-    while signals_received() < 2 and time.monotonic() - idle_since < DRAIN_IDLE_S:
+    while signals_received() < 2 and (time.monotonic() - idle_since < DRAIN_IDLE_S
+                                      or orphaned and recorder.published_topics()):
         if time.monotonic() - stopped > DRAIN_MAX_S:
             live = recorder.published_topics()
             if live:

@@ -174,3 +174,16 @@ def test_a_switch_the_plant_does_not_report_is_a_failure():
     status, _, err = switch.carry_out(switcher, 'other')
     assert status == 1 and switcher.waited
     assert err == ['sus switch: error: no plant reported a swap to /other within 2 s']
+
+
+def test_a_name_that_is_none_is_one_whole_line():
+    from rclpy.exceptions import InvalidServiceNameException
+
+    class Refusing(SwitchedAlready):
+        def switch(self, target, outgoing, topic):
+            raise InvalidServiceNameException('/../x/get_state', 'must not contain ..', 4)
+
+    status, _, err = switch.carry_out(Refusing('/controller'), '/../x')
+    assert status == 1 and len(err) == 1
+    assert err[0].startswith('sus switch: error: Invalid service name') and err[0].endswith(
+        "'/../x/get_state'"), err

@@ -303,7 +303,9 @@ def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
     except RuntimeError as error:
         return 1, out, [f'sus switch: error: {error}']
     except NameValidationException as error:   # a node or topic name that is none
-        return 1, out, [f'sus switch: error: {str(error).splitlines()[0]}']
+        # rclpy's message: what is wrong, then the name and a caret under the fault.
+        reason, name = str(error).splitlines()[:2]
+        return 1, out, [f'sus switch: error: {reason.rstrip(":")}: {name.strip()}']
 
 
 def request(args):

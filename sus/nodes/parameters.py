@@ -86,7 +86,7 @@ class NodeParameters:
     def __init__(self, node, argv):
         self.node = node
         self.files, self.assigned = _ros_arguments(argv)
-        self._setting = ()   # the names a parameter set being checked changes
+        self._setting = None   # the section a parameter set being checked changes
         self._watched = {}          # {prefix: (build, apply)}
         self._watched_values = {}   # {name: (check, apply)}
         self._pending = []
@@ -154,7 +154,7 @@ class NodeParameters:
     def source(self, name):
         """Where the value of ``name`` comes from: a parameter set while it is checked, the
         command line, a file, or a default."""
-        if any(key == name or key.startswith(name + '.') for key in self._setting):
+        if self._setting is not None and (name + '.').startswith(self._setting + '.'):
             return '(parameter set)'
         if name in self.assigned or any(key.startswith(name + '.') for key in self.assigned):
             return '(command line)'
@@ -205,13 +205,13 @@ class NodeParameters:
             if not changes:
                 continue
             values = {**self.section(prefix), **changes}
-            self._setting = [start + key for key in changes]
+            self._setting = prefix   # what its values are checked with comes from the set
             try:
                 built = build(values)
             except (ConfigError, ParameterError, TypeError, ValueError) as error:
                 return SetParametersResult(successful=False, reason=str(error))
             finally:
-                self._setting = ()
+                self._setting = None
             self._pending.append((apply, built))
         return SetParametersResult(successful=True)
 

@@ -84,21 +84,38 @@ def load_params_file(path, node_name=None):
     """Flat {dotted name: value} of the parameters ``path`` gives a node.
 
     Entries under ``/**`` apply to every node; entries under ``node_name`` (with or without
-    a leading slash) override them.
+    a leading slash) override them. Every entry must be a node name's ``ros__parameters``,
+    as rcl requires. Without ``node_name`` (the offline tools), a model section (SECTIONS)
+    under a node name is refused: a node of that name alone would read it.
     """
     path = Path(path)
+    entries = _node_entries(path)
+    if node_name is None:
+        _check_model_sections_are_shared(path, entries)
+    params = {}
+    for key in ['/**', *([node_name, f'/{node_name}'] if node_name else [])]:
+        params.update(_flatten(entries.get(key, {})))
+    return params
+
+
+def _node_entries(path):
+    """{node name: its ros__parameters} of the params file ``path``."""
     document = read_yaml(path)
     if not isinstance(document, dict):
         raise ConfigError(f'{path}: expected a mapping of node names to ros__parameters')
-    params = {}
-    for key in ('/**', node_name, f'/{node_name}' if node_name else None):
-        if key is None or key not in document:
-            continue
-        entry = document[key]
+    for key, entry in document.items():
         if not isinstance(entry, dict) or not isinstance(entry.get('ros__parameters'), dict):
             raise ConfigError(f'{path}: {key}: expected a ros__parameters mapping')
-        params.update(_flatten(entry['ros__parameters']))
-    return params
+    return {key: entry['ros__parameters'] for key, entry in document.items()}
+
+
+def _check_model_sections_are_shared(path, entries):
+    """Refuse a model section (SECTIONS) of ``path`` under a node name rather than ``/**``."""
+    for key, parameters in entries.items():
+        misplaced = [name for name in parameters if name in SECTIONS]
+        if misplaced and key != '/**':
+            raise ConfigError(f'{path}: {key}: {misplaced[0]}: a model section goes under /** '
+                              f'(every node and the offline tools read it there)')
 
 
 def load_params(paths, node_name=None):
@@ -109,11 +126,22 @@ def load_params(paths, node_name=None):
     params = {}
     for path in paths:
         for name, value in load_params_file(path, node_name).items():
-            if node_name is None and name.split('.')[0] not in KNOWN_SECTIONS:
-                raise ConfigError(f'{path}: {name}: unknown section or parameter (known '
-                                  f'sections: {", ".join(sorted(SECTIONS))})')
+            if node_name is None:
+                _check_offline_name(path, name, value)
             params[name] = (value, Path(path))
     return params
+
+
+def _check_offline_name(path, name, value):
+    """Refuse a parameter ``name`` of ``path`` that no section holds, and a section that is
+    a value rather than a mapping of its parameters."""
+    prefix, dot, _ = name.partition('.')
+    if prefix not in KNOWN_SECTIONS:
+        raise ConfigError(f'{path}: {name}: unknown section or parameter (known '
+                          f'sections: {", ".join(sorted(SECTIONS))})')
+    if prefix in SECTIONS and not dot:
+        raise ConfigError(f'{path}: {name}: expected a mapping of its parameters, '
+                          f'got {value!r}')
 
 
 def section(params, prefix):
@@ -201,11 +229,20 @@ def load_estimator(sample_s, paths=None):
     return build(section(params, 'estimator'), 'estimator', VelocityEstimator, sample_s)
 
 
-def load_road(name, axle_positions_m, paths=None, overrides=None):
-    """The road profile ``name`` with its parameters from the roads params files."""
+def load_road(name, axle_positions_m, paths=None, overrides=None,
+              overrides_from='(command line)'):
+    """The road profile ``name`` with its parameters from the roads params files, then
+    ``overrides`` ({key: value}), which errors say came from ``overrides_from``."""
     params = section(load_params(paths or default_files('roads')), name)
-    command_line = Path('(command line)')
-    params.update({key: (value, command_line) for key, value in (overrides or {}).items()})
+    overrides = overrides or {}
+    # The road's constructor would name an unknown key as a Python TypeError; an unknown
+    # road, make_road names.
+    known = ROAD_SCHEMAS.get(name)
+    unknown = [key for key in overrides if known is not None and key not in known]
+    if unknown:
+        raise ConfigError(f'{overrides_from}: {name}: unknown parameter(s): '
+                          f'{", ".join(unknown)} (known: {", ".join(known)})')
+    params.update({key: (value, Path(overrides_from)) for key, value in overrides.items()})
     return build(params, name, make_road, name, axle_positions_m)
 
 

@@ -9,19 +9,41 @@ the nodes read, so they take the same numbers.
 import math
 import re
 import sys
+from collections.abc import Hashable
 
 import yaml
 
 INT = 'tag:yaml.org,2002:int'
 FLOAT = 'tag:yaml.org,2002:float'
+MERGE = 'tag:yaml.org,2002:merge'
 
 
 class ParamsLoader(yaml.SafeLoader):
-    """PyYAML's safe loader with rcl's integers (decimal, octal, hex) and doubles."""
+    """PyYAML's safe loader with rcl's integers (decimal, octal, hex) and doubles, refusing a
+    key given twice in a mapping."""
 
     yaml_implicit_resolvers = {
         first: [(tag, regexp) for tag, regexp in resolvers if tag not in (INT, FLOAT)]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+
+    def construct_mapping(self, node, deep=False):
+        # rcl keeps the last of a parameter given twice but merges a section given twice;
+        # PyYAML keeps the last section whole. Neither is what its writer meant, and the
+        # offline tools would differ from the nodes: refused. Checked before PyYAML flattens
+        # merge keys (``<<: *base``), which the keys after them may override.
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == MERGE:
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                if not isinstance(key, Hashable):
+                    continue    # PyYAML's own error names it
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        problem=f'duplicate key {key!r} on line {key_node.start_mark.line + 1}')
+                seen.add(key)
+        return super().construct_mapping(node, deep)
 
 
 # Integers first: 10 is an integer, 10.0 and 10e0 are doubles.

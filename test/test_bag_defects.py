@@ -372,7 +372,8 @@ def test_bag_info_counts_what_the_files_hold(tmp_path, capsys):
                     STORE.types['diagnostic_msgs/msg/KeyValue'])
     header, time = STORE.types['std_msgs/msg/Header'], STORE.types['builtin_interfaces/msg/Time']
     report = diagnostic_array(header(time(0, 0), ''), [status(
-        0, status_name('source', PUBLISHED), '', '', [pair('/h', '10'), pair(DIAGNOSTICS_TOPIC, '1')])])
+        0, status_name('source', PUBLISHED), '', '',
+        [pair('/h', '10'), pair(DIAGNOSTICS_TOPIC, '1')])])
     path = tmp_path / 'counted'
     with BagWriter(path) as writer:
         h = writer.add_topic('/h', HEADER)

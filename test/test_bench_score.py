@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from sus.bench.run import Outcome
-from sus.bench.score import score
+from sus.bench.score import ScenarioScore, missed_thresholds, score
 from sus.topics import OK, WARN, LoopStatus
 
 
@@ -25,3 +25,16 @@ def test_a_scenario_the_road_was_late_for_fails_with_the_reason():
 def test_a_scenario_the_road_kept_up_with_passes():
     result = score(outcome(road_samples_late=0), {}, {})
     assert result.passed and result.values['road_samples_late'] == 0
+
+
+def test_a_figure_that_is_not_a_number_misses_every_threshold_on_it():
+    nan = float('nan')
+    result = ScenarioScore('a', {'cg_acceleration_rms_m_per_s2': nan, 'wk_rms_m_per_s2': 1.0},
+                           {'cg_acceleration_rms_m_per_s2': 1.0, 'wk_rms_m_per_s2': nan})
+    missed = missed_thresholds(result, {
+        'cg_acceleration_rms_m_per_s2': {'max': 2.0, 'min_ratio': 0.5},
+        'wk_rms_m_per_s2': {'max_ratio': 1.0}})
+    assert missed == ['cg_acceleration_rms_m_per_s2 = nan, not a number to hold to max 2',
+                      'cg_acceleration_rms_m_per_s2 / passive = nan, not a number to hold to '
+                      'min_ratio 0.5',
+                      'wk_rms_m_per_s2 / passive = nan, not a number to hold to max_ratio 1']

@@ -97,6 +97,37 @@ def test_malformed_files(tmp_path, text, message):
         load_params_file(write(tmp_path, text))
 
 
+@pytest.mark.parametrize('text, message', [
+    # rcl refuses these too; the offline tools used to leave the defaults.
+    ('vehicle:\n  sprung_mass_kg: 20000.0\n',
+     '^[^\n]*params.yaml: vehicle: expected a ros__parameters mapping$'),
+    ('base: &b\n  sprung_mass_kg: 20000.0\n' + HEAD + '    vehicle:\n      <<: *b\n',
+     'params.yaml: base: expected a ros__parameters mapping'),
+    # Valid ROS, read by a node of that name only: the offline tools and the other nodes
+    # would run another vehicle than the plant.
+    ('/plant:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: 20000.0\n',
+     r'^[^\n]*params.yaml: /plant: vehicle: a model section goes under /\*\* \(every node '
+     r'and the offline tools read it there\)$'),
+    ('plant:\n  ros__parameters:\n    damper:\n      current_max_A: 1.0\n',
+     r'params.yaml: plant: damper: a model section goes under /\*\*'),
+    (HEAD + '    vehicle: 5\n', '^[^\n]*params.yaml: vehicle: expected a mapping of its '
+                               'parameters, got 5$'),
+])
+def test_what_the_offline_tools_would_not_read_is_refused(tmp_path, text, message):
+    from sus.config import default_files
+    with pytest.raises(ConfigError, match=message):
+        load_model(default_files('vehicle') + [write(tmp_path, text)])
+
+
+def test_the_nodes_own_parameters_under_their_names_pass_offline(tmp_path):
+    from sus.config import config_dir, default_files
+    path = write(tmp_path, 'plant:\n  ros__parameters:\n    mode: lockstep\n'
+                           '    use_sim_time: true\n' + HEAD
+                 + '    vehicle:\n      sprung_mass_kg: 20000.0\n')
+    model, _ = load_model(default_files('vehicle') + [path, config_dir() / 'nodes.yaml'])
+    assert model.vehicle.sprung_mass_kg == 20000.0
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match='nowhere.yaml: cannot read'):
         load_params_file(tmp_path / 'nowhere.yaml')

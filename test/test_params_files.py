@@ -24,6 +24,11 @@ def argv(path):
      'empty.yaml: vehicel.sprung_mass_kg: unknown parameter'),
     ('plant:\n  ros__parameters:\n    watchdog_timeout_step: 3\n',
      'empty.yaml: watchdog_timeout_step: unknown parameter'),
+    # rcl would end the node with a traceback.
+    ('vehicle:\n  sprung_mass_kg: 20000.0\n',
+     'empty.yaml: vehicle: expected a ros__parameters mapping'),
+    (HEAD + '    vehicle:\n      sprung_mass_kg: 1.0\n      sprung_mass_kg: 2.0\n',
+     "empty.yaml: not valid YAML: duplicate key 'sprung_mass_kg' on line 5"),
 ])
 def test_a_bad_params_file_is_one_error(tmp_path, text, message):
     path = tmp_path / 'empty.yaml'
@@ -53,6 +58,13 @@ def test_parameters_of_other_nodes_and_ros_pass(tmp_path):
                            '      sprung_mass_kg: 21000.0\n    sensors:\n'
                            '      corner_accelerometer:\n        rate_hz: 500.0\n')
     check_params_files(argv(path), 'road')
+
+
+def test_a_model_section_under_the_node_s_own_name_passes_the_node(tmp_path):
+    # Valid ROS (the offline tools refuse it: they read model sections under /** only).
+    path = tmp_path / 'own.yaml'
+    path.write_text('/plant:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: 2.1e4\n')
+    check_params_files(argv(path), 'plant')
 
 
 def test_a_node_refuses_a_bad_params_file_before_ros_reads_it(tmp_path):

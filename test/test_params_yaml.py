@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import yaml
 
 from sus import params_yaml
 from sus.config import ConfigError, default_files, load_law, load_model
@@ -95,3 +96,26 @@ def test_what_yaml_cannot_build_is_one_line(tmp_path, text):
         read_yaml(path)
     with pytest.raises(argparse.ArgumentTypeError, match='is not a YAML value'):
         key_value(f'name={text}')
+
+
+@pytest.mark.parametrize('text, message', [
+    ('a: 1\nb: 2\na: 3\n', "^duplicate key 'a' on line 3$"),
+    # A section given twice: rcl merges the two, PyYAML would keep the second alone.
+    ('/**:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: 1.0\n'
+     '    vehicle:\n      track_width_m: 2.0\n', "^duplicate key 'vehicle' on line 5$"),
+    ('{x: 1, x: 2}', "^duplicate key 'x' on line 1$"),
+])
+def test_a_key_given_twice_is_refused(tmp_path, text, message):
+    from sus.config import read_yaml
+
+    with pytest.raises(yaml.YAMLError, match=message):
+        params_yaml.load(text)
+    path = tmp_path / 'twice.yaml'
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=f'^{path}: not valid YAML: duplicate key [^\n]*$'):
+        read_yaml(path)
+
+
+def test_a_merged_key_may_be_given_again():
+    assert params_yaml.load('base: &b {x: 1, y: 2}\nmine:\n  <<: *b\n  x: 3\n')['mine'] \
+        == {'x': 3, 'y': 2}

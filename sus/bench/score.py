@@ -139,7 +139,7 @@ def score(outcome, reference, thresholds):
 
 def missed_thresholds(result, thresholds):
     """Sentences for each threshold ``result`` misses; thresholds on keys without a value
-    (a metric not measured yet) are not judged."""
+    (a metric not measured yet) are not judged, and a NaN misses every threshold on it."""
     missed = []
     for key, bounds in thresholds.items():
         for bound, limit in bounds.items():
@@ -147,8 +147,10 @@ def missed_thresholds(result, thresholds):
             if value is None:
                 continue
             high = bound.startswith('max')
-            if (value > limit) if high else (value < limit):
-                what = f'{key} / passive' if bound.endswith('_ratio') else key
+            what = f'{key} / passive' if bound.endswith('_ratio') else key
+            if math.isnan(value):
+                missed.append(f'{what} = nan, not a number to hold to {bound} {limit:g}')
+            elif (value > limit) if high else (value < limit):
                 missed.append(f'{what} = {value:.4g}, {"above" if high else "below"} '
                               f'{bound} {limit:g}')
     return missed

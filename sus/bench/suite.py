@@ -5,15 +5,29 @@ A suite is found by name in config/suites/ (``default`` -> config/suites/default
 given as a path. Every key is checked; a bad one is an error naming the key and the file.
 """
 
+import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from sus.config import ConfigError, config_dir, read_yaml
+from sus.node_parameters import PlantParameters
+from sus_plant.schema import schema
 from sus_road import ROADS
 
 MODES = ('lockstep', 'realtime')
 #: Threshold kinds: a bound on the value, or on the value over passive's on the same road.
 BOUNDS = ('max', 'min', 'max_ratio', 'min_ratio')
+#: The longest scenario [s]: passive's reference on its road runs offline, which keeps every
+#: step in memory, as sus simulate's runs (sus.cli.arguments.MAX_SIMULATED_S, which sus.bench
+#: may not import).
+MAX_DURATION_S = 3600.0
+#: The bound [s] of each of a suite's waits: the plant's for a command, a day for the bench's
+#: own (a scenario not done by then has stalled).
+MAX_WAITS_S = {'command_timeout_s': schema(PlantParameters)['command_timeout_s'].range[1],
+               'wall_limit_s': 86400.0, 'start_timeout_s': 86400.0}
+#: A scenario's name names its bag's folder: a plain file name, no path.
+SCENARIO_NAME = re.compile(r'[A-Za-z0-9_][A-Za-z0-9_.-]*')
 
 
 @dataclass
@@ -90,9 +104,11 @@ def load_suite(name_or_path):
     suite = Suite(
         name=path.stem, path=path, mode=mode, scenarios=scenarios,
         thresholds=check.thresholds(document.get('thresholds', {}), 'thresholds'),
-        **{key: check.positive(document[key], key)
-           for key in ('command_timeout_s', 'wall_limit_s', 'start_timeout_s')
-           if key in document})
+        **{key: check.number_in(document[key], key, high)
+           for key, high in MAX_WAITS_S.items() if key in document})
+    for scenario in scenarios:
+        for key, bounds in suite.thresholds_of(scenario).items():
+            check.ordered(bounds, f'scenarios.{scenario.name}.thresholds.{key}')
     if 'budget' in document:
         suite.budget = check.budget(document['budget'], {s.name: s for s in scenarios})
     return suite
@@ -121,13 +137,27 @@ class _Checker:
             if key not in mapping:
                 self.fail(f'{prefix}{key}', 'missing')
 
-    def positive(self, value, key):
-        if not _is_number(value) or not value > 0:
-            self.fail(key, f'must be a number > 0, got {value!r}')
+    def number_in(self, value, key, high):
+        if not _is_number(value) or not 0 < value <= high:
+            self.fail(key, f'must be a number in (0, {high:g}], got {value!r}')
         return float(value)
+
+    def duration(self, value, key):
+        """A scenario's plant time [s]: at least one plant step, which passive's offline
+        run needs, and at most MAX_DURATION_S."""
+        from sus.config import load_model
+
+        duration_s = self.number_in(value, key, MAX_DURATION_S)
+        step_s = load_model()[1]['step_s']
+        if duration_s < step_s:
+            self.fail(key, f'must be at least one plant step ({step_s:g} s), got {value!r}')
+        return duration_s
 
     def scenario(self, name, entry):
         prefix = f'scenarios.{name}'
+        if not SCENARIO_NAME.fullmatch(str(name)):
+            self.fail(prefix, 'must be a plain name of letters, digits, _, . and - (not '
+                              "starting with .): it names its bag's folder")
         entry = self.mapping(entry, prefix)
         self.keys(entry, f'{prefix}.', required=('road', 'duration_s'),
                   optional=('road_params', 'thresholds'))
@@ -136,7 +166,7 @@ class _Checker:
                                         f'got {entry["road"]!r}')
         road_params = self.mapping(entry.get('road_params', {}), f'{prefix}.road_params')
         scenario = Scenario(str(name), entry['road'],
-                            self.positive(entry['duration_s'], f'{prefix}.duration_s'),
+                            self.duration(entry['duration_s'], f'{prefix}.duration_s'),
                             _typed_like_defaults(entry['road'], road_params),
                             self.thresholds(entry.get('thresholds', {}),
                                             f'{prefix}.thresholds'))
@@ -167,10 +197,19 @@ class _Checker:
             self.keys(bounds, f'{prefix}.{key}.', optional=BOUNDS)
             result[key] = {}
             for bound, value in bounds.items():
-                if not _is_number(value):
-                    self.fail(f'{prefix}.{key}.{bound}', f'must be a number, got {value!r}')
+                if not _is_number(value) or not math.isfinite(value):
+                    self.fail(f'{prefix}.{key}.{bound}', f'must be a finite number, '
+                                                         f'got {value!r}')
                 result[key][bound] = float(value)
+            self.ordered(result[key], f'{prefix}.{key}')
         return result
+
+    def ordered(self, bounds, key):
+        """Refuse ``bounds`` ({bound: limit}) that no value meets: a min above its max."""
+        for low, high in (('min', 'max'), ('min_ratio', 'max_ratio')):
+            if low in bounds and high in bounds and bounds[low] > bounds[high]:
+                self.fail(key, f'{low} {bounds[low]:g} is above {high} {bounds[high]:g}: '
+                               f'no value meets both')
 
     def budget(self, entry, scenarios):
         entry = self.mapping(entry, 'budget')

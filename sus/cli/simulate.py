@@ -30,8 +30,10 @@ def main(args):
     from sus.simulation import simulate, simulate_on_sensors
 
     model, options = load_model(args.vehicle)
-    road = load_road(args.road, model.vehicle.axle_positions_m, overrides=dict(args.road_params))
+    road = load_road(args.road, model.vehicle.axle_positions_m, overrides=dict(args.road_params),
+                     overrides_from='(--set)')
     law = load_law(args.controller, model.damper, vehicle=model.vehicle)
+    _check_before_the_run(args, options['step_s'])
     if args.measurement == 'sensors':
         run = simulate_on_sensors(model, law, road, args.duration,
                                   load_sensors(1.0 / options['step_s']),
@@ -46,8 +48,23 @@ def main(args):
         for name, value in metrics.items():
             print(f'  {name:<40} {value:12.5g}')
     if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
         path = args.out / f'{args.road}_{args.controller}.png'
         plots.time_histories({args.controller: run}, f'{args.road} / {args.controller}', path)
         print(f'wrote {path}')
     return 0
+
+
+def _check_before_the_run(args, step_s):
+    """Refuse what would fail in the run or after it, once the metrics are printed: a run
+    shorter than one plant step of ``step_s`` [s], an --out that cannot be a folder."""
+    from sus.config import ConfigError
+
+    if args.duration < step_s:
+        raise ConfigError(f'--duration: {args.duration:g} s is shorter than one plant step '
+                          f'({step_s:g} s)')
+    if args.out:
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise ConfigError(f'--out: {args.out}: cannot make the folder: '
+                              f'{error.strerror}') from None

@@ -148,10 +148,13 @@ def test_playing_a_file_without_messages_fails(tmp_path):
 
     from node_processes import ros_environment
 
-    junk = tmp_path / 'junk.mcap'
-    junk.write_bytes(b'not a bag' * 100)
-    result = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'play', str(junk)],
+    from sus.bag.writer import BagWriter
+
+    empty = tmp_path / 'empty'
+    with BagWriter(empty) as writer:   # a whole bag, a topic, no message
+        writer.add_topic('/h', 'std_msgs/msg/Header')
+    result = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'play', str(empty)],
                             env=ros_environment(190), capture_output=True, text=True,
                             timeout=60)
-    assert result.returncode == 1
-    assert result.stderr.splitlines()[-1] == f'sus play: error: {junk}: no message to play'
+    assert result.returncode == 1, result.stderr
+    assert result.stderr.splitlines()[-1] == f'sus play: error: {empty}: no message to play'

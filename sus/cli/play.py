@@ -1,9 +1,10 @@
 """Play a bag back: republish its messages with their recorded timing, optionally /clock."""
 
+import os
 import sys
 from pathlib import Path
 
-from sus.cli.arguments import positive_float
+from sus.cli.arguments import domain_id, environment_domain_id, positive_float, run_domains
 
 
 def add_arguments(parser):
@@ -19,16 +20,36 @@ def add_arguments(parser):
     parser.add_argument('--delay', type=float, default=0.0, metavar='S',
                         help='advertise the topics, then wait S seconds before playing, so '
                              'that subscribers are discovered (default: %(default)s)')
+    parser.add_argument('--domain-id', type=domain_id, metavar='N',
+                        help="ROS_DOMAIN_ID to play on, claimed as a run's (default: the "
+                             "environment's, 0 if unset)")
 
 
 def main(args):
-    from sus.nodes.player import play_bag
+    from sus.bag.errors import BagError
+    from sus.domain import DomainUnavailable
+    from sus.nodes.player import open_bag, play_bag
 
     if args.start_offset < 0 or args.delay < 0:
         print('sus play: error: --start-offset and --delay must be >= 0', file=sys.stderr)
         return 2
-    return play_bag('sus play', args.bag, args.rate, args.topics, args.start_offset,
-                    args.clock, args.delay, args.loop)
+    # Where its user's viewers listen: the domain named, never another one free.
+    domain = args.domain_id if args.domain_id is not None else environment_domain_id()
+    named = os.environ.get('ROS_DOMAIN_ID')
+    try:
+        bag = open_bag(args.bag)
+        with run_domains(domain, 1, 'sus play'):
+            os.environ['ROS_DOMAIN_ID'] = str(domain)
+            return play_bag('sus play', bag, args.rate, args.topics, args.start_offset,
+                            args.clock, args.delay, args.loop)
+    except (BagError, DomainUnavailable) as error:   # as `ros2 run sus player` is too
+        print(f'sus play: error: {error}', file=sys.stderr)
+        return 2
+    finally:
+        if named is None:
+            os.environ.pop('ROS_DOMAIN_ID', None)
+        else:
+            os.environ['ROS_DOMAIN_ID'] = named
 
 
 def player(argv=None):

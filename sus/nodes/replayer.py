@@ -5,7 +5,8 @@ child process. Samples go out one stamp at a time and the harness waits for the 
 with that stamp before the next (lockstep), so the comparison does not depend on timing. An
 unanswered sample goes again, as the plant repeats a state: the controller sends its answer
 again, so that a state or a command lost on the way (the loop topics are best effort) costs
-time, not a sample.
+time, not a sample. A controller that ends, or answers none of UNANSWERED_IN_A_ROW samples
+in a row, ends the replay at once: the samples asked until then are compared.
 """
 
 import signal
@@ -31,6 +32,8 @@ from sus_plant import CORNERS
 #: Time for the controller process to start and match our endpoints [s].
 STARTUP_S = 20.0
 REPEAT_S = 0.1   # an unanswered sample is sent again this often
+#: A controller that answers none of this many samples in a row is taken for stuck.
+UNANSWERED_IN_A_ROW = 5
 
 
 @dataclass
@@ -42,6 +45,8 @@ class Result:
     recorded_N: np.ndarray
     replayed_N: np.ndarray
     unanswered: int
+    #: Why the replay ended before the last sample ('' if it did not): no verdict.
+    cut_short: str = ''
 
     def max_abs_A(self):
         return float(np.max(np.abs(self.replayed_A - self.recorded_A), initial=0.0))
@@ -75,6 +80,8 @@ class Harness(Node):
         self.recording = recording
         self.samples = samples
         self.answers = {}
+        self.asked = 0   # samples sent so far
+        self.cut_short = ''   # Result.cut_short
         self.create_subscription(JointState, COMMAND, self._on_command, 1000)
         self.plant_publishers = {t: self.create_publisher(JointState, t, 1000)
                                  for t in PLANT_TOPICS}
@@ -103,21 +110,20 @@ def replay(program, path, law, judge, timeout_s=2.0):
         controller = subprocess.Popen([sys.executable, '-m', 'sus.nodes.controller',
                                        '--ros-args', '-p', f'law:={law}', '-p',
                                        f'run_id:={new_run_id()}'])
+
+        def going():
+            return running() and controller.poll() is None
+
         try:
             _wait_for(executor, lambda: harness.count_publishers(COMMAND) and any(
                 p.get_subscription_count() for p in harness.plant_publishers.values()),
-                      STARTUP_S, 'the controller node did not come up')
-            # The first sample may wait longer: the controller may not read every topic or
-            # be active yet.
-            first, messages = harness.samples[0] if harness.samples else (None, [])
-            if messages and not _ask(harness, executor, first, messages, STARTUP_S) \
-                    and running():
-                raise RuntimeError('the controller did not answer the first sample '
-                                   f'within {STARTUP_S:g} s')
-            for stamp, messages in harness.samples[1:]:
-                if not running():
-                    break
-                _ask(harness, executor, stamp, messages, timeout_s)
+                      STARTUP_S, 'the controller node did not come up', going)
+            stuck = _ask_each(harness, executor, timeout_s, going)
+            if controller.poll() is not None:
+                stuck = _ended(controller.returncode)
+            if stuck:
+                harness.cut_short = f'the controller node ({law}) {stuck} after ' \
+                                    f'{harness.asked} of {len(harness.samples)} samples'
         finally:
             controller.send_signal(signal.SIGINT)
             try:
@@ -128,7 +134,9 @@ def replay(program, path, law, judge, timeout_s=2.0):
     def end(harness):
         if signals_received():
             return 130   # a part compared is no verdict; the status of sus's Ctrl-C
-        return judge(_compare(harness.recording, harness.answers))
+        last_asked = harness.samples[harness.asked - 1][0] if harness.asked else -1
+        return judge(_compare(harness.recording, harness.answers, last_asked,
+                              harness.cut_short))
 
     return run_node(program, make, run, end=end, errors=(BagError, RuntimeError, ValueError))
 
@@ -142,21 +150,53 @@ def _samples(bag):
     return sorted(by_stamp.items())
 
 
-def _ask(harness, executor, stamp, messages, timeout_s):
+def _ask_each(harness, executor, timeout_s, going):
+    """Ask for the answer to each sample in turn while ``going()``, counting them in
+    ``harness.asked``; '' or, where the controller answered none of UNANSWERED_IN_A_ROW
+    samples in a row, that said."""
+    in_a_row = 0
+    for stamp, messages in harness.samples:
+        if not going():
+            break
+        # The first sample may wait longer: the controller may not read every topic or be
+        # active yet.
+        first = not harness.asked
+        harness.asked += 1
+        if _ask(harness, executor, stamp, messages, STARTUP_S if first else timeout_s,
+                going):
+            in_a_row = 0
+            continue
+        if first and going():
+            raise RuntimeError('the controller did not answer the first sample within '
+                               f'{STARTUP_S:g} s')
+        in_a_row += 1
+        if in_a_row == UNANSWERED_IN_A_ROW:
+            return f'answered none of the last {in_a_row} samples ({timeout_s:g} s each)'
+    return ''
+
+
+def _ended(status):
+    """How a process that ended with ``status`` (Popen.returncode) ended."""
+    if status < 0:
+        return f'was killed by {signal.Signals(-status).name}'
+    return f'exited with status {status}'
+
+
+def _ask(harness, executor, stamp, messages, timeout_s, going):
     """Publish one sample's ``messages`` every REPEAT_S until the command answering
-    ``stamp`` comes, for at most ``timeout_s``; True if it came."""
+    ``stamp`` comes, for at most ``timeout_s`` and while ``going()``; True if it came."""
     give_up = time.monotonic() + timeout_s
-    while running() and time.monotonic() < give_up:
+    while going() and time.monotonic() < give_up:
         harness.publish(messages)
-        _wait_for(executor, lambda: stamp in harness.answers, REPEAT_S, None)
+        _wait_for(executor, lambda: stamp in harness.answers, REPEAT_S, None, going)
         if stamp in harness.answers:
             return True
     return False
 
 
-def _wait_for(executor, condition, timeout_s, error):
+def _wait_for(executor, condition, timeout_s, error, going):
     deadline = time.monotonic() + timeout_s
-    while not condition() and running():
+    while not condition() and going():
         if time.monotonic() > deadline:
             if error:
                 raise RuntimeError(error)
@@ -164,12 +204,13 @@ def _wait_for(executor, condition, timeout_s, error):
         executor.spin_once(timeout_sec=0.01)
 
 
-def _compare(recording, answers):
+def _compare(recording, answers, last_asked, cut_short):
+    """The Result of the stamps of ``recording`` up to ``last_asked`` [ns]."""
     stamps = np.round(recording.run.time_s * 1e9).astype(np.int64)
-    recorded = ~np.isnan(recording.run.current_A[:, 0])
-    hit = np.array([s in answers for s in stamps]) & recorded
+    recorded = ~np.isnan(recording.run.current_A[:, 0]) & (stamps <= last_asked)
+    hit = np.array([s in answers for s in stamps], dtype=bool) & recorded
     replayed = [answers[s] for s in stamps[hit]]
     current = np.array([r[0] for r in replayed]).reshape(-1, len(CORNERS))
     force = np.array([r[1] for r in replayed]).reshape(-1, len(CORNERS))
     return Result(recording.run.current_A[hit], current, recording.run.force_N[hit], force,
-                  int(np.count_nonzero(recorded & ~hit)))
+                  int(np.count_nonzero(recorded & ~hit)), cut_short)

@@ -5,8 +5,10 @@ Ctrl-C reaches only the program that started it, which stops them in order) and 
 by its PID: SIGINT, then SIGKILL if it has not ended within a timeout.
 """
 
+import errno
 import os
 import secrets
+import shutil
 import signal
 import subprocess
 import sys
@@ -63,7 +65,10 @@ def ros_environment(domain_id=None):
 def start(command, env, **popen_args):
     """Start ``command`` in a session of its own, holding this process's domain claims
     (sus.domain) while it runs, and ending with this process (SIGTERM, sus.with_parent)
-    should it be killed; returns the Popen."""
+    should it be killed; returns the Popen. FileNotFoundError, as Popen raises it, for a
+    program not found."""
+    if shutil.which(command[0], path=env.get('PATH')) is None:
+        raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), command[0])
     return subprocess.Popen(
         [sys.executable, '-m', 'sus.with_parent', str(os.getpid()), *command], env=env,
         start_new_session=True, pass_fds=held_descriptors(), **popen_args)

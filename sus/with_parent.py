@@ -34,7 +34,11 @@ def main(argv=None):
         return 2
     if not end_with(int(argv[0])):
         return 1   # started by a process that ended meanwhile
-    os.execvp(argv[1], argv[1:])
+    try:
+        os.execvp(argv[1], argv[1:])
+    except OSError as error:
+        print(f'sus.with_parent: cannot run {argv[1]}: {error.strerror}', file=sys.stderr)
+        return 127   # as a shell says a command was not found
 
 
 if __name__ == '__main__':

@@ -7,6 +7,8 @@ import sys
 import textwrap
 import time
 
+import pytest
+
 # A parent that starts a child as sus up starts its nodes, says the child's PID, then waits.
 PARENT = textwrap.dedent('''
     import os, sys, time
@@ -63,3 +65,15 @@ def test_the_command_runs_in_its_place_with_its_arguments_and_status():
                                  *{command!r}]).returncode)
     ''')], capture_output=True, text=True, check=False)
     assert done.returncode == 3 and done.stdout == "['a b', '--x']\n"
+
+
+def test_a_program_not_found_is_refused_as_popen_refuses_it(tmp_path):
+    from sus.processes import start
+
+    with pytest.raises(FileNotFoundError, match='no-such-program'):
+        start(['no-such-program'], dict(os.environ))
+    gone = subprocess.run([sys.executable, '-m', 'sus.with_parent', str(os.getpid()),
+                           str(tmp_path / 'gone')], capture_output=True, text=True, check=False)
+    assert gone.returncode == 127
+    assert gone.stderr == (f'sus.with_parent: cannot run {tmp_path / "gone"}: '
+                           f'No such file or directory\n')

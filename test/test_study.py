@@ -7,6 +7,7 @@ import io
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -239,6 +240,7 @@ def test_a_history_asked_for_is_its_rows_run_kept_as_a_bag(whole, tmp_path):
     study = replace(study, histories=(number,))
     out = tmp_path / 'out'
     name = f'case-{number:05d}'
+    Parts(out, study).release()   # a killed sweep's folder
     cut_short = out / 'runs' / '.partial' / name   # by a killed sweep
     cut_short.mkdir(parents=True)
     (cut_short / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}')
@@ -260,9 +262,11 @@ def test_a_history_asked_for_is_its_rows_run_kept_as_a_bag(whole, tmp_path):
     metrics = vehicle_ride_metrics(recording.run, model, study.start_s)
     # The batch sums its metrics in another order than a history's (sus.batch).
     assert metrics == pytest.approx({key: row[key] for key in metrics}, rel=1e-12)
-    # sus analyze scores the whole run, with the metrics of a row.
+    # sus analyze scores the whole run, with the metrics of a row, and says it covers it.
     from sus.cli.analyze import analyse
-    assert set(analyse(row['bag'])[0]['continuous_skyhook']) == set(metrics)
+    scored = analyse(row['bag'])[0]['continuous_skyhook']
+    assert set(scored) == set(metrics) | {'covered_s'}
+    assert scored['covered_s'] == pytest.approx(study.duration_s, abs=2e-3)
 
     # Asked for another, the study keeps both in its table.
     rows = run_study(replace(study, histories=(0,)), out)
@@ -502,17 +506,17 @@ def test_sus_sweep_writes_its_table_plots_and_summary(tmp_path):
 
 
 def test_a_sigterm_stops_the_workers_runs_instead_of_waiting_for_them(tmp_path):
-    # A chunk of 4 runs of 10 h each takes about a minute: a sweep that waited for the
-    # chunks under way would take that long to stop.
-    path = write(tmp_path, {**SMALL, 'duration_s': 36000.0, 'draws': 1,
-                            'axes': {'iso8608.seed': list(range(1, 17))}})
+    # A chunk of 16 runs of an hour (the longest a study holds) each takes about 50 s: a
+    # sweep that waited for the chunks under way would take that long to stop.
+    path = write(tmp_path, {**SMALL, 'duration_s': 3600.0, 'draws': 1,
+                            'axes': {'iso8608.seed': list(range(1, 129))}})
     out = tmp_path / 'out'
     sweep = subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--out',
                               str(out), '--workers', '2'], stderr=subprocess.PIPE, text=True,
                              start_new_session=True)
     try:
-        assert sweep.stderr.readline().startswith(f'{path}: grid, 32 runs')
-        assert sweep.stderr.readline().startswith('sus sweep: 0/32 runs')   # under way
+        assert sweep.stderr.readline().startswith(f'{path}: grid, 256 runs')
+        assert sweep.stderr.readline().startswith('sus sweep: 0/256 runs')   # under way
         time.sleep(2.0)
         sweep.send_signal(signal.SIGTERM)
         stopped_at = time.monotonic()
@@ -523,7 +527,7 @@ def test_a_sigterm_stops_the_workers_runs_instead_of_waiting_for_them(tmp_path):
             sweep.kill()
             sweep.wait()
     assert sweep.returncode == 128 + signal.SIGTERM
-    assert said.splitlines()[-1].startswith('sus sweep: stopped; 0 of 32 runs are kept')
+    assert said.splitlines()[-1].startswith('sus sweep: stopped; 0 of 256 runs are kept')
     assert took_s < 20.0
 
 
@@ -554,3 +558,204 @@ def test_a_chunk_that_cannot_be_kept_is_one_line(whole, tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match='chunk-00000.json: cannot keep the chunk: No space '
                                           'left on device; the chunks before it are kept'):
         run_study(study, out)
+
+
+# A hostile pass: inputs that change under a study, folders that are not a study's, runs
+# that fail, studies too large to hold, disks that fill, schedulers that do not answer.
+
+def _csv_road(path, slope):
+    path.write_text('distance_m,left_m,right_m\n' + ''.join(
+        f'{x:.1f},{slope * x:.6f},{slope * x:.6f}\n' for x in range(0, 40)))
+    return path
+
+
+def test_a_study_on_a_road_file_changed_since_is_refused(tmp_path):
+    road = _csv_road(tmp_path / 'road.csv', 0.001)
+    params = tmp_path / 'roadp.yaml'
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'csv': {
+        'path': str(road), 'speed_m_per_s': 10.0}}}}))
+    study = study_of(tmp_path, laws=['passive'], roads=['csv'], axes={}, draws=1,
+                     params_files=['roadp.yaml'])
+    out = tmp_path / 'out'
+    run_study(study, out)
+    _csv_road(road, 0.002)
+    with pytest.raises(ConfigError, match=rf'{out}: its study read other inputs: {road} '
+                                          rf'holds other data now'):
+        run_study(study, out)
+    # A params file is part of the study as its values.
+    _csv_road(road, 0.001)
+    run_study(study, out)
+    params.write_text(params.read_text().replace('10.0', '12.0'))
+    changed = study_of(tmp_path, laws=['passive'], roads=['csv'], axes={}, draws=1,
+                       params_files=['roadp.yaml'])
+    with pytest.raises(ConfigError, match='holds the results of another study'):
+        run_study(changed, out)
+
+
+def test_a_study_of_another_sus_version_is_refused(whole, tmp_path, monkeypatch):
+    study, out, _ = whole
+    monkeypatch.setattr('sus.study.spec.__version__', '99.0')
+    with pytest.raises(ConfigError, match=rf'{out}: its study read other inputs: sus 0\.\S+ '
+                                          rf'made it, this is sus 99\.0'):
+        Parts(out, study)
+
+
+def test_an_out_folder_that_is_no_study_is_left_alone(tmp_path, capsys):
+    from sus.cli.main import main
+
+    out = tmp_path / 'out'
+    out.mkdir()
+    (out / 'results.csv').write_text('mine')
+    assert main(['sweep', str(write(tmp_path, SMALL)), '--out', str(out), '--quiet']) == 2
+    assert capsys.readouterr().err.splitlines()[-1].endswith(
+        f'{out}: holds files and no study.json: give an empty or new folder as --out')
+    assert sorted(path.name for path in out.iterdir()) == ['results.csv']
+    assert (out / 'results.csv').read_text() == 'mine'
+    # Nor is a study's chunk without its study.json taken for one.
+    (out / 'results.csv').unlink()
+    (out / 'parts').mkdir()
+    (out / 'parts' / 'chunk-00000.json').write_text('{"a": 1}')
+    with pytest.raises(ConfigError, match='holds files and no study.json'):
+        run_study(study_of(tmp_path), out)
+
+
+def test_a_chunk_that_is_no_rows_is_run_again(whole, tmp_path):
+    study, _, expected = whole
+    out = tmp_path / 'out'
+    table_of(study, out)
+    (out / 'parts' / 'chunk-00000.json').write_text('{"a": 1}')
+    assert table_of(study, out) == expected
+
+
+def test_a_run_that_diverges_is_a_failed_row(tmp_path):
+    from sus.study.report import write_report
+
+    study = study_of(tmp_path, roads=['step'], draws=1, axes={MASS: [22000.0, 1.0]})
+    out = tmp_path / 'out'
+    rows = run_study(study, out)
+    failed = [row for row in rows if row.get('problems')]
+    assert [row[MASS] for row in failed] == [1.0, 1.0]
+    assert all('must be finite' in row['problems'] and 'wk_rms_m_per_s2' not in row
+               for row in failed)
+    assert all(math.isfinite(row['wk_rms_m_per_s2']) for row in rows if row[MASS] == 22000.0)
+    write_report(study, rows, out, 0.0)
+    assert '2 of 4 runs have no metrics' in (out / 'summary.md').read_text()
+
+
+@pytest.mark.parametrize('spec, said', [
+    ({'linspace': [0.0, 0.1, 10 ** 9]}, 'linspace: 1e\\+09 values'),
+    ({'arange': [0.0, 0.1, 1e-300]}, 'arange: 1e\\+299 values'),
+])
+def test_a_range_too_large_to_hold_is_refused_before_it_is_built(tmp_path, spec, said):
+    path = write(tmp_path, {**SMALL, 'roads': ['step'], 'draws': 1,
+                            'axes': {'step.height_m': spec}})
+    with pytest.raises(ConfigError, match=rf'study.yaml: axes: step.height_m: {said}; a '
+                                          rf'study holds at most 1000000 runs'):
+        load_study(str(path))
+
+
+@pytest.mark.parametrize('changes, said', [
+    ({'duration_s': 1e9}, r'duration_s: runs of 1e\+09 s'),
+    ({'kind': 'ride_limited_speed', 'road_classes': ['C'], 'distance_m': 1e9, 'laws':
+      ['passive']}, r'distance_m: runs of 1e\+09 s'),
+    ({'kind': 'ride_limited_speed', 'bump_heights_m': [0.1], 'speeds_m_per_s': [1e-3, 1.0],
+      'laws': ['passive']}, r'speeds_m_per_s: runs of \d+\.\d s'),   # a bump at 1 mm/s
+])
+def test_runs_too_long_to_hold_are_refused(tmp_path, capsys, changes, said):
+    from sus.cli.main import main
+
+    document = {**SMALL, 'draws': 1, 'axes': {}, **changes}
+    if 'kind' in changes:
+        document = {key: value for key, value in document.items()
+                    if key not in ('roads', 'duration_s')}
+    path = write(tmp_path, document)
+    assert main(['sweep', str(path), '--out', str(tmp_path / 'out'), '--quiet']) == 2
+    assert re.search(rf'{re.escape(str(path))}: {said}; an offline run holds at most 3600 s',
+                     capsys.readouterr().err.splitlines()[-1])
+    assert not (tmp_path / 'out').exists()
+
+
+@pytest.mark.parametrize('changes, said', [
+    ({'laws': ['passive']}, f'axes: {GAIN}: continuous_skyhook is not among the laws'),
+    ({'axes': {'step.height_m': [0.1]}}, 'axes: step.height_m: step is not among the roads'),
+    ({'kind': 'ride_limited_speed', 'road_classes': ['C'], 'roads': None, 'duration_s': None,
+      'axes': {'bump.length_m': [1.0]}}, 'axes: bump.length_m: bump is not among the roads'),
+])
+def test_an_axis_of_a_law_or_road_the_study_does_not_run_is_refused(tmp_path, changes, said):
+    document = {**SMALL, 'draws': 1, 'axes': {GAIN: [1e4]}, **changes}
+    path = write(tmp_path, {key: value for key, value in document.items() if value is not None})
+    with pytest.raises(ConfigError, match=rf'study.yaml: {said} of the study'):
+        load_study(str(path))
+
+
+def _leftovers(out):
+    return sorted(path.name for path in out.rglob('*.tmp'))
+
+
+def test_a_full_disk_leaves_no_file_half_written(whole, tmp_path, monkeypatch):
+    study, _, _ = whole
+    out = tmp_path / 'out'
+    write_text = Path.write_text
+
+    def disk_full(path, text):
+        write_text(path, text[:10])
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(Path, 'write_text', disk_full)
+    with pytest.raises(ConfigError, match='cannot write the study: No space left'):
+        run_study(study, out)
+    assert _leftovers(out) == []
+    monkeypatch.undo()
+    Parts(out, study).release()
+    monkeypatch.setattr(Path, 'write_text', disk_full)
+    with pytest.raises(ConfigError, match='cannot keep the chunk: No space left'):
+        run_study(study, out)
+    assert _leftovers(out) == []
+
+
+def test_plots_a_full_disk_refuses_are_one_line(whole, tmp_path, monkeypatch):
+    from sus.study.report import write_report
+
+    study, _, _ = whole
+    out = tmp_path / 'out'
+    rows = run_study(study, out)
+
+    def disk_full(*_, **__):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr('sus.study.report.plot_pareto', disk_full)
+    with pytest.raises(ConfigError, match=rf'{out}: cannot write the plots and summary: No '
+                                          rf'space left on device; the table is written'):
+        write_report(study, rows, out, 0.0)
+    assert (out / 'results.csv').is_file()
+
+
+def test_an_axis_of_lists_is_a_design_each(tmp_path):
+    from sus.study.report import write_report
+
+    axles = 'vehicle.axle_positions_m'
+    study = study_of(tmp_path, laws=['passive'], roads=['step'], draws=1, axes={
+        axles: [[2.0, 1.0, -1.0, -2.0], [2.388, 0.788, -1.312, -2.812]]})
+    out = tmp_path / 'out'
+    rows = run_study(study, out)
+    assert [row[axles] for row in rows] == [[2.0, 1.0, -1.0, -2.0],
+                                            [2.388, 0.788, -1.312, -2.812]]
+    assert [design['runs'] for design in designs(study, rows)] == [1, 1]
+    write_report(study, rows, out, 0.0)
+
+
+@pytest.mark.parametrize('address', ['garbage', 'silent'])
+def test_a_scheduler_that_does_not_answer_is_one_line(whole, tmp_path, monkeypatch, address):
+    import socket
+
+    pytest.importorskip('distributed')
+    monkeypatch.setattr('sus.study.run.SCHEDULER_TIMEOUT_S', 1.0)
+    study, _, _ = whole
+    # Listening, the connection taken, and never a word back: as an HTTP server on the port.
+    with socket.create_server(('127.0.0.1', 0)) as server:
+        if address == 'silent':
+            address = f'tcp://127.0.0.1:{server.getsockname()[1]}'
+        started = time.monotonic()
+        with pytest.raises(ConfigError, match=rf'--scheduler {address}: cannot reach it'):
+            run_study(study, tmp_path / 'out', scheduler=address)
+    assert time.monotonic() - started < 10.0

@@ -31,6 +31,8 @@ STUDY = {
     'start_s': 0.5,
     'axes': {GAIN: [20000], 'iso8608.road_class': ['E'], 'vehicle.sprung_mass_kg': [18000.0]},
 }
+# A study of passive alone has no axis of another law's (refused).
+PASSIVE_AXES = {key: values for key, values in STUDY['axes'].items() if key != GAIN}
 DOMAINS = (210, 211)
 
 
@@ -118,8 +120,8 @@ def test_a_case_with_another_run_on_its_domain_says_so_and_scores_nothing(
     # and controller would drive it, and its states reach this run's controller.
     start_node('plant', 212, '-p', 'realtime_priority:=0', '-p', 'duration_s:=3.0')
     recorder(212, {}).wait_for_publishers([SUSPENSION_TOPIC])
-    row, = run_study(study_of(tmp_path, laws=['passive'], duration_s=4.0), tmp_path / 'out',
-                     run_on_nodes=run_on_nodes, domain_id=212)
+    study = study_of(tmp_path, laws=['passive'], duration_s=4.0, axes=PASSIVE_AXES)
+    row, = run_study(study, tmp_path / 'out', run_on_nodes=run_on_nodes, domain_id=212)
     # The other plant may be seen before its name is.
     assert re.match(r'another run was on the ROS domain \(suspension/state is published by '
                     r'/plant, (/plant|a node not yet named)\)', row['problems']), row['problems']
@@ -167,7 +169,8 @@ def test_a_bad_ros_domain_id_stops_a_node_set_study_but_not_an_offline_one(tmp_p
 @pytest.mark.timed
 def test_ctrl_c_stops_the_runs_under_way_and_a_second_sweep_runs_them_afresh(tmp_path):
     path = tmp_path / 'study.yaml'
-    path.write_text(yaml.safe_dump({**STUDY, 'laws': ['passive'], 'duration_s': 6.0}))
+    path.write_text(yaml.safe_dump({**STUDY, 'laws': ['passive'], 'duration_s': 6.0,
+                                    'axes': PASSIVE_AXES}))
     command = [sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--quiet',
                '--domain-id', '213', '--out', str(tmp_path / 'out')]
     sweep = subprocess.Popen(command, env=ros_environment(0), stdout=subprocess.PIPE,

@@ -8,7 +8,13 @@ import time
 from contextlib import nullcontext
 from pathlib import Path
 
-from sus.cli.arguments import MAX_DOMAIN_ID, domain_id, environment_domain_id, run_domains
+from sus.cli.arguments import (
+    MAX_DOMAIN_ID,
+    MAX_SIMULATED_S,
+    domain_id,
+    environment_domain_id,
+    run_domains,
+)
 
 
 def add_arguments(parser):
@@ -78,6 +84,17 @@ def _first_domain(args):
     return first
 
 
+def _check_run_length(study):
+    """Refuse runs longer than ``sus simulate`` makes: each keeps every step in memory."""
+    from sus.config import ConfigError
+    from sus.study.run import longest_run
+
+    seconds, key = longest_run(study)
+    if seconds > MAX_SIMULATED_S:
+        raise ConfigError(f'{study.path}: {key}: runs of {seconds:g} s; an offline run holds '
+                          f'at most {MAX_SIMULATED_S:g} s (every step in memory)')
+
+
 def _clock(seconds):
     minutes, seconds = divmod(int(seconds), 60)
     return f'{minutes // 60}:{minutes % 60:02d}:{seconds:02d}'
@@ -94,6 +111,7 @@ def main(args):
         raise ConfigError(f'--workers must be 1 to {cores} (the cores of this machine: more '
                           f'would only share them), got {args.workers}')
     study = load_study(args.study)
+    _check_run_length(study)
     # A SIGTERM stops a study as Ctrl-C does: the runs under way stopped, the chunks that
     # ended kept.
     terminated = []

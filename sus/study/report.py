@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from sus.config import ConfigError
 from sus.html import write_html
 from sus.study.run import written_aside
 
@@ -69,12 +70,14 @@ def designs(study, rows, metrics=OBJECTIVES):
     names = design_axes(study)
     found = {}
     for row in rows:
-        key = (row['law'], *(row.get(name) for name in names))
+        # By repr: an axis's value may be a list (vehicle.axle_positions_m), no dict key.
+        key = repr([row['law'], *(row.get(name) for name in names)])
         found.setdefault(key, []).append(row)
     table = []
-    for (law, *values), mine in found.items():
-        design = {'law': law, **{n: v for n, v in zip(names, values, strict=True)
-                                 if v is not None}, 'runs': len(mine)}
+    for mine in found.values():
+        first = mine[0]
+        design = {'law': first['law'], **{n: first[n] for n in names
+                                          if first.get(n) is not None}, 'runs': len(mine)}
         design.update({m: float(np.mean([row[m] for row in mine])) for m in metrics})
         table.append(design)
     return table
@@ -276,13 +279,31 @@ def _save(figure, path):
 
 
 def write_report(study, rows, out, elapsed_s):
-    """The table, the plots and summary.md / summary.html in ``out``; the paths written."""
-    written = write_table(study, rows, out)
+    """The table, the plots and summary.md / summary.html in ``out``; the paths written.
+    ConfigError if they cannot be written (a full disk), saying what is."""
+    try:
+        written = write_table(study, rows, out)
+    except OSError as error:
+        raise ConfigError(f'{out}: cannot write the table: {error.strerror or error}; every '
+                          f'run is kept in {out / "parts"}: the same command writes it') \
+            from error
+    try:
+        return written + _write_summary(study, rows, out, elapsed_s)
+    except OSError as error:
+        raise ConfigError(f'{out}: cannot write the plots and summary: '
+                          f'{error.strerror or error}; the table is written '
+                          f'({written[0]}), the plots are not') from error
+
+
+def _write_summary(study, rows, out, elapsed_s):
+    """The plots and summary.md / summary.html in ``out``; the paths written."""
+    written = []
     lines = [f'# Study {study.path.stem}', '',
              f'{study.kind}: {len(rows)} runs of {", ".join(study.laws)} on '
              f'{", ".join(study.roads)}; {elapsed_s:.0f} s of wall time. Table: '
              f'[results.csv](results.csv).', '']
-    # A node-set run the bench saw fail has its problems and no metrics.
+    # A run that failed (the bench saw it fail, the offline core refused it) has its
+    # problems and no metrics.
     failed = [row for row in rows if row.get('problems')]
     if failed:
         lines += ['## Runs that failed', '',

@@ -3,6 +3,7 @@ processes or a dask.distributed cluster, each chunk's rows kept on disk as it en
 study stopped half way goes on where it stopped (docs/studies.md).
 """
 
+import asyncio
 import fcntl
 import json
 import math
@@ -141,18 +142,28 @@ def _inputs(case):
 
 def run_case(study, case, node_set=None):
     """The row of ``case``: its inputs and its metrics; ``node_set`` (run_on_nodes, folder,
-    domain id) where a study of the node set runs it."""
+    domain id) where a study of the node set runs it. An offline run the core refuses (one
+    that diverged: its metrics are not finite) has its reason in ``problems`` and no
+    metrics, as a node-set run that failed has."""
     row = _inputs(case)
-    if study.speed is not None:
-        row.update(ride_limited_speed(study, case))
-    elif node_set is not None:
+    if node_set is not None:
         run_on_nodes, folder, domain_id = node_set
         row.update(run_on_nodes(study, case, case_params(study, case), folder, domain_id))
-    else:
-        model, options, law, road = build_case(case_params(study, case), case.law, case.road)
-        run = simulate(model, law, road, study.duration_s, **options)
-        row.update(vehicle_ride_metrics(run, model, study.start_s))
+        return row
+    try:
+        row.update(_offline(study, case))
+    except ValueError as error:
+        row['problems'] = f'the run failed: {error}'
     return row
+
+
+def _offline(study, case):
+    """The metrics of ``case`` run offline: a grid's run, or a ride-limited speed's search."""
+    if study.speed is not None:
+        return ride_limited_speed(study, case)
+    model, options, law, road = build_case(case_params(study, case), case.law, case.road)
+    run = simulate(model, law, road, study.duration_s, **options)
+    return vehicle_ride_metrics(run, model, study.start_s)
 
 
 def run_chunk(study, cases, node_set=None):
@@ -192,18 +203,13 @@ def ride_limited_speed(study, case):
     params = case_params(study, case)
     model, options = build_model(params)
     law = _law(params, case.law, model)
-    if random_road:
-        distance_m = search.distance_m
-    else:   # until the last axle has left the bump
-        axles, bump = model.vehicle.axle_positions_m, section(params, 'bump')
-        distance_m = bump['start_m'][0] + (max(axles) - min(axles)) + bump['length_m'][0]
 
     def value_at(speed):
         nonlocal runs
         runs += 1
         road = _road(case_params(study, case, **{f'{case.road}.speed_m_per_s': speed}),
                      case.road, model)
-        duration = distance_m / speed + (0.0 if random_road else BUMP_SETTLE_S)
+        duration = speed_run_s(study, case, params, speed)
         metrics = vehicle_ride_metrics(simulate(model, law, road, duration, **options), model,
                                        min(study.start_s, duration / 2))
         if random_road:
@@ -232,6 +238,28 @@ def ride_limited_speed(study, case):
             'criterion_value': value, 'search': found, 'runs': runs}
 
 
+def speed_run_s(study, case, params, speed):
+    """The simulated time of a ride-limited-speed run of ``case`` (its parameters
+    ``params``) at ``speed``: ``distance_m`` of random road, or until the last axle has left
+    the bump and BUMP_SETTLE_S more."""
+    if case.road == 'iso8608':
+        return study.speed.distance_m / speed
+    axles, bump = params[AXLES][0], section(params, 'bump')
+    distance_m = bump['start_m'][0] + (max(axles) - min(axles)) + bump['length_m'][0]
+    return distance_m / speed + BUMP_SETTLE_S
+
+
+def longest_run(study):
+    """(simulated time [s], the key that sets it) of the study's longest run: a grid's
+    ``duration_s``, a ride-limited-speed search's run at its lowest speed."""
+    if study.speed is None:
+        return study.duration_s, 'duration_s'
+    low = study.speed.speeds_m_per_s[0]
+    return max((speed_run_s(study, case, case_params(study, case), low),
+                'distance_m' if case.road == 'iso8608' else 'speeds_m_per_s')
+               for case in study.cases)
+
+
 class Stopped(KeyboardInterrupt):
     """A study stopped (Ctrl-C, SIGTERM) once its folder was taken: ``kept`` of its
     ``total`` runs are on disk, and running it again goes on from them."""
@@ -249,16 +277,18 @@ class Parts:
 
     def __init__(self, out, study):
         self.folder = Path(out) / 'parts'
-        description = json.dumps(study.description(), sort_keys=True, default=str)
         marker = Path(out) / 'study.json'
         try:
+            description = json.dumps(study.description(), sort_keys=True, default=str)
+            if not marker.exists() and _holds_files(Path(out)):
+                raise ConfigError(f'{out}: holds files and no study.json: give an empty or '
+                                  f'new folder as --out')
             self.folder.mkdir(parents=True, exist_ok=True)
             self._lock = _hold(self.folder / '.lock', out)
             if marker.exists():
                 if marker.read_text() != description:
-                    raise ConfigError(f'{out}: holds the results of another study (its '
-                                      f'study.json differs): give another --out, or remove '
-                                      f'{out} to start again')
+                    raise ConfigError(f'{out}: {_changed(marker.read_text(), description)}: '
+                                      f'give another --out, or remove {out} to start again')
             else:
                 _write(marker, description)
         except OSError as error:
@@ -274,7 +304,8 @@ class Parts:
             rows = json.loads(self.path(number).read_text())
         except (OSError, ValueError):
             return False
-        return [row.get('case') for row in rows] == [case.index for case in cases]
+        return isinstance(rows, list) and all(isinstance(row, dict) for row in rows) and \
+            [row.get('case') for row in rows] == [case.index for case in cases]
 
     def save(self, number, rows):
         try:
@@ -301,6 +332,31 @@ class Parts:
         return sorted(rows, key=lambda row: row['case'])
 
 
+def _holds_files(out):
+    """Whether the folder ``out`` holds anything but what a sweep makes before it writes
+    study.json (parts/.lock): the files of its user, which a study must not overwrite."""
+    made = {out / 'parts', out / 'parts' / '.lock'}
+    return out.is_dir() and any(path not in made for path in out.rglob('*'))
+
+
+def _changed(kept, description):
+    """What the study kept in a folder (its study.json text ``kept``) differs in from the one
+    of ``description``: the sus that made it, a file its cases read, or the study."""
+    try:
+        old = json.loads(kept)
+    except ValueError:
+        old = {}
+    new = json.loads(description)
+    if old.get('sus') != new['sus']:
+        return (f'its study read other inputs: sus {old.get("sus", "of unknown version")} '
+                f'made it, this is sus {new["sus"]}')
+    files = old.get('files', {})
+    for path, digest in new['files'].items():
+        if files.get(path, digest) != digest:
+            return f'its study read other inputs: {path} holds other data now'
+    return 'holds the results of another study (its study.json differs)'
+
+
 def _hold(path, out):
     """``path`` open and locked, this process's id written in it (the lock goes with the
     file object); ConfigError naming the holder if another sweep holds it."""
@@ -324,8 +380,11 @@ def written_aside(path):
     """A path beside ``path`` to write, moved onto ``path`` once the block ends without an
     error: a file cut short (Ctrl-C, a full disk) never stands for the one it replaces."""
     temporary = path.with_name(path.name + '.tmp')
-    yield temporary
-    os.replace(temporary, path)
+    try:
+        yield temporary
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)   # not moved: cut short
 
 
 def _write(path, text):
@@ -506,10 +565,27 @@ def _on_cluster(study, all_chunks, todo, scheduler):
         raise ConfigError('--scheduler needs dask.distributed: pip install "sus[study]"') \
             from None
     try:
+        asyncio.run(_answers(scheduler))
         client = Client(scheduler, timeout=f'{SCHEDULER_TIMEOUT_S}s')
-    except OSError as error:
+    except (OSError, ValueError) as error:   # ValueError: no scheduler's address
         raise ConfigError(f'--scheduler {scheduler}: cannot reach it: {error}') from None
     with client:
         futures = {client.submit(run_chunk, study, all_chunks[n], pure=False): n for n in todo}
         for future in completed(futures):
             yield futures[future], future.result()
+
+
+async def _answers(scheduler):
+    """Connect to ``scheduler`` and close again; OSError (TimeoutError) unless it answers
+    dask's handshake within SCHEDULER_TIMEOUT_S. Client bounds the connection, not the
+    handshake after it: a server that takes the connection and says nothing (an HTTP server
+    on the port) held it for good."""
+    from distributed.comm import connect
+
+    try:
+        comm = await asyncio.wait_for(connect(scheduler, timeout=SCHEDULER_TIMEOUT_S),
+                                      SCHEDULER_TIMEOUT_S)
+    except TimeoutError:
+        raise TimeoutError(f'no answer as a dask scheduler in {SCHEDULER_TIMEOUT_S:g} s') \
+            from None
+    await comm.close()

@@ -8,6 +8,7 @@ of config/*.yaml: ``vehicle.sprung_mass_kg``, ``continuous_skyhook.skyhook_gain_
 error names the file and the key.
 """
 
+import hashlib
 import itertools
 import math
 from collections import Counter
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sus import __version__
 from sus.config import (
     SECTIONS,
     ConfigError,
@@ -93,8 +95,10 @@ class Study:
 
     def description(self):
         """What defines the study's table, as plain values: two studies with the same
-        description give the same rows."""
+        description give the same rows. It holds the sus that runs it and the content of the
+        files its cases read, not only their names."""
         return {
+            'sus': __version__, 'files': read_files(self),
             'kind': self.kind, 'duration_s': self.duration_s, 'start_s': self.start_s,
             # Only when not offline: a study folder made before there were modes goes on.
             **({'mode': self.mode} if self.mode != 'offline' else {}),
@@ -103,6 +107,15 @@ class Study:
             'cases': [[case.index, case.law, case.road, case.values, case.draw]
                       for case in self.cases],
         }
+
+
+def read_files(study):
+    """{path: SHA-256 of its bytes} of the files the study's cases read: their CSV roads
+    (the params files are in its base as values)."""
+    paths = {case.values.get('csv.path', study.base.get('csv.path', (None,))[0])
+             for case in study.cases if case.road == 'csv'}
+    return {str(path): hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            for path in sorted(paths, key=str)}
 
 
 TOP_KEYS = {
@@ -167,6 +180,7 @@ def load_study(name):
                           strict=True),
             reader.number('peak_acceleration_limit_g', PEAK_ACCELERATION_LIMIT_G, low=0.0,
                           strict=True))
+    _check_run(path, {**axes, **random_axes}, laws, roads)
     start_s = reader.number('start_s', 0.0, low=0.0)
     if kind == 'grid' and start_s >= duration_s:
         raise ConfigError(f'{path}: start_s: {start_s:g} s leaves nothing of a '
@@ -177,6 +191,16 @@ def load_study(name):
     if kind == 'grid':
         study.histories = _histories(reader, len(study.cases), mode)
     return study
+
+
+def _check_run(path, names, laws, roads):
+    """Refuse an axis of a law or road the study does not run: it would vary nothing."""
+    for name in names:
+        section = name.split('.')[0]
+        for kind, run, known in (('laws', laws, LAWS), ('roads', roads, ROAD_SCHEMAS)):
+            if section in known and section not in run:
+                raise ConfigError(f'{path}: axes: {name}: {section} is not among the {kind} '
+                                  f'of the study ({", ".join(run)})')
 
 
 def _histories(reader, count, mode):
@@ -407,12 +431,22 @@ def _range(reader, key, spec):
     if form == 'linspace':
         if not isinstance(third, int) or third < 1:
             reader.fail(key, f'linspace: n must be an integer >= 1, got {third!r}')
+        _check_count(reader, key, form, third)
         return [float(value) for value in np.linspace(start, stop, third)]
     if not third > 0 or stop < start:
         reader.fail(key, f'arange: the step must be > 0 and stop >= start, got {arguments!r}')
     # stop included when the steps reach it (to rounding), as a user writing [5, 20, 5] means.
-    n = int(math.floor((stop - start) / third + 1e-9)) + 1
+    steps = (stop - start) / third + 1e-9
+    _check_count(reader, key, form, steps + 1)
+    n = int(math.floor(steps)) + 1
     return [float(start + i * third) for i in range(n)]
+
+
+def _check_count(reader, key, form, count):
+    """Refuse a range of more values than a study holds runs before it is built."""
+    if count > MAX_CASES:
+        reader.fail(key, f'{form}: {count:.4g} values; a study holds at most {MAX_CASES} runs: '
+                         f'split it into several')
 
 
 def _distribution(reader, key, name, spec):

@@ -67,7 +67,7 @@ def start(command, env, **popen_args):
     (sus.domain) while it runs, and ending with this process (SIGTERM, sus.with_parent)
     should it be killed; returns the Popen. FileNotFoundError, as Popen raises it, for a
     program not found."""
-    if shutil.which(command[0], path=env.get('PATH')) is None:
+    if shutil.which(command[0], path=(os.environ if env is None else env).get('PATH')) is None:
         raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), command[0])
     return subprocess.Popen(
         [sys.executable, '-m', 'sus.with_parent', str(os.getpid()), *command], env=env,

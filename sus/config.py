@@ -112,7 +112,8 @@ def _node_entries(path):
 def _check_model_sections_are_shared(path, entries):
     """Refuse a model section (SECTIONS) of ``path`` under a node name rather than ``/**``."""
     for key, parameters in entries.items():
-        misplaced = [name for name in parameters if name in SECTIONS]
+        # A section may be spelt as a mapping or in dotted names (``vehicle.sprung_mass_kg``).
+        misplaced = [name for name in parameters if str(name).split('.')[0] in SECTIONS]
         if misplaced and key != '/**':
             raise ConfigError(f'{path}: {key}: {misplaced[0]}: a model section goes under /** '
                               f'(every node and the offline tools read it there)')

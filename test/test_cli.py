@@ -134,8 +134,9 @@ def test_the_verbs_that_talk_to_a_running_node_set_start_without_numba_or_numpy(
     assert done.stdout.split() == ['[]']
 
 
-def reported_bag(path, published, recorded):
-    """A bag of ``recorded`` headers on /h whose node reported ``published`` on it."""
+def reported_bag(path, published, recorded, unreported=0, custom=None):
+    """A bag of ``recorded`` headers on /h whose node reported ``published`` on it, and
+    ``unreported`` on /u that no node reported."""
     from rosbags.typesys import Stores, get_typestore
 
     from sus.bag.writer import BagWriter
@@ -150,12 +151,14 @@ def reported_bag(path, published, recorded):
             0, status_name('road', PUBLISHED), '', '',
             [types['diagnostic_msgs/msg/KeyValue']('/h', str(published)),
              types['diagnostic_msgs/msg/KeyValue'](DIAGNOSTICS_TOPIC, '1')])])
-    with BagWriter(path) as writer:
+    with BagWriter(path, custom=custom) as writer:
         headers = writer.add_topic('/h', 'std_msgs/msg/Header')
+        other = writer.add_topic('/u', 'std_msgs/msg/Header')
         diagnostics = writer.add_topic(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
-        for i in range(recorded):
-            writer.write(headers, i + 1, bytes(store.serialize_cdr(
-                types['std_msgs/msg/Header'](stamp(0, i), ''), 'std_msgs/msg/Header')))
+        for topic, count in ((headers, recorded), (other, unreported)):
+            for i in range(count):
+                writer.write(topic, i + 1, bytes(store.serialize_cdr(
+                    types['std_msgs/msg/Header'](stamp(0, i), ''), 'std_msgs/msg/Header')))
         writer.write(diagnostics, recorded + 1, bytes(store.serialize_cdr(
             report, 'diagnostic_msgs/msg/DiagnosticArray')))
     return path
@@ -207,3 +210,24 @@ def test_bag_info_exits_1_for_a_bag_that_lacks_what_the_nodes_published(tmp_path
     assert main(['bag', 'info', str(reported_bag(tmp_path / 'whole', 10, 10))]) == 0
     assert main(['bag', 'info', str(reported_bag(tmp_path / 'short', 10, 7))]) == 1
     assert '  /h                                    10         7  lost 3' in capsys.readouterr().out
+
+
+def test_a_bag_holding_more_than_was_reported_has_lost_nothing(tmp_path, capsys):
+    # A controller started by hand and still running at the end sends no report.
+    from sus.cli.up import losses
+
+    more = reported_bag(tmp_path / 'more', 7, 10)
+    assert losses(more) == ''
+    assert main(['bag', 'info', str(more)]) == 0
+    assert 'more than reported' in capsys.readouterr().out
+
+
+def test_a_run_s_bag_with_a_topic_no_node_reported_is_incomplete(tmp_path, capsys):
+    # Its node killed before its report: what it published is not known.
+    run = {'run_id': '20261224T000000-0a1b2c'}
+    assert main(['bag', 'info', str(reported_bag(tmp_path / 'r', 10, 10, 3, run))]) == 1
+    assert '/u                                     ?         3  no node reported it' in \
+        capsys.readouterr().out
+    # A recording of nodes of someone else's: no report expected.
+    assert main(['bag', 'info', str(reported_bag(tmp_path / 'o', 10, 10, 3))]) == 0
+

@@ -102,7 +102,7 @@ def test_malformed_files(tmp_path, text, message):
     ('vehicle:\n  sprung_mass_kg: 20000.0\n',
      '^[^\n]*params.yaml: vehicle: expected a ros__parameters mapping$'),
     ('base: &b\n  sprung_mass_kg: 20000.0\n' + HEAD + '    vehicle:\n      <<: *b\n',
-     'params.yaml: base: expected a ros__parameters mapping'),
+     r'params.yaml: not valid YAML: an alias \(\*b\): ROS 2 reads no aliases'),
     # Valid ROS, read by a node of that name only: the offline tools and the other nodes
     # would run another vehicle than the plant.
     ('/plant:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: 20000.0\n',
@@ -110,6 +110,10 @@ def test_malformed_files(tmp_path, text, message):
      r'and the offline tools read it there\)$'),
     ('plant:\n  ros__parameters:\n    damper:\n      current_max_A: 1.0\n',
      r'params.yaml: plant: damper: a model section goes under /\*\*'),
+    # Spelt dotted, the same section under a node's name: the plant read 1000 kg, the
+    # offline tools 22000.
+    ('plant:\n  ros__parameters:\n    vehicle.sprung_mass_kg: 1000.0\n',
+     r'params.yaml: plant: vehicle.sprung_mass_kg: a model section goes under /\*\*'),
     (HEAD + '    vehicle: 5\n', '^[^\n]*params.yaml: vehicle: expected a mapping of its '
                                'parameters, got 5$'),
 ])

@@ -116,6 +116,10 @@ def test_a_key_given_twice_is_refused(tmp_path, text, message):
         read_yaml(path)
 
 
-def test_a_merged_key_may_be_given_again():
-    assert params_yaml.load('base: &b {x: 1, y: 2}\nmine:\n  <<: *b\n  x: 3\n')['mine'] \
-        == {'x': 3, 'y': 2}
+@pytest.mark.parametrize('text', [
+    'base: &b {x: 1, y: 2}\nmine:\n  <<: *b\n  x: 3\n',   # a merge
+    'a: &a [1, 2]\nb: [*a, *a]\n',   # aliases of aliases: a file of 742 bytes took 4.3 GB
+])
+def test_an_alias_is_refused_as_rcl_refuses_it(text):
+    with pytest.raises(yaml.YAMLError, match=r'an alias \(\*[ab]\): ROS 2 reads no aliases'):
+        params_yaml.load(text)

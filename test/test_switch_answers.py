@@ -3,6 +3,8 @@ reply reader it has not matched yet: state queries are sent again, transitions a
 its clients, made ahead of a swap.
 """
 
+from dataclasses import replace
+
 import pytest
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -167,6 +169,13 @@ def test_a_switch_to_the_controller_in_charge_says_so_and_succeeds():
     status, out, err = switch.carry_out(SwitchedAlready('/controller'), 'controller')
     assert (status, out, err) == (
         0, ['sus switch: /controller active', 'plant: follows /controller already'], [])
+
+
+def test_a_switch_to_the_controller_followed_but_not_owning_says_so_and_succeeds():
+    switcher = SwitchedAlready('/controller')
+    switcher.plants['plant'] = replace(switcher.plants['plant'], owner='/bogus')
+    status, out, _ = switch.carry_out(switcher, 'controller')
+    assert status == 0 and out[-1] == 'plant: follows /controller already'
 
 
 def test_a_switch_the_plant_does_not_report_is_a_failure():

@@ -71,17 +71,22 @@ def _info(path):
           f'{"with" if bag.information else "without"} metadata.yaml)')
     print(table(stats, bag.topics))
     counts = compare(bag)
-    if counts:
+    # A run of sus up or sus bench: every node of it reports at its end.
+    unreported = sorted(set(stats) - {count.topic for count in counts}) \
+        if counts or bag.custom.get('run_id') else []
+    if counts or unreported:
         print('published (as the nodes reported on /diagnostics) and recorded:')
         for count in counts:
             print(f'  {count.topic:<30} {count.published:>9} {count.recorded:>9}  '
-                  f'{f"lost {count.lost}" if count.lost else "complete"}')
+                  + (f'lost {count.lost}' if count.lost > 0 else 'complete' if not count.lost
+                     else 'more than reported (a publisher that sent no report)'))
         # A node killed, or its report lost: what it published is not known.
-        reported = {count.topic for count in counts}
-        for topic in sorted(set(stats) - reported):
+        for topic in unreported:
             print(f'  {topic:<30} {"?":>9} {stats[topic].count:>9}  no node reported it')
     for key, value in bag.custom.items():
         print(f'{key}: {value}')
     for error in bag.damage:
         print(f'damaged: {error}')
-    return 1 if bag.damage or any(count.lost for count in counts) else 0
+    incomplete = any(count.lost > 0 for count in counts) or (
+        unreported and bag.custom.get('run_id'))
+    return 1 if bag.damage or incomplete else 0

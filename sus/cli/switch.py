@@ -289,9 +289,9 @@ def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         deactivated = switcher.switch(target, outgoing, topic)
         out.append(f'sus switch: {target} active'
                    + (f', {", ".join(deactivated)} inactive' if deactivated else ''))
-        following = [plant for plant, status in since.items()
-                     if status.controller == target and status.owner == target]
-        if following:   # no swap to report: it had the dampers already
+        # Handed the dampers above: a plant that followed it already reports no swap.
+        following = [plant for plant, status in since.items() if status.controller == target]
+        if following:
             out.extend(f'{plant}: follows {target} already' for plant in following)
             return 0, out, []
         if not switcher.spin_until(lambda: switcher.swap_to(target, since),

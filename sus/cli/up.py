@@ -244,7 +244,9 @@ def losses(bag):
         return str(error)
     if not counts:
         return f'{bag} holds no node\'s report of what it published: what it lacks is not known'
-    lost = [count for count in counts if count.lost]
+    # Fewer published than recorded: a publisher that sent no report (a controller started
+    # by hand, still running), not a loss.
+    lost = [count for count in counts if count.lost > 0]
     if not lost:
         return ''
     return (f'{bag} lacks {sum(c.lost for c in lost)} of the '

@@ -33,6 +33,12 @@ class Run:
     def __getitem__(self, name):
         return self.outputs[name]
 
+    def diverged_at_s(self):
+        """The first time an output is not finite (the integration diverged), else None."""
+        finite = np.all([np.isfinite(values).reshape(len(self.time_s), -1).all(axis=1)
+                         for values in self.outputs.values()], axis=0)
+        return None if finite.all() else float(self.time_s[np.argmin(finite)])
+
     @classmethod
     def from_record(cls, time_s, road_m, record, current_A, force_N):
         """A Run over a record of flat output vectors (n_samples, N_OUTPUTS)."""

@@ -231,3 +231,15 @@ def test_a_run_s_bag_with_a_topic_no_node_reported_is_incomplete(tmp_path, capsy
     # A recording of nodes of someone else's: no report expected.
     assert main(['bag', 'info', str(reported_bag(tmp_path / 'o', 10, 10, 3))]) == 0
 
+
+
+def test_a_run_that_diverges_is_one_line(tmp_path, capsys):
+    params = tmp_path / 'light.yaml'   # a 1 kg wheel at 250 Hz: the step is too long for it
+    params.write_text('/**:\n  ros__parameters:\n    vehicle:\n      unsprung_mass_kg: 1.0\n'
+                      '    plant:\n      rate_hz: 250.0\n      substeps: 1\n')
+    from sus.config import config_dir
+
+    assert main(['simulate', '--road', 'step', '--controller', 'passive', '--duration', '1',
+                 '--vehicle', str(config_dir() / 'vehicle.yaml'), '--vehicle', str(params)]) == 2
+    assert capsys.readouterr().err.startswith(
+        'sus simulate: error: the run diverged at t = 0.412 s: a step too long')

@@ -25,7 +25,14 @@ def add_arguments(parser):
 
 def main(args):
     from sus import plots
-    from sus.config import load_estimator, load_law, load_model, load_road, load_sensors
+    from sus.config import (
+        ConfigError,
+        load_estimator,
+        load_law,
+        load_model,
+        load_road,
+        load_sensors,
+    )
     from sus.metrics import ride_metrics
     from sus.simulation import simulate, simulate_on_sensors
 
@@ -40,6 +47,10 @@ def main(args):
                                   load_estimator(options['step_s']), **options)
     else:
         run = simulate(model, law, road, args.duration, **options)
+    diverged_at_s = run.diverged_at_s()
+    if diverged_at_s is not None:
+        raise ConfigError(f'the run diverged at t = {diverged_at_s:g} s: a step too long for '
+                          f'this vehicle (raise plant.substeps or plant.rate_hz)')
     metrics = ride_metrics(run, travel_limit_m=model.vehicle.suspension_travel_limit_m)
     if args.json:
         print(json.dumps(metrics, indent=2))

@@ -639,7 +639,11 @@ def test_a_run_that_diverges_is_a_failed_row(tmp_path):
                for row in failed)
     assert all(math.isfinite(row['wk_rms_m_per_s2']) for row in rows if row[MASS] == 22000.0)
     write_report(study, rows, out, 0.0)
-    assert '2 of 4 runs have no metrics' in (out / 'summary.md').read_text()
+    summary = (out / 'summary.md').read_text()
+    assert '2 of 4 runs have no metrics' in summary
+    # Averaged over the runs left, the design that diverged led the front.
+    assert [line.endswith('| yes |') for line in summary.splitlines()
+            if line.startswith('| passive |')] == [True, False]
 
 
 @pytest.mark.parametrize('spec, said', [

@@ -142,10 +142,11 @@ def test_the_report_lists_the_runs_that_failed_and_scores_the_others(tmp_path):
     assert '1 of 2 runs have no metrics' in summary
     assert '| the controller exited with status 1 before the run ended | runs/case-00001 |' \
         in summary
-    # The designs table holds passive alone.
-    designs = [line for line in summary.splitlines() if line.startswith('| passive |')
-               or line.startswith('| continuous_skyhook |')]
-    assert len(designs) == 1 and designs[0].startswith('| passive | 1.8e+04 | 1 |')
+    # The design whose run failed has no figures, and is on no front.
+    passive, skyhook = [line for line in summary.splitlines() if line.startswith(
+        ('| passive |', '| continuous_skyhook |'))]
+    assert passive.startswith('| passive | 1.8e+04 |  | 1 |') and passive.endswith('| yes |')
+    assert ' | 0 | nan | nan | nan |' in skyhook and not skyhook.endswith('yes |'), skyhook
 
 
 def test_a_bad_ros_domain_id_stops_a_node_set_study_but_not_an_offline_one(tmp_path):

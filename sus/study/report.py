@@ -66,7 +66,9 @@ def design_axes(study):
 
 def designs(study, rows, metrics=OBJECTIVES):
     """One row per design (a law and its design axes' values) with each metric's mean over
-    the conditions it ran in (roads, their axes, draws), in the order first run."""
+    the conditions it ran in (roads, their axes, draws), in the order first run; nan for a
+    design of which a run failed: its mean over the conditions left (the easy ones, where
+    it held) put a design that diverges on the hard ones on the Pareto front."""
     names = design_axes(study)
     found = {}
     for row in rows:
@@ -76,9 +78,11 @@ def designs(study, rows, metrics=OBJECTIVES):
     table = []
     for mine in found.values():
         first = mine[0]
+        ran = [row for row in mine if not row.get('problems')]
         design = {'law': first['law'], **{n: first[n] for n in names
-                                          if first.get(n) is not None}, 'runs': len(mine)}
-        design.update({m: float(np.mean([row[m] for row in mine])) for m in metrics})
+                                          if first.get(n) is not None}, 'runs': len(ran)}
+        design.update({m: float(np.mean([row[m] for row in ran])) if len(ran) == len(mine)
+                       else math.nan for m in metrics})
         table.append(design)
     return table
 
@@ -304,14 +308,15 @@ def _write_summary(study, rows, out, elapsed_s):
              f'[results.csv](results.csv).', '']
     # A run that failed (the bench saw it fail, the offline core refused it) has its
     # problems and no metrics.
-    failed = [row for row in rows if row.get('problems')]
+    every_run, rows = rows, [row for row in rows if not row.get('problems')]
+    failed = [row for row in every_run if row.get('problems')]
     if failed:
         lines += ['## Runs that failed', '',
-                  f'{len(failed)} of {len(rows)} runs have no metrics; the figures below are '
-                  f'of the others.', '', _table(study, failed, ('problems', 'bag')), '']
-        rows = [row for row in rows if not row.get('problems')]
+                  f'{len(failed)} of {len(every_run)} runs have no metrics; the figures below '
+                  f'are of the others, and a design of which a run failed has none.', '',
+                  _table(study, failed, ('problems', 'bag')), '']
     if study.speed is None:
-        table = designs(study, rows)
+        table = designs(study, every_run)
         front = pareto_front(table)
         plot_pareto(table, front, out / 'pareto.png')
         lines += ['## Designs', '',

@@ -592,6 +592,24 @@ def test_a_study_on_a_road_file_changed_since_is_refused(tmp_path):
         run_study(changed, out)
 
 
+def test_a_road_file_changed_while_the_study_runs_is_refused_at_its_end(tmp_path):
+    road = _csv_road(tmp_path / 'road.csv', 0.001)
+    params = tmp_path / 'roadp.yaml'
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'csv': {
+        'path': str(road), 'speed_m_per_s': 10.0}}}}))
+    study = study_of(tmp_path, laws=['passive', 'continuous_skyhook'], roads=['csv'],
+                     axes={}, draws=1, params_files=['roadp.yaml'])
+
+    def change_the_road(done, total):   # after the first chunk: the second reads another
+        if 0 < done < total:
+            _csv_road(road, 0.002)
+
+    out = tmp_path / 'out'
+    with pytest.raises(ConfigError, match=rf'{road} changed while the study ran, so its runs '
+                                          rf'read both: remove {out} and run it again'):
+        run_study(study, out, progress=change_the_road)
+
+
 def test_a_study_of_another_sus_version_is_refused(whole, tmp_path, monkeypatch):
     study, out, _ = whole
     monkeypatch.setattr('sus.study.spec.__version__', '99.0')

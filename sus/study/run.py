@@ -24,7 +24,7 @@ from sus.batch import simulate_batch
 from sus.config import ConfigError, build, build_model, section
 from sus.metrics import vehicle_ride_metrics
 from sus.simulation import simulate
-from sus.study.spec import STANDARD_GRAVITY, VEHICLE_SECTIONS
+from sus.study.spec import STANDARD_GRAVITY, VEHICLE_SECTIONS, read_files
 from sus_controller.laws import LAWS, make_law
 from sus_plant.batch import batchable
 from sus_road import make_road
@@ -410,6 +410,7 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
         raise ValueError('a study of the node set needs run_on_nodes')
     check(study)
     parts = Parts(out, study)
+    files = read_files(study)   # as the runs will read them
     all_chunks = chunks(study.cases, chunk_runs(study))
     total = len(study.cases)
     try:
@@ -429,6 +430,11 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
             done += len(rows)
             if progress:
                 progress(done, total)
+        # Each run reads its CSV road itself: one changed meanwhile gave runs of both.
+        changed = [path for path, digest in read_files(study).items() if files[path] != digest]
+        if changed:
+            raise ConfigError(f'{study.path}: {", ".join(changed)} changed while the study '
+                              f'ran, so its runs read both: remove {out} and run it again')
         rows = parts.rows(len(all_chunks))
         for number, bag in keep_histories(study, Path(out) / 'runs').items():
             rows[number]['bag'] = str(bag.resolve())

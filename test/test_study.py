@@ -781,3 +781,12 @@ def test_a_scheduler_that_does_not_answer_is_one_line(whole, tmp_path, monkeypat
         with pytest.raises(ConfigError, match=rf'--scheduler {address}: cannot reach it'):
             run_study(study, tmp_path / 'out', scheduler=address)
     assert time.monotonic() - started < 10.0
+
+
+def test_a_sweep_of_which_every_run_failed_exits_1(tmp_path, capsys):
+    from sus.cli.main import main
+
+    path = write(tmp_path, {**SMALL, 'laws': ['passive'], 'roads': ['step'], 'draws': 1,
+                            'axes': {MASS: [1.0]}})   # diverges
+    assert main(['sweep', str(path), '--out', str(tmp_path / 'out'), '--quiet']) == 1
+    assert 'sus sweep: 1 of 1 runs failed' in capsys.readouterr().err

@@ -146,7 +146,11 @@ def main(args):
     except KeyboardInterrupt:
         return _stopped(f'while writing the report; every run is kept in {out}: the same '
                         f'command writes it', terminated)
-    return 0
+    failed = sum(1 for row in rows if row.get('problems'))
+    if failed:
+        print(f'sus sweep: {failed} of {len(rows)} runs failed ({out / "summary.md"}, "Runs '
+              f'that failed")', file=sys.stderr)
+    return 1 if rows and failed == len(rows) else 0
 
 
 def _stopped(what, terminated):

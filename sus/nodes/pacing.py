@@ -22,10 +22,10 @@ EXECUTOR_PERIOD_NS = 10_000_000
 SERVE_TIMEOUT_NS = 100_000_000
 REPORT_NS = 1_000_000_000   # a loop reports at 1 Hz of wall time
 # A lockstep step waits for its command blocked on its readers, woken when it comes, or
-# spinning on them for up to SPIN_NS. Spinning saves the wake-up, a context switch this
-# dear on a VM that lockstep ran 1.7x faster, when a CPU is free for the controller; and
-# starves the controller's DDS threads when none is (two node sets on two CPUs ran at half
-# speed). So both are timed, TRIAL_STEPS steps each, every TRIAL_EVERY steps.
+# spinning on them for up to SPIN_NS. Spinning saves the wake-up (a context switch: lockstep
+# ran 1.5x faster on a 2-core VM) when a CPU is free for the controller, and starves the
+# controller's DDS threads when none is (two node sets on two CPUs ran at half speed). So
+# both are timed, TRIAL_STEPS steps each, every TRIAL_EVERY steps.
 SPIN_NS = 500_000
 TRIAL_STEPS = 250
 TRIAL_EVERY = 10_000

@@ -94,7 +94,7 @@ def load_params_file(path, node_name=None):
         _check_model_sections_are_shared(path, entries)
     params = {}
     for key in ['/**', *([node_name, f'/{node_name}'] if node_name else [])]:
-        params.update(_flatten(entries.get(key, {})))
+        params.update(_flatten(path, entries.get(key, {})))
     return params
 
 
@@ -255,12 +255,15 @@ def _plant_options(rate_hz, substeps, clock_period_steps):
     return {'step_s': 1.0 / rate_hz, 'substeps': substeps}
 
 
-def _flatten(mapping, prefix=''):
+def _flatten(path, mapping, prefix=''):
+    """{dotted name: value} of a nested ``mapping`` of ``path``; a name spelt both nested
+    and dotted (``vehicle: {m: 1}`` and ``vehicle.m: 2``) is a key given twice."""
     flat = {}
     for key, value in mapping.items():
         name = f'{prefix}{key}'
-        if isinstance(value, dict):
-            flat.update(_flatten(value, name + '.'))
-        else:
-            flat[name] = value
+        found = _flatten(path, value, name + '.') if isinstance(value, dict) else {name: value}
+        twice = sorted(set(flat) & set(found))
+        if twice:
+            raise ConfigError(f'{path}: {twice[0]}: given twice (nested and dotted)')
+        flat.update(found)
     return flat

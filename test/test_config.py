@@ -110,6 +110,9 @@ def test_malformed_files(tmp_path, text, message):
      r'and the offline tools read it there\)$'),
     ('plant:\n  ros__parameters:\n    damper:\n      current_max_A: 1.0\n',
      r'params.yaml: plant: damper: a model section goes under /\*\*'),
+    # One parameter spelt nested and dotted: the last won, so the order decided.
+    (HEAD + '    vehicle:\n      sprung_mass_kg: 22000.0\n    vehicle.sprung_mass_kg: 1000.0\n',
+     r'params.yaml: vehicle.sprung_mass_kg: given twice \(nested and dotted\)'),
     # Spelt dotted, the same section under a node's name: the plant read 1000 kg, the
     # offline tools 22000.
     ('plant:\n  ros__parameters:\n    vehicle.sprung_mass_kg: 1000.0\n',

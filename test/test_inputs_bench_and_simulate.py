@@ -34,6 +34,9 @@ SCENARIO = 'scenarios:\n  pitch: {road: pitch_mode, duration_s: 0.5}\n'
      'scenarios.../../../../tmp/x', 'must be a plain name'),
     ('scenarios:\n  .hidden: {road: pitch_mode, duration_s: 0.5}\n', 'scenarios..hidden',
      'must be a plain name'),
+    # Read as the number 1, it would share the folder of a scenario named '1'.
+    ('scenarios:\n  1: {road: pitch_mode, duration_s: 0.5}\n', 'scenarios.1',
+     'must be a plain name'),
 ])
 def test_a_suite_value_that_cannot_be_run_or_judged_is_refused(tmp_path, text, key, problem):
     path = tmp_path / 'mine.yaml'

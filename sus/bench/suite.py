@@ -155,9 +155,12 @@ class _Checker:
 
     def scenario(self, name, entry):
         prefix = f'scenarios.{name}'
-        if not SCENARIO_NAME.fullmatch(str(name)):
+        # A name YAML reads as a number or a bool (1, 1.0, true) would print as the string
+        # of another scenario ('1'), and share its folder.
+        if not isinstance(name, str) or not SCENARIO_NAME.fullmatch(name):
             self.fail(prefix, 'must be a plain name of letters, digits, _, . and - (not '
-                              "starting with .): it names its bag's folder")
+                              "starting with ., quoted if YAML reads it as a number): it "
+                              "names its bag's folder")
         entry = self.mapping(entry, prefix)
         self.keys(entry, f'{prefix}.', required=('road', 'duration_s'),
                   optional=('road_params', 'thresholds'))

@@ -702,6 +702,10 @@ def test_runs_too_long_to_hold_are_refused(tmp_path, capsys, changes, said):
     ({'axes': {'step.height_m': [0.1]}}, 'axes: step.height_m: step is not among the roads'),
     ({'kind': 'ride_limited_speed', 'road_classes': ['C'], 'roads': None, 'duration_s': None,
       'axes': {'bump.length_m': [1.0]}}, 'axes: bump.length_m: bump is not among the roads'),
+    # It replaced road_classes: class E was never run.
+    ({'kind': 'ride_limited_speed', 'road_classes': ['E'], 'roads': None, 'duration_s': None,
+      'axes': {'iso8608.road_class': ['F', 'G']}},
+     'axes: iso8608.road_class: a ride-limited-speed study takes it from road_classes'),
 ])
 def test_an_axis_of_a_law_or_road_the_study_does_not_run_is_refused(tmp_path, changes, said):
     document = {**SMALL, 'draws': 1, 'axes': {GAIN: [1e4]}, **changes}

@@ -283,8 +283,11 @@ def _speed_roads(reader, axes):
     classes = reader.values('road_classes', 'iso8608.road_class')
     heights = reader.values('bump_heights_m', 'bump.height_m')
     roads = []
-    for road, values, key in (('iso8608', classes, 'iso8608.road_class'),
-                              ('bump', heights, 'bump.height_m')):
+    for road, values, key, given in (('iso8608', classes, 'iso8608.road_class', 'road_classes'),
+                                     ('bump', heights, 'bump.height_m', 'bump_heights_m')):
+        if key in axes:   # it replaced the values given, unsaid
+            raise ConfigError(f'{reader.path}: axes: {key}: a ride-limited-speed study takes '
+                              f'it from {given} of the study')
         if values:
             roads.append(road)
             axes = {key: values, **axes}

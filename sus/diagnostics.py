@@ -28,8 +28,7 @@ STEP_TOPICS = tuple(resolved(topic) for topic in (*STATE_TOPICS, IMU_TOPIC, ODOM
 #: A topic of STEP_TOPICS that a recorder has recorded nothing more of over this many of its
 #: statuses in a row (one a second), while the plant stepped STALL_STEPS times or more, is
 #: no longer recorded: a recorder that lags, or was stopped for a while, still records more
-#: each second, and a lockstep plant may step thousands of times a second. So is a recorder
-#: that has not reported over STALL_REPORTS of the plant's statuses while it stepped as often.
+#: each second, and a lockstep plant may step thousands of times a second.
 STALL_REPORTS = 5
 STALL_STEPS = 3000
 
@@ -91,11 +90,10 @@ class RecordingWatch:
 
     ``stalled`` says which topics of STEP_TOPICS it has recorded nothing more of over
     STALL_REPORTS of its statuses while the plant stepped STALL_STEPS times or more ('' while
-    there are none), or that the recorder, heard from before, has gone silent. A recorder
-    that runs and reports may still have been given up on by the transport: after the
-    recorder had been stopped (SIGSTOP) for 1.5 s, shared memory sent it nothing more in 2
-    of 4 runs. One stopped for longer reports nothing. A topic it has recorded nothing of yet
-    is not watched.
+    there are none). A recorder that runs and reports may still have been given up on by
+    the transport: after the recorder had been stopped (SIGSTOP) for 1.5 s, shared memory
+    sent it nothing more in 2 of 4 runs. A topic it has recorded nothing of yet is not
+    watched.
     """
 
     def __init__(self, recorder):
@@ -103,31 +101,20 @@ class RecordingWatch:
         self.steps = None   # the plant's, in its newest loop status
         # {topic: [messages recorded, the plant's steps when that grew, statuses since]}
         self._grown = {}
-        self._heard = None   # [the plant's steps when the recorder last reported, statuses since]
         self.stalled = ''
 
     def feed(self, status):
         if isinstance(status, LoopStatus) and status.node == PLANT_NODE:
             self.steps = status.steps
-            if self._heard is not None:
-                self._heard[1] += 1
         elif (isinstance(status, RecorderStatus) and status.node == self.recorder
-              and self.steps is not None):
-            self._heard = [self.steps, 0]
-            if status.topic in STEP_TOPICS and status.count:
-                grown = self._grown.get(status.topic)
-                if grown is None or status.count != grown[0]:
-                    self._grown[status.topic] = [status.count, self.steps, 0]
-                else:
-                    grown[2] += 1
+              and status.topic in STEP_TOPICS and status.count and self.steps is not None):
+            grown = self._grown.get(status.topic)
+            if grown is None or status.count != grown[0]:
+                self._grown[status.topic] = [status.count, self.steps, 0]
+            else:
+                grown[2] += 1
         if self.stalled or self.steps is None:
             return
-        if self._heard is not None:
-            since, statuses = self._heard
-            if statuses >= STALL_REPORTS and self.steps - since >= STALL_STEPS:
-                self.stalled = (f'the recorder has reported nothing over {statuses} s while '
-                                f'the plant stepped {self.steps - since} times')
-                return
         stalled = sorted(topic for topic, (_, since, reports) in self._grown.items()
                          if reports >= STALL_REPORTS and self.steps - since >= STALL_STEPS)
         if stalled:

@@ -296,28 +296,3 @@ def test_a_recording_that_stops_growing_while_the_plant_steps_is_stalled():
         f'the plant stepped {STALL_STEPS} times')
     # Said once: it stays as it was first said.
     assert seconds(3, lambda steps: {applied: last}) == watch.stalled
-
-
-def test_a_recorder_that_goes_silent_while_the_plant_steps_is_stalled():
-    # A recorder stopped (SIGSTOP) for longer than the lease reports nothing at all, and
-    # the writers forget it: what the plant publishes meanwhile is lost.
-    from sus.diagnostics import STALL_REPORTS, STALL_STEPS, RecordingWatch
-
-    applied = resolved(topics.APPLIED_TOPIC)
-    watch = RecordingWatch('recorder')
-    steps = 0
-
-    def plant(n, steps_per_s):
-        nonlocal steps
-        for _ in range(n):
-            steps += steps_per_s
-            watch.feed(LoopStatus(topics.PLANT_NODE, OK, 'ok', steps=steps))
-        return watch.stalled
-
-    assert plant(2 * STALL_REPORTS, 1000) == ''   # not heard from yet: starting
-    watch.feed(RecorderStatus('recorder', OK, '', topic=applied, count=steps))
-    assert plant(2 * STALL_REPORTS, 100) == ''   # a plant that hardly steps
-    watch.feed(RecorderStatus('recorder', OK, '', topic=applied, count=steps))   # heard again
-    assert plant(STALL_REPORTS - 1, STALL_STEPS) == ''
-    assert plant(1, STALL_STEPS) == (f'the recorder has reported nothing over {STALL_REPORTS} s '
-                                     f'while the plant stepped {STALL_REPORTS * STALL_STEPS} times')

@@ -3,6 +3,7 @@ cases, each case the run ``sus simulate`` makes, and a study's table the same ho
 is run: at once or resumed, on one process, two, or a dask cluster."""
 
 import errno
+import hashlib
 import io
 import json
 import math
@@ -616,6 +617,162 @@ def test_a_study_of_another_sus_version_is_refused(whole, tmp_path, monkeypatch)
     with pytest.raises(ConfigError, match=rf'{out}: its study read other inputs: sus 0\.\S+ '
                                           rf'made it, this is sus 99\.0'):
         Parts(out, study)
+
+
+def _snapshot(folder):
+    """{path in ``folder``: a symlink's target, a file's bytes, or None for a folder}."""
+    return {str(path.relative_to(folder)): os.readlink(path) if path.is_symlink()
+            else path.read_bytes() if path.is_file() else None
+            for path in sorted(folder.rglob('*'))}
+
+
+def test_a_study_resumed_on_other_code_is_refused(tmp_path, monkeypatch, capsys):
+    # sus.__version__ stays 0.1.0 across a git pull; the source it pulls does not.
+    from sus.cli.main import main
+    from sus.study.spec import code_fingerprint
+
+    path = write(tmp_path, SMALL)
+    study, out = load_study(str(path)), tmp_path / 'out'
+    Parts(out, study).release()
+    before = _snapshot(out)
+    pulled = hashlib.sha256(b'sus after a git pull').hexdigest()
+    monkeypatch.setattr('sus.study.spec.code_fingerprint', lambda: pulled)
+    assert main(['sweep', str(path), '--out', str(out), '--quiet']) == 2
+    assert capsys.readouterr().err.splitlines()[1:] == [   # after the study's line
+        f"sus sweep: error: {out}: sus's code changed since the study began (code "
+        f"{code_fingerprint()[:12]} then, {pulled[:12]} now), its rows would mix two codes: "
+        f"give another --out, or remove {out} to start again"]
+    assert _snapshot(out) == before
+    # Refused, the folder is let go at once, the refusal still held.
+    with pytest.raises(ConfigError, match="sus's code changed") as refused:
+        Parts(out, study)
+    monkeypatch.undo()
+    Parts(out, study).release()
+    del refused
+    # A study begun by a sus before fingerprints may have run on any code.
+    marker = out / 'study.json'
+    marker.write_text(json.dumps({key: value for key, value in json.loads(
+        marker.read_text()).items() if key != 'code'}, sort_keys=True))
+    with pytest.raises(ConfigError, match=r"sus's code changed since the study began \(code "
+                                          r"unknown then"):
+        Parts(out, study)
+
+
+def test_the_code_fingerprint_is_of_the_source_alone(tmp_path):
+    from sus.study.spec import code_fingerprint, source_fingerprint
+
+    package, config = tmp_path / 'pkg', tmp_path / 'config'
+    (package / 'sub').mkdir(parents=True)
+    config.mkdir()
+    (package / '__init__.py').write_text('')
+    (package / 'sub' / 'law.py').write_text('GAIN = 1.0\n')
+    (config / 'vehicle.yaml').write_text('mass: 1\n')
+    roots = [('pkg', package, '**/*.py'), ('config', config, '*.yaml')]
+    source = source_fingerprint(roots)
+    # What runs and editors leave beside the source.
+    cache = package / 'sub' / '__pycache__'
+    cache.mkdir()
+    for name in ('law.cpython-312.pyc', 'law.step-12.py312.nbi', 'law.step-12.py312.1.nbc',
+                 'stale.py'):
+        (cache / name).write_bytes(b'\x00compiled')
+    (package / 'sub' / '.#law.py').symlink_to('user@host.4242:1700000000')   # emacs's lock
+    for name in ('.law.py.swp', 'law.py~', '#law.py#', 'notes.txt'):
+        (package / 'sub' / name).write_text('GAIN = 2.0\n')
+    (config / 'studies').mkdir()
+    (config / 'studies' / 'mine.yaml').write_text('kind: grid\n')
+    (config / 'vehicle.yaml~').write_text('mass: 2\n')
+    assert source_fingerprint(roots) == source
+    changes = [lambda: (package / 'sub' / 'law.py').write_text('GAIN = 2.0\n'),
+               lambda: (config / 'vehicle.yaml').write_text('mass: 2\n'),
+               lambda: (package / 'sub' / 'road.py').write_text(''),
+               lambda: (package / 'sub' / 'law.py').rename(package / 'sub' / 'laws.py')]
+    seen = {source}
+    for change in changes:
+        change()
+        seen.add(source_fingerprint(roots))
+    assert len(seen) == 1 + len(changes)
+    assert re.fullmatch('[0-9a-f]{64}', code_fingerprint()) and \
+        code_fingerprint() is code_fingerprint()   # once a process
+
+
+@pytest.mark.parametrize('damage', [
+    lambda text: b'\xff\xd8\xff\xe0\x00\x10JFIF junk',
+    lambda text: text[:len(text) // 2],   # cut short
+    lambda text: b'[' * 100_000,
+    lambda text: b'[1, 2]',
+    lambda text: b'{"sus": "0.1.0", "files": {}}',
+    lambda text: json.dumps({**json.loads(text), 'files': []}).encode(),
+], ids=['junk', 'truncated', 'nested', 'a list', 'no study', 'files a list'])
+def test_a_damaged_study_json_is_said_and_left_alone(tmp_path, capsys, damage):
+    from sus.cli.main import main
+
+    path = write(tmp_path, SMALL)
+    out = tmp_path / 'out'
+    Parts(out, load_study(str(path))).release()
+    marker = out / 'study.json'
+    marker.write_bytes(damage(marker.read_bytes()))
+    before = _snapshot(out)
+    assert main(['sweep', str(path), '--out', str(out), '--quiet']) == 2
+    assert capsys.readouterr().err.splitlines()[1:] == [   # after the study's line
+        f'sus sweep: error: {marker}: damaged (no description of a study): give another '
+        f'--out, or remove {out} to start again']
+    assert _snapshot(out) == before
+
+
+def _a_file(lock, mine):
+    lock.write_text('my notes\n')
+
+
+def _a_folder(lock, mine):
+    lock.mkdir()
+    (lock / 'notes.txt').write_text('mine')
+
+
+def _a_symlink(lock, mine):
+    mine.write_text('my notes\n')
+    lock.symlink_to(mine)
+
+
+def _a_symlink_to_nothing(lock, mine):
+    lock.symlink_to(mine)
+
+
+def _a_hard_link(lock, mine):
+    mine.write_text('4242')   # a pid's look, and another name of the user's
+    os.link(mine, lock)
+
+
+@pytest.mark.parametrize('make, what', [
+    (_a_file, 'a file'), (_a_folder, 'a folder'), (_a_symlink, 'a symlink'),
+    (_a_symlink_to_nothing, 'a symlink'), (_a_hard_link, 'a file')])
+def test_a_users_file_at_the_lock_is_refused_and_left_alone(tmp_path, capsys, make, what):
+    from sus.cli.main import main
+
+    path = write(tmp_path, SMALL)
+    out, mine = tmp_path / 'out', tmp_path / 'mine' / 'notes.txt'
+    mine.parent.mkdir()
+    Parts(out, load_study(str(path))).release()
+    lock = out / 'parts' / '.lock'
+    lock.unlink()
+    make(lock, mine)
+    before = _snapshot(tmp_path)
+    assert main(['sweep', str(path), '--out', str(out), '--quiet']) == 2
+    assert capsys.readouterr().err.splitlines()[1:] == [   # after the study's line
+        f"sus sweep: error: {lock}: {what}, not a sweep's lock: move it away, then run the "
+        f"study again"]
+    assert _snapshot(tmp_path) == before
+
+
+def test_the_lock_of_a_sweep_that_died_is_taken(whole, tmp_path):
+    study, _, _ = whole
+    out = tmp_path / 'out'
+    Parts(out, study).release()
+    lock = out / 'parts' / '.lock'
+    for left in ('', '4194303'):   # killed as it made the lock; a process long gone
+        lock.write_text(left)
+        parts = Parts(out, study)
+        assert lock.read_text() == str(os.getpid())
+        parts.release()
 
 
 def test_an_out_folder_that_is_no_study_is_left_alone(tmp_path, capsys):

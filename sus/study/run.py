@@ -4,12 +4,14 @@ study stopped half way goes on where it stopped (docs/studies.md).
 """
 
 import asyncio
+import errno
 import fcntl
 import json
 import math
 import os
 import queue
 import shutil
+import stat
 import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
@@ -285,14 +287,20 @@ class Parts:
                                   f'new folder as --out')
             self.folder.mkdir(parents=True, exist_ok=True)
             self._lock = _hold(self.folder / '.lock', out)
-            if marker.exists():
-                if marker.read_text() != description:
-                    raise ConfigError(f'{out}: {_changed(marker.read_text(), description)}: '
-                                      f'give another --out, or remove {out} to start again')
-            else:
-                _write(marker, description)
         except OSError as error:
             raise ConfigError(f'{out}: cannot write the study: {error.strerror}') from error
+        try:
+            if not marker.exists():
+                _write(marker, description)
+            elif not marker.is_file() or marker.read_bytes() != description.encode():
+                raise ConfigError(f'{out}: {_changed(_kept(marker), description)}: give '
+                                  f'another --out, or remove {out} to start again')
+        except OSError as error:
+            self.release()
+            raise ConfigError(f'{out}: cannot write the study: {error.strerror}') from error
+        except BaseException:
+            self.release()   # refused: another sweep may take the folder at once
+            raise
 
     def path(self, number):
         return self.folder / f'chunk-{number:05d}.json'
@@ -339,17 +347,38 @@ def _holds_files(out):
     return out.is_dir() and any(path not in made for path in out.rglob('*'))
 
 
-def _changed(kept, description):
-    """What the study kept in a folder (its study.json text ``kept``) differs in from the one
-    of ``description``: the sus that made it, a file its cases read, or the study."""
+def _kept(marker):
+    """The description a study folder keeps (its study.json ``marker``), read; ConfigError
+    naming it if it is damaged: no file, no JSON, or no description of a study. Read, never
+    written: its rows are the user's to recover."""
     try:
-        old = json.loads(kept)
-    except ValueError:
-        old = {}
+        kept = json.loads(marker.read_bytes()) if marker.is_file() else None
+    except (ValueError, RecursionError):   # not UTF-8, not JSON, nested past the parser
+        kept = None
+    # The keys every study.json has held (sus, files and code came later: an old one goes
+    # without them, and is refused as of another sus).
+    shape = {'kind': str, 'base': dict, 'cases': list}
+    later = {'sus': str, 'files': dict, 'code': str}
+    if not isinstance(kept, dict) or not all(
+            isinstance(kept.get(key), kind) for key, kind in shape.items()) or not all(
+            isinstance(kept.get(key, kind()), kind) for key, kind in later.items()):
+        raise ConfigError(f'{marker}: damaged (no description of a study): give another '
+                          f'--out, or remove {marker.parent} to start again')
+    return kept
+
+
+def _changed(old, description):
+    """What the study kept in a folder (its study.json read, ``old``) differs in from the one
+    of ``description``: the sus that made it, its code, a file its cases read, or the
+    study."""
     new = json.loads(description)
     if old.get('sus') != new['sus']:
         return (f'its study read other inputs: sus {old.get("sus", "of unknown version")} '
                 f'made it, this is sus {new["sus"]}')
+    if old.get('code') != new['code']:
+        return (f"sus's code changed since the study began (code "
+                f"{old.get('code', 'unknown')[:12]} then, {new['code'][:12]} now), its rows "
+                f'would mix two codes')
     files = old.get('files', {})
     for path, digest in new['files'].items():
         if files.get(path, digest) != digest:
@@ -359,9 +388,22 @@ def _changed(kept, description):
 
 def _hold(path, out):
     """``path`` open and locked, this process's id written in it (the lock goes with the
-    file object); ConfigError naming the holder if another sweep holds it."""
-    lock = open(path, 'a+')
+    file object); ConfigError naming the holder if another sweep holds it, or naming
+    ``path`` if it is no lock of a sweep (a file, folder or symlink of the user's), left as
+    it is."""
     try:
+        # O_NOFOLLOW: a symlink there is refused, not followed to the file it names and
+        # truncated; O_NONBLOCK: a FIFO there is refused, not waited on.
+        descriptor = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK,
+                             0o644)
+    except OSError as error:
+        if error.errno not in (errno.ELOOP, errno.EISDIR, errno.ENXIO):
+            raise
+        _refuse_lock(path)
+    lock = os.fdopen(descriptor, 'r+')
+    try:
+        if not _is_lock(lock):
+            _refuse_lock(path)
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         lock.seek(0)
@@ -369,10 +411,39 @@ def _hold(path, out):
         lock.close()
         raise ConfigError(f'{out}: another sweep (pid {holder or "unknown"}) is writing it: '
                           f'wait for it to end, or give another --out') from None
-    lock.truncate(0)
+    except BaseException:
+        lock.close()
+        raise
+    lock.seek(0)
+    lock.truncate()
     lock.write(str(os.getpid()))
     lock.flush()
     return lock
+
+
+#: A sweep's lock holds its process id and nothing else (empty a moment, as it is made).
+LOCK_BYTES = 20
+
+
+def _is_lock(lock):
+    """Whether the open file ``lock`` is one a sweep made: a plain file of its own (no
+    other name linked to it) holding a process id, or nothing."""
+    status = os.fstat(lock.fileno())
+    if not stat.S_ISREG(status.st_mode) or status.st_nlink != 1 \
+            or status.st_size > LOCK_BYTES:
+        return False
+    try:
+        text = lock.read(LOCK_BYTES)
+    except UnicodeDecodeError:
+        return False
+    return text == '' or text.isascii() and text.isdigit()
+
+
+def _refuse_lock(path):
+    what = 'a symlink' if path.is_symlink() else 'a folder' if path.is_dir() else 'a file' \
+        if path.is_file() else 'no plain file'
+    raise ConfigError(f"{path}: {what}, not a sweep's lock: move it away, then run the study "
+                      f"again")
 
 
 @contextmanager

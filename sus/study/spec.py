@@ -8,7 +8,9 @@ of config/*.yaml: ``vehicle.sprung_mass_kg``, ``continuous_skyhook.skyhook_gain_
 error names the file and the key.
 """
 
+import functools
 import hashlib
+import importlib
 import itertools
 import math
 from collections import Counter
@@ -42,6 +44,9 @@ PEAK_ACCELERATION_LIMIT_G = 2.5
 STANDARD_GRAVITY = 9.80665
 #: A study's cases are expanded, checked and described in memory before the first run.
 MAX_CASES = 1_000_000
+#: The packages whose code computes a study's rows, their source in its description: the
+#: core's too, as a git pull that changes the plant's integrator changes the rows.
+CODE_PACKAGES = ('sus', 'sus_plant', 'sus_controller', 'sus_road')
 
 
 @dataclass(frozen=True)
@@ -95,10 +100,11 @@ class Study:
 
     def description(self):
         """What defines the study's table, as plain values: two studies with the same
-        description give the same rows. It holds the sus that runs it and the content of the
-        files its cases read, not only their names."""
+        description give the same rows. It holds the sus that runs it (its version, and its
+        code's fingerprint: the version stays across a git pull) and the content of the files
+        its cases read, not only their names."""
         return {
-            'sus': __version__, 'files': read_files(self),
+            'sus': __version__, 'code': code_fingerprint(), 'files': read_files(self),
             'kind': self.kind, 'duration_s': self.duration_s, 'start_s': self.start_s,
             # Only when not offline: a study folder made before there were modes goes on.
             **({'mode': self.mode} if self.mode != 'offline' else {}),
@@ -116,6 +122,33 @@ def read_files(study):
              for case in study.cases if case.road == 'csv'}
     return {str(path): hashlib.sha256(Path(path).read_bytes()).hexdigest()
             for path in sorted(paths, key=str)}
+
+
+@functools.cache
+def code_fingerprint():
+    """SHA-256 of the code that computes a study's rows: the .py files of CODE_PACKAGES,
+    found where they were imported from, and the default params files (config/*.yaml).
+    Computed once a process: 7-10 ms for 114 source files (0.7 MB) and 6 params files."""
+    roots = [(name, Path(importlib.import_module(name).__file__).parent, '**/*.py')
+             for name in CODE_PACKAGES]
+    return source_fingerprint([*roots, ('config', config_dir(), '*.yaml')])
+
+
+def source_fingerprint(roots):
+    """SHA-256 of the files of ``roots`` ([(name, folder, glob pattern)]), each with its
+    path in its folder: a file added, removed or renamed changes it too. What a run or an
+    editor leaves beside the source does not: __pycache__ (.pyc, numba's .nbi/.nbc) and
+    hidden files (an editor's .#run.py lock, .run.py.swp)."""
+    digest = hashlib.sha256()
+    for name, folder, pattern in roots:
+        for path in sorted(folder.glob(pattern)):
+            inside = path.relative_to(folder)
+            if any(part.startswith('.') or part == '__pycache__' for part in inside.parts) \
+                    or not path.is_file():
+                continue
+            digest.update(f'{name}/{inside.as_posix()}\0'.encode())
+            digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
 
 
 TOP_KEYS = {

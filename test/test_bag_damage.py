@@ -7,6 +7,7 @@ import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+from test_bag_defects import HEADER, OFFERED, _headers_bag, _one_line_error, _records
 
 from sus.bag.errors import DamagedFile
 from sus.bag.reader import Bag
@@ -14,6 +15,7 @@ from sus.bag.writer import BagWriter
 from sus.cli.main import main
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
+STRING = 'std_msgs/msg/String'
 N_MESSAGES = 4000
 
 
@@ -158,3 +160,107 @@ def test_playing_a_file_without_messages_fails(tmp_path):
                             timeout=60)
     assert result.returncode == 1, result.stderr
     assert result.stderr.splitlines()[-1] == f'sus play: error: {empty}: no message to play'
+
+
+# -- a channel defined in a damaged chunk; a file of another run --------------------------
+
+
+def _flip_chunk(file, index):
+    """Flip a byte in the body of the ``index``-th chunk of ``file``, which then fails its
+    CRC; returns the chunk's offset."""
+    offset, _, length = [r for r in _records(file) if r[1] == 0x06][index]
+    data = bytearray(file.read_bytes())
+    data[offset + 9 + length // 2] ^= 0x10
+    file.write_bytes(bytes(data))
+    return offset
+
+
+def test_repair_takes_a_channel_lost_with_its_chunk_from_the_summary(tmp_path, capsys):
+    path = _headers_bag(tmp_path / 'first', 2000, flush_period_s=0.1)
+    offset = _flip_chunk(path / 'first_0.mcap', 0)   # the one chunk with /h's channel
+    assert main(['bag', 'repair', str(path)]) == 0
+    out = capsys.readouterr().out
+    # The first chunk closes at the message 0.1 s after the first: 101 messages.
+    assert f'chunk fails its CRC at byte offset {offset}' in out
+    assert 'rewrote 1899 complete messages, dropped 101 messages' in out
+    bag = Bag(path)
+    assert [m.data for m in bag.messages()] == [_header(i) for i in range(101, 2000)]
+    assert bag.topics == {'/h': HEADER} and bag.information['message_count'] == 1899
+    assert [t['topic_metadata']['offered_qos_profiles']
+            for t in bag.information['topics_with_message_count']] == [OFFERED]
+
+
+def test_repair_skips_and_counts_the_messages_of_a_channel_defined_nowhere(tmp_path, capsys):
+    """A killed recorder leaves no summary: /a's channel and schema, in the first chunk
+    only, are lost with it; /b's, of another type first used in a later chunk, are not."""
+    path = tmp_path / 'nowhere'
+    writer = BagWriter(path, custom={'mode': 'test'}, flush_period_s=0.1)
+    a, b = writer.add_topic('/a', HEADER), writer.add_topic('/b', STRING)
+    for i in range(2000):
+        writer.write(a, 10**18 + i * 1_000_000, _header(i))
+        if i >= 1000:
+            writer.write(b, 10**18 + i * 1_000_000, bytes(STORE.serialize_cdr(
+                STORE.types[STRING](data=f's{i}'), STRING)))
+    writer._stream.flush()
+    file = path / 'nowhere_0.mcap'
+    before = [(m.topic, m.data) for m in Bag(path).messages(tolerate_damage=True)]
+    on_b = [data for topic, data in before if topic == '/b']
+    skipped = len(before) - len(on_b) - 101   # /a's, but for the first chunk's 101
+    assert len(on_b) > 800 and skipped > 1700
+    offset = _flip_chunk(file, 0)
+    second = [r for r in _records(file) if r[1] == 0x06][1][0]
+    assert main(['bag', 'repair', str(path)]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.startswith(f'nowhere_0.mcap: chunk fails its CRC at byte offset {offset}')
+    assert f'{skipped} messages on channel 1 skipped, no readable record of the file ' \
+           f'defining it, the first at byte offset {second}; rewrote {len(on_b)} ' in line
+    bag = Bag(path)
+    assert [m.data for m in bag.messages()] == on_b and bag.topics == {'/b': STRING}
+    assert [(t['topic_metadata']['name'], t['message_count'])
+            for t in bag.information['topics_with_message_count']] == [('/b', len(on_b))]
+
+
+def _recording(path, custom, n, close=True, **options):
+    writer = BagWriter(path, custom=custom, **options)
+    topic = writer.add_topic('/h', HEADER)
+    for i in range(n):
+        writer.write(topic, 10**18 + i * 1_000_000, _header(i))
+    if close:
+        writer.close()
+    else:
+        writer._stream.flush()
+    return path
+
+
+VEHICLE = {'vehicle.sprung_mass_kg': 21000.0}
+
+
+@pytest.mark.parametrize('ours, theirs, name, differs', [
+    # sus up's runs: another run_id; a file named to sort after the bag's, metadata.yaml
+    # listing those before the killed one.
+    ({'run_id': 'a1', 'vehicle': VEHICLE}, {'run_id': 'b2', 'vehicle': VEHICLE},
+     'other_0.mcap', "differing in run_id b2 (the bag's: a1)):"),
+    # sus record's, without run ids: another vehicle; no metadata.yaml yet (killed before
+    # the first split), the stranger's file sorting first.
+    ({'mode': 'record', 'vehicle': VEHICLE},
+     {'mode': 'record', 'vehicle': {'vehicle.sprung_mass_kg': 30000.0}}, 'a_0.mcap',
+     'differing in vehicle)'),
+])
+def test_repair_refuses_a_file_of_another_run(tmp_path, capsys, ours, theirs, name, differs):
+    split = 'run_id' in ours
+    path = _recording(tmp_path / 'bag', ours, 2000, close=False,
+                      max_duration_s=0.5 if split else None)
+    stranger = path / name
+    stranger.write_bytes((_recording(tmp_path / 'other', theirs, 300) / 'other_0.mcap')
+                         .read_bytes())
+    before = {p.name: p.read_bytes() for p in path.iterdir()}
+    assert ('metadata.yaml' in before) == split
+    assert main(['bag', 'repair', str(path)]) == 2
+    _one_line_error(capsys, stranger, differs, 'not taken in')
+    assert {p.name: p.read_bytes() for p in path.iterdir()} == before
+    stranger.unlink()   # moved away, the bag is repaired
+    assert main(['bag', 'repair', str(path)]) == 0
+    bag = Bag(path)
+    assert name not in bag.information['relative_file_paths'] and bag.custom == ours
+    data = [m.data for m in bag.messages()]
+    assert len(data) > 1400 and data == [_header(i) for i in range(len(data))]

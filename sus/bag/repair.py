@@ -4,25 +4,38 @@ A damaged file is read past its damage (sus.bag.records.salvage: a damaged chunk
 reading resumed at the next whole one); its schemas, channels, metadata and complete
 messages are written to a new file beside it, which is read back and checked, and only
 then takes the original's name, the original being kept as ``<name>.mcap.damaged``. A
-repair that fails (a full disk) leaves the original as it was, and one never replaces a
-kept original. metadata.yaml is then rebuilt from all files, the offered QoS of the old one
-kept, so that rosbag2, rosbags and sus read the bag again. A complete bag (every file
-whole and listed) is left as it is.
+channel or schema whose definition was in a damaged chunk is taken from wherever else the
+file holds it (a later chunk, the summary section when that is whole); the messages of a
+channel defined nowhere readable are skipped, and counted. A repair that fails (a full
+disk) leaves the original as it was, and one never replaces a kept original. metadata.yaml
+is then rebuilt from all files, the offered QoS of the old one kept, so that rosbag2,
+rosbags and sus read the bag again. A complete bag (every file whole and listed) is left
+as it is.
+
+A file of another run (its ``sus`` record's run description differing from the bag's:
+another run_id, vehicle, ...) is never taken in: repair refuses the bag, touching nothing,
+until it is moved away. Files without a run description (rosbag2's) belong to any bag.
 """
 
 import contextlib
+import io
 import os
+import re
+import zlib
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from sus.bag import metadata, qos
 from sus.bag.errors import BagError, DamagedFile
 from sus.bag.reader import _file_index
-from sus.bag.records import salvage
+from sus.bag.records import _FOOTER, MAGIC, salvage
 from sus.bag.writer import CHUNK_SIZE_BYTES, LIBRARY, Topic
 
 
@@ -31,8 +44,9 @@ class FileReport:
     """What repair found in one file: messages kept, and the damage if there was some.
 
     ``damage`` holds (DamagedFile, the offset reading resumed at or None) per stretch
-    skipped; ``dropped`` the messages lost with them, where the file's summary said how
-    many it held (None where it cannot say: cut off, or no summary).
+    skipped, and one for the messages skipped as their channel is defined nowhere readable;
+    ``dropped`` the messages lost with them, where the file's summary said how many it held
+    (None where it cannot say: cut off, or no summary).
     """
 
     path: Path
@@ -42,7 +56,8 @@ class FileReport:
 
 
 class _Contents:
-    """Everything a file's data section holds that a rewrite or metadata.yaml needs."""
+    """Everything a file holds that a rewrite or metadata.yaml needs: its data section's
+    records, and for a damaged one the definitions of its summary."""
 
     def __init__(self):
         self.schemas = {}
@@ -50,6 +65,7 @@ class _Contents:
         self.metadata = []
         self.messages = []
         self.damage = []
+        self.first_message_at = {}   # {channel id: offset of the record of its first message}
 
     @classmethod
     def of(cls, path):
@@ -58,6 +74,7 @@ class _Contents:
             for offset, record in salvage(path):
                 if isinstance(record, Message):
                     contents.messages.append(record)
+                    contents.first_message_at.setdefault(record.channel_id, offset)
                 elif isinstance(record, Schema):
                     contents.schemas[record.id] = record
                 elif isinstance(record, Channel):
@@ -69,6 +86,31 @@ class _Contents:
         except DamagedFile as error:   # not an MCAP file at all
             contents.damage.append((error, None))
         return contents
+
+    def define(self, schemas, channels):
+        """Take the schemas and channels {id: record} the data section lost (in a damaged
+        chunk: each is written once per file, in the chunk of its first message) from
+        ``schemas`` and ``channels``, the summary's."""
+        self.schemas = {**schemas, **self.schemas}
+        self.channels = {**channels, **self.channels}
+
+    def skip_undefined(self, path):
+        """Drop the messages of the channels of ``path`` that nothing readable defines (or
+        whose schema it does not), counted in one more damage entry: readers refuse them."""
+        self.channels = {key: channel for key, channel in self.channels.items()
+                         if not channel.schema_id or channel.schema_id in self.schemas}
+        skipped = Counter(m.channel_id for m in self.messages
+                          if m.channel_id not in self.channels)
+        if not skipped:
+            return
+        self.messages = [m for m in self.messages if m.channel_id in self.channels]
+        ids = sorted(skipped)
+        which = f'channel {ids[0]}' if len(ids) == 1 else \
+            f'channels {", ".join(map(str, ids))}'
+        reason = (f'{skipped.total()} messages on {which} skipped, no readable record of the '
+                  f'file defining {"it" if len(ids) == 1 else "them"}, the first')
+        self.damage.append((DamagedFile(path, min(map(self.first_message_at.get, ids)),
+                                        reason), None))
 
     def offer(self, offered):
         """Let the channels say the QoS of ``offered`` {topic: profiles} (the old
@@ -95,10 +137,14 @@ def repair(folder):
     if not paths:
         raise BagError(f'{folder}: no .mcap file to repair')
     listed = _listed(folder)
+    _refuse_other_runs(folder, paths, listed)
     offered = _offered(listed)
     reports, files, topics, custom = [], [], {}, {}
     for path in paths:
         contents = _Contents.of(path)
+        if contents.damage:
+            contents.define(*_summary_definitions(path))
+            contents.skip_undefined(path)
         contents.offer(offered)
         report = FileReport(path, len(contents.messages), contents.damage)
         if contents.damage:
@@ -113,6 +159,85 @@ def repair(folder):
     if not whole:
         metadata.write(folder, metadata.bag_information(files, list(topics.values()), custom))
     return reports, not whole
+
+
+def _refuse_other_runs(folder, paths, listed):
+    """BagError naming the first of ``paths`` whose run description is another run's than
+    the bag's: metadata.yaml's custom_data, else that of the first file that has one (those
+    listed in it, then those named after the folder, first). Files are compared as
+    sus.bag.reader compares metadata.yaml with a file: key by key, where both say one."""
+    names = (listed or {}).get('relative_file_paths')
+    names = names if isinstance(names, list) else []
+    own = re.compile(rf'{re.escape(folder.name)}_\d+\.mcap')
+    described = {path: _description(path) for path in paths}
+    first = sorted(paths, key=lambda p: (p.name not in names, not own.fullmatch(p.name)))
+    bag = _decoded((listed or {}).get('custom_data')) or next(
+        filter(None, map(described.get, first)), {})
+    for path, description in described.items():
+        differing = [key for key in {**bag, **description}
+                     if bag.get(key) != description.get(key)]
+        if bag and description and differing:
+            raise BagError(
+                f'{path}: of another run than the bag (run description differing in '
+                f'{", ".join(_difference(key, description, bag) for key in differing)}): '
+                f'not taken in, left as it is; move it out of {folder} and repair again')
+
+
+def _difference(key, theirs, ours):
+    """``key``, with both values where they are short (a run_id, a mode)."""
+    values = theirs.get(key, '(none)'), ours.get(key, '(none)')
+    if any(isinstance(value, (dict, list)) for value in values):
+        return key
+    return f"{key} {values[0]} (the bag's: {values[1]})"
+
+
+def _description(path):
+    """The run description in the ``sus`` record of ``path`` (which sus writes before the
+    first message), {} if it has none there or is no MCAP file."""
+    with contextlib.suppress(DamagedFile), contextlib.closing(salvage(path)) as records:
+        for _, record in records:
+            if isinstance(record, Message):
+                break
+            if isinstance(record, Metadata) and record.name == metadata.CUSTOM_RECORD:
+                return _decoded(record.metadata)
+    return {}
+
+
+def _decoded(strings):
+    """custom_data ``strings`` decoded (sus.bag.metadata.decode_custom), {} where they do
+    not decode: a description cut short tells no run from another."""
+    try:
+        return metadata.decode_custom(strings)
+    except BagError:
+        return {}
+
+
+def _summary_definitions(path):
+    """(schemas, channels) {id: record} of the summary section of ``path``; empty if it has
+    none or it is not whole (the footer or magic cut, its CRC failing)."""
+    tail = _FOOTER.size + len(MAGIC)
+    try:
+        with open(path, 'rb') as stream:
+            size = stream.seek(0, os.SEEK_END)
+            stream.seek(max(size - tail, 0))
+            footer = stream.read()
+            if size < len(MAGIC) + tail or footer[-len(MAGIC):] != MAGIC:
+                return {}, {}
+            opcode, _, start, _, crc = _FOOTER.unpack(footer[:_FOOTER.size])
+            if opcode != Opcode.FOOTER or not len(MAGIC) < start <= size - tail:
+                return {}, {}
+            stream.seek(start)
+            summary = stream.read()
+    except OSError:
+        return {}, {}
+    if crc and zlib.crc32(summary[:-len(MAGIC) - 4]) != crc:
+        return {}, {}
+    try:
+        records = list(StreamReader(io.BytesIO(summary), skip_magic=True).records)
+    except Exception:   # a summary without a CRC, damaged: mcap raises several kinds
+        return {}, {}
+    return ({r.id: r for r in records if isinstance(r, Schema)},
+            {r.id: r for r in records if isinstance(r, Channel)})
 
 
 def _listed(folder):

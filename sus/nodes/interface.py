@@ -43,6 +43,11 @@ def _keep_last(depth, reliability=RELIABILITY):
 
 
 NOW = Duration()   # a wait_for_all_acked that only looks
+# A node that has waited this long at its end for acknowledgements names who it waits for
+# (a reader whose process is stopped holds it for the transport's lease, one alive that
+# does not keep up for the whole patience).
+NAME_WAITED_FOR_NS = 5 * NS_PER_S
+UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'   # rmw_dds_common's name of a node not yet known
 
 # The profiles of the depths sus.topics gives and explains.
 WRITER_QOS = _keep_last(WRITER_DEPTH)
@@ -148,16 +153,40 @@ class Publications:
         self.diagnostics.publish(array)
         self.node.get_logger().info(f'published {status.message}: ' + ', '.join(
             f'{pair.key} {pair.value}' for pair in status.values))
-        deadline = time.monotonic_ns() + self.patience_ns
-        late = []
-        for counted in self.publishers:
-            remaining = Duration(nanoseconds=max(deadline - time.monotonic_ns(), 0))
-            if not counted.wait_for_all_acked(remaining):
-                late.append(counted.topic_name)
+        start = time.monotonic_ns()
+        late = self._wait_for_acknowledgements(start + min(self.patience_ns, NAME_WAITED_FOR_NS))
+        if late and self.patience_ns > NAME_WAITED_FOR_NS:
+            self.node.get_logger().warning(
+                f'waiting up to {(self.patience_ns - NAME_WAITED_FOR_NS) / 1e9:g} s more for '
+                f'the reliable readers to acknowledge: {self._readers_of(late)}')
+            late = self._wait_for_acknowledgements(start + self.patience_ns)
         if late:
             self.node.get_logger().warning(
                 f'not every reliable reader acknowledged within {self.patience_ns / 1e9:g} s '
                 f'what was published on {", ".join(late)}')
+
+    def _wait_for_acknowledgements(self, deadline_ns):
+        """The topics of the publishers not acknowledged by ``deadline_ns`` (monotonic)."""
+        late = []
+        for counted in self.publishers:
+            remaining = Duration(nanoseconds=max(deadline_ns - time.monotonic_ns(), 0))
+            if not counted.wait_for_all_acked(remaining):
+                late.append(counted.topic_name)
+        return late
+
+    def _readers_of(self, topics):
+        """'topic (node, node), ...': who reads ``topics`` reliably."""
+        return ', '.join(
+            f'{topic} ({", ".join(sorted(_reliable_readers(self.node, topic))) or "none seen"})'
+            for topic in topics)
+
+
+def _reliable_readers(node, topic):
+    # A node's name comes after its readers: one stopped before it was known has none.
+    return {'a node not known by name' if info.node_name == UNKNOWN_NODE_NAME else
+            f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+            for info in node.get_subscriptions_info_by_topic(topic)
+            if info.qos_profile.reliability == ReliabilityPolicy.RELIABLE}
 
 
 class JointStateFields(NamedTuple):

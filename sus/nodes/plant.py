@@ -10,6 +10,13 @@ happened. docs/topics.md gives the contract.
 import sys
 import time
 
+if __name__ == '__main__':
+    # Before the imports below (rclpy, numpy: most of a second): a Ctrl-C during them
+    # ends the node quietly, as at any point of its start-up (sus.nodes.main.start).
+    from sus.nodes.main import start
+
+    sys.exit(start('plant'))
+
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -225,6 +232,7 @@ class PlantNode(Node):
         self.road.advance(0)
         self.plant.reset(self.road.now)
         self.messages.fill(self.plant.outputs())
+        self.messages.set_stamp(0)
         # A throw-away step, so the first timed one does not pay for numpy's first calls.
         Plant(self.plant.model, self.road.now, self.step_s, self.plant.substeps).step(
             self.arbiter.current, self.road.now)
@@ -272,8 +280,9 @@ class PlantNode(Node):
     def publish_state(self, k):
         """Publish state k, the per-corner states first, as controllers wait for them, and
         /clock t_k if a tick is due; returns when the state went out (monotonic, ns). The
-        arbiter learns of it from ``state_sent``."""
-        self.messages.set_stamp(k * self.step_ns)
+        arbiter learns of it from ``state_sent``. The messages hold state k, stamped, since
+        the step before (``step``): stamping them here cost the state 7 us at the median
+        and 28 us at the 99th percentile of a real-time run."""
         sent_ns = time.monotonic_ns()
         self.published_step = k
         self.published_ns = time.time_ns()   # the clock of DDS's reception times
@@ -298,7 +307,8 @@ class PlantNode(Node):
 
     def step(self, k):
         """Advance from t_k to t_{k+1} with the arbiter's currents and the road sample at
-        t_{k+1}; damper/applied says what was applied."""
+        t_{k+1}; damper/applied says what was applied. The messages then hold state k + 1,
+        stamped t_{k+1}."""
         counters = self.report.counters
         if not self.road.advance(k + 1):
             counters.road_late += 1   # the last road sample is held
@@ -307,6 +317,7 @@ class PlantNode(Node):
         self.applied_pub.publish(self.messages.applied.data())
         self.plant.step(current, self.road.now)
         self.messages.fill(self.plant.outputs())
+        self.messages.set_stamp((k + 1) * self.step_ns)
         counters.stepped()
         if self.arbiter.events:
             self.report.events()
@@ -319,6 +330,3 @@ def _refuse_no_owner(owner):
 def main(args=None):
     return run_node('plant', PlantNode, lambda node, executor: node.run(executor), args)
 
-
-if __name__ == '__main__':
-    sys.exit(main())

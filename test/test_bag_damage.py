@@ -9,8 +9,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from test_bag_defects import HEADER, OFFERED, _headers_bag, _one_line_error, _records
 
-from sus.bag.errors import DamagedFile
-from sus.bag.reader import Bag
+from sus.bag import metadata
+from sus.bag.errors import DamagedFile, OtherRunFile
+from sus.bag.reader import Bag, differences
 from sus.bag.writer import BagWriter
 from sus.cli.main import main
 
@@ -235,7 +236,7 @@ def _recording(path, custom, n, close=True, **options):
 VEHICLE = {'vehicle.sprung_mass_kg': 21000.0}
 
 
-@pytest.mark.parametrize('ours, theirs, name, differs', [
+OTHER_RUNS = pytest.mark.parametrize('ours, theirs, name, differs', [
     # sus up's runs: another run_id; a file named to sort after the bag's, metadata.yaml
     # listing those before the killed one.
     ({'run_id': 'a1', 'vehicle': VEHICLE}, {'run_id': 'b2', 'vehicle': VEHICLE},
@@ -246,13 +247,24 @@ VEHICLE = {'vehicle.sprung_mass_kg': 21000.0}
      {'mode': 'record', 'vehicle': {'vehicle.sprung_mass_kg': 30000.0}}, 'a_0.mcap',
      'differing in vehicle)'),
 ])
-def test_repair_refuses_a_file_of_another_run(tmp_path, capsys, ours, theirs, name, differs):
+
+
+def _with_stranger(tmp_path, ours, theirs, name):
+    """A killed recording of ``ours`` (split every 0.5 s where it has a run_id), and the
+    whole 300-message bag file of run ``theirs`` copied into its folder as ``name``."""
     split = 'run_id' in ours
     path = _recording(tmp_path / 'bag', ours, 2000, close=False,
                       max_duration_s=0.5 if split else None)
+    (path / name).write_bytes((_recording(tmp_path / 'other', theirs, 300) / 'other_0.mcap')
+                              .read_bytes())
+    return path
+
+
+@OTHER_RUNS
+def test_repair_refuses_a_file_of_another_run(tmp_path, capsys, ours, theirs, name, differs):
+    split = 'run_id' in ours
+    path = _with_stranger(tmp_path, ours, theirs, name)
     stranger = path / name
-    stranger.write_bytes((_recording(tmp_path / 'other', theirs, 300) / 'other_0.mcap')
-                         .read_bytes())
     before = {p.name: p.read_bytes() for p in path.iterdir()}
     assert ('metadata.yaml' in before) == split
     assert main(['bag', 'repair', str(path)]) == 2
@@ -264,3 +276,79 @@ def test_repair_refuses_a_file_of_another_run(tmp_path, capsys, ours, theirs, na
     assert name not in bag.information['relative_file_paths'] and bag.custom == ours
     data = [m.data for m in bag.messages()]
     assert len(data) > 1400 and data == [_header(i) for i in range(len(data))]
+
+
+@OTHER_RUNS
+def test_the_reader_refuses_a_file_of_another_run(tmp_path, capsys, ours, theirs, name,
+                                                  differs):
+    """Not read after the bag's own (its 300 messages were, damage tolerated): the bag is
+    refused, naming the file and what differs as repair does, repair not said to take it in."""
+    path = _with_stranger(tmp_path, ours, theirs, name)
+    stranger = path / name
+    with pytest.raises(OtherRunFile) as error:
+        Bag(path)
+    assert str(error.value) == (f'{stranger}: of another run than the bag (run description '
+                                f'{differs.removesuffix(":")}: not read; move it out of {path}')
+    for verb in (['bag', 'info'], ['analyze', '--allow-damaged']):
+        assert main([*verb, str(path)]) == 2
+        err = _one_line_error(capsys, stranger, differs, 'not read')
+        assert 'repair' not in err
+    stranger.unlink()   # moved away, the bag reads as its own, damage said
+    bag = Bag(path)
+    data = [m.data for m in bag.messages(tolerate_damage=True)]
+    assert 1400 < len(data) < 2000 and data == [_header(i) for i in range(len(data))]
+    assert bag.damage and not any('another run' in str(e) for e in bag.damage)
+
+
+def test_a_listed_file_of_another_run_is_refused(tmp_path, capsys):
+    """One an older repair took in: metadata.yaml lists it, so the bag is inconsistent."""
+    ours, theirs = {'run_id': 'a1', 'vehicle': VEHICLE}, {'run_id': 'b2', 'vehicle': VEHICLE}
+    path = _recording(tmp_path / 'bag', ours, 2000, max_duration_s=0.5)
+    stranger = path / 'bag_4.mcap'   # named as the bag's next file would be
+    stranger.write_bytes((_recording(tmp_path / 'other', theirs, 300) / 'other_0.mcap')
+                         .read_bytes())
+    information = metadata.read(path)
+    assert information['relative_file_paths'] == [f'bag_{i}.mcap' for i in range(4)]
+    information['relative_file_paths'].append(stranger.name)
+    information['files'].append(metadata.file_entry(stranger.name, 10**18, 299_000_000, 300))
+    metadata.write(path, information)
+    with pytest.raises(OtherRunFile) as error:
+        Bag(path)
+    assert str(error.value) == (
+        f"{stranger}: of another run than the bag (run description differing in run_id b2 "
+        f"(the bag's: a1)), yet {path / 'metadata.yaml'} lists it: the bag is inconsistent, "
+        f"not read; move it out of {path} and run `sus bag repair`")
+    assert main(['bag', 'info', str(path)]) == 2
+    _one_line_error(capsys, stranger, 'inconsistent')
+    stranger.unlink()   # as it says
+    assert main(['bag', 'repair', str(path)]) == 0
+    bag = Bag(path)
+    assert bag.information['relative_file_paths'] == [f'bag_{i}.mcap' for i in range(4)]
+    assert [m.data for m in bag.messages()] == [_header(i) for i in range(2000)]
+
+
+@pytest.mark.parametrize('ours, theirs', [
+    ({'run_id': 'a1', 'vehicle': VEHICLE}, None),   # a file rosbag2 wrote into sus's bag
+    (None, {'run_id': 'b2', 'vehicle': VEHICLE}),   # and the other way round
+])
+def test_a_file_without_a_run_description_belongs_to_any_bag(tmp_path, ours, theirs):
+    path = _recording(tmp_path / 'bag', ours, 2000, close=False, max_duration_s=0.5)
+    listed = metadata.read(path)['relative_file_paths']
+    unlisted = path / f'bag_{len(listed) + 1}.mcap'
+    unlisted.write_bytes((_recording(tmp_path / 'other', theirs, 300) / 'other_0.mcap')
+                         .read_bytes())
+    bag = Bag(path)
+    data = [m.data for m in bag.messages(tolerate_damage=True)]
+    assert len(data) > 1700 and data[-300:] == [_header(i) for i in range(300)]
+    assert f'{unlisted}: not listed in metadata.yaml' in str(bag.damage[-1])
+    assert 'sus bag repair` takes it in' in str(bag.damage[-1])
+
+
+def test_differences_are_said_key_by_key():
+    bag = {'run_id': 'a1', 'mode': 'lockstep', 'vehicle': VEHICLE}
+    assert differences({**bag, 'run_id': 'b2', 'vehicle': {}}, bag) == [
+        "run_id b2 (the bag's: a1)", 'vehicle']
+    assert differences({'mode': 'lockstep', 'vehicle': VEHICLE, 'law': 'hybrid'}, bag) == [
+        "run_id (none) (the bag's: a1)", "law hybrid (the bag's: (none))"]
+    assert differences(dict(bag), bag) == [] and differences({}, bag) == []
+    assert differences(bag, {}) == []

@@ -25,3 +25,24 @@ class UnlistedFile(BagError):
                          f'`sus bag repair` takes it in')
         self.path = path
 
+
+
+class OtherRunFile(BagError):
+    """A file of a bag folder whose run description (its ``sus`` record) is another run's
+    than the bag's: never read with the bag's, whether metadata.yaml lists it or not.
+
+    ``differing`` says what differs (sus.bag.reader.differences); ``listed_in`` is the
+    metadata.yaml that lists it, if one does (written so by an older ``sus bag repair``).
+    """
+
+    def __init__(self, path, differing, listed_in=None):
+        what = f'of another run than the bag (run description differing in ' \
+               f'{", ".join(differing)})'
+        if listed_in is None:
+            text = f'{what}: not read; move it out of {path.parent}'
+        else:
+            text = (f'{what}, yet {listed_in} lists it: the bag is inconsistent, not read; '
+                    f'move it out of {path.parent} and run `sus bag repair`')
+        super().__init__(f'{path}: {text}')
+        self.path = path
+        self.differing = differing

@@ -2,8 +2,14 @@
 
 Messages come in file order, which is the order the recorder received them in. Deserialising
 uses rosbags' Jazzy type store, extended from the bag's own schemas for types it lacks.
+
+A bag folder holding a file of another run (its ``sus`` record's run description differing
+from the bag's: another run_id, vehicle, ...) is refused as it is opened, whether
+metadata.yaml lists that file or not: its messages would be taken for the bag's. Files
+without a run description (rosbag2's) belong to any bag.
 """
 
+import contextlib
 import re
 import sys
 from dataclasses import dataclass
@@ -12,8 +18,8 @@ from pathlib import Path
 from mcap.records import Channel, Message, Metadata, Schema
 
 from sus.bag import metadata
-from sus.bag.errors import BagError, DamagedFile, UnlistedFile
-from sus.bag.records import scan
+from sus.bag.errors import BagError, DamagedFile, OtherRunFile, UnlistedFile
+from sus.bag.records import salvage, scan
 
 
 @dataclass
@@ -34,6 +40,11 @@ class Bag:
     ----------
     path : path
         A bag folder (with or without metadata.yaml) or a single ``.mcap`` file.
+
+    Raises
+    ------
+    OtherRunFile
+        For the first file of the folder of another run than the bag (other_runs).
     """
 
     def __init__(self, path):
@@ -49,6 +60,8 @@ class Bag:
             raise BagError(f'{self.path}: no such bag (folder or .mcap file)')
         if not self.files:
             raise BagError(f'{self.path}: no .mcap file in the bag')
+        if self.path.is_dir():
+            self._refuse_other_runs()
         self.damage = []
         #: Full ros2msg definition of each type seen so far, by type name.
         self.definitions = {}
@@ -74,11 +87,28 @@ class Bag:
         self.unlisted = [f for f in found if f.name not in names]
         return files + self.unlisted
 
+    def _refuse_other_runs(self):
+        """OtherRunFile for the first file of another run: the one repair names. Where that
+        is the first file metadata.yaml lists, either may be wrong: both are named."""
+        for path, differing in other_runs(self.path, sorted(self.files, key=_file_index),
+                                          self.information).items():
+            listed = self.information is not None and path not in self.unlisted
+            if listed and path == self.files[0]:
+                raise self._disagreement(differing)
+            raise OtherRunFile(path, differing,
+                               self.path / metadata.FILE_NAME if listed else None)
+
+    def _disagreement(self, differing):
+        return BagError(f'{self.path / metadata.FILE_NAME} and {self.files[0]} describe '
+                        f'different runs (custom_data differing in {", ".join(differing)})')
+
     @property
     def custom(self):
         """The run description: metadata.yaml custom_data, else the MCAP ``sus`` record.
 
-        BagError where a value does not parse, or where the two disagree.
+        BagError where a value does not parse, or where the two disagree (a ``sus``
+        record after the first message, which sus never writes: other_runs reads the one
+        before it).
         """
         if self._custom is None:
             listed = metadata.decode_custom((self.information or {}).get('custom_data'),
@@ -87,11 +117,9 @@ class Bag:
                 next((record.metadata for _, record in _safe_scan(self.files[0])
                       if isinstance(record, Metadata)
                       and record.name == metadata.CUSTOM_RECORD), {}), self.files[0])
-            differing = [key for key in {**listed, **recorded}
-                         if listed.get(key) != recorded.get(key)]
-            if listed and recorded and differing:
-                raise BagError(f'{self.path / metadata.FILE_NAME} and {self.files[0]} describe '
-                               f'different runs (custom_data {", ".join(differing)})')
+            differing = differences(recorded, listed)
+            if differing:
+                raise self._disagreement(differing)
             self._custom = listed or recorded
         return self._custom
 
@@ -168,6 +196,62 @@ class Bag:
                                f'{message.log_time_ns} ns cannot be deserialised as '
                                f'{message.type} ({error})') from None
             yield message, decoded
+
+
+def other_runs(folder, paths, listed):
+    """{path: what differs (differences)} of each of ``paths``, MCAP files of the bag in
+    ``folder`` in their order, whose run description is another run's than the bag's: the
+    custom_data of ``listed`` (its metadata.yaml mapping, or None), else that of the first
+    file that has one (those listed in it, then those named after the folder, first)."""
+    names = (listed or {}).get('relative_file_paths')
+    names = names if isinstance(names, list) else []
+    own = re.compile(rf'{re.escape(folder.name)}_\d+\.mcap')
+    described = {path: run_description(path) for path in paths}
+    first = sorted(paths, key=lambda p: (p.name not in names, not own.fullmatch(p.name)))
+    bag = _decoded((listed or {}).get('custom_data')) or next(
+        filter(None, map(described.get, first)), {})
+    found = {path: differences(description, bag) for path, description in described.items()}
+    return {path: differing for path, differing in found.items() if differing}
+
+
+def differences(theirs, ours):
+    """What differs between the run descriptions ``theirs`` (a file's) and ``ours`` (the
+    bag's), key by key, a key only one has included: each key, with both values where they
+    are short (a run_id, a mode). None where either is empty: a file without a description
+    (rosbag2's) belongs to any bag."""
+    if not (theirs and ours):
+        return []
+    return [_difference(key, theirs, ours) for key in {**ours, **theirs}
+            if theirs.get(key) != ours.get(key)]
+
+
+def _difference(key, theirs, ours):
+    """``key``, with both values where they are short (a run_id, a mode)."""
+    values = theirs.get(key, '(none)'), ours.get(key, '(none)')
+    if any(isinstance(value, (dict, list)) for value in values):
+        return key
+    return f"{key} {values[0]} (the bag's: {values[1]})"
+
+
+def run_description(path):
+    """The run description in the ``sus`` record of ``path`` (which sus writes before the
+    first message), {} if it has none there or is no MCAP file."""
+    with contextlib.suppress(DamagedFile), contextlib.closing(salvage(path)) as records:
+        for _, record in records:
+            if isinstance(record, Message):
+                break
+            if isinstance(record, Metadata) and record.name == metadata.CUSTOM_RECORD:
+                return _decoded(record.metadata)
+    return {}
+
+
+def _decoded(strings):
+    """custom_data ``strings`` decoded (sus.bag.metadata.decode_custom), {} where they do
+    not decode: a description cut short tells no run from another."""
+    try:
+        return metadata.decode_custom(strings)
+    except BagError:
+        return {}
 
 
 def _file_index(path):

@@ -20,7 +20,6 @@ until it is moved away. Files without a run description (rosbag2's) belong to an
 import contextlib
 import io
 import os
-import re
 import zlib
 from collections import Counter
 from dataclasses import dataclass, field
@@ -34,7 +33,7 @@ from mcap.writer import CompressionType, Writer
 
 from sus.bag import metadata, qos
 from sus.bag.errors import BagError, DamagedFile
-from sus.bag.reader import _file_index
+from sus.bag.reader import _file_index, other_runs
 from sus.bag.records import _FOOTER, MAGIC, salvage
 from sus.bag.writer import CHUNK_SIZE_BYTES, LIBRARY, Topic
 
@@ -163,53 +162,12 @@ def repair(folder):
 
 def _refuse_other_runs(folder, paths, listed):
     """BagError naming the first of ``paths`` whose run description is another run's than
-    the bag's: metadata.yaml's custom_data, else that of the first file that has one (those
-    listed in it, then those named after the folder, first). Files are compared as
-    sus.bag.reader compares metadata.yaml with a file: key by key, where both say one."""
-    names = (listed or {}).get('relative_file_paths')
-    names = names if isinstance(names, list) else []
-    own = re.compile(rf'{re.escape(folder.name)}_\d+\.mcap')
-    described = {path: _description(path) for path in paths}
-    first = sorted(paths, key=lambda p: (p.name not in names, not own.fullmatch(p.name)))
-    bag = _decoded((listed or {}).get('custom_data')) or next(
-        filter(None, map(described.get, first)), {})
-    for path, description in described.items():
-        differing = [key for key in {**bag, **description}
-                     if bag.get(key) != description.get(key)]
-        if bag and description and differing:
-            raise BagError(
-                f'{path}: of another run than the bag (run description differing in '
-                f'{", ".join(_difference(key, description, bag) for key in differing)}): '
-                f'not taken in, left as it is; move it out of {folder} and repair again')
-
-
-def _difference(key, theirs, ours):
-    """``key``, with both values where they are short (a run_id, a mode)."""
-    values = theirs.get(key, '(none)'), ours.get(key, '(none)')
-    if any(isinstance(value, (dict, list)) for value in values):
-        return key
-    return f"{key} {values[0]} (the bag's: {values[1]})"
-
-
-def _description(path):
-    """The run description in the ``sus`` record of ``path`` (which sus writes before the
-    first message), {} if it has none there or is no MCAP file."""
-    with contextlib.suppress(DamagedFile), contextlib.closing(salvage(path)) as records:
-        for _, record in records:
-            if isinstance(record, Message):
-                break
-            if isinstance(record, Metadata) and record.name == metadata.CUSTOM_RECORD:
-                return _decoded(record.metadata)
-    return {}
-
-
-def _decoded(strings):
-    """custom_data ``strings`` decoded (sus.bag.metadata.decode_custom), {} where they do
-    not decode: a description cut short tells no run from another."""
-    try:
-        return metadata.decode_custom(strings)
-    except BagError:
-        return {}
+    the bag's (sus.bag.reader.other_runs, which the reader refuses too)."""
+    for path, differing in other_runs(folder, paths, listed).items():
+        raise BagError(
+            f'{path}: of another run than the bag (run description differing in '
+            f'{", ".join(differing)}): not taken in, left as it is; move it out of {folder} '
+            f'and repair again')
 
 
 def _summary_definitions(path):

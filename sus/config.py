@@ -1,14 +1,15 @@
 """Reading the project's ROS 2 params files (config/*.yaml) without ROS.
 
-A params file maps node names (or the wildcard ``/**``) to ``ros__parameters``; nested
-mappings become dotted parameter names, as ROS 2 does. The nodes read the same files
-through ``--ros-args --params-file``, and the numbers here are theirs (sus.params_yaml:
-``44e3`` is a number). Every value is checked by the core object it builds
-and against the range of its schema entry (SECTIONS).
+A params file maps node names (or wildcards: ``/**`` for every node, ``applies_to``) to
+``ros__parameters``; nested mappings become dotted parameter names, as ROS 2 does. The
+nodes read the same files through ``--ros-args --params-file``, and the numbers here are
+theirs (sus.params_yaml: ``44e3`` is a number). Every value is checked by the core object it
+builds and against the range of its schema entry (SECTIONS).
 """
 
 import functools
 import os
+import re
 from pathlib import Path
 
 import yaml
@@ -83,19 +84,43 @@ def read_yaml(path, what=''):
 def load_params_file(path, node_name=None):
     """Flat {dotted name: value} of the parameters ``path`` gives a node.
 
-    Entries under ``/**`` apply to every node; entries under ``node_name`` (with or without
-    a leading slash) override them. Every entry must be a node name's ``ros__parameters``,
-    as rcl requires. Without ``node_name`` (the offline tools), a model section (SECTIONS)
-    under a node name is refused: a node of that name alone would read it.
+    Entries under ``/**`` apply to every node. With ``node_name`` (a node's name in the root
+    namespace, ``plant``, or its fully qualified name, ``/vehicle2/plant``), so do those of
+    every section rcl gives that node (``applies_to``: ``/*``, ``/**/plant``, ...), each
+    overriding those above it in the file, as rclpy merges them. Every entry must be a node
+    name's ``ros__parameters``, as rcl requires. Without ``node_name`` (the offline tools), a
+    model section (SECTIONS) under a node name is refused: a node of that name alone would
+    read it.
     """
     path = Path(path)
     entries = _node_entries(path)
     if node_name is None:
         _check_model_sections_are_shared(path, entries)
     params = {}
-    for key in ['/**', *([node_name, f'/{node_name}'] if node_name else [])]:
-        params.update(_flatten(path, entries.get(key, {})))
+    for key, parameters in entries.items():
+        if key == '/**' or node_name is not None and applies_to(key, node_name):
+            params.update(_flatten(path, parameters))
     return params
+
+
+#: A node name of a params file as rcl reads it: names (a letter or _ first) and the
+#: wildcards ``*`` (one name) and ``**`` (any number of names) between slashes.
+_NODE_KEY = re.compile(r'/?(?:\*\*?|[A-Za-z_]\w*)(?:/(?:\*\*?|[A-Za-z_]\w*))*', re.ASCII)
+
+
+def applies_to(key, node_name):
+    """Whether rcl gives the section ``key`` of a params file to the node ``node_name`` (as
+    in load_params_file).
+
+    rclpy (and rclcpp) match the key, made absolute, against the whole fully qualified name,
+    each ``/*`` of it standing for one ``/name`` and ``/**`` for any number of them:
+    ``/*`` is every node of the root namespace, ``/ns/*`` every node of /ns, ``/*/plant`` a
+    plant one namespace down, ``/**/plant`` every plant, ``/ns/**/plant`` every plant under
+    /ns, ``plant`` and ``/plant`` the root's.
+    """
+    key = key if key.startswith('/') else f'/{key}'
+    name = node_name if node_name.startswith('/') else f'/{node_name}'
+    return re.fullmatch(key.replace('/*', r'(/\w+)'), name, re.ASCII) is not None
 
 
 def _node_entries(path):
@@ -106,7 +131,12 @@ def _node_entries(path):
     for key, entry in document.items():
         if not isinstance(entry, dict) or not isinstance(entry.get('ros__parameters'), dict):
             raise ConfigError(f'{path}: {key}: expected a ros__parameters mapping')
-    return {key: entry['ros__parameters'] for key, entry in document.items()}
+        # rcl would end every node reading it with a traceback.
+        if not _NODE_KEY.fullmatch(str(key)):
+            raise ConfigError(f'{path}: {key}: not a node name (names of letters, digits and '
+                              f'_, not a digit first, or the wildcards * and **, between '
+                              f'slashes)')
+    return {str(key): entry['ros__parameters'] for key, entry in document.items()}
 
 
 def _check_model_sections_are_shared(path, entries):

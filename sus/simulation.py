@@ -1,5 +1,6 @@
 """Offline closed-loop runs: plant, law and road stepped together, exactly as in lockstep."""
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,6 +11,11 @@ from sus_plant import Plant
 from sus_plant.damper import bingham_current_for_damping
 from sus_plant.model import N_OUTPUTS, OUTPUT_SLICES, ModelArrays, Outputs, outputs
 from sus_plant.plant import advance
+
+#: The most steps an offline run takes: it keeps every output of every step, about 1 kB a
+#: step, so that these hold 3.5 GB (an hour at plant.rate_hz 1 kHz). Counted in steps, not
+#: seconds: an hour at 100 kHz would hold 350 GB.
+MAX_STEPS = 3_600_000
 
 # Where each row of a law's measurement array is in the flat output vector: (N_FIELDS, 8).
 _MEASURED_OUTPUTS = np.array([np.arange(N_OUTPUTS)[OUTPUT_SLICES[OUTPUT_OF_FIELD[name]]]
@@ -99,11 +105,25 @@ def simulate_on_sensors(model, law, road, duration_s, sensors, estimator, step_s
 
 
 def n_steps(duration_s, step_s):
-    """The steps of a run of ``duration_s`` [s] at ``step_s`` [s]: at least one."""
+    """The steps of a run of ``duration_s`` [s] at ``step_s`` [s]: at least one, at most
+    MAX_STEPS."""
+    problem = too_long(duration_s, step_s)
+    if problem:
+        raise ValueError(f'duration_s: {duration_s:g} s; {problem}')
     steps = int(round(duration_s / step_s))
     if steps < 1:
         raise ValueError(f'duration_s must be at least one step ({step_s} s), got {duration_s!r}')
     return steps
+
+
+def too_long(duration_s, step_s):
+    """Why a run of ``duration_s`` [s] at ``step_s`` [s] is too long to run offline (more
+    than MAX_STEPS steps), '' if it is not: the one line's end, naming the plant's rate."""
+    steps = duration_s / step_s
+    if math.isfinite(steps) and round(steps) <= MAX_STEPS:
+        return ''
+    return (f'an offline run holds at most {MAX_STEPS * step_s:g} s at plant.rate_hz '
+            f'{1.0 / step_s:g} Hz ({MAX_STEPS} steps, every step in memory)')
 
 
 def _timeline(road, duration_s, step_s):

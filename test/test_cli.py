@@ -62,7 +62,6 @@ def test_user_mistakes_are_one_line_and_exit_2(capsys, argv, message):
     ('-1', 'is not in the valid range (finite, > 0.0)'),
     ('inf', 'is not in the valid range (finite, > 0.0)'),
     ('nan', 'is not in the valid range (finite, > 0.0)'),
-    ('1e12', 'is not in the valid range (<= 3600 s'),
 ])
 def test_bad_duration_is_rejected_by_the_parser(capsys, duration, message):
     with pytest.raises(SystemExit) as stop:

@@ -2,6 +2,7 @@
 naming the file (or the option) and the key, exit status 2, before anything runs."""
 
 import pytest
+import yaml
 
 from sus.bench.suite import load_suite
 from sus.cli.main import main
@@ -27,7 +28,15 @@ SCENARIO = 'scenarios:\n  pitch: {road: pitch_mode, duration_s: 0.5}\n'
     ('command_timeout_s: 1.0e4\n' + SCENARIO, 'command_timeout_s',
      r'must be a number in \(0, 3600\], got 10000.0'),
     ('scenarios:\n  pitch: {road: pitch_mode, duration_s: 1.0e12}\n', 'scenarios.pitch.duration_s',
-     r'must be a number in \(0, 3600\]'),
+     r'1e\+12 s; an offline run holds at most 3600 s at plant.rate_hz 1000 Hz \(3600000 steps, '
+     r'every step in memory\)$'),
+    # One step more than passive's offline reference holds at config/vehicle.yaml's 1 kHz.
+    ('scenarios:\n  pitch: {road: pitch_mode, duration_s: 3600.001}\n',
+     'scenarios.pitch.duration_s', r'3600 s; an offline run holds at most 3600 s'),
+    ('scenarios:\n  pitch: {road: pitch_mode, duration_s: .inf}\n', 'scenarios.pitch.duration_s',
+     r'inf s; an offline run holds at most 3600 s'),
+    ('scenarios:\n  pitch: {road: pitch_mode, duration_s: -1.0}\n', 'scenarios.pitch.duration_s',
+     r'must be a number > 0, got -1.0'),
     ('scenarios:\n  pitch: {road: pitch_mode, duration_s: 0.0005}\n',
      'scenarios.pitch.duration_s', r'must be at least one plant step \(0.001 s\), got 0.0005'),
     ('scenarios:\n  ../../../../tmp/x: {road: pitch_mode, duration_s: 0.5}\n',
@@ -45,12 +54,91 @@ def test_a_suite_value_that_cannot_be_run_or_judged_is_refused(tmp_path, text, k
         load_suite(path)
 
 
-def test_a_scenario_is_no_longer_than_an_offline_run_may_be():
-    from sus.bench.suite import MAX_DURATION_S
-    from sus.cli.arguments import MAX_SIMULATED_S
+def test_a_scenario_of_the_most_steps_an_offline_run_holds_passes(tmp_path):
+    path = tmp_path / 'hour.yaml'
+    path.write_text('scenarios:\n  pitch: {road: pitch_mode, duration_s: 3600.0}\n')
+    assert load_suite(path).scenarios[0].duration_s == 3600.0
 
-    # passive's reference on the scenario's road runs offline, as sus simulate does.
-    assert MAX_DURATION_S == MAX_SIMULATED_S
+
+def test_the_run_length_bound_counts_steps_not_seconds():
+    from sus.simulation import MAX_STEPS, too_long
+
+    assert MAX_STEPS == 3_600_000   # an hour at 1 kHz, 3.5 GB of outputs
+    assert too_long(3600.0, 1e-3) == ''
+    assert too_long(14400.0, 1 / 250.0) == ''   # plant.rate_hz's lowest: 4 h
+    assert too_long(36.0, 1e-5) == ''
+    assert too_long(36.001, 1e-5) == ('an offline run holds at most 36 s at plant.rate_hz '
+                                      '100000 Hz (3600000 steps, every step in memory)')
+    assert too_long(3600.0, 1e-5) != ''
+    assert too_long(float('nan'), 1e-3) != ''
+
+
+def test_a_simulation_is_never_longer_than_the_bound():
+    from sus.simulation import n_steps
+
+    assert n_steps(36.0, 1e-5) == 3_600_000
+    with pytest.raises(ValueError, match=r'^duration_s: 3600 s; an offline run holds at most '
+                                         r'36 s at plant.rate_hz 100000 Hz'):
+        n_steps(3600.0, 1e-5)
+
+
+FAST_PLANT = '/**:\n  ros__parameters:\n    plant:\n      rate_hz: 1.0e5\n'
+
+
+@pytest.mark.parametrize('duration, line', [
+    # 360 million steps: 350 GB, where 3600 s at 1 kHz passes.
+    ('3600', '--duration: 3600 s; an offline run holds at most 36 s at plant.rate_hz 100000 '
+             'Hz (3600000 steps, every step in memory)'),
+    ('36.001', '--duration: 36.001 s; an offline run holds at most 36 s at plant.rate_hz '
+               '100000 Hz'),
+    ('1e12', '--duration: 1e+12 s; an offline run holds at most 36 s'),
+])
+def test_a_simulation_of_too_many_steps_is_one_line_before_the_run(tmp_path, capsys, duration,
+                                                                    line):
+    from sus.config import default_files
+
+    fast = tmp_path / 'fast.yaml'
+    fast.write_text(FAST_PLANT)
+    vehicle = ['--vehicle', str(default_files('vehicle')[0]), '--vehicle', str(fast)]
+    assert main([*SIMULATE, '--duration', duration, *vehicle]) == 2
+    out, err = capsys.readouterr()
+    assert out == ''
+    assert err.startswith(f'sus simulate: error: {line}') and err.count('\n') == 1, err
+
+
+@pytest.mark.parametrize('changes, key, seconds, rate', [
+    # An axis of the plant's rate: the run of 3600 s at 100 kHz is the one named.
+    ({'duration_s': 3600.0, 'axes': {'plant.rate_hz': [1000.0, 1.0e5]}}, 'duration_s', '3600',
+     '100000'),
+    ({'duration_s': 40.0, 'params_files': ['fast.yaml']}, 'duration_s', '40', '100000'),
+    ({'kind': 'ride_limited_speed', 'road_classes': ['C'], 'distance_m': 400.0,
+      'speeds_m_per_s': [1.0, 20.0], 'params_files': ['fast.yaml']}, 'distance_m', '400',
+     '100000'),
+])
+def test_a_study_of_runs_of_too_many_steps_is_refused(tmp_path, changes, key, seconds, rate):
+    from sus.cli.sweep import _check_run_length
+    from sus.study.spec import load_study
+
+    (tmp_path / 'fast.yaml').write_text(FAST_PLANT)
+    document = {'laws': ['passive'], 'roads': ['iso8608'], 'start_s': 0.2, **changes}
+    if 'kind' in changes:
+        del document['roads']
+    path = tmp_path / 'study.yaml'
+    path.write_text(yaml.safe_dump(document))
+    with pytest.raises(ConfigError, match=rf'^{path}: {key}: runs of {seconds} s; an offline '
+                                          rf'run holds at most 36 s at plant.rate_hz {rate} Hz'):
+        _check_run_length(load_study(str(path)))
+
+
+def test_a_study_of_runs_within_the_bound_passes(tmp_path):
+    from sus.cli.sweep import _check_run_length
+    from sus.study.spec import load_study
+
+    path = tmp_path / 'study.yaml'
+    path.write_text(yaml.safe_dump({'laws': ['passive'], 'roads': ['iso8608'],
+                                    'duration_s': 3600.0, 'start_s': 0.2,
+                                    'axes': {'plant.rate_hz': [250.0, 1000.0]}}))
+    _check_run_length(load_study(str(path)))
 
 
 def test_a_scenario_given_twice_is_refused(tmp_path):

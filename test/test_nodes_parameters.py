@@ -115,3 +115,36 @@ def test_missing_key_and_out_of_range_values(start_node):
         assert process.wait(30.0) == 2
         [line] = error_lines(process)
         assert f': {key}: ' in line, line
+
+
+def test_a_section_rcl_gives_the_node_by_a_wildcard_is_checked_and_named(start_node, tmp_path):
+    # /* is every node of the root namespace, /**/plant every plant (rclpy's matching).
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text("'/*':\n  ros__parameters:\n    watchdog_timeout_step: 3\n")
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**/plant:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: -5.0\n')
+    misspelt = start_node('plant', 115, '--params-file', str(typo))
+    out_of_range = start_node('plant', 116, '--params-file', str(bad))
+    assert misspelt.wait(30.0) == 2
+    assert error_lines(misspelt) == [f'plant: error: {typo}: watchdog_timeout_step: unknown '
+                                     f'parameter']
+    assert out_of_range.wait(30.0) == 2
+    [line] = error_lines(out_of_range)
+    assert line.startswith(f'plant: error: {bad}: vehicle.sprung_mass_kg: '), line
+
+
+def test_a_renamed_node_has_the_sections_of_its_new_name_checked_and_named(start_node, tmp_path):
+    # A second controller (sus switch's use): rcl gives /shadow's section to it alone.
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text('/shadow:\n  ros__parameters:\n    skyhook_gain_N_s_per_mm: 1.0\n')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/lab/shadow:\n  ros__parameters:\n    law: not_a_law\n')
+    misspelt = start_node('controller', 115, '--params-file', str(typo), '-r', '__node:=shadow')
+    out_of_range = start_node('controller', 116, '--params-file', str(bad),
+                              '-r', '__node:=shadow', '-r', '__ns:=/lab')
+    assert misspelt.wait(30.0) == 2
+    assert error_lines(misspelt) == [f'controller: error: {typo}: skyhook_gain_N_s_per_mm: '
+                                     f'unknown parameter']
+    assert out_of_range.wait(30.0) == 2
+    [line] = error_lines(out_of_range)
+    assert line.startswith(f'controller: error: {bad}: law: '), line

@@ -2,6 +2,8 @@
 key for a file that is missing, binary, empty, not a params file, or that names a parameter
 no sus schema knows; a file of known parameters, for any node, passes."""
 
+import re
+
 import pytest
 
 from sus.config import ConfigError, config_dir
@@ -65,6 +67,49 @@ def test_a_model_section_under_the_node_s_own_name_passes_the_node(tmp_path):
     path = tmp_path / 'own.yaml'
     path.write_text('/plant:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: 2.1e4\n')
     check_params_files(argv(path), 'plant')
+
+
+# rcl gives a node every section whose name, made absolute, matches its fully qualified
+# name, each /* standing for one /name and /** for any number (rclpy's node.cpp).
+@pytest.mark.parametrize('node', ['/*', '*', '/**/plant', '**/plant', '/**/*', '/**/**',
+                                  'plant', '/plant'])
+def test_a_key_under_any_name_rcl_gives_the_node_is_checked(tmp_path, node):
+    path = tmp_path / 'wild.yaml'
+    path.write_text(f"'{node}':\n  ros__parameters:\n    watchdog_timeout_step: 3\n")
+    with pytest.raises(ConfigError, match=f'^{path}: watchdog_timeout_step: unknown parameter$'):
+        check_params_files(argv(path), 'plant')
+
+
+@pytest.mark.parametrize('node', ['/*/plant', '/ns/plant', '/ns/*', '/ns/**', '/**/road',
+                                  '/plant/*', '/PLANT'])
+def test_a_key_under_a_name_rcl_does_not_give_the_node_is_another_s(tmp_path, node):
+    path = tmp_path / 'other.yaml'
+    path.write_text(f"'{node}':\n  ros__parameters:\n    watchdog_timeout_step: 3\n")
+    check_params_files(argv(path), 'plant')
+
+
+def test_the_sections_rcl_gives_a_node_merge_in_the_file_s_order(tmp_path):
+    from sus.config import load_params_file
+
+    # As rclpy merges them: the last section naming the node wins, wildcard or not.
+    path = tmp_path / 'order.yaml'
+    path.write_text('plant:\n  ros__parameters: {mode: lockstep, run_id: a}\n'
+                    '/*:\n  ros__parameters: {mode: realtime}\n'
+                    '/ns/plant:\n  ros__parameters: {mode: none}\n'
+                    '/**/plant:\n  ros__parameters: {run_id: b}\n')
+    assert load_params_file(path, 'plant') == {'mode': 'realtime', 'run_id': 'b'}
+    assert load_params_file(path, '/ns/plant') == {'mode': 'none', 'run_id': 'b'}
+    assert load_params_file(path, '/ns/road') == {}
+    assert load_params_file(path) == {}
+
+
+@pytest.mark.parametrize('node', ['2plant', '/ns/pl*', '//plant', '/plant/', '***', '1'])
+def test_a_node_name_rcl_cannot_read_is_one_error(tmp_path, node):
+    # rcl would end the node with a traceback ("node name must not start with a number").
+    path = tmp_path / 'names.yaml'
+    path.write_text(f"'{node}':\n  ros__parameters:\n    mode: lockstep\n")
+    with pytest.raises(ConfigError, match=f'^{path}: {re.escape(node)}: not a node name'):
+        check_params_files(argv(path), 'plant')
 
 
 def test_a_node_refuses_a_bad_params_file_before_ros_reads_it(tmp_path):

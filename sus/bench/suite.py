@@ -18,10 +18,6 @@ from sus_road import ROADS
 MODES = ('lockstep', 'realtime')
 #: Threshold kinds: a bound on the value, or on the value over passive's on the same road.
 BOUNDS = ('max', 'min', 'max_ratio', 'min_ratio')
-#: The longest scenario [s]: passive's reference on its road runs offline, which keeps every
-#: step in memory, as sus simulate's runs (sus.cli.arguments.MAX_SIMULATED_S, which sus.bench
-#: may not import).
-MAX_DURATION_S = 3600.0
 #: The bound [s] of each of a suite's waits: the plant's for a command, a day for the bench's
 #: own (a scenario not done by then has stalled).
 MAX_WAITS_S = {'command_timeout_s': schema(PlantParameters)['command_timeout_s'].range[1],
@@ -143,15 +139,21 @@ class _Checker:
         return float(value)
 
     def duration(self, value, key):
-        """A scenario's plant time [s]: at least one plant step, which passive's offline
-        run needs, and at most MAX_DURATION_S."""
+        """A scenario's plant time [s]: at least one plant step, and no more steps than
+        passive's reference on its road holds, which runs offline as sus simulate's runs
+        (sus.simulation.MAX_STEPS)."""
         from sus.config import load_model
+        from sus.simulation import too_long
 
-        duration_s = self.number_in(value, key, MAX_DURATION_S)
+        if not _is_number(value) or not value > 0:
+            self.fail(key, f'must be a number > 0, got {value!r}')
         step_s = load_model()[1]['step_s']
-        if duration_s < step_s:
+        if value < step_s:
             self.fail(key, f'must be at least one plant step ({step_s:g} s), got {value!r}')
-        return duration_s
+        problem = too_long(value, step_s)
+        if problem:
+            self.fail(key, f'{value:g} s; {problem}')
+        return float(value)
 
     def scenario(self, name, entry):
         prefix = f'scenarios.{name}'

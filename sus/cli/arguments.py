@@ -6,9 +6,6 @@ import os
 import sys
 from contextlib import contextmanager
 
-# An offline run keeps every output of every step: about 1 kB a step at 1 kHz, so an
-# hour holds 3.5 GB.
-MAX_SIMULATED_S = 3600.0
 #: Fast DDS computes its ports from the domain id: above this they do not exist (ROS 2
 #: advises 0-101).
 MAX_DOMAIN_ID = 232
@@ -21,16 +18,6 @@ def positive_float(text):
         raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
     if not (math.isfinite(value) and value > 0.0):
         raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (finite, > 0.0)')
-    return value
-
-
-def simulated_duration(text):
-    """A positive duration [s] of an offline run, at most MAX_SIMULATED_S."""
-    value = positive_float(text)
-    if value > MAX_SIMULATED_S:
-        raise argparse.ArgumentTypeError(
-            f'{text!r} is not in the valid range (<= {MAX_SIMULATED_S:g} s: an offline run '
-            'keeps every step in memory)')
     return value
 
 

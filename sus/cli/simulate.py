@@ -3,13 +3,13 @@
 import json
 from pathlib import Path
 
-from sus.cli.arguments import key_value, simulated_duration
+from sus.cli.arguments import key_value, positive_float
 
 
 def add_arguments(parser):
     parser.add_argument('--road', required=True, help='road profile (config/roads.yaml)')
     parser.add_argument('--controller', required=True, help='control law (config/controllers.yaml)')
-    parser.add_argument('--duration', type=simulated_duration, default=10.0,
+    parser.add_argument('--duration', type=positive_float, default=10.0,
                         help='simulated time [s] (default: %(default)s)')
     parser.add_argument('--set', dest='road_params', type=key_value, action='append', default=[],
                         metavar='NAME=VALUE',
@@ -67,12 +67,17 @@ def main(args):
 
 def _check_before_the_run(args, step_s):
     """Refuse what would fail in the run or after it, once the metrics are printed: a run
-    shorter than one plant step of ``step_s`` [s], an --out that cannot be a folder."""
+    shorter than one plant step of ``step_s`` [s] or of more steps than an offline run
+    holds, an --out that cannot be a folder."""
     from sus.config import ConfigError
+    from sus.simulation import too_long
 
     if args.duration < step_s:
         raise ConfigError(f'--duration: {args.duration:g} s is shorter than one plant step '
                           f'({step_s:g} s)')
+    problem = too_long(args.duration, step_s)
+    if problem:
+        raise ConfigError(f'--duration: {args.duration:g} s; {problem}')
     if args.out:
         try:
             args.out.mkdir(parents=True, exist_ok=True)

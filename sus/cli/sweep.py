@@ -10,7 +10,6 @@ from pathlib import Path
 
 from sus.cli.arguments import (
     MAX_DOMAIN_ID,
-    MAX_SIMULATED_S,
     domain_id,
     environment_domain_id,
     run_domains,
@@ -85,14 +84,42 @@ def _first_domain(args):
 
 
 def _check_run_length(study):
-    """Refuse runs longer than ``sus simulate`` makes: each keeps every step in memory."""
+    """Refuse runs of more steps than ``sus simulate`` makes (sus.simulation.MAX_STEPS):
+    each keeps every step in memory. The longest in steps is named: its time at its
+    plant.rate_hz (an axis may vary the rate)."""
     from sus.config import ConfigError
-    from sus.study.run import longest_run
+    from sus.simulation import too_long
 
-    seconds, key = longest_run(study)
-    if seconds > MAX_SIMULATED_S:
-        raise ConfigError(f'{study.path}: {key}: runs of {seconds:g} s; an offline run holds '
-                          f'at most {MAX_SIMULATED_S:g} s (every step in memory)')
+    runs = _run_lengths(study)
+    if not runs:
+        return
+    seconds, rate_hz, key = max(runs, key=lambda run: (run[0] * run[1], run))
+    problem = too_long(seconds, 1.0 / rate_hz)
+    if problem:
+        raise ConfigError(f'{study.path}: {key}: runs of {seconds:g} s; {problem}')
+
+
+def _run_lengths(study):
+    """{(simulated time [s], plant.rate_hz [Hz], the key that sets the time)} of the study's
+    runs: a grid's ``duration_s``, a ride-limited-speed search's run at its lowest speed. A
+    rate that is no number > 0 is left out: building the vehicle refuses it."""
+    from sus.study.run import case_params, speed_run_s
+
+    base_rate_hz = study.base['plant.rate_hz'][0]
+
+    def rate_of(case):
+        rate_hz = case.values.get('plant.rate_hz', base_rate_hz)
+        is_rate = isinstance(rate_hz, (int, float)) and not isinstance(rate_hz, bool) \
+            and rate_hz > 0
+        return rate_hz if is_rate else None
+
+    if study.speed is None:
+        rates = {rate_of(case) for case in study.cases} - {None}
+        return {(study.duration_s, rate_hz, 'duration_s') for rate_hz in rates}
+    low = study.speed.speeds_m_per_s[0]
+    return {(speed_run_s(study, case, case_params(study, case), low), rate_of(case),
+             'distance_m' if case.road == 'iso8608' else 'speeds_m_per_s')
+            for case in study.cases if rate_of(case) is not None}
 
 
 def _clock(seconds):

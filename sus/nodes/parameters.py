@@ -34,8 +34,8 @@ from sus_plant import ParameterError
 from sus_plant.schema import schema
 
 NODES_FILE = 'nodes.yaml'
-#: The parameters every ROS node has.
-ROS_PARAMETERS = {'use_sim_time'}
+#: The parameters every ROS node has (Jazzy).
+ROS_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
 #: The ROS type of a parameter declared without a value, by its schema type.
 UNSET_TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER,
                bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
@@ -86,6 +86,9 @@ class NodeParameters:
     def __init__(self, node, argv):
         self.node = node
         self.files, self.assigned = _ros_arguments(argv)
+        # Checked under the node's own name before rcl read the files (sus.nodes.main);
+        # renamed (-r __node:=, __ns:=), the node has the sections of its new name.
+        check_params_files(argv, node.get_fully_qualified_name())
         self._setting = None   # the section a parameter set being checked changes
         self._watched = {}          # {prefix: (build, apply)}
         self._watched_values = {}   # {name: (check, apply)}
@@ -158,7 +161,7 @@ class NodeParameters:
             return '(parameter set)'
         if name in self.assigned or any(key.startswith(name + '.') for key in self.assigned):
             return '(command line)'
-        node_name = self.node.get_name()
+        node_name = self.node.get_fully_qualified_name()
         for path in reversed(self.files):
             try:
                 keys = load_params_file(path, node_name)

@@ -251,17 +251,6 @@ def speed_run_s(study, case, params, speed):
     return distance_m / speed + BUMP_SETTLE_S
 
 
-def longest_run(study):
-    """(simulated time [s], the key that sets it) of the study's longest run: a grid's
-    ``duration_s``, a ride-limited-speed search's run at its lowest speed."""
-    if study.speed is None:
-        return study.duration_s, 'duration_s'
-    low = study.speed.speeds_m_per_s[0]
-    return max((speed_run_s(study, case, case_params(study, case), low),
-                'distance_m' if case.road == 'iso8608' else 'speeds_m_per_s')
-               for case in study.cases)
-
-
 class Stopped(KeyboardInterrupt):
     """A study stopped (Ctrl-C, SIGTERM) once its folder was taken: ``kept`` of its
     ``total`` runs are on disk, and running it again goes on from them."""

@@ -64,7 +64,7 @@ def ros_environment(domain_id=None):
 
 def start(command, env, **popen_args):
     """Start ``command`` in a session of its own, holding this process's domain claims
-    (sus.domain) while it runs, and ending with this process (SIGTERM, sus.with_parent)
+    (sus.domain) while it runs, and ending with this process (SIGHUP, sus.with_parent)
     should it be killed; returns the Popen. FileNotFoundError, as Popen raises it, for a
     program not found."""
     if shutil.which(command[0], path=(os.environ if env is None else env).get('PATH')) is None:

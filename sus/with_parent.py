@@ -2,11 +2,13 @@
 
     python -m sus.with_parent PID COMMAND [ARG ...]
 
-The kernel sends this process SIGTERM when its parent ends (Linux's PR_SET_PDEATHSIG,
-which outlives the exec of COMMAND); if the parent, PID, is gone already, COMMAND is not
-run. So a ``sus up`` or ``sus bench`` that is killed (SIGKILL, out of memory) leaves no
-node set running on its domain, and its recorder closes the bag, as on a Ctrl-C. No rclpy
-here.
+The kernel sends this process SIGHUP when its parent ends (Linux's PR_SET_PDEATHSIG,
+which outlives the exec of COMMAND): the hang-up a terminal's programs get when it closes,
+which ends a program that does not handle it; if the parent, PID, is gone already, COMMAND
+is not run. So a ``sus up`` or ``sus bench`` that is killed (SIGKILL, out of memory)
+leaves no node set running on its domain, and its recorder closes the bag, as on a Ctrl-C.
+The kernel sends the signal again as each thread of the parent ends (a killed rclpy
+process has a dozen): sus's nodes note it once (sus.nodes.stopping). No rclpy here.
 """
 
 import ctypes
@@ -18,10 +20,10 @@ PR_SET_PDEATHSIG = 1
 
 
 def end_with(parent_pid):
-    """SIGTERM to this process when its parent ends; False if ``parent_pid`` is no longer
+    """SIGHUP to this process when its parent ends; False if ``parent_pid`` is no longer
     its parent."""
     try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGHUP, 0, 0, 0)
     except (OSError, AttributeError):
         pass   # not Linux: the command runs as it would without
     return os.getppid() == parent_pid

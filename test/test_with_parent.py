@@ -77,3 +77,52 @@ def test_a_program_not_found_is_refused_as_popen_refuses_it(tmp_path):
     assert gone.returncode == 127
     assert gone.stderr == (f'sus.with_parent: cannot run {tmp_path / "gone"}: '
                            f'No such file or directory\n')
+
+
+# A parent of many threads (as an rclpy process is) that starts a child noting signals as
+# the nodes do; the child writes down what it noted once its parent has gone.
+THREADED_PARENT = textwrap.dedent('''
+    import os, sys, threading, time
+    from sus.processes import start
+    for _ in range(8):
+        threading.Thread(target=time.sleep, args=(60,), daemon=True).start()
+    child = start([sys.executable, '-c', sys.argv[1], sys.argv[2]], dict(os.environ))
+    print(child.pid, flush=True)
+    time.sleep(60)
+''')
+NOTING_CHILD = textwrap.dedent('''
+    import sys, time
+    from sus.nodes.stopping import note_signals, parent_gone, running, signals_received
+    note_signals()
+    open(sys.argv[1] + '.ready', 'w').close()
+    while running():
+        time.sleep(0.01)
+    time.sleep(0.5)   # the signals of the parent's other threads
+    with open(sys.argv[1], 'w') as out:
+        out.write(f'{signals_received()} {parent_gone()}')
+''')
+
+
+def test_a_killed_parent_of_many_threads_is_one_hang_up_to_its_node(tmp_path):
+    noted = tmp_path / 'noted'
+    parent = subprocess.Popen([sys.executable, '-c', THREADED_PARENT, NOTING_CHILD, str(noted)],
+                              stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    try:
+        ready = tmp_path / 'noted.ready'
+        end = time.monotonic() + 30.0
+        while not ready.exists() and time.monotonic() < end:
+            time.sleep(0.02)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait()
+        assert ended_within(child, 10.0)
+        # One stop, not a second signal that would cut a recorder's drain short.
+        assert noted.read_text() == '1 True'
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+            parent.wait()
+        try:
+            os.kill(child, signal.SIGKILL)
+        except ProcessLookupError:
+            pass

@@ -1,5 +1,9 @@
-"""How a node ends on SIGINT or SIGTERM: the signal is noted, and the node's loops, which
-ask ``running()``, end at their next check.
+"""How a node ends on SIGINT, SIGTERM or SIGHUP: the signal is noted, and the node's loops,
+which ask ``running()``, end at their next check.
+
+SIGHUP says the process that started the node has gone (sus.with_parent; a terminal closed).
+The kernel sends it again as each thread of a killed parent ends, so it is noted once: a
+second signal, which cuts a recorder's drain short, is a SIGINT or SIGTERM.
 
 Raising from the handler instead (KeyboardInterrupt) unwinds whatever runs at that moment,
 a callback inside the executor's C++ dispatch or rclpy's message conversion included.
@@ -13,19 +17,26 @@ _received = []
 
 
 def _note(number, frame):
-    _received.append(number)
+    if number != signal.SIGHUP or not parent_gone():
+        _received.append(number)
 
 
 def note_signals():
-    """From now on note SIGINT and SIGTERM instead of acting on them; returns the handlers
-    replaced, as ``{signal number: handler}``. Signals noted before are forgotten."""
+    """From now on note SIGINT, SIGTERM and SIGHUP instead of acting on them; returns the
+    handlers replaced, as ``{signal number: handler}``. Signals noted before are forgotten."""
     _received.clear()
-    return {number: signal.signal(number, _note) for number in (signal.SIGINT, signal.SIGTERM)}
+    return {number: signal.signal(number, _note)
+            for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
 
 
 def signals_received():
-    """How many SIGINT and SIGTERM arrived while noted."""
+    """How many signals were noted (SIGHUP once)."""
     return len(_received)
+
+
+def parent_gone():
+    """Whether a SIGHUP was noted: the process that started this one has gone."""
+    return signal.SIGHUP in _received
 
 
 def running(context=None):

@@ -56,11 +56,11 @@ setup(
     entry_points={
         'console_scripts': [
             'sus = sus.cli.main:main',
-            'recorder = sus.nodes.recorder:main',
+            'recorder = sus.nodes.entry:recorder',
             'player = sus.cli.play:player',
-            'road = sus.nodes.road:main',
-            'plant = sus.nodes.plant:main',
-            'controller = sus.nodes.controller:main',
+            'road = sus.nodes.entry:road',
+            'plant = sus.nodes.entry:plant',
+            'controller = sus.nodes.entry:controller',
         ],
     },
 )

@@ -284,3 +284,105 @@ def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_pat
     counts = compare(Bag(path))
     assert {resolved(SUSPENSION_TOPIC), resolved(CLOCK_TOPIC)} <= {c.topic for c in counts}
     assert [(c.topic, c.lost) for c in counts if c.lost] == [], output
+
+
+# What a bag lacks: one check, sus up --record's end and sus bag info alike ---------------
+
+RUN = {'run_id': '20261224T000000-0a1b2c'}
+
+
+def reported_bag(path, published, recorded, unreported=0, custom=None, report=True):
+    """A bag of ``recorded`` headers on /h, of which the road reported ``published`` (no
+    report if not ``report``), and ``unreported`` on /u, which no node reported."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from sus.bag.writer import BagWriter
+    from sus.topics import PUBLISHED, status_name
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = store.types
+    stamp, header = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+    pair = types['diagnostic_msgs/msg/KeyValue']
+    array = types['diagnostic_msgs/msg/DiagnosticArray'](header(stamp(0, 0), ''), [
+        types['diagnostic_msgs/msg/DiagnosticStatus'](
+            0, status_name('road', PUBLISHED), '', '',
+            [pair('/h', str(published)), pair(DIAGNOSTICS_TOPIC, '1')])])
+    with BagWriter(path, custom=custom) as writer:
+        for topic, count in (('/h', recorded), ('/u', unreported)):
+            handle = writer.add_topic(topic, 'std_msgs/msg/Header')
+            for i in range(count):
+                writer.write(handle, i + 1, bytes(store.serialize_cdr(
+                    header(stamp(0, i), ''), 'std_msgs/msg/Header')))
+        if report:
+            writer.write(writer.add_topic(DIAGNOSTICS_TOPIC,
+                                          'diagnostic_msgs/msg/DiagnosticArray'),
+                         recorded + 1, bytes(store.serialize_cdr(
+                             array, 'diagnostic_msgs/msg/DiagnosticArray')))
+    return path
+
+
+def bag_info(path, capsys):
+    """(exit status, output lines) of sus bag info ``path``."""
+    from sus.cli.main import main
+
+    return main(['bag', 'info', str(path)]), capsys.readouterr().out.splitlines()
+
+
+@pytest.mark.parametrize('name, bag_args, lacks', [
+    ('whole', (10, 10), ''),
+    ('short', (10, 7), '{bag} lacks 3 of the 11 messages the nodes published (/h 3): '
+                       'sus bag info'),
+    # A controller started by hand, still running at the end, sends no report.
+    ('more', (7, 10), ''),
+    # A run's bag (run_id): every node of it reports, so a topic none did is one whose
+    # node was killed or whose report was lost, what it lacks not known.
+    ('unreported in a run', (10, 10, 3, RUN), '{bag} holds /u, which no node reported '
+                                              'publishing: what it lacks of them is not '
+                                              'known: sus bag info'),
+    ('short and unreported in a run', (10, 8, 3, RUN),
+     '{bag} lacks 2 of the 11 messages the nodes published (/h 2); {bag} holds /u, which no '
+     'node reported publishing: what it lacks of them is not known: sus bag info'),
+    # sus record of publishers of one's own: anyone may have published /u.
+    ('unreported, no run', (10, 10, 3), ''),
+    ('no report in a run', (0, 10, 3, RUN, False),
+     "{bag} holds no node's report of what it published: what it lacks is not known"),
+    ('no report, no run', (0, 10, 3, None, False), ''),
+])
+def test_sus_up_and_bag_info_find_the_same_bag_lacking(tmp_path, capsys, name, bag_args,
+                                                       lacks):
+    from sus.cli.up import losses
+
+    path = reported_bag(tmp_path / name.replace(' ', '_'), *bag_args)
+    assert losses(path) == lacks.format(bag=path)
+    status, lines = bag_info(path, capsys)
+    assert status == (1 if lacks else 0), lines
+
+
+def test_bag_info_lists_what_no_node_reported_with_what_was_recorded(tmp_path, capsys):
+    status, lines = bag_info(reported_bag(tmp_path / 'run', 10, 8, 3, RUN), capsys)
+    assert status == 1
+    assert '  /h                                    10         8  lost 2' in lines
+    assert '  /u                                     ?         3  no node reported it' in lines
+
+
+@pytest.mark.parametrize('check', ['compare', 'bag info'])
+def test_the_check_reads_the_bag_once(tmp_path, monkeypatch, capsys, check):
+    # Twice (the reports on /diagnostics, then the counts) took 3.1 s of CPU time for a
+    # minute of a recorded run; once, 1.7 s.
+    path = reported_bag(tmp_path / 'bag', 10, 8, 3, RUN)
+    reads = []
+    messages = Bag.messages
+
+    def counted(self, *args, **kwargs):
+        reads.append(args)
+        return messages(self, *args, **kwargs)
+
+    monkeypatch.setattr(Bag, 'messages', counted)
+    if check == 'compare':
+        assert [(c.topic, c.published, c.recorded) for c in compare(Bag(path))] == [
+            (DIAGNOSTICS_TOPIC, 1, 1), ('/h', 10, 8)]
+    else:
+        status, lines = bag_info(path, capsys)
+        assert status == 1
+        assert '  /h                                    10         8  lost 2' in lines
+    assert len(reads) == 1

@@ -56,37 +56,34 @@ def _skipped(damage):
 
 
 def _info(path):
-    from sus.bag.published import compare
+    from sus.bag.published import check
     from sus.bag.reader import Bag
     from sus.bag.stats import TopicStats, table
 
     bag = Bag(path)
     stats = {}
-    for message in bag.messages(tolerate_damage=True):
-        stats.setdefault(message.topic, TopicStats()).add(message.log_time_ns,
-                                                          len(message.data))
+
+    def tally(message):
+        stats.setdefault(message.topic, TopicStats()).add(message.log_time_ns, len(message.data))
+
+    # One pass over the bag: the statistics are taken as the check reads it.
+    result = check(bag, each=tally)
     for topic in bag.topics:   # a topic recorded without a message is listed too
         stats.setdefault(topic, TopicStats())
     print(f'bag: {bag.path} ({len(bag.files)} file(s), '
           f'{"with" if bag.information else "without"} metadata.yaml)')
     print(table(stats, bag.topics))
-    counts = compare(bag)
-    # A run of sus up or sus bench: every node of it reports at its end.
-    unreported = sorted(set(stats) - {count.topic for count in counts}) \
-        if counts or bag.custom.get('run_id') else []
-    if counts or unreported:
+    if result.counts or result.unreported:
         print('published (as the nodes reported on /diagnostics) and recorded:')
-        for count in counts:
+        for count in result.counts:
             print(f'  {count.topic:<30} {count.published:>9} {count.recorded:>9}  '
                   + (f'lost {count.lost}' if count.lost > 0 else 'complete' if not count.lost
                      else 'more than reported (a publisher that sent no report)'))
         # A node killed, or its report lost: what it published is not known.
-        for topic in unreported:
-            print(f'  {topic:<30} {"?":>9} {stats[topic].count:>9}  no node reported it')
+        for topic, recorded in result.unreported.items():
+            print(f'  {topic:<30} {"?":>9} {recorded:>9}  no node reported it')
     for key, value in bag.custom.items():
         print(f'{key}: {value}')
     for error in bag.damage:
         print(f'damaged: {error}')
-    incomplete = any(count.lost > 0 for count in counts) or (
-        unreported and bag.custom.get('run_id'))
-    return 1 if bag.damage or incomplete else 0
+    return 1 if bag.damage or not result.complete else 0

@@ -178,8 +178,11 @@ def _run(args):
                 RECORDED_SENSOR_TOPICS if args.measurement == 'sensors' else ())
             recorder['recorder'] = start(recorder_command(args.record, description.name, topics),
                                          env, stdout=subprocess.DEVNULL if args.quiet else None)
-        # Own sessions: a Ctrl-C reaches this process only, which stops the nodes in order.
+        # Own sessions: a Ctrl-C reaches this process only, which stops the nodes in order,
+        # and starts none after it.
         for node, command in node_commands(args, run_id).items():
+            if signals_received():
+                break
             processes[node] = start(command, env)
         while not signals_received():
             progress.show(POLL_S)
@@ -233,25 +236,30 @@ def _run(args):
 
 def losses(bag):
     """What ``bag`` lacks of what the nodes reported publishing at their end ('' if
-    nothing): a recording that lost messages says so, whatever the recorder saw."""
+    nothing), as sus bag info decides it (sus.bag.published.check): a recording that lost
+    messages says so, whatever the recorder saw."""
     from sus.bag.errors import BagError
-    from sus.bag.published import compare
+    from sus.bag.published import check
     from sus.bag.reader import Bag
 
     try:
-        counts = compare(Bag(bag))
+        result = check(Bag(bag))
     except BagError as error:
         return str(error)
-    if not counts:
-        return f'{bag} holds no node\'s report of what it published: what it lacks is not known'
-    # Fewer published than recorded: a publisher that sent no report (a controller started
-    # by hand, still running), not a loss.
-    lost = [count for count in counts if count.lost > 0]
-    if not lost:
+    if result.complete:
         return ''
-    return (f'{bag} lacks {sum(c.lost for c in lost)} of the '
-            f'{sum(c.published for c in counts)} messages the nodes published ('
-            + ', '.join(f'{c.topic} {c.lost}' for c in lost) + '): sus bag info')
+    if not result.counts:
+        return f'{bag} holds no node\'s report of what it published: what it lacks is not known'
+    said = []
+    if result.lost:
+        said.append(f'{bag} lacks {sum(c.lost for c in result.lost)} of the '
+                    f'{sum(c.published for c in result.counts)} messages the nodes published ('
+                    + ', '.join(f'{c.topic} {c.lost}' for c in result.lost) + ')')
+    if result.unknown:
+        # A node killed, or its report lost.
+        said.append(f'{bag} holds {", ".join(result.unknown)}, which no node reported '
+                    f'publishing: what it lacks of them is not known')
+    return '; '.join(said) + ': sus bag info'
 
 
 def loop_line(status):

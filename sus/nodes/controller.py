@@ -9,7 +9,12 @@ one wake-up a state, not one a topic. Only an active controller publishes; the p
 applies its owner's commands (docs/topics.md, "Controllers").
 """
 
-import sys
+if __name__ == '__main__':
+    # Before the imports below: a Ctrl-C during them ends the node quietly.
+    from sus.nodes.entry import controller
+
+    controller()
+
 import time
 from functools import partial
 
@@ -328,7 +333,3 @@ def run(node, executor):
 
 def main(args=None):
     return run_node('controller', ControllerNode, run, args)
-
-
-if __name__ == '__main__':
-    sys.exit(main())

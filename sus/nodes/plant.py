@@ -7,15 +7,13 @@ the pacers pace the steps (sus.nodes.pacing), and sus.nodes.plant_report says wh
 happened. docs/topics.md gives the contract.
 """
 
-import sys
-import time
-
 if __name__ == '__main__':
-    # Before the imports below (rclpy, numpy: most of a second): a Ctrl-C during them
-    # ends the node quietly, as at any point of its start-up (sus.nodes.main.start).
-    from sus.nodes.main import start
+    # Before the imports below: a Ctrl-C during them ends the node quietly.
+    from sus.nodes.entry import plant
 
-    sys.exit(start('plant'))
+    plant()
+
+import time
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -329,4 +327,3 @@ def _refuse_no_owner(owner):
 
 def main(args=None):
     return run_node('plant', PlantNode, lambda node, executor: node.run(executor), args)
-

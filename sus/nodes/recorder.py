@@ -10,16 +10,20 @@ them, and a writer thread stamps, counts and writes, so chunk compression (which
 the GIL) never stalls the loop. Per-topic counts, rates and stamp gaps go to /diagnostics
 at 1 Hz.
 
-On SIGINT or SIGTERM it first takes what DDS still holds for it (the messages its readers
+On SIGINT, SIGTERM or SIGHUP it first takes what DDS still holds for it (the messages its readers
 have acknowledged but the executor has not yet served), until nothing has come for
 ``DRAIN_IDLE_S`` (or for ``DRAIN_MAX_S`` at most), then closes the bag; a second signal
 stops it at once.
 """
 
+if __name__ == '__main__':
+    # Before the imports below: a Ctrl-C during them ends the node quietly.
+    from sus.nodes.entry import recorder
+
+    recorder()
+
 import collections
 import importlib
-import os
-import sys
 import threading
 import time
 
@@ -35,7 +39,7 @@ from sus.bag.writer import BagWriter
 from sus.cdr import header_stamp_ns
 from sus.nodes.main import run_node
 from sus.nodes.readers import OwnReaders
-from sus.nodes.stopping import running, signals_received
+from sus.nodes.stopping import parent_gone, running, signals_received
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, RecorderStatus, status_name
 
 #: Subscription depth: what DDS buffers while the executor falls behind (a lockstep plant
@@ -270,24 +274,22 @@ RELIABLE_REQUEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
 
 
 def spin(recorder, executor):
-    """Record until SIGINT / SIGTERM, then drain what DDS holds for the recorder (the ``run``
-    of run_node, which notes the signals instead of letting rclpy shut the context down
-    before the drain): the first signal ends recording, a second one the drain.
+    """Record until SIGINT, SIGTERM or SIGHUP, then drain what DDS holds for the recorder
+    (the ``run`` of run_node, which notes the signals instead of letting rclpy shut the
+    context down before the drain): the first signal ends recording, a second the drain.
 
-    A recorder whose parent ended (a killed sus up: sus.with_parent) was stopped with the
-    nodes, not after them: it drains until they have gone too, their end-of-run reports
+    A recorder whose parent ended (SIGHUP: a killed sus up, sus.with_parent) was stopped
+    with the nodes, not after them: it drains until they have gone too, their end-of-run reports
     recorded, rather than until the first lull.
     """
-    parent = os.getppid()
     while running(recorder.context):
         recorder.take(SPIN_TIMEOUT_S)
         executor.spin_once(timeout_sec=0)   # the node's services
         recorder.housekeeping()
         recorder.check_writing()   # a recorder that cannot write ends at once
-    orphaned = os.getppid() != parent
     stopped = idle_since = time.monotonic()
     while signals_received() < 2 and (time.monotonic() - idle_since < DRAIN_IDLE_S
-                                      or orphaned and recorder.published_topics()):
+                                      or parent_gone() and recorder.published_topics()):
         if time.monotonic() - stopped > DRAIN_MAX_S:
             live = recorder.published_topics()
             if live:
@@ -315,7 +317,3 @@ def main(argv=None):
     """``ros2 run sus recorder``; see Recorder for the parameters."""
     return run_node('recorder', lambda argv: Recorder(), spin, argv, end=finish,
                     errors=(BagError,))
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -6,7 +6,12 @@ until the next tick, and lead_steps more while that tick is on its way. A repeat
 plant waiting to start) or one going back (a new run) makes it re-send from t_k.
 """
 
-import sys
+if __name__ == '__main__':
+    # Before the imports below: a Ctrl-C during them ends the node quietly.
+    from sus.nodes.entry import road
+
+    road()
+
 import time
 
 import numpy as np
@@ -151,7 +156,3 @@ def run(node, executor):
 
 def main(args=None):
     return run_node('road', RoadNode, run, args)
-
-
-if __name__ == '__main__':
-    sys.exit(main())

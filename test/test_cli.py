@@ -242,3 +242,22 @@ def test_a_run_that_diverges_is_one_line(tmp_path, capsys):
                  '--vehicle', str(config_dir() / 'vehicle.yaml'), '--vehicle', str(params)]) == 2
     assert capsys.readouterr().err.startswith(
         'sus simulate: error: the run diverged at t = 0.412 s: a step too long')
+
+
+@pytest.mark.parametrize('after_s', [0.1, 0.4])
+def test_a_verb_interrupted_in_its_imports_exits_130_without_a_traceback(after_s):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    # SIGINT at its default: a background job of a shell script would have it ignored.
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'sus.cli.main', 'simulate', '--road', 'step', '--controller',
+         'passive', '--duration', '1'], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(after_s)
+    process.send_signal(signal.SIGINT)
+    err = process.communicate(timeout=30)[1]
+    # 130 from the verb; killed by SIGINT if it came before Python's handler (start-up).
+    assert process.returncode in (130, -signal.SIGINT) and err == '', err

@@ -42,7 +42,13 @@ def user_errors():
 
 
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
+    try:
+        return _dispatch(sys.argv[1:] if argv is None else argv)
+    except KeyboardInterrupt:   # the verb's own imports included: most of a second
+        return 130
+
+
+def _dispatch(argv):
     # Only the verb asked for is imported: some verbs talk to a running node set, on a
     # machine whose real-time nodes leave an ordinary process little CPU.
     verb = next((word for word in argv if not word.startswith('-')), None)
@@ -56,8 +62,6 @@ def main(argv=None):
             return 2
     try:
         return args.run(args)
-    except KeyboardInterrupt:
-        return 130
     except Exception as error:
         if not isinstance(error, user_errors()):
             raise

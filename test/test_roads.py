@@ -1,10 +1,15 @@
+import io
+import os
+import re
+
 import numpy as np
 import pytest
 from scipy import signal
 
-from sus.config import default_files, load_params, section
+from sus.config import ConfigError, default_files, load_params, load_road, section
 from sus_plant import CORNERS, ParameterError
 from sus_road import CsvRoad, Iso8608Road, make_road
+from sus_road import csv_road as csv_road_module
 from sus_road.iso8608 import CLASS_PSD_M3
 
 AXLES = (2.388, 0.788, -1.312, -2.812)
@@ -160,7 +165,7 @@ def test_csv_by_time(tmp_path):
 
 @pytest.mark.parametrize('text, message', [
     ('x,y\n1,2\n', 'header must be'),
-    ('distance_m,left_m,right_m\n0,0,0\n1,0,oops\n', ':3: could not convert'),
+    ('distance_m,left_m,right_m\n0,0,0\n1,0,oops\n', ":3: right_m: not a decimal number: 'oops'"),
     ('distance_m,left_m,right_m\n0,0,0\n0,0,0\n', 'must increase strictly'),
     ('distance_m,left_m,right_m\n', 'no data rows'),
 ])
@@ -170,6 +175,115 @@ def test_csv_errors_name_file_and_line(tmp_path, text, message):
     with pytest.raises(ParameterError, match=message):
         CsvRoad(path, AXLES, speed_m_per_s=1.0)
 
+
+TRACKS = 'distance_m,left_m,right_m\n'
+WHEELS = 'time_s,' + ','.join(CORNERS) + '\n'
+
+
+def csv_road(tmp_path, text, **params):
+    path = tmp_path / 'road.csv'
+    path.write_text(text)
+    return CsvRoad(path, AXLES, **params)
+
+
+@pytest.mark.parametrize('text, message', [
+    (TRACKS + '0,0,0\n10,100,0.05\n', ":3: left_m: 100 m is outside the road heights' range "
+                                         r'\[-0.5, 0.5\] m'),
+    (TRACKS + '0,0,0\n\n10,0,-0.51\n', ':4: right_m: -0.51 m is outside'),   # line, not row
+    (WHEELS + '0' + ',0' * 5 + ',0.6,0,0\n', ':2: axle3_right: 0.6 m is outside'),
+    (TRACKS + '0,0,0\n1e400,0,0\n', ':3: distance_m: must be finite, got inf'),
+    (TRACKS + '0,0,0\n2,0,0\n1,0,0\n', ':4: distance_m: must increase strictly, 1 after 2'),
+])
+def test_csv_rows_out_of_range_name_line_and_column(tmp_path, text, message):
+    with pytest.raises(ParameterError, match=f'road.csv{message}'):
+        csv_road(tmp_path, text, speed_m_per_s=1.0)
+
+
+def test_csv_heights_may_reach_the_built_in_roads_bound(tmp_path):
+    road = csv_road(tmp_path, TRACKS + '0,-0.5,0.5\n1,0.5,-0.5\n', speed_m_per_s=1.0)
+    assert road.heights(0.0)[:2].tolist() == [-0.5, 0.5]
+
+
+def test_csv_out_of_range_is_a_config_error_naming_the_file(tmp_path):
+    path = tmp_path / 'road.csv'
+    path.write_text(TRACKS + '0,0,0\n10,100,0.05\n')
+    with pytest.raises(ConfigError, match=re.escape(f': csv: {path}:3: left_m: 100 m is outside')):
+        load_road('csv', AXLES, overrides={'path': str(path), 'speed_m_per_s': 2.0},
+                  overrides_from='(--set)')
+
+
+def test_csv_path_is_required():
+    # What precedes "csv:" (where the section's values come from) is sus.config's.
+    with pytest.raises(ConfigError, match=re.escape(
+            ': csv: path: required (a CSV file of distance_m,left_m,right_m or '
+            'time_s,axle1_left,...,axle4_right)') + '$'):
+        load_road('csv', AXLES)
+    with pytest.raises(ParameterError, match='path must be a file name, got 5'):
+        make_road('csv', AXLES, path=5)
+
+
+@pytest.mark.parametrize('kind', ['character device', 'FIFO', 'directory'])
+def test_csv_refuses_what_is_not_a_regular_file(tmp_path, kind):
+    # Each read or waited for until killed (/dev/zero through a link said "missing").
+    path = tmp_path / 'road.csv'
+    if kind == 'character device':
+        path.symlink_to('/dev/zero')
+    elif kind == 'FIFO':
+        os.mkfifo(path)
+    else:
+        path.mkdir()
+    with pytest.raises(ParameterError, match=re.escape(f'{path}: not a regular file (a {kind})')):
+        CsvRoad(path, AXLES, speed_m_per_s=1.0)
+
+
+def test_csv_size_is_bounded(tmp_path, monkeypatch):
+    assert csv_road_module.MAX_FILE_BYTES == 64_000_000
+    text = TRACKS + '0,0,0\n1,0.1,0.2\n'   # 42 bytes
+    monkeypatch.setattr(csv_road_module, 'MAX_FILE_BYTES', 42)
+    assert csv_road(tmp_path, text, speed_m_per_s=1.0).heights(1.0)[0] == pytest.approx(0.1)
+    monkeypatch.setattr(csv_road_module, 'MAX_FILE_BYTES', 41)
+    with pytest.raises(ParameterError, match='road.csv: 42 bytes, over the 41 bytes a CSV road '
+                       'may have'):
+        csv_road(tmp_path, text, speed_m_per_s=1.0)
+    # A file that grows while it is read is cut at the bound too.
+    with pytest.raises(ParameterError, match='grown.csv: over the 41 bytes'):
+        list(csv_road_module._lines(io.BytesIO(text.encode()), 'grown.csv'))
+
+
+def test_csv_not_utf8_names_file_and_line(tmp_path):
+    path = tmp_path / 'road.csv'
+    path.write_bytes(b'distance_m,left_m,right_m\n0,0,0\n1,0\xff,0\n')
+    with pytest.raises(ParameterError, match=re.escape(
+            f'{path}:3: not a text file (byte 4 of the line is not UTF-8)')):
+        CsvRoad(path, AXLES, speed_m_per_s=1.0)
+
+
+def test_csv_accepts_a_byte_order_mark(tmp_path):
+    path = tmp_path / 'road.csv'
+    path.write_text(TRACKS + '0,0,0\n10,0.1,0.2\n', encoding='utf-8-sig')   # as Excel writes
+    assert CsvRoad(path, AXLES, speed_m_per_s=2.0).heights(2.5)[0] == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize('text', ['1_0', 'nan', 'inf', '-Infinity', '0x1', '1e', '--1', '1.2.3',
+                                  '\u0663', ''])
+def test_csv_numbers_are_plain_decimals(tmp_path, text):
+    with pytest.raises(ParameterError, match=re.escape(f':3: distance_m: not a decimal number: '
+                                                       f'{text!r}')):
+        csv_road(tmp_path, TRACKS + f'0,0,0\n{text},0,0\n', speed_m_per_s=1.0)
+
+
+def test_csv_decimal_forms(tmp_path):
+    road = csv_road(tmp_path, TRACKS + '-2.,0,0\n +.5 ,1E-1,-5e-2\n3,0,0\n', speed_m_per_s=1.0)
+    np.testing.assert_array_equal(road._road._rows[1], [0.5, 0.1, -0.05])
+
+
+def test_csv_by_time_refuses_a_speed(tmp_path):
+    # It would have no effect: the file gives each wheel's height by time.
+    text = WHEELS + '0' + ',0' * 8 + '\n'
+    with pytest.raises(ParameterError, match='road.csv: speed_m_per_s: has no effect on heights '
+                       r'by time \(time_s,...\): leave it unset'):
+        csv_road(tmp_path, text, speed_m_per_s=10.0)
+    assert csv_road(tmp_path, text).heights(1.0).tolist() == [0.0] * 8
 
 def test_unknown_profile_and_bad_parameter():
     with pytest.raises(ParameterError, match='road profile must be one of'):

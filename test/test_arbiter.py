@@ -11,6 +11,7 @@ The rules, and the tests that hold each:
   D3 effort: empty or 8 finite values .......................... test_malformed_commands_*
   D4 the stamp a step time and not ahead of the plant ........... test_malformed_commands_*
   D5 rejected, counted (last reason kept), never integrated ..... test_a_rejected_command_*
+  D5a the reason's text made when read, numbers plain ........... test_the_reason_of_a_rejection_*
   D6 applied from the next step on, held until a newer one ...... test_a_command_is_held_*
   D7 older than the one held: ignored, counted stale ............ test_an_older_command_*
   D8 so old it would trip the watchdog: ignored, counted late ... test_a_late_command_*
@@ -36,6 +37,9 @@ The rules, and the tests that hold each:
   O11 a second writer under the owner's name: its command for a
       state already answered is not applied, counted, an event;
       the same answer again is stale ............................ test_a_second_writer_*
+  O12 a relative name, of the owner or in a frame_id, is in the
+      plant's namespace ......................................... test_a_relative_name_*
+  O13 whether the owner has commanded since it was handed over .. test_owner_heard_*
 "Swap gap"
   G1 a swap completes at the first step with a fresh command of
      the new controller (previous state in real time, current
@@ -86,6 +90,7 @@ from sus.nodes.arbiter import (
     SWAP,
     TRIP,
     Arbiter,
+    Rejection,
 )
 from sus.topics import CORNER_NAMES, FAIL_SAFE_FRAME
 
@@ -195,6 +200,24 @@ def test_a_rejected_command_is_never_integrated(run):
     np.testing.assert_array_equal(run.arbiter.current, held)
     assert run.arbiter.command_step == 4
     assert run.step() == (A, current(A, 4))
+
+
+def test_the_reason_of_a_rejection_is_text_made_when_read_with_plain_numbers(run):
+    """The currents as the plant reads them, a numpy view on the message's bytes: their
+    reason printed ``[np.float64(nan), ...]``, formatted (18 us) for each command rejected."""
+    run.state(5)
+    data = bytearray(np.array([math.nan, 0.5, 2.5] + [0.5] * 5).tobytes())
+    currents = np.frombuffer(data)
+    assert run.offer(A, 5, currents=currents) == REJECTED
+    counts = run.arbiter.counts
+    assert isinstance(counts.rejection, Rejection)   # not formatted in the loop
+    data[:8] = np.array([1.0]).tobytes()   # the bytes reused: the reason kept its own copy
+    assert counts.last_rejection == \
+        'coil currents must be finite and in [0, 2.0] A, got [nan, 0.5, 2.5, 0.5, 0.5, 0.5, ' \
+        '0.5, 0.5]'
+    assert run.offer(A, 5, names=CORNER_NAMES[:7]) == REJECTED
+    assert counts.last_rejection == f'name must list the 8 corners once each, got ' \
+                                    f'{CORNER_NAMES[:7]}'
 
 
 def test_a_command_is_held_and_applied_from_the_next_step_on(run):
@@ -334,6 +357,39 @@ def test_a_named_owner_is_the_only_one_applied_whoever_sends_first():
     assert all(run.applied[k] == (FAIL_SAFE_FRAME, FAIL_SAFE_A) for k in range(6))
     run.steps(6, 8, keeping_up(A, B))
     assert run.applied[8] == (B, current(B, 7))
+
+
+@pytest.mark.parametrize('namespace, owner, frame_id, qualified', [
+    ('/', 'controller', '/controller', '/controller'),
+    ('/', '/controller', 'controller', '/controller'),
+    ('/car', 'controller', '/car/controller', '/car/controller'),
+    ('/car', 'ns/controller', 'ns/controller', '/car/ns/controller'),
+])
+def test_a_relative_name_is_in_the_plants_namespace(namespace, owner, frame_id, qualified):
+    """As ROS resolves a relative node name; the owner is compared with commands' frame_id,
+    so both are: ``owner: controller`` owns what /controller sends."""
+    arbiter = Arbiter(STEP_NS, WATCHDOG, FAIL_SAFE_A, current_max_A=2.0, lockstep=False,
+                      owner=owner, namespace=namespace)
+    assert arbiter.owner == qualified
+    arbiter.state_sent(0, 0)
+    assert arbiter.offer(frame_id, 0, CORNER_NAMES, [0.5] * 8, [], 0) == APPLIED
+    assert arbiter.source == qualified
+    arbiter.hand_over('other')
+    arbiter.hand_over(owner)
+    assert [event.text for event in arbiter.drain_events()][-1] == \
+        f"step 0: '{qualified}' owns the dampers from now on (was '{namespace.rstrip('/')}/other')"
+
+
+def test_owner_heard_since_it_was_handed_the_dampers(run):
+    run.steps(0, 2, keeping_up(A))
+    assert run.arbiter.owner_heard
+    run.arbiter.hand_over(B)
+    run.state(3)
+    run.offer(B, 3, currents=[math.nan] * 8)   # rejected: not heard
+    run.offer('/c', 3)
+    assert not run.arbiter.owner_heard
+    run.offer(B, 3)
+    assert run.arbiter.owner_heard
 
 
 def test_a_second_writer_under_the_owners_name_is_caught(run):

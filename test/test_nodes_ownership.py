@@ -1,6 +1,6 @@
 """No one but the owner drives the dampers: a stray publisher's commands are ignored and
-counted, a second writer under the owner's name is reported at ERROR (docs/topics.md,
-"Controllers")."""
+counted, a second writer under the owner's name is reported at ERROR; an owner named that
+never commands is warned of (docs/topics.md, "Controllers")."""
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
@@ -21,6 +21,7 @@ from sus.topics import (
 from sus_plant import CORNERS
 
 DOMAIN_ID = 171
+SILENT_OWNER_DOMAIN_ID = 215
 OWNER, STRAY = '/controller', '/stray'
 
 
@@ -76,3 +77,46 @@ def test_a_stray_publisher_cannot_take_the_dampers_and_a_spoofer_is_reported(sta
     output = plant.output()
     assert f"two commands from '{OWNER}' answer step" in output   # logged at ERROR
     assert f"ignoring commands from '{STRAY}': the dampers are owned by '{OWNER}'" in output
+
+
+def set_owner(record, client, owner):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    request = SetParameters.Request(parameters=[Parameter(name='owner', value=ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value=owner))])
+    answer = record.call(client, request, timeout=1.0, attempts=10)
+    assert answer is not None and answer.results[0].successful, answer
+
+
+@pytest.mark.timed
+def test_an_owner_that_never_commands_is_warned_of_once_and_a_relative_one_qualified(
+        start_node, recorder):
+    """``/ghost``, no node, is taken (a controller may start after) and warned of once,
+    a second later, off the loop; ``controller`` is /controller, as ROS resolves it."""
+    from rcl_interfaces.srv import SetParameters
+
+    record = recorder(SILENT_OWNER_DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray})
+    start_node('controller', SILENT_OWNER_DOMAIN_ID)
+    plant = start_node('plant', SILENT_OWNER_DOMAIN_ID)
+    start_node('road', SILENT_OWNER_DOMAIN_ID)
+    client = record.node.create_client(SetParameters, '/plant/set_parameters')
+
+    def owner():
+        statuses = plant_statuses(record, ControllerStatus)
+        return statuses[-1].owner if statuses else None
+
+    assert record.spin_until(lambda: owner() == OWNER, 30.0), plant.output()
+    set_owner(record, client, '/ghost')
+    assert record.spin_until(lambda: owner() == '/ghost', 5.0)
+    warning = ("owner '/ghost' is no node on the graph and has sent no command in 1 s: "
+               f"'{OWNER}' keeps the dampers until it does")
+    assert record.spin_until(lambda: warning in plant.output(), 5.0), plant.output()
+    set_owner(record, client, 'controller')
+    assert record.spin_until(lambda: owner() == OWNER, 5.0)
+    record.spin_until(lambda: False, 1.5)   # past a second warning's time
+    output = plant.output()
+    warned = [line for line in output.splitlines() if '[plant]: owner ' in line]
+    assert len(warned) == 1 and warned[0].startswith('[WARN] '), warned
+    assert f"'{OWNER}' owns the dampers from now on (was '/ghost')" in output
+    assert plant_statuses(record, ControllerStatus)[-1].controller == OWNER

@@ -2,7 +2,9 @@
 the lifecycle services driven by a plain rclpy client, as ``ros2 lifecycle`` drives them.
 """
 
+import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -27,6 +29,7 @@ from sus.topics import (
 SWITCH_DOMAIN_ID = 185
 HOLD_DOMAIN_ID = 186
 LIFECYCLE_DOMAIN_ID = 187
+HUNG_DOMAIN_ID = 214
 # Not the states: a recorder of fewer 1 kHz topics keeps up better.
 TOPICS = {
     COMMAND_TOPIC: JointState,
@@ -117,6 +120,48 @@ def test_sus_switch_swaps_a_running_plant(start_node, recorder):
     # Within the margin, where the machine kept the run in real time.
     problem = swap_gap_problem(gap, before, plant_statuses(record, ControllerStatus)[-1])
     assert not problem, f'{problem}\n{plant.log.read_text()}'
+
+
+@pytest.mark.timed
+def test_sus_switch_away_from_a_hung_owner_hands_over_at_once_and_names_it(start_node,
+                                                                           recorder):
+    """The owner stopped (SIGSTOP): sus switch, a participant it never discovers, hands the
+    dampers over first and waits for it half a second, not --timeout (it took 11-15 s, the
+    plant in fail-safe throughout, saying nothing of the hung node)."""
+    record = recorder(HUNG_DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray})
+    hung = start_node('controller', HUNG_DOMAIN_ID, '-r', '__node:=passive',
+                      '-p', 'law:=passive').process
+    start_node('controller', HUNG_DOMAIN_ID, '-r', '__node:=continuous_skyhook',
+               '-p', 'law:=continuous_skyhook', '-p', 'initial_state:=inactive')
+    plant = start_node('plant', HUNG_DOMAIN_ID)
+    start_node('road', HUNG_DOMAIN_ID)
+
+    def owner():
+        statuses = plant_statuses(record, ControllerStatus)
+        return statuses[-1].owner if statuses else None
+
+    assert record.spin_until(lambda: owner() == '/passive', 30.0), plant.output()
+    os.kill(hung.pid, signal.SIGSTOP)
+    try:
+        record.spin_until(lambda: False, 0.2)
+        started = time.monotonic()
+        switch = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'switch',
+                                 '--to', 'continuous_skyhook', '--timeout', '30'],
+                                env=ros_environment(HUNG_DOMAIN_ID), capture_output=True,
+                                text=True, timeout=120.0)
+        took_s = time.monotonic() - started
+    finally:
+        os.kill(hung.pid, signal.SIGCONT)
+    assert switch.returncode == 0, switch.stdout + switch.stderr
+    lines = switch.stdout.splitlines()
+    assert lines[:2] == ['sus switch: /continuous_skyhook active',
+                         '/passive: no answer to get_state, left as it was'], lines
+    assert re.fullmatch(r'plant: swap /passive -> /continuous_skyhook at step \d+, '
+                        r'gap \d+ steps', lines[2]), lines
+    # Starting Python and joining the domain take most of it; the switch, half a second.
+    assert took_s < 8.0, (took_s, switch.stdout)
+    assert record.spin_until(lambda: owner() == '/continuous_skyhook', 5.0)
+    assert "control resumed by '/continuous_skyhook'" in plant.output()
 
 
 @pytest.mark.timed

@@ -153,6 +153,7 @@ class SwitchedAlready:
         self.plants = {'plant': ControllerStatus('plant', OK, '', controller=following,
                                                  owner=following, swaps=0)}
         self.waited = False
+        self.silent = {}   # every node answered
 
     def switch(self, target, outgoing, topic):
         return []
@@ -196,3 +197,116 @@ def test_a_name_that_is_none_is_one_whole_line():
     assert status == 1 and len(err) == 1
     assert err[0].startswith('sus switch: error: Invalid service name') and err[0].endswith(
         "'/../x/get_state'"), err
+
+
+class Hung(DroppingService):
+    """A service of a node that is stopped (SIGSTOP): asked, it never answers."""
+
+    def __init__(self, calls, name):
+        super().__init__([])
+        self.calls, self.name = calls, name
+
+    def call_async(self, request):
+        self.calls.append(self.name)
+        return Future()
+
+
+class Plant(DroppingService):
+    """The plant's set_parameters: takes the owner, and reports the swap to it at once, as a
+    plant does once the new owner commands."""
+
+    def __init__(self, calls, plants):
+        super().__init__([])
+        self.calls, self.plants = calls, plants
+
+    def call_async(self, request):
+        from rcl_interfaces.msg import SetParametersResult
+        from rcl_interfaces.srv import SetParameters
+
+        self.calls.append('/plant/set_parameters')
+        owner = request.parameters[0].value.string_value
+        status = self.plants['plant']
+        self.plants['plant'] = replace(status, controller=owner, owner=owner, swaps=1,
+                                       last_swap=f'{status.controller} -> {owner} at step 9, '
+                                                 'gap 0 steps')
+        future = Future()
+        future.set_result(SetParameters.Response(results=[SetParametersResult(
+            successful=True)]))
+        return future
+
+
+class Info:
+    def __init__(self, name):
+        self.node_namespace, _, self.node_name = name.rpartition('/')
+        self.node_namespace = self.node_namespace or '/'
+
+
+class RunningGraph(Services):
+    """A plant following /a, which hangs (SIGSTOP) and is still on the graph, and /b,
+    inactive, which answers; ``calls`` lists the services called, in order."""
+
+    def __init__(self, plants):
+        self.calls = []
+        types = {'get_state': 'lifecycle_msgs/srv/GetState',
+                 'change_state': switch.CHANGE_STATE_TYPE}
+        super().__init__({
+            '/a/get_state': Hung(self.calls, '/a/get_state'),
+            '/a/change_state': Hung(self.calls, '/a/change_state'),
+            '/b/get_state': DroppingService([state('inactive'), state('active')]),
+            '/b/change_state': DroppingService([ChangeState.Response(success=True)]),
+            '/plant/set_parameters': Plant(self.calls, plants),
+        }, [(f'/{node}/{service}', [kind]) for node in 'ab' for service, kind in types.items()])
+
+    def get_subscriptions_info_by_topic(self, topic):
+        return [Info('/plant')]
+
+    def get_publishers_info_by_topic(self, topic):
+        return [Info('/a'), Info('/b')]
+
+    def get_node_names_and_namespaces(self):
+        return [('a', '/'), ('b', '/'), ('plant', '/')]
+
+
+def test_a_hung_owner_is_handed_over_from_first_and_named_in_one_line(monkeypatch):
+    """The target gets the dampers before the others are asked anything; the hung one is
+    waited for OTHERS_ANSWER_S, not the timeout, and said to be left as it was."""
+    import time
+
+    from sus.topics import OK, ControllerStatus
+
+    monkeypatch.setattr(switch, 'DISCOVERY_SETTLE_S', 0.0)
+    plants = {'plant': ControllerStatus('plant', OK, '', controller='/a', owner='/a',
+                                        swaps=0)}
+    graph = RunningGraph(plants)
+    switcher = Switcher(graph, graph, timeout_s=5.0)
+    switcher.plants.update(plants)
+    graph.services['/plant/set_parameters'].plants = switcher.plants
+    started = time.monotonic()
+    status, out, err = switch.carry_out(switcher, 'b')
+    took_s = time.monotonic() - started
+    assert (status, err) == (0, []), err
+    assert out == ['sus switch: /b active', '/a: no answer to get_state, left as it was',
+                   'plant: swap /a -> /b at step 9, gap 0 steps']
+    assert graph.calls[0] == '/plant/set_parameters' and '/a/change_state' not in graph.calls
+    assert switch.OTHERS_ANSWER_S <= took_s < switcher.timeout_s / 2, took_s
+
+
+@pytest.mark.parametrize('target, outgoing, problem', [
+    ('', None, '--to: the node name is empty'),
+    ('/ns/', None, '--to /ns/: names no node (nothing after its last /)'),
+    ('b', ['a', ''], '--from: the node name is empty'),
+])
+def test_a_name_naming_no_node_is_said_so_in_one_line(target, outgoing, problem):
+    """rclpy said of an empty one: must not contain repeated '/': '//get_state'."""
+    switcher = SwitchedAlready('/controller')
+    assert switch.carry_out(switcher, target, outgoing) == (
+        1, [], [f'sus switch: error: {problem}'])
+    assert not switcher.waited
+
+
+def test_sus_switch_to_an_empty_name_exits_at_once(capsys):
+    from sus.cli.main import main
+
+    # Domain 216: where the switch would look (it does not, at once refused).
+    assert main(['switch', '--to', '', '--domain-id', '216', '--realtime-priority', '0']) == 1
+    assert capsys.readouterr().err == 'sus switch: error: --to: the node name is empty\n'

@@ -2,12 +2,13 @@
 
 Make before break: the named controller is made the owner of the dampers (the plant's
 ``owner`` parameter), then activated (configured before, if it was not); the plant takes it
-over once it has a fresh command of it; only when the plant reports that swap on
-/diagnostics (or after HANDOVER_TIMEOUT_S) is every other active controller on the command
-topic deactivated. Only standard services are used (``<node>/change_state``,
-``<node>/get_state``, ``<plant>/set_parameters``), as ``ros2 lifecycle set`` and ``ros2
-param set`` do. Prints the swap the plant reports, with its gap in steps; exits 1 if no
-plant reports it.
+over once it has a fresh command of it; only then are the other controllers asked, for
+OTHERS_ANSWER_S, and when the plant reports that swap on /diagnostics (or after
+HANDOVER_TIMEOUT_S) every other active controller on the command topic is deactivated; one
+that does not answer (hung, stopped) is left as it was, and named. Only standard services
+are used (``<node>/change_state``, ``<node>/get_state``, ``<plant>/set_parameters``), as
+``ros2 lifecycle set`` and ``ros2 param set`` do. Prints the swap the plant reports, with
+its gap in steps; exits 1 if no plant reports it.
 """
 
 import os
@@ -35,6 +36,13 @@ ASK_AGAIN_S = 0.2
 # How long a transition's answer is waited for (a configure loads the law's kernel) before
 # its outcome is read from the state reached: a transition is never sent twice.
 TRANSITION_ANSWER_S = 1.0
+# How long the controllers other than the target are waited for, all at once, once the
+# target has the dampers: a hung one (SIGSTOPped), waited for --timeout before the handover,
+# kept the plant in fail-safe for 11-15 s.
+OTHERS_ANSWER_S = 0.5
+# What became of a node that did not answer a switch's call to each service: asked its
+# state, nothing else; sent a deactivation, which it may carry out when it wakes.
+LEFT = {'get_state': 'left as it was', 'change_state': 'deactivation sent, its state unknown'}
 PLANT_COMMAND_TOPIC = resolved(COMMAND_TOPIC)   # in the root namespace
 LIFECYCLE_SERVICES = (('get_state', GetState), ('change_state', ChangeState))
 PLANT_SERVICES = (('set_parameters', SetParameters),)
@@ -75,6 +83,18 @@ def node_name(name):
     return name if name.startswith('/') else '/' + name
 
 
+def name_problem(option, names):
+    """Why one of ``names`` given with ``option`` names no node ('' if none does so plainly;
+    rclpy judges the rest): rclpy would say of an empty one that ``//get_state`` repeats
+    '/'."""
+    for name in names:
+        if not name:
+            return f'{option}: the node name is empty'
+        if name.endswith('/'):
+            return f'{option} {name}: names no node (nothing after its last /)'
+    return ''
+
+
 class Switcher:
     """Lifecycle service calls from ``node``, spun by ``executor``, and the swaps the plants
     report on /diagnostics.
@@ -92,6 +112,8 @@ class Switcher:
         self.started = time.monotonic() if started is None else started
         self.interrupted = interrupted
         self.clients = {}
+        # {node: the service it did not answer} in the last switch: left as it was.
+        self.silent = {}
         if watcher is None:
             from diagnostic_msgs.msg import DiagnosticArray
 
@@ -138,8 +160,7 @@ class Switcher:
         meanwhile waited 1.5-3.6 s on a loaded machine, and its first answers were
         dropped. The clients of nodes that left the graph are destroyed."""
         on_graph = {}
-        for service, types in self.node.get_service_names_and_types():
-            name, _, kind = service.rpartition('/')
+        for name, kind, types in self._services():
             if kind == 'change_state' and CHANGE_STATE_TYPE in types:
                 on_graph[name] = LIFECYCLE_SERVICES
             elif kind == 'set_parameters' and name.rpartition('/')[2] in self.plants:
@@ -148,6 +169,17 @@ class Switcher:
             self.node.destroy_client(self.clients.pop((name, service)))
         for name in sorted(on_graph)[:PREPARED_NODES_MAX]:
             self._clients(name, on_graph[name])
+
+    def _services(self):
+        """(node, service, types) of each service on the graph."""
+        for service, types in self.node.get_service_names_and_types():
+            name, _, kind = service.rpartition('/')
+            yield name, kind, types
+
+    def lifecycle_nodes(self):
+        """Fully qualified names of the nodes with lifecycle services on the graph."""
+        return {name for name, kind, types in self._services()
+                if kind == 'change_state' and CHANGE_STATE_TYPE in types}
 
     def plants_on(self, topic):
         """Fully qualified names of the plants commanded on ``topic`` (its subscribers that
@@ -213,6 +245,34 @@ class Switcher:
         """Lifecycle state label of ``name``: unconfigured, inactive, active, ..."""
         return self._ask(name, 'get_state', GetState.Request()).current_state.label
 
+    def states(self, names, timeout_s):
+        """{name: lifecycle state label, None if no answer within ``timeout_s``} of
+        ``names``, asked all at once and each again every ASK_AGAIN_S (see ``_ask``), so
+        that one that never answers costs ``timeout_s`` at most, not each."""
+        clients = {name: self._clients(name, LIFECYCLE_SERVICES)['get_state']
+                   for name in names}
+        labels = dict.fromkeys(clients)
+        asked = {}   # {name: (its pending request's future, when sent)}
+
+        def answered():
+            now = time.monotonic()
+            for name, client in clients.items():
+                future, sent = asked.get(name, (None, 0.0))
+                if future is not None and future.done():
+                    labels[name] = future.result().current_state.label
+                    del asked[name]
+                elif labels[name] is None and now - sent >= ASK_AGAIN_S \
+                        and client.service_is_ready():
+                    if future is not None:
+                        client.remove_pending_request(future)
+                    asked[name] = (client.call_async(GetState.Request()), now)
+            return None not in labels.values()
+
+        self.spin_until(answered, timeout_s)
+        for name, (future, _) in asked.items():
+            clients[name].remove_pending_request(future)
+        return labels
+
     def transition(self, name, transition_id, goal):
         """Take ``name`` through ``transition_id`` to the state labelled ``goal``.
 
@@ -230,35 +290,32 @@ class Switcher:
         return {f'{info.node_namespace.rstrip("/")}/{info.node_name}'
                 for info in self.node.get_publishers_info_by_topic(topic)}
 
-    def active_controllers(self, topic):
-        """Active lifecycle nodes publishing on ``topic``, and those the plants report
-        they follow (discovered sooner, through /diagnostics).
-        """
-        names = self.publishers(topic) | {status.controller for status in self.plants.values()
+    def controllers_on(self, topic, since):
+        """The nodes publishing on ``topic``, and those the plants report they follow or
+        followed in ``since`` (earlier statuses; discovered sooner, through /diagnostics),
+        but those discovered without lifecycle services: not ours to switch. A hung one
+        (SIGSTOPped) is never discovered by a participant that joins after it hung; the
+        plant still names it."""
+        statuses = [*since.values(), *self.plants.values()]
+        names = self.publishers(topic) | {status.controller for status in statuses
                                           if status.controller}
-        active = []
-        for name in sorted(names):
-            try:
-                if self.state(name) == 'active':
-                    active.append(name)
-            except RuntimeError:
-                pass   # not a lifecycle node: not ours to switch
-        return active
+        on_graph = {f'{namespace.rstrip("/")}/{name}'
+                    for name, namespace in self.node.get_node_names_and_namespaces()}
+        return names - (on_graph - self.lifecycle_nodes())
 
     def switch(self, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         """Activate ``target``, then deactivate ``outgoing`` (default: the other active
-        controllers on ``topic``). Returns the names deactivated.
+        controllers on ``topic``). Returns the names deactivated; ``silent`` says which
+        of the others did not answer.
+
+        The target is handed the dampers and activated before the others are asked
+        anything: whatever they do, the plant follows it once it commands. They are waited
+        for OTHERS_ANSWER_S at most, all at once.
         """
         target = node_name(target)
+        self.silent = {}
         self.plants_on(topic)   # discovered before the swap, so that it waits for nothing
         state = self.state(target)
-        if outgoing is None:
-            if state != 'unconfigured':   # it has a publisher: once that is discovered,
-                # the other controllers have had time to be too
-                self.spin_until(lambda: target in self.publishers(topic))
-            self.spin_until(lambda: False, self.started + DISCOVERY_SETTLE_S - time.monotonic())
-            outgoing = [name for name in self.active_controllers(topic) if name != target]
-        outgoing = [node_name(name) for name in outgoing if node_name(name) != target]
         if state == 'unconfigured':
             self.transition(target, Transition.TRANSITION_CONFIGURE, 'inactive')
             state = 'inactive'
@@ -270,11 +327,38 @@ class Switcher:
         self.hand_over(target, topic)
         if state == 'inactive':
             self.transition(target, Transition.TRANSITION_ACTIVATE, 'active')
+        if outgoing is None:
+            # Its publisher discovered, the other controllers have had time to be too.
+            self.spin_until(lambda: target in self.publishers(topic))
+            self.spin_until(lambda: False, self.started + DISCOVERY_SETTLE_S - time.monotonic())
+            others = self.controllers_on(topic, since) - {target}
+        else:
+            others = {node_name(name) for name in outgoing} - {target}
+        states = self.states(sorted(others), OTHERS_ANSWER_S)
+        self.silent = {name: 'get_state' for name, label in states.items() if label is None}
+        # Named, each is deactivated whatever its state (refused if it is not active).
+        outgoing = [name for name, label in states.items()
+                    if label == 'active' or label is not None and outgoing is not None]
         if outgoing:
             self.spin_until(lambda: self.swap_to(target, since), HANDOVER_TIMEOUT_S)
-        for name in outgoing:
-            self.transition(name, Transition.TRANSITION_DEACTIVATE, 'inactive')
-        return outgoing
+        return [name for name in outgoing if self._deactivate(name)]
+
+    def _deactivate(self, name):
+        """Deactivate ``name``, which answered a moment ago: whether it did. Its answer is
+        waited for TRANSITION_ANSWER_S, then its state OTHERS_ANSWER_S; one that answers
+        neither (hung since) is noted in ``silent``. RuntimeError if it refuses."""
+        request = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE))
+        answer = self._call(name, 'change_state', request, TRANSITION_ANSWER_S)
+        if answer is None:
+            label = self.states([name], OTHERS_ANSWER_S)[name]
+            if label is None:
+                self.silent[name] = 'change_state'
+                return False
+            answer = ChangeState.Response(success=label == 'inactive')
+        if not answer.success:
+            raise RuntimeError(f'{name}: lifecycle transition '
+                               f'{Transition.TRANSITION_DEACTIVATE} refused')
+        return True
 
 
 def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
@@ -282,6 +366,9 @@ def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
     status, lines for stdout, lines for stderr), as sus switch prints them."""
     from rclpy.exceptions import NameValidationException
 
+    problem = name_problem('--to', [target]) or name_problem('--from', outgoing or [])
+    if problem:
+        return 1, [], [f'sus switch: error: {problem}']
     target = node_name(target)
     since = dict(switcher.plants)   # so that only the swap made here is reported
     out = []
@@ -289,6 +376,7 @@ def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         deactivated = switcher.switch(target, outgoing, topic)
         out.append(f'sus switch: {target} active'
                    + (f', {", ".join(deactivated)} inactive' if deactivated else ''))
+        out.extend(_silent_lines(switcher.silent))
         # Handed the dampers above: a plant that followed it already reports no swap.
         following = [plant for plant, status in since.items() if status.controller == target]
         if following:
@@ -306,6 +394,13 @@ def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         # rclpy's message: what is wrong, then the name and a caret under the fault.
         reason, name = str(error).splitlines()[:2]
         return 1, out, [f'sus switch: error: {reason.rstrip(":")}: {name.strip()}']
+
+
+def _silent_lines(silent):
+    """A line for each node of ``silent`` ({node: the service it did not answer}):
+    ``/a: no answer to get_state, left as it was``."""
+    return [f'{name}: no answer to {service}, {LEFT[service]}'
+            for name, service in sorted(silent.items())]
 
 
 def request(args):
@@ -340,6 +435,10 @@ def answer(switcher, request):
 def main(args):
     from sus import run_control
 
+    problem = name_problem('--to', [args.to]) or name_problem('--from', args.outgoing or [])
+    if problem:   # before a request or a join, as rclpy would refuse it
+        print(f'sus switch: error: {problem}', file=sys.stderr)
+        return 1
     try:
         domain = args.domain_id if args.domain_id is not None else environment_domain_id()
     except ArgumentTypeError as error:
@@ -382,6 +481,9 @@ def _switch_in_the_domain(args):
     try:
         # The plants' swap counts before, so that only the swap made here is reported.
         switcher.spin_until(lambda: switcher.plants, BASELINE_TIMEOUT_S)
+        # The clients of every controller, discovered while the target is handed the
+        # dampers: the others are then waited for OTHERS_ANSWER_S only.
+        switcher.prepare()
         status, out, err = carry_out(switcher, args.to, args.outgoing, args.command_topic)
         _print(out, err)
         return status

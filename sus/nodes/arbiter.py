@@ -39,6 +39,32 @@ TRIP = 'trip'           # the watchdog tripped: the fail-safe current is applied
 RESUME = 'resume'       # control resumed after the fail-safe
 
 
+class Rejection(NamedTuple):
+    """Why a command was rejected: ``why`` with its ``{}`` filled by ``values`` when it is
+    read (``str``), outside the loop. Formatting a command's 8 currents took 18 us, each time
+    a stream of malformed commands was rejected; copying them takes 0.3 us.
+    """
+
+    why: str
+    values: tuple = ()
+
+    def __str__(self):
+        return self.why.format(*(_plain(value) for value in self.values))
+
+
+def _plain(value):
+    """An array as a list of plain numbers (``[nan, 0.5]``, not ``[np.float64(nan), ...]``)."""
+    return value.tolist() if isinstance(value, np.ndarray) else value
+
+
+def qualified(name, namespace='/'):
+    """``name`` fully qualified, as ROS resolves a relative node name: in ``namespace``. An
+    absolute name, and the empty one (a frame_id of a controller of one's own), as given."""
+    if not name or name.startswith('/'):
+        return name
+    return f'{namespace.rstrip("/")}/{name}'
+
+
 class Event(NamedTuple):
     """Something the arbiter did, for the node to report: ``text`` is its log line."""
 
@@ -53,7 +79,7 @@ class Counts:
 
     received: int = 0
     rejected: int = 0
-    last_rejection: str = ''
+    rejection: object = ''   # why the latest was rejected: a Rejection, or its text
     stale: int = 0
     late: int = 0
     last_late: str = ''
@@ -69,6 +95,11 @@ class Counts:
     fail_safe_events: int = 0
     fail_safe_steps: int = 0
     last_fail_safe: str = ''
+
+    @property
+    def last_rejection(self):
+        """Why the latest rejected command was, as text: made as it is reported."""
+        return str(self.rejection)
 
 
 class Arbiter:
@@ -89,11 +120,16 @@ class Arbiter:
         At step k the command answers state k in lockstep, k - 1 in real time.
     owner : str
         The controller owning the dampers (its ``frame_id``); empty: the first to command.
+    namespace : str
+        The plant's: a relative name, of the owner or in a ``frame_id``, is in it
+        (``qualified``), so that ``controller`` and ``/controller`` are one controller.
 
     Attributes
     ----------
     owner : str or None
         The controller owning the dampers, None until one is named or commands.
+    owner_heard : bool
+        Whether the owner has sent a valid command since it was handed the dampers.
     source : str or None
         The controller followed (its ``frame_id``), None before the first: the owner, or
         during a handover the previous owner until the new one answers in time.
@@ -114,7 +150,8 @@ class Arbiter:
         What happened since ``drain_events`` last took them.
     """
 
-    def __init__(self, step_ns, watchdog_steps, fail_safe_A, current_max_A, lockstep, owner=''):
+    def __init__(self, step_ns, watchdog_steps, fail_safe_A, current_max_A, lockstep, owner='',
+                 namespace='/'):
         self.step_ns = step_ns
         self.watchdog_steps = watchdog_steps
         self.fail_safe_current = np.full(N_CORNERS, fail_safe_A)
@@ -123,9 +160,10 @@ class Arbiter:
         self.current = np.zeros(N_CORNERS)   # the newest valid command, held until the next
         self.command_step = -1
         self.command_source = None           # the controller that sent it
-        self.owner = owner or None
+        self.namespace = namespace
+        self.owner = qualified(owner, namespace) or None
         self.source = None
-        self._owner_heard = False            # since it was handed the dampers
+        self.owner_heard = False
         self._candidate_step = -1            # the step the new owner's newest command
         self._candidate_current = np.zeros(N_CORNERS)   # answers, not yet applied, and it
         self._offered = np.zeros(N_CORNERS)
@@ -163,11 +201,12 @@ class Arbiter:
         """Make ``owner`` (a controller's ``frame_id``) the dampers' owner. The one followed
         keeps them until the new owner answers in time (make before break); from then on
         only the new owner's commands are applied."""
+        owner = qualified(owner, self.namespace)
         if owner == self.owner:
             return
         self._event(OWNER, f'{owner!r} owns the dampers from now on (was {self.owner!r})')
         self.owner = owner
-        self._owner_heard = False
+        self.owner_heard = False
         self._candidate_step = -1
 
     # Commands ------------------------------------------------------------------------------
@@ -181,9 +220,11 @@ class Arbiter:
         REJECTED.
         """
         reason = self.check(names, currents, efforts, stamp_ns)
-        if reason:
+        if reason is not None:
             self.refuse(reason)
             return REJECTED
+        if source[:1] != '/':
+            source = qualified(source, self.namespace)   # as the owner's name is
         counts = self.counts
         counts.received += 1
         k = stamp_ns // self.step_ns
@@ -195,8 +236,8 @@ class Arbiter:
             counts.last_ignored = f'ignoring commands from {source!r}: the dampers are ' \
                                   f'owned by {self.owner!r}'
             return IGNORED
-        if source == self.owner and not self._owner_heard:
-            self._owner_heard = True
+        if source == self.owner and not self.owner_heard:
+            self.owner_heard = True
             self._incoming_since = now
         if now + self._normal_age - k > self.watchdog_steps:
             counts.late += 1
@@ -231,12 +272,13 @@ class Arbiter:
         return APPLIED
 
     def refuse(self, reason):
-        """A command rejected for ``reason``: counted (received, rejected), never applied.
-        Also for one that could not be read at all (its bytes are not a JointState's)."""
+        """A command rejected for ``reason`` (a Rejection, or its text): counted (received,
+        rejected), never applied. Also for one that could not be read at all (its bytes are
+        not a JointState's)."""
         counts = self.counts
         counts.received += 1
         counts.rejected += 1
-        counts.last_rejection = reason
+        counts.rejection = reason
 
     def _admit(self, owner, k, names, currents):
         """A valid command answering state ``k`` from the owner, not yet followed: None if
@@ -256,21 +298,25 @@ class Arbiter:
         return None
 
     def check(self, names, currents, efforts, stamp_ns):
-        """Why the command cannot be applied, or '' if it can."""
+        """Why the command cannot be applied (a Rejection: its text is made when read, not
+        here in the loop), or None if it can."""
         if names != CORNER_NAMES and (len(names) != N_CORNERS or set(names) != CORNER_SET):
-            return f'name must list the {N_CORNERS} corners once each, got {list(names)}'
+            return Rejection(f'name must list the {N_CORNERS} corners once each, got {{}}',
+                             (list(names),))
         if len(currents) != N_CORNERS:
-            return f'position (coil current) must have {N_CORNERS} values, got {len(currents)}'
+            return Rejection(f'position (coil current) must have {N_CORNERS} values, got {{}}',
+                             (len(currents),))
         if not all(0.0 <= current <= self.current_max_A for current in currents):
-            return f'coil currents must be finite and in [0, {self.current_max_A}] A, ' \
-                   f'got {list(currents)}'
+            return Rejection('coil currents must be finite and in [0, {}] A, got {}',
+                             (self.current_max_A, np.array(currents, dtype=float)))
         if len(efforts) not in (0, N_CORNERS) or not all(map(math.isfinite, efforts)):
-            return f'effort (force demand) must be empty or {N_CORNERS} finite values'
+            return Rejection(f'effort (force demand) must be empty or {N_CORNERS} finite values')
         if stamp_ns % self.step_ns:
-            return f'stamp {stamp_ns} ns is not a plant step time'
+            return Rejection('stamp {} ns is not a plant step time', (stamp_ns,))
         if stamp_ns // self.step_ns > self.state_step:
-            return f'stamp {stamp_ns} ns is ahead of the plant (step {self.state_step})'
-        return ''
+            return Rejection('stamp {} ns is ahead of the plant (step {})',
+                             (stamp_ns, self.state_step))
+        return None
 
     def _follow(self, name):
         self._candidate_step = -1

@@ -59,6 +59,9 @@ from sus.topics import (
 from sus_plant import Plant, VehicleModel, VehicleParams, make_damper
 
 LOCKSTEP_ACK_PATIENCE_S = 120.0
+# How long after a hand-over the plant looks whether the new owner has commanded: one that
+# has not is warned of, once (a name no controller has, or one that starts later).
+OWNER_SILENCE_S = 1.0
 
 
 class PlantNode(Node):
@@ -82,8 +85,10 @@ class PlantNode(Node):
         self.n_steps = round(self.duration_s / self.step_s) if self.duration_s > 0.0 else None
         self.arbiter = Arbiter(self.step_ns, self.watchdog_steps, self.fail_safe_A,
                                damper.current_max_A, lockstep=self.mode == 'lockstep',
-                               owner=self.owner)
-        params.watch_value('owner', _refuse_no_owner, self.arbiter.hand_over)
+                               owner=self.owner, namespace=self.get_namespace())
+        self.owner_check = self.create_timer(OWNER_SILENCE_S, self._check_owner_heard,
+                                             autostart=False)
+        params.watch_value('owner', _refuse_no_owner, self._hand_over)
         self.road, self.messages = RoadSamples(self.step_ns), StateMessages()
         if not self.run_id:   # started by hand
             refuse_another_run(self, 'plant', created_ns)
@@ -319,6 +324,32 @@ class PlantNode(Node):
         counters.stepped()
         if self.arbiter.events:
             self.report.events()
+
+    # The owner -------------------------------------------------------------------------
+
+    def _hand_over(self, owner):
+        """The ``owner`` parameter set at run time: the arbiter hands the dampers over (a
+        relative name is in the plant's namespace), and OWNER_SILENCE_S later the executor
+        looks whether the new owner commanded (``_check_owner_heard``)."""
+        self.arbiter.hand_over(owner)
+        self.owner_check.reset()
+
+    def _check_owner_heard(self):
+        """Warn, once, if the owner has sent no valid command since it was handed the
+        dampers (the arbiter notes it in the loop), saying if no node has its name; it is
+        not refused: a controller may start after. A timer's callback, between steps."""
+        self.owner_check.cancel()
+        arbiter = self.arbiter
+        if arbiter.owner_heard:
+            return
+        on_graph = {f'{namespace.rstrip("/")}/{name}'
+                    for name, namespace in self.get_node_names_and_namespaces()}
+        absent = '' if arbiter.owner in on_graph else 'is no node on the graph and '
+        followed = 'the fail-safe current is applied' if arbiter.source is None \
+            or arbiter.fail_safe_since is not None else f'{arbiter.source!r} keeps the dampers'
+        self.get_logger().warning(
+            f'owner {arbiter.owner!r} {absent}has sent no command in {OWNER_SILENCE_S:g} s: '
+            f'{followed} until it does')
 
 
 def _refuse_no_owner(owner):

@@ -139,7 +139,8 @@ def test_a_failed_repair_leaves_the_original_and_a_retry_never_replaces_it(
     assert main(['bag', 'repair', str(killed_bag)]) == 0
     assert (killed_bag / 'killed_0.mcap.damaged').read_bytes() == original
     # The repaired file is complete now; were it damaged again, the kept original stays.
-    (killed_bag / 'killed_0.mcap').write_bytes(b'junk')
+    repaired = killed_bag / 'killed_0.mcap'
+    repaired.write_bytes(repaired.read_bytes()[:len(original) // 2])
     assert main(['bag', 'repair', str(killed_bag)]) == 2
     assert 'already kept' in capsys.readouterr().err
     assert (killed_bag / 'killed_0.mcap.damaged').read_bytes() == original

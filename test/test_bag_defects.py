@@ -7,6 +7,7 @@ import shutil
 import struct
 import subprocess
 import sys
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -204,7 +205,7 @@ def test_repair_keeps_every_intact_chunk_after_a_damaged_one(many_chunks, capsys
     assert f'dropped {len(lost)} messages' in out and f'byte offset {offset}' in out
 
 
-def test_analyze_of_a_bag_repaired_with_a_hole_is_refused(tmp_path, capsys):
+def test_a_bag_repaired_with_a_hole_is_analysed_around_it_when_allowed(tmp_path, capsys):
     path = _plant_bag(tmp_path / 'hole', n=3000)
     file = path / 'hole_0.mcap'
     chunks = [r for r in _records(file) if r[1] == 0x06]
@@ -214,8 +215,28 @@ def test_analyze_of_a_bag_repaired_with_a_hole_is_refused(tmp_path, capsys):
     file.write_bytes(bytes(data))
     assert main(['bag', 'repair', str(path)]) == 0
     capsys.readouterr()
+    # The steps of which the bag holds each plant topic: 1 ms apart, logged 1 ns after.
+    held = Counter((m.log_time_ns - 1) // 1_000_000 for m in Bag(path).messages()
+                   if m.topic in PLANT_TOPICS)
+    whole = [k for k in range(3000) if held[k] == len(PLANT_TOPICS)]
+    lost = sorted(set(range(3000)) - set(whole))
+    assert len(lost) > 100 and lost == list(range(lost[0], lost[-1] + 1))
+    before, after = lost[0] - 1, lost[-1] + 1
+    longest = (0, before) if before + 1 >= 3000 - after else (after, 2999)
+    gap = f'a gap of {len(lost)} steps after {before / 1000:.3f} s'
+    span = f'{longest[0] / 1000:.3f} s to {longest[1] / 1000:.3f} s'
     assert main(['analyze', str(path)]) == 2
-    _one_line_error(capsys, 'must be evenly spaced')
+    assert capsys.readouterr().err == (
+        f'sus analyze: error: {path}: the bag has {gap}; --allow-damaged analyses the '
+        f'longest stretch without one, {span}\n')
+    assert main(['analyze', str(path), '--allow-damaged', '--json']) == 0
+    captured = capsys.readouterr()
+    other = (after, 2999) if longest[0] == 0 else (0, before)
+    assert captured.err == (
+        f'sus analyze: warning: {path}: the bag has {gap}: analysed the longest stretch '
+        f'without one, {span}; left out {other[0] / 1000:.3f} s to {other[1] / 1000:.3f} s\n')
+    metrics = json.loads(captured.out)[str(path)]['passive']
+    assert metrics['covered_s'] == pytest.approx((longest[1] - longest[0] + 1) / 1000)
 
 
 def test_analyze_says_when_the_bag_covers_less_than_the_run(tmp_path, capsys):
@@ -385,12 +406,110 @@ def test_bag_info_counts_what_the_files_hold(tmp_path, capsys):
     information = metadata.read(path)
     information['topics_with_message_count'][0]['message_count'] = 7
     metadata.write(path, information)
-    assert main(['bag', 'info', str(path)]) == 0
-    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith('  /h '))
+    # The table and the check count the files; metadata.yaml disagreeing is said.
+    assert main(['bag', 'info', str(path)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    line = next(x for x in out if x.startswith('  /h '))
     assert line.split()[1:] == ['10', '10', 'complete']
+    assert [x for x in out if x.startswith('damaged:')] == [
+        f"damaged: {path / 'metadata.yaml'}: message counts other than those the files hold "
+        f"(topic /h 7 against 10): the bag is inconsistent; `sus bag repair` rewrites it from "
+        f"the files"]
 
 
-# -- 9. one line, not a traceback ---------------------------------------------------------
+@pytest.mark.parametrize('edit, differing', [
+    (lambda info: info.update(message_count=9999), 'message_count 9999 against 2001'),
+    (lambda info: info['topics_with_message_count'][0].update(message_count=9999),
+     'topic /h 9999 against 2001'),
+    (lambda info: info['files'][0].update(message_count=9999),
+     'file counts_0.mcap 9999 against 2001'),
+    (lambda info: info['topics_with_message_count'].clear(), 'topic /h none against 2001'),
+])
+def test_metadata_yaml_counts_other_than_the_files_are_an_inconsistent_bag(
+        tmp_path, capsys, edit, differing):
+    path = _headers_bag(tmp_path / 'counts', 2001)
+    information = metadata.read(path)
+    edit(information)
+    metadata.write(path, information)
+    said = (f"{path / 'metadata.yaml'}: message counts other than those the files hold "
+            f"({differing}): the bag is inconsistent; `sus bag repair` rewrites it from the "
+            f"files")
+    assert main(['bag', 'info', str(path)]) == 1
+    out = capsys.readouterr().out
+    assert out.count('damaged:') == 1 and f'damaged: {said}\n' in out
+    with pytest.raises(BagError) as error:
+        list(Bag(path).messages())
+    assert str(error.value) == said
+    bag = Bag(path)
+    assert len(list(bag.messages(tolerate_damage=True))) == 2001
+    assert list(map(str, bag.damage)) == [said]
+    assert main(['bag', 'repair', str(path)]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        'counts_0.mcap: complete, 2001 messages', f"wrote {path / 'metadata.yaml'}"]
+    assert main(['bag', 'info', str(path)]) == 0
+    assert metadata.read(path)['message_count'] == 2001
+
+
+def test_a_cut_file_is_not_held_against_the_counts_of_metadata_yaml(tmp_path):
+    """What a cut file lost is its damage: its count is not compared."""
+    path = _headers_bag(tmp_path / 'cut', 2000, max_duration_s=1.0)
+    file = path / 'cut_1.mcap'
+    os.truncate(file, file.stat().st_size // 2)
+    bag = Bag(path)
+    assert 1000 < len(list(bag.messages(tolerate_damage=True))) < 2000
+    assert [type(e).__name__ for e in bag.damage] == ['DamagedFile']
+
+
+# -- 9. no MCAP file; one file under two names --------------------------------------------
+
+
+VERBS = [(['bag', 'info'], 'sus bag info'), (['analyze'], 'sus analyze'),
+         (['analyze', '--allow-damaged'], 'sus analyze')]
+
+
+@pytest.mark.parametrize('content', [b'', b'hello\n', b'\x89MCAP0\r'])
+def test_a_file_that_is_no_mcap_at_all_has_nothing_to_recover(tmp_path, capsys, content):
+    """Empty, text, cut within its magic: said as `sus play` says it, not sent to repair."""
+    single = tmp_path / 'single.mcap'
+    single.write_bytes(content)
+    path = _headers_bag(tmp_path / 'bag', 10)
+    file = path / 'bag_1.mcap'   # a file beside the bag's, as a killed split leaves
+    file.write_bytes(content)
+    for bag, named in ((single, single), (path, file)):
+        for verb, command in VERBS:
+            assert main([*verb, str(bag)]) == 2
+            assert capsys.readouterr().err == \
+                f'{command}: error: {named}: not an MCAP file\n'
+    before = {p.name: p.read_bytes() for p in path.iterdir()}
+    assert main(['bag', 'repair', str(path)]) == 2
+    assert capsys.readouterr().err == (
+        f'sus bag repair: error: {file}: not an MCAP file: nothing in it to recover; move it '
+        f'out of {path} and repair again\n')
+    assert {p.name: p.read_bytes() for p in path.iterdir()} == before
+
+
+@pytest.mark.parametrize('link', [os.symlink, os.link])
+def test_a_file_under_two_names_is_refused(tmp_path, capsys, link):
+    """A link beside its target would have its messages read twice, and repair list both."""
+    path = _headers_bag(tmp_path / 'twice', 2001)
+    (path / 'twice_0.mcap').rename(path / 'real.mcap')
+    link('real.mcap' if link is os.symlink else path / 'real.mcap', path / 'twice_0.mcap')
+    said = (f'{path / "twice_0.mcap"} and {path / "real.mcap"} are one file under two names '
+            f'(a link): its messages would be read twice; keep one of the names')
+    with pytest.raises(BagError) as error:
+        Bag(path)
+    assert str(error.value) == said
+    before = {p.name: p.read_bytes() for p in path.iterdir()}
+    for verb, command in [*VERBS, (['bag', 'repair'], 'sus bag repair')]:
+        assert main([*verb, str(path)]) == 2
+        assert capsys.readouterr().err == f'{command}: error: {said}\n'
+    assert {p.name: p.read_bytes() for p in path.iterdir()} == before
+    (path / 'twice_0.mcap').unlink()   # one name kept
+    (path / 'real.mcap').rename(path / 'twice_0.mcap')
+    assert len(list(Bag(path).messages())) == 2001
+
+
+# -- 10. one line, not a traceback --------------------------------------------------------
 
 
 def test_repair_in_a_read_only_folder_is_one_line(tmp_path, monkeypatch, capsys):
@@ -434,7 +553,7 @@ def test_bag_info_into_a_closed_pipe_is_quiet(tmp_path):
     assert result.stdout.startswith('bag: ') and result.stderr == ''
 
 
-# -- 10. what info and help say -----------------------------------------------------------
+# -- 11. what info and help say -----------------------------------------------------------
 
 
 def test_bag_info_says_each_damage_once(tmp_path, capsys):

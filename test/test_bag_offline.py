@@ -159,11 +159,55 @@ def gappy_bag(run, tmp_path_factory):
     return path
 
 
-def test_analyze_of_a_bag_that_lost_states_is_one_line_naming_it(gappy_bag, capsys):
+def test_analyze_of_a_bag_that_lost_states_is_one_line_naming_it(run, gappy_bag, capsys):
     assert main(['analyze', str(gappy_bag)]) == 2
     err = capsys.readouterr().err
-    assert err.count('\n') == 1
-    assert f'{gappy_bag}: run.time_s must be evenly spaced' in err and '21 ms after 0.499 s' in err
+    assert err == (f'sus analyze: error: {gappy_bag}: the bag has a gap of 20 steps after '
+                   f'0.499 s; --allow-damaged analyses the longest stretch without one, '
+                   f'0.520 s to {run.time_s[-1]:.3f} s\n')
+
+
+def test_the_longest_stretch_of_a_bag_that_lost_states_has_the_metrics_of_the_run_over_it(
+        run, gappy_bag, capsys):
+    import json
+
+    from sus.bag.analyze import _slice
+
+    assert main(['analyze', str(gappy_bag), '--allow-damaged', '--json']) == 0
+    captured = capsys.readouterr()
+    assert captured.err == (
+        f'sus analyze: warning: {gappy_bag}: the bag has a gap of 20 steps after 0.499 s: '
+        f'analysed the longest stretch without one, 0.520 s to {run.time_s[-1]:.3f} s; left '
+        f'out 0.000 s to 0.499 s\n')
+    metrics = json.loads(captured.out)[str(gappy_bag)]['continuous_skyhook']
+    model = run_model(Bag(gappy_bag))
+    kept = _slice(run, 520, len(run.time_s))
+    expected = ride_metrics(kept, travel_limit_m=model.vehicle.suspension_travel_limit_m,
+                            coil_resistance_ohm=model.damper.coil_resistance_ohm)
+    assert set(metrics) == {*expected, 'covered_s'}
+    for name, value in expected.items():
+        assert metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-15), name
+    assert metrics['covered_s'] == pytest.approx(len(kept.time_s) * 1e-3)
+
+
+def test_the_longest_stretch_leaves_out_what_is_before_and_after_it(run, tmp_path):
+    from sus.bag.analyze import describe_gaps, gaps, longest_stretch
+    from sus.simulation import Run
+
+    keep = np.r_[0:300, 301:1000, 1100:1300]   # 1 step lost at 0.299 s, 100 at 0.999 s
+    part = Run(run.time_s[keep], run.road_m[keep], {k: v[keep] for k, v in run.outputs.items()},
+               run.current_A[keep], run.force_N[keep])
+    write_run_bag(part, tmp_path / 'two', law='passive')
+    recording = read_recording(Bag(tmp_path / 'two'), run_model(Bag(tmp_path / 'two')))
+    found = gaps(recording.run.time_s)
+    assert [(g.after_s, g.lost) for g in found] == [(pytest.approx(0.299), 1),
+                                                    (pytest.approx(0.999), 100)]
+    assert describe_gaps(found) == 'a gap of 1 step after 0.299 s and 1 more'
+    kept = longest_stretch(recording)
+    assert kept.run.time_s[[0, -1]].tolist() == pytest.approx([0.301, 0.999])
+    assert np.ravel(kept.left_out).tolist() == pytest.approx([0.0, 0.299, 1.1, 1.299])
+    assert list(kept.segments) == ['passive'] and len(kept.segments['passive'].time_s) == 699
+    assert longest_stretch(kept) is kept and gaps(kept.run.time_s) == []
 
 
 def test_the_bench_fails_a_scenario_whose_recording_lost_states(gappy_bag):

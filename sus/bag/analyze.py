@@ -4,6 +4,10 @@ The plant topics (sus.bag.topics) are joined on their header stamps; samples mis
 any plant topic are dropped and counted. From them the plant's state is rebuilt and every
 output recomputed with the vehicle model of the run. The run is cut into segments where the
 command's sender (its frame_id) changes, and sus.metrics.ride_metrics is computed for each.
+
+A run that lost steps (a recorder short of CPU, a chunk ``sus bag repair`` dropped) has gaps
+in its time, across which the metrics' filters would run at a wrong rate: ``gaps`` finds
+them, and ``longest_stretch`` keeps the longest stretch without one.
 """
 
 from dataclasses import dataclass, field
@@ -20,6 +24,7 @@ from sus.bag.topics import (
     arrays,
     stamp_ns,
 )
+from sus.metrics.ride import _STEP_RTOL
 from sus.simulation import Run
 from sus.topics import CORNER_NAMES, JOINT_STATE
 from sus_plant import N_CORNERS
@@ -59,6 +64,24 @@ class Recording:
     segments: dict = field(default_factory=dict)
     dropped_samples: int = 0
     topic_counts: dict = field(default_factory=dict)
+    #: [(from_s, to_s)] of the samples read but not kept (longest_stretch).
+    left_out: list = field(default_factory=list)
+
+
+@dataclass
+class Gap:
+    """Where a run's time steps unevenly: after the sample at ``after_s`` [s], ``step_s`` [s]
+    to the next, ``lost`` steps of the run's (its median step) missing between them."""
+
+    after_s: float
+    step_s: float
+    lost: int
+
+    def __str__(self):
+        if self.lost >= 1:
+            return f'a gap of {self.lost} step{"s" if self.lost > 1 else ""} after ' \
+                   f'{self.after_s:.3f} s'
+        return f'a step of {self.step_s * 1e3:g} ms after {self.after_s:.3f} s'
 
 
 def run_model(bag):
@@ -190,6 +213,51 @@ def _columns(topic_series, widths, stamps=None):
         columns[name] = rows[:, start:start + width]
         start += width
     return columns
+
+
+def stretches(time_s):
+    """[(begin, end)] index ranges of the stretches of ``time_s`` that step evenly, at its
+    median step as sus.metrics.even_step wants it, in order: one where it lost no step."""
+    steps = np.diff(time_s)
+    if not steps.size:
+        return [(0, len(time_s))]
+    step = np.median(steps)
+    cuts = np.flatnonzero(np.abs(steps - step) > _STEP_RTOL * step) + 1
+    bounds = np.r_[0, cuts, len(time_s)]
+    return list(zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True))
+
+
+def gaps(time_s):
+    """[Gap] between the stretches of ``time_s``, in order; [] where it steps evenly."""
+    parts = stretches(time_s)
+    step = np.median(np.diff(time_s)) if len(parts) > 1 else 0.0
+    found = []
+    for (_, end), (begin, _) in zip(parts[:-1], parts[1:], strict=True):
+        gap_s = float(time_s[begin] - time_s[end - 1])
+        found.append(Gap(float(time_s[end - 1]), gap_s, round(gap_s / step) - 1))
+    return found
+
+
+def describe_gaps(found):
+    """``found`` (gaps()) in a few words: the first, and how many more there are."""
+    return str(found[0]) + (f' and {len(found) - 1} more' if len(found) > 1 else '')
+
+
+def longest_stretch(recording):
+    """The Recording of the longest stretch of ``recording`` that steps evenly (the first
+    of equal ones), its ``left_out`` saying from when to when the samples before and after
+    it are; ``recording`` itself where it steps evenly."""
+    parts = stretches(recording.run.time_s)
+    if len(parts) == 1:
+        return recording
+    begin, end = max(parts, key=lambda part: part[1] - part[0])
+    time_s = recording.run.time_s
+    left_out = ([(float(time_s[0]), float(time_s[begin - 1]))] if begin else []) + (
+        [(float(time_s[end]), float(time_s[-1]))] if end < len(time_s) else [])
+    laws = recording.laws[begin:end]
+    run = _slice(recording.run, begin, end)
+    return Recording(run, laws, segments(run, laws), recording.dropped_samples,
+                     recording.topic_counts, left_out)
 
 
 def segments(run, laws):

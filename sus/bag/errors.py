@@ -26,6 +26,29 @@ class UnlistedFile(BagError):
         self.path = path
 
 
+class NotMcapFile(BagError):
+    """A file of a bag without the MCAP magic at its start (empty, text, another format):
+    no MCAP file at all, nothing in it to recover."""
+
+    def __init__(self, path):
+        super().__init__(f'{path}: not an MCAP file')
+        self.path = path
+
+
+class InconsistentCounts(BagError):
+    """A metadata.yaml whose message counts (the bag's, a topic's, a file's) differ from
+    those of the files it lists, read whole: edited, or written for other files.
+
+    ``differing`` says each count that differs (sus.bag.metadata.count_differences).
+    """
+
+    def __init__(self, path, differing):
+        super().__init__(f'{path}: message counts other than those the files hold '
+                         f'({", ".join(differing)}): the bag is inconsistent; '
+                         f'`sus bag repair` rewrites it from the files')
+        self.path = path
+        self.differing = differing
+
 
 class OtherRunFile(BagError):
     """A file of a bag folder whose run description (its ``sus`` record) is another run's

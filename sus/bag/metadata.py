@@ -6,6 +6,7 @@ YAML document) and as an MCAP metadata record named ``sus`` in every file of the
 """
 
 import contextlib
+from collections import Counter
 from pathlib import Path, PurePosixPath
 
 import yaml
@@ -151,6 +152,42 @@ def read(folder):
             document.get('rosbag2_bagfile_information'), dict):
         raise BagError(f'{path}: no rosbag2_bagfile_information mapping')
     return document['rosbag2_bagfile_information']
+
+
+def count_differences(information, counted):
+    """Each message count of ``information`` (the bag's, each topic's, each file's) that
+    differs from what the files hold, as '<what> <listed> against <held>'.
+
+    ``counted`` is {file name: {topic: messages}} of every file the bag lists, read whole.
+    A topic or file metadata.yaml does not list counts as listed with none; files are
+    compared only where metadata.yaml has a ``files`` list (rosbag2 writes one since its
+    version 5).
+    """
+    topics = Counter()
+    for held in counted.values():
+        topics.update(held)
+    pairs = [('message_count', information.get('message_count'), sum(topics.values()))]
+    listed = _counts(information.get('topics_with_message_count'),
+                     lambda entry: entry['topic_metadata']['name'])
+    pairs += [(f'topic {name}', listed.get(name, 'none'), topics.get(name, 0))
+              for name in {**listed, **topics}]
+    if information.get('files') is not None:
+        listed = _counts(information.get('files'), lambda entry: entry['path'])
+        pairs += [(f'file {name}', listed.get(name, 'none'),
+                   sum(counted[name].values()) if name in counted else 0)
+                  for name in {**listed, **counted}]
+    return [f'{what} {listed} against {held}' for what, listed, held in pairs
+            if listed != held]
+
+
+def _counts(entries, name_of):
+    """{name_of(entry): its message_count} of the mappings in ``entries``; an entry out of
+    shape is left out (its messages then count as listed with none)."""
+    counts = {}
+    for entry in entries if isinstance(entries, list) else []:
+        with contextlib.suppress(AttributeError, KeyError, TypeError):
+            counts[name_of(entry)] = entry['message_count']
+    return counts
 
 
 def file_names(information, folder):

@@ -6,20 +6,35 @@ uses rosbags' Jazzy type store, extended from the bag's own schemas for types it
 A bag folder holding a file of another run (its ``sus`` record's run description differing
 from the bag's: another run_id, vehicle, ...) is refused as it is opened, whether
 metadata.yaml lists that file or not: its messages would be taken for the bag's. Files
-without a run description (rosbag2's) belong to any bag.
+without a run description (rosbag2's) belong to any bag. A folder holding one file under
+two names (a link beside its target), which would be read twice, is refused too, and so is
+a bag holding a file that is no MCAP file at all.
+
+Read whole, the files are held against metadata.yaml's message counts (the bag's, each
+topic's, each file's): a disagreement is damage (sus.bag.errors.InconsistentCounts).
 """
 
 import contextlib
+import os
 import re
+import stat
 import sys
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 from mcap.records import Channel, Message, Metadata, Schema
 
 from sus.bag import metadata
-from sus.bag.errors import BagError, DamagedFile, OtherRunFile, UnlistedFile
-from sus.bag.records import salvage, scan
+from sus.bag.errors import (
+    BagError,
+    DamagedFile,
+    InconsistentCounts,
+    NotMcapFile,
+    OtherRunFile,
+    UnlistedFile,
+)
+from sus.bag.records import MAGIC, salvage, scan
 
 
 @dataclass
@@ -43,6 +58,8 @@ class Bag:
 
     Raises
     ------
+    NotMcapFile
+        For the first file without the MCAP magic (check_files).
     OtherRunFile
         For the first file of the folder of another run than the bag (other_runs).
     """
@@ -60,6 +77,7 @@ class Bag:
             raise BagError(f'{self.path}: no such bag (folder or .mcap file)')
         if not self.files:
             raise BagError(f'{self.path}: no .mcap file in the bag')
+        check_files(self.files)
         if self.path.is_dir():
             self._refuse_other_runs()
         self.damage = []
@@ -129,16 +147,26 @@ class Bag:
         With ``tolerate_damage`` a damaged file yields what precedes the damage, the error
         is added to ``self.damage`` (once) and reading goes on with the next file; otherwise
         the DamagedFile error propagates. A file metadata.yaml does not list is damage too
-        (UnlistedFile), read after the listed ones.
+        (UnlistedFile), read after the listed ones, and so, once every file has been read
+        whole, are message counts of metadata.yaml other than theirs (InconsistentCounts).
         """
         wanted = None if topics is None else set(topics)
+        counted = {}   # {file name: {topic: messages}} of the files read whole
         for path in self.files:
             try:
                 if path in self.unlisted:
                     self._damaged(UnlistedFile(path), tolerate_damage)
-                yield from self._file_messages(path, wanted)
+                counts = Counter()
+                yield from self._file_messages(path, wanted, counts)
+                counted[path.name] = counts
             except DamagedFile as error:
                 self._damaged(error, tolerate_damage)
+        if self.information is not None and len(counted) == len(self.files) \
+                and not self.unlisted:
+            differing = metadata.count_differences(self.information, counted)
+            if differing:
+                self._damaged(InconsistentCounts(self.path / metadata.FILE_NAME, differing),
+                              tolerate_damage)
 
     def _damaged(self, error, tolerate_damage):
         if not tolerate_damage:
@@ -146,10 +174,14 @@ class Bag:
         if str(error) not in map(str, self.damage):
             self.damage.append(error)
 
-    def _file_messages(self, path, wanted):
-        channels = {}
+    def _file_messages(self, path, wanted, counts):
+        """Yield the BagMessages of ``wanted`` in ``path``, counting those of every topic
+        into ``counts``."""
+        channels, topics = {}, {}
         for _, record in scan(path):
             if isinstance(record, Message):
+                if record.channel_id in topics:
+                    counts[topics[record.channel_id]] += 1
                 channel = channels.get(record.channel_id)
                 if channel is not None:
                     yield BagMessage(channel[0], channel[1], record.log_time,
@@ -158,6 +190,7 @@ class Bag:
                 self._schemas[record.id, path] = record
             elif isinstance(record, Channel):
                 channels[record.id] = self._channel(path, record, wanted)
+                topics[record.id] = record.topic
 
     def _channel(self, path, channel, wanted):
         if wanted is not None and channel.topic not in wanted:
@@ -196,6 +229,28 @@ class Bag:
                                f'{message.log_time_ns} ns cannot be deserialised as '
                                f'{message.type} ({error})') from None
             yield message, decoded
+
+
+def check_files(paths):
+    """BagError for the first of ``paths`` (the MCAP files of a bag) that cannot be read or
+    is one of them under another name (a link: it would be read twice); NotMcapFile for the
+    first without the MCAP magic (empty, text, another format), nothing in it to read."""
+    names = {}
+    for path in paths:
+        try:
+            status = os.stat(path)
+            if not stat.S_ISREG(status.st_mode):
+                raise BagError(f'{path}: not a file')
+            with open(path, 'rb') as stream:
+                head = stream.read(len(MAGIC))
+        except OSError as error:
+            raise BagError(f'{path}: cannot read: {error.strerror}') from None
+        first = names.setdefault((status.st_dev, status.st_ino), path)
+        if first != path:
+            raise BagError(f'{first} and {path} are one file under two names (a link): its '
+                           f'messages would be read twice; keep one of the names')
+        if head != MAGIC:
+            raise NotMcapFile(path)
 
 
 def other_runs(folder, paths, listed):

@@ -9,12 +9,14 @@ file holds it (a later chunk, the summary section when that is whole); the messa
 channel defined nowhere readable are skipped, and counted. A repair that fails (a full
 disk) leaves the original as it was, and one never replaces a kept original. metadata.yaml
 is then rebuilt from all files, the offered QoS of the old one kept, so that rosbag2,
-rosbags and sus read the bag again. A complete bag (every file whole and listed) is left
-as it is.
+rosbags and sus read the bag again. A complete bag (every file whole and listed, with the
+message counts metadata.yaml gives) is left as it is.
 
 A file of another run (its ``sus`` record's run description differing from the bag's:
 another run_id, vehicle, ...) is never taken in: repair refuses the bag, touching nothing,
-until it is moved away. Files without a run description (rosbag2's) belong to any bag.
+until it is moved away. Files without a run description (rosbag2's) belong to any bag. A
+bag holding a file that is no MCAP file at all (nothing in it to recover), or one file
+under two names (a link), is refused too, as the reader refuses it.
 """
 
 import contextlib
@@ -32,8 +34,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from sus.bag import metadata, qos
-from sus.bag.errors import BagError, DamagedFile
-from sus.bag.reader import _file_index, other_runs
+from sus.bag.errors import BagError, DamagedFile, NotMcapFile
+from sus.bag.reader import _file_index, check_files, other_runs
 from sus.bag.records import _FOOTER, MAGIC, salvage
 from sus.bag.writer import CHUNK_SIZE_BYTES, LIBRARY, Topic
 
@@ -135,10 +137,15 @@ def repair(folder):
     paths = sorted(folder.glob('*.mcap'), key=_file_index)
     if not paths:
         raise BagError(f'{folder}: no .mcap file to repair')
+    try:
+        check_files(paths)
+    except NotMcapFile as error:
+        raise BagError(f'{error}: nothing in it to recover; move it out of {folder} and '
+                       f'repair again') from None
     listed = _listed(folder)
     _refuse_other_runs(folder, paths, listed)
     offered = _offered(listed)
-    reports, files, topics, custom = [], [], {}, {}
+    reports, files, topics, custom, counted = [], [], {}, {}, {}
     for path in paths:
         contents = _Contents.of(path)
         if contents.damage:
@@ -152,9 +159,13 @@ def repair(folder):
         reports.append(report)
         files.append(_file_entry(path, contents.messages))
         _count_topics(contents, topics)
+        counted[path.name] = Counter(contents.channels[m.channel_id].topic
+                                     for m in contents.messages
+                                     if m.channel_id in contents.channels)
         custom = custom or contents.custom
     whole = listed is not None and not any(r.damage for r in reports) and \
-        listed.get('relative_file_paths') == [p.name for p in paths]
+        listed.get('relative_file_paths') == [p.name for p in paths] and \
+        not metadata.count_differences(listed, counted)
     if not whole:
         metadata.write(folder, metadata.bag_information(files, list(topics.values()), custom))
     return reports, not whole

@@ -13,7 +13,8 @@ def add_arguments(parser):
     parser.add_argument('--out', type=Path, help='folder for the PNGs and report.md')
     parser.add_argument('--json', action='store_true', help='print the metrics as JSON')
     parser.add_argument('--allow-damaged', action='store_true',
-                        help='analyse what precedes the damage of a cut or corrupt file')
+                        help='analyse what precedes the damage of a cut or corrupt file, and '
+                             'the longest stretch without a gap of a run that lost steps')
 
 
 def main(args):
@@ -48,6 +49,9 @@ def analyse(path, out=None, allow_damaged=False):
     recording = read_recording(bag, model, allow_damaged)
     for error in bag.damage:
         print(f'sus analyze: warning: {error}', file=sys.stderr)
+    recording, left_out = _without_gaps(path, recording, allow_damaged)
+    if left_out:
+        print(f'sus analyze: warning: {left_out}', file=sys.stderr)
     try:
         # As sus.metrics.vehicle_ride_metrics scores the run: a study's row, a bench's.
         metrics = report.metrics_by_segment(
@@ -62,9 +66,31 @@ def analyse(path, out=None, allow_damaged=False):
         name = Path(path).name
         figures = report.write_figures(recording, out, name)
         page = out / f'{name}.md'
-        page.write_text(report.markdown(bag, recording, metrics, figures))
+        text = report.markdown(bag, recording, metrics, figures)
+        if left_out:
+            text += f'\n**Longest stretch without a gap only**: {left_out}.\n'
+        page.write_text(text)
         print(f'wrote {page} and {write_html(page)}')
     return metrics, bag.custom
+
+
+def _without_gaps(path, recording, allow_damaged):
+    """(``recording``, ''), or where it lost steps (its longest stretch without a gap, the
+    line saying what it leaves out) with ``allow_damaged``, a ValueError saying where the
+    first gap is without."""
+    from sus.bag.analyze import describe_gaps, gaps, longest_stretch
+
+    found = gaps(recording.run.time_s)
+    if not found:
+        return recording, ''
+    kept = longest_stretch(recording)
+    span = f'{kept.run.time_s[0]:.3f} s to {kept.run.time_s[-1]:.3f} s'
+    if not allow_damaged:
+        raise ValueError(f'{path}: the bag has {describe_gaps(found)}; --allow-damaged '
+                         f'analyses the longest stretch without one, {span}')
+    left_out = ' and '.join(f'{begin:.3f} s to {end:.3f} s' for begin, end in kept.left_out)
+    return kept, (f'{path}: the bag has {describe_gaps(found)}: analysed the longest '
+                  f'stretch without one, {span}; left out {left_out}')
 
 
 def _check_writable(out):

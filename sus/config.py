@@ -4,10 +4,12 @@ A params file maps node names (or wildcards: ``/**`` for every node, ``applies_t
 ``ros__parameters``; nested mappings become dotted parameter names, as ROS 2 does. The
 nodes read the same files through ``--ros-args --params-file``, and the numbers here are
 theirs (sus.params_yaml: ``44e3`` is a number). Every value is checked by the core object it
-builds and against the range of its schema entry (SECTIONS).
+builds, against the range of its schema entry (SECTIONS), and for the ROS 2 type the nodes
+declare it with (type_problem: ``25000`` is no double).
 """
 
 import functools
+import math
 import os
 import re
 from pathlib import Path
@@ -41,6 +43,18 @@ SECTIONS = {
 #: What a params file given to the offline tools may hold under ``/**``: the sections, and
 #: the parameter every ROS node has.
 KNOWN_SECTIONS = {*SECTIONS, 'use_sim_time'}
+
+#: The ROS 2 type of a parameter of each schema type (sus_plant.schema), as the nodes
+#: declare it (sus.nodes.parameters) and sus.params_yaml.ros_type names a value's.
+ROS_TYPES = {float: 'double', int: 'integer', bool: 'bool', str: 'string',
+             tuple: 'double array'}
+
+#: Where a section of each family (a config/*.yaml file's name) goes, said of one found in
+#: another family's file.
+FAMILY_HINTS = {'vehicle': "the vehicle's go in --vehicle",
+                'controllers': "a law's gains go in --controllers",
+                'roads': "a road's come from config/roads.yaml (sus simulate --set changes one)",
+                'sensors': "the sensors' and the estimator's come from config/sensors.yaml"}
 
 
 class ConfigError(ValueError):
@@ -78,7 +92,27 @@ def read_yaml(path, what=''):
         raise ConfigError(f'{path}: cannot read{" " + what if what else ""}: '
                           f'{error.strerror}') from error
     except yaml.YAMLError as error:
-        raise ConfigError(f'{path}: not valid YAML: {error}') from error
+        raise ConfigError(f'{path}: not valid YAML: {yaml_problem(error)}') from error
+
+
+def yaml_problem(error):
+    """A yaml.YAMLError in one line, with the line and column of what is wrong: PyYAML's
+    own text takes several and calls the file "<unicode string>"."""
+    if not isinstance(error, yaml.MarkedYAMLError):
+        return ' '.join(str(error).split())
+
+    def where(mark):
+        return f'line {mark.line + 1}, column {mark.column + 1}'
+
+    problem, mark = error.problem or error.context, error.problem_mark or error.context_mark
+    text = f'{problem} ({where(mark)})' if mark else problem
+    context_mark = error.context_mark
+    if error.problem and error.context:
+        text += f', {error.context}'
+        if context_mark and (context_mark.line, context_mark.column) != \
+                (mark.line, mark.column):
+            text += f' from {where(context_mark)}'
+    return ' '.join(text.split())
 
 
 def load_params_file(path, node_name=None):
@@ -159,8 +193,92 @@ def load_params(paths, node_name=None):
         for name, value in load_params_file(path, node_name).items():
             if node_name is None:
                 _check_offline_name(path, name, value)
+                _check_type(path, name, value)
             params[name] = (value, Path(path))
     return params
+
+
+def _check_type(path, name, value):
+    """Refuse a value of ``path`` for the parameter ``name`` of a section that is not of the
+    ROS 2 type the nodes declare it with: rclpy refuses it (25000 for a double)."""
+    prefix, _, key = name.partition('.')
+    entry = SECTIONS[prefix][1].get(key) if prefix in SECTIONS else None
+    problem = entry is not None and type_problem(entry, value)
+    if problem:
+        raise ConfigError(f'{path}: {name}: {problem}')
+
+
+def type_problem(entry, value):
+    """Why ``value``, read from a params file, is not of the ROS 2 type of schema entry
+    ``entry``, '' if it is: the one rule by which the offline tools refuse what rclpy
+    refuses as a node starts (an integer for a double, a double for an integer, a string
+    for a number, ...)."""
+    expected = ROS_TYPES[entry.type]
+    found = params_yaml.ros_type(value)
+    if found == expected or found == 'array' and expected.endswith(' array'):
+        return ''
+    if found is None:
+        got = 'no value' if value is None else \
+            f'{value!r}, which ROS 2 takes for no parameter (an array holds one type)'
+    else:
+        got = f'the {found} {value!r}'
+    hint = ''
+    if found == 'integer' and expected == 'double':
+        hint = f': the nodes refuse an integer for a double, write {float(value)!r}'
+    elif found == 'integer array' and expected == 'double array':
+        hint = ': the nodes refuse integers for doubles, write each with a dot'
+    return f'expected {_a(expected)}, got {got}{hint}'
+
+
+def _a(noun):
+    return f'an {noun}' if noun[0] in 'aeiou' else f'a {noun}'
+
+
+def check_family(paths, family, option):
+    """Refuse a section of the files ``paths``, given with ``option`` (--vehicle) as the
+    files of ``family`` (a config/*.yaml name, vehicle), that is another family's (a law's):
+    the offline tools read it from that family's files only, and would ignore it here."""
+    for name, (_, path) in load_params(paths or ()).items():
+        found = SECTIONS.get(name.partition('.')[0], (family,))[0]
+        if found != family:
+            raise ConfigError(f'{path}: {name}: a parameter of config/{found}.yaml, not of '
+                              f'a {option} file: {FAMILY_HINTS[found]}')
+
+
+def check_node_sections(paths, nodes, ros_parameters):
+    """Refuse a section of the files ``paths`` under a node name none of ``nodes`` has
+    ({name: the dataclass of its parameters}: sus.node_parameters.NODES), and in one of
+    theirs, a key that node does not have (besides ``ros_parameters``, which every ROS node
+    has: sus.nodes.parameters.ROS_PARAMETERS) or a value of another ROS type (type_problem).
+
+    The offline tools read no node's section, but their files are the nodes' too (sus paper
+    --nodes passes them on): what a node would refuse, or never read, is refused. The nodes
+    are given: sus.config stays clear of them (and of rclpy).
+    """
+    for path in paths or ():
+        for key, parameters in _node_entries(Path(path)).items():
+            if key != '/**':
+                _check_node_section(path, key, parameters, nodes, ros_parameters)
+
+
+def _check_node_section(path, key, parameters, nodes, ros_parameters):
+    name = key.rpartition('/')[2]
+    wildcard = name in ('*', '**')
+    if not wildcard and name not in nodes:
+        raise ConfigError(f'{path}: {key}: no sus node is named {name} (known: '
+                          f'{", ".join(nodes)}, or a wildcard: * or **)')
+    known = {}
+    for node in nodes if wildcard else [name]:
+        known = {**schema(nodes[node]), **known}
+    for parameter, value in _flatten(path, parameters).items():
+        if parameter in ros_parameters:
+            continue
+        if parameter not in known:
+            raise ConfigError(f'{path}: {key}: {parameter}: unknown parameter of '
+                              f'{"every sus node" if wildcard else f"the {name} node"}')
+        problem = type_problem(known[parameter], value)
+        if problem:
+            raise ConfigError(f'{path}: {key}: {parameter}: {problem}')
 
 
 def _check_offline_name(path, name, value):
@@ -181,9 +299,10 @@ def section(params, prefix):
     return {name[len(start):]: value for name, value in params.items() if name.startswith(start)}
 
 
-def build(section_params, prefix, factory, *args):
+def build(section_params, prefix, factory, *args, read=()):
     """Call ``factory(*args, **values)``; a ParameterError, or a value out of the range of
-    its schema entry, is raised as a ConfigError naming key and file."""
+    its schema entry, is raised as a ConfigError naming key and file (for a section none of
+    whose values are in a file, the files ``read``)."""
     values = {name: value for name, (value, _) in section_params.items()}
     found = out_of_range(prefix, values)
     if found:
@@ -195,7 +314,7 @@ def build(section_params, prefix, factory, *args):
         # In the order of the section's keys (not sorted by path): the line is the same
         # wherever the files are.
         files = list(dict.fromkeys(str(path) for _, path in section_params.values()))
-        files = files or ['(defaults)']
+        files = files or [str(path) for path in read] or ['(defaults)']
         raise ConfigError(f'{", ".join(files)}: {prefix}: {error}') from error
 
 
@@ -208,9 +327,24 @@ def out_of_range(prefix, values):
     """
     entries = SECTIONS.get(prefix, ('', {}))[1]
     for key, value in values.items():
-        problem = key in entries and entries[key].problem(value)
+        problem = key in entries and _range_problem(entries[key], value)
         if problem:
             return key, problem
+    return None
+
+
+def _range_problem(entry, value):
+    """Parameter.problem, but for an entry with an infinite bound (a mass, [0, inf]) one
+    message for every number it refuses, NaN and inf included: the range alone would pass
+    inf to the core, which says it in other words than the range says NaN's."""
+    problem = entry.problem(value)
+    if entry.choices or entry.range is None or all(map(math.isfinite, entry.range)):
+        return problem
+    numbers = value if isinstance(value, (list, tuple)) else [value]
+    numbers = [x for x in numbers if isinstance(x, (int, float)) and not isinstance(x, bool)]
+    if problem or not all(map(math.isfinite, numbers)):
+        low, high = entry.range
+        return f'must be a finite number in [{low:g}, {high:g}], got {value!r}'
     return None
 
 
@@ -224,14 +358,17 @@ def load_model(paths=None):
     Returns ``(model, options)`` with options ``{'step_s': ..., 'substeps': ...}``, the
     keyword arguments of sus_plant.Plant and sus.simulation.simulate.
     """
-    return build_model(load_params(paths or default_files('vehicle')))
+    paths = paths or default_files('vehicle')
+    return build_model(load_params(paths), read=paths)
 
 
-def build_model(params):
-    """``load_model`` from parameters as ``load_params`` gives them ({name: (value, source)})."""
-    vehicle = build(section(params, 'vehicle'), 'vehicle', VehicleParams.from_params)
-    damper = build(section(params, 'damper'), 'damper', make_damper)
-    options = build(section(params, 'plant'), 'plant', _plant_options)
+def build_model(params, read=()):
+    """``load_model`` from parameters as ``load_params`` gives them ({name: (value, source)})
+    (read from the files ``read``, which errors name for a section none of them holds)."""
+    vehicle = build(section(params, 'vehicle'), 'vehicle', VehicleParams.from_params,
+                    read=read)
+    damper = build(section(params, 'damper'), 'damper', make_damper, read=read)
+    options = build(section(params, 'plant'), 'plant', _plant_options, read=read)
     return VehicleModel(vehicle, damper), options
 
 
@@ -242,29 +379,33 @@ def load_law(name, damper, paths=None, vehicle=None):
     """
     if name not in LAWS:
         raise ConfigError(f'unknown law {name!r}; known: {", ".join(sorted(LAWS))}')
-    params = load_params(paths or default_files('controllers'))
-    return build(section(params, name), name, make_law, name, damper, vehicle)
+    paths = paths or default_files('controllers')
+    return build(section(load_params(paths), name), name, make_law, name, damper, vehicle,
+                 read=paths)
 
 
 def load_sensors(plant_rate_hz, paths=None):
     """The vehicle's sensors (sus_plant.sensors.VehicleSensors) from the sensors params files,
     read at ``plant_rate_hz`` [Hz]."""
-    params = load_params(paths or default_files('sensors'))
-    return build(section(params, 'sensors'), 'sensors', make_sensors, plant_rate_hz)
+    paths = paths or default_files('sensors')
+    return build(section(load_params(paths), 'sensors'), 'sensors', make_sensors, plant_rate_hz,
+                 read=paths)
 
 
 def load_estimator(sample_s, paths=None):
     """The estimator of sensor mode (sus_controller.estimator.VelocityEstimator) from the
     sensors params files, sampling every ``sample_s`` [s]."""
-    params = load_params(paths or default_files('sensors'))
-    return build(section(params, 'estimator'), 'estimator', VelocityEstimator, sample_s)
+    paths = paths or default_files('sensors')
+    return build(section(load_params(paths), 'estimator'), 'estimator', VelocityEstimator,
+                 sample_s, read=paths)
 
 
 def load_road(name, axle_positions_m, paths=None, overrides=None,
               overrides_from='(command line)'):
     """The road profile ``name`` with its parameters from the roads params files, then
     ``overrides`` ({key: value}), which errors say came from ``overrides_from``."""
-    params = section(load_params(paths or default_files('roads')), name)
+    paths = paths or default_files('roads')
+    params = section(load_params(paths), name)
     overrides = overrides or {}
     # The road's constructor would name an unknown key as a Python TypeError; an unknown
     # road, make_road names.
@@ -274,7 +415,7 @@ def load_road(name, axle_positions_m, paths=None, overrides=None,
         raise ConfigError(f'{overrides_from}: {name}: unknown parameter(s): '
                           f'{", ".join(unknown)} (known: {", ".join(known)})')
     params.update({key: (value, Path(overrides_from)) for key, value in overrides.items()})
-    return build(params, name, make_road, name, axle_positions_m)
+    return build(params, name, make_road, name, axle_positions_m, read=paths)
 
 
 def _plant_options(rate_hz, substeps, clock_period_steps):

@@ -50,12 +50,12 @@ class NodeRunFailed(RuntimeError):
     """A run through the nodes ended with a non-zero status; the message names its log."""
 
 
-def run_paper_nodes(folder, domain_id=None, vehicle_files=None):
+def run_paper_nodes(folder, domain_id=None, vehicle_files=None, controller_files=None):
     """The same runs through the ROS nodes over DDS, in lockstep, each recorded as a bag.
 
     Every run is ``sus up --mode lockstep --record folder/<scenario>_<law>``, its nodes'
-    output in ``folder/<scenario>_<law>.log``; the bags are read back (sus.bag.analyze)
-    into {scenario: {law: Run}}.
+    output in ``folder/<scenario>_<law>.log``, the vehicle and controllers files passed to
+    every node; the bags are read back (sus.bag.analyze) into {scenario: {law: Run}}.
     """
     import subprocess
     import sys
@@ -64,13 +64,14 @@ def run_paper_nodes(folder, domain_id=None, vehicle_files=None):
     from sus.bag.reader import Bag
 
     folder.mkdir(parents=True, exist_ok=True)
-    files = [word for path in vehicle_files or () for word in ('--params-file', str(path))]
+    files = [word for path in [*(vehicle_files or ()), *(controller_files or ())]
+             for word in ('--params-file', str(path))]
     domain = ['--domain-id', str(domain_id)] if domain_id is not None else []
     runs = {}
     for scenario, profile in SCENARIOS.items():
         runs[scenario] = {}
         for law in LAWS:
-            bag_path = folder / f'{scenario}_{law}'
+            bag_path = folder / case_name(scenario, law)
             command = [sys.executable, '-m', 'sus.cli.main', 'up', '--road', profile,
                        '--controller', law, '--mode', 'lockstep', '--duration',
                        str(DURATION_S), '--record', str(bag_path), '--quiet', *domain, *files]
@@ -84,6 +85,11 @@ def run_paper_nodes(folder, domain_id=None, vehicle_files=None):
             bag = Bag(bag_path)
             runs[scenario][law] = read_recording(bag, run_model(bag)).run
     return runs
+
+
+def case_name(scenario, law):
+    """The name of the bag (and log) of ``scenario`` run with ``law``: pitch_passive."""
+    return f'{scenario}_{law}'
 
 
 def largest_difference(runs, reference):

@@ -15,12 +15,20 @@ import yaml
 
 INT = 'tag:yaml.org,2002:int'
 FLOAT = 'tag:yaml.org,2002:float'
+MERGE = 'tag:yaml.org,2002:merge'
+
+
+#: How deep a params file may nest its mappings and sequences: its own need five levels
+#: (node, ros__parameters, section, sensor, key); PyYAML's composer recurses a few Python
+#: frames a level and ran out of stack (RecursionError, no line) near 300.
+MAX_DEPTH = 100
 
 
 class ParamsLoader(yaml.SafeLoader):
     """PyYAML's safe loader with rcl's integers (decimal, octal, hex) and doubles, refusing a
     key given twice in a mapping, and an alias, as rcl does ("Will not support aliasing"):
-    a file of aliases of aliases of 742 bytes took PyYAML 69 s and 4.3 GB."""
+    a file of aliases of aliases of 742 bytes took PyYAML 69 s and 4.3 GB. Each of its
+    errors says the line it is on."""
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):
@@ -28,7 +36,24 @@ class ParamsLoader(yaml.SafeLoader):
             raise yaml.composer.ComposerError(
                 None, None, f'an alias (*{event.anchor}): ROS 2 reads no aliases in a params '
                 f'file; write the values out', event.start_mark)
-        return super().compose_node(parent, index)
+        self.depth = getattr(self, 'depth', 0) + 1
+        try:
+            if self.depth > MAX_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f'nested more than {MAX_DEPTH} levels deep',
+                    self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+    def construct_object(self, node, deep=False):
+        # A tag PyYAML cannot build (!!int 1e3, !!timestamp x) raises a ValueError or a
+        # TypeError without the line.
+        try:
+            return super().construct_object(node, deep)
+        except (ValueError, TypeError, AttributeError) as error:
+            raise yaml.constructor.ConstructorError(
+                None, None, f'{node.tag}: {error}', node.start_mark) from error
 
     yaml_implicit_resolvers = {
         first: [(tag, regexp) for tag, regexp in resolvers if tag not in (INT, FLOAT)]
@@ -41,6 +66,11 @@ class ParamsLoader(yaml.SafeLoader):
         if isinstance(node, yaml.MappingNode):
             seen = set()
             for key_node, _ in node.value:
+                if key_node.tag == MERGE:
+                    # rcl has no merge keys: its nodes would read other parameters.
+                    raise yaml.constructor.ConstructorError(
+                        None, None, 'a merge key (<<): ROS 2 merges no mappings in a params '
+                        'file; write the values out', key_node.start_mark)
                 key = self.construct_object(key_node, deep=True)
                 if not isinstance(key, Hashable):
                     continue    # PyYAML's own error names it
@@ -75,6 +105,24 @@ def _double(loader, node):
 
 
 ParamsLoader.add_constructor(FLOAT, _double)
+
+
+def ros_type(value):
+    """The type of the ROS 2 parameter rcl makes of ``value`` (a value of a params file, as
+    ``load`` reads it): 'bool', 'integer', 'double', 'string', or an array of one of them
+    ('double array'); 'array' for an empty one, None for what rcl makes no parameter of (no
+    value, an array of mixed types or of arrays)."""
+    if isinstance(value, list):
+        kinds = {ros_type(item) for item in value}
+        if not kinds:
+            return 'array'
+        kind = kinds.pop()
+        return f'{kind} array' if not kinds and kind in SCALAR_TYPES.values() else None
+    return next((name for kind, name in SCALAR_TYPES.items() if isinstance(value, kind)), None)
+
+
+#: The ROS 2 type of each scalar a params file holds; bool first, as it is an int.
+SCALAR_TYPES = {bool: 'bool', int: 'integer', float: 'double', str: 'string'}
 
 
 def load(text):

@@ -261,3 +261,27 @@ def test_a_verb_interrupted_in_its_imports_exits_130_without_a_traceback(after_s
     err = process.communicate(timeout=30)[1]
     # 130 from the verb; killed by SIGINT if it came before Python's handler (start-up).
     assert process.returncode in (130, -signal.SIGINT) and err == '', err
+
+
+def test_laws_refuses_a_law_s_section_in_a_vehicle_file(tmp_path, capsys):
+    # It was ignored: every law ran with the default gains, exit status 0.
+    from sus.config import config_dir
+
+    path = tmp_path / 'gain1k.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    continuous_skyhook:\n'
+                    '      skyhook_gain_N_s_per_m: 1000.0\n')
+    assert main(['laws', '--vehicle', str(config_dir() / 'vehicle.yaml'), '--vehicle',
+                 str(path)]) == 2
+    assert capsys.readouterr().err == (
+        f"sus laws: error: {path}: continuous_skyhook.skyhook_gain_N_s_per_m: a parameter of "
+        f"config/controllers.yaml, not of a --vehicle file: a law's gains go in --controllers\n")
+
+
+def test_laws_names_the_controllers_file_that_lacks_a_law(tmp_path, capsys):
+    # It said "(defaults): passive: ...", of a file the user gave instead of them.
+    path = tmp_path / 'ctrl.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    continuous_skyhook:\n'
+                    '      skyhook_gain_N_s_per_m: 1000.0\n')
+    assert main(['laws', '--controllers', str(path)]) == 2
+    assert capsys.readouterr().err == (f'sus laws: error: {path}: passive: missing parameter(s) '
+                                       f'for passive: damping_N_s_per_m\n')

@@ -36,15 +36,16 @@ HEAD = '/**:\n  ros__parameters:\n'
 
 @pytest.mark.parametrize('text, message', [
     (HEAD + '    vehicle:\n      sprung_mass_kg: -5.0\n',
-     r'override.yaml: vehicle: sprung_mass_kg must be in \[0, inf\], got -5.0'),
+     r'override.yaml: vehicle: sprung_mass_kg must be a finite number in \[0, inf\], got -5.0'),
     (HEAD + '    vehicle:\n      sprung_mass_kg: heavy\n',
-     'vehicle: sprung_mass_kg must be a number'),
+     "override.yaml: vehicle.sprung_mass_kg: expected a double, got the string 'heavy'$"),
     (HEAD + '    damper:\n      model: magic\n', 'damper: model must be one of bingham, bouc_wen'),
     (HEAD + '    damper:\n      model: bouc_wen\n      coil_time_constant_s: 0.0\n',
      'override.yaml.*damper: damper.coil_time_constant_s must be finite and > 0'),
     (HEAD + '    damper:\n      model: bouc_wen\n      alpha_max_N_per_m: 1.0\n',
      'damper: damper.alpha_max_N_per_m must be at least alpha_min_N_per_m'),
-    (HEAD + '    plant:\n      rate_hz: 0\n', r'plant: rate_hz must be in \[250, 100000\], got 0'),
+    (HEAD + '    plant:\n      rate_hz: 0.0\n',
+     r'plant: rate_hz must be in \[250, 100000\], got 0.0'),
     (HEAD + '    plant:\n      clock_period_steps: 0\n',
      r'plant: clock_period_steps must be in \[1, 50\], got 0'),
     (HEAD + '    vehicle:\n      tyre_rate: 1.0\n', 'unknown parameter.*tyre_rate'),
@@ -155,7 +156,8 @@ def test_road_override_from_command_line(model):
 @pytest.mark.parametrize('text, message', [
     (HEAD + '    sensors:\n      deflection_sensor:\n        delay_s: 0.0015\n',
      'override.yaml.*sensors: deflection_sensor.delay_s must be a whole number of plant steps'),
-    (HEAD + '    sensors:\n      seed: 1.5\n', 'sensors: seed must be an integer >= 0'),
+    (HEAD + '    sensors:\n      seed: 1.5\n',
+     'override.yaml: sensors.seed: expected an integer, got the double 1.5$'),
     (HEAD + '    estimator:\n      derivative_time_constant_s: 0.0\n',
      'override.yaml.*estimator: derivative_time_constant_s must be finite and > 0'),
 ])
@@ -172,3 +174,128 @@ def test_a_binary_params_file_is_one_error(tmp_path):
     path.write_bytes(b'\x00\xab\xff' * 40)
     with pytest.raises(ConfigError, match='binary.yaml: not a text file'):
         load_model([path])
+
+
+@pytest.mark.parametrize('text, line', [
+    # rclpy refuses a parameter of another type than it is declared with: "Trying to set
+    # parameter 'vehicle.sprung_mass_kg' to '25000' of type 'INTEGER', expecting type
+    # 'DOUBLE'" (rclpy.node.Node.declare_parameters); the offline tools read it as 25000 kg.
+    (HEAD + '    vehicle:\n      sprung_mass_kg: 25000\n',
+     'vehicle.sprung_mass_kg: expected a double, got the integer 25000: the nodes refuse an '
+     'integer for a double, write 25000.0'),
+    (HEAD + '    vehicle:\n      sprung_mass_kg: 0x61A8\n',
+     'vehicle.sprung_mass_kg: expected a double, got the integer 25000: the nodes refuse an '
+     'integer for a double, write 25000.0'),
+    (HEAD + '    vehicle:\n      sprung_mass_kg:\n',
+     'vehicle.sprung_mass_kg: expected a double, got no value'),
+    (HEAD + '    vehicle:\n      axle_positions_m: [3, 1, -1, -3]\n',
+     'vehicle.axle_positions_m: expected a double array, got the integer array [3, 1, -1, -3]: '
+     'the nodes refuse integers for doubles, write each with a dot'),
+    # rcl ends the node: "Sequence should be of same type".
+    (HEAD + '    vehicle:\n      axle_positions_m: [3.0, 1, -1.0, -3.0]\n',
+     'vehicle.axle_positions_m: expected a double array, got [3.0, 1, -1.0, -3.0], which ROS 2 '
+     'takes for no parameter (an array holds one type)'),
+    (HEAD + '    plant:\n      substeps: 2.0\n',
+     'plant.substeps: expected an integer, got the double 2.0'),
+    (HEAD + '    damper:\n      model: 1\n', 'damper.model: expected a string, got the integer 1'),
+])
+def test_a_value_the_nodes_refuse_for_its_type_is_refused(tmp_path, text, line):
+    import re
+
+    from sus.config import default_files
+    path = write(tmp_path, text, 'typed.yaml')
+    with pytest.raises(ConfigError, match=f'^{re.escape(f"{path}: {line}")}$'):
+        load_model(default_files('vehicle') + [path])
+
+
+def check_node_sections(path):
+    """sus.config.check_node_sections with sus's nodes, as the offline verbs call it."""
+    from sus.config import check_node_sections
+    from sus.node_parameters import NODES
+    from sus.nodes.parameters import ROS_PARAMETERS
+
+    check_node_sections([path], NODES, ROS_PARAMETERS)
+
+
+@pytest.mark.parametrize('text, line', [
+    ('/plant:\n  ros__parameters:\n    nosuchkey: 1\n',
+     '/plant: nosuchkey: unknown parameter of the plant node'),
+    # The plant's, not the road's.
+    ('road:\n  ros__parameters:\n    watchdog_timeout_steps: 3\n',
+     'road: watchdog_timeout_steps: unknown parameter of the road node'),
+    ("'/*':\n  ros__parameters:\n    nosuchkey: 1\n",
+     '/\\*: nosuchkey: unknown parameter of every sus node'),
+    ('/nosuchnode:\n  ros__parameters:\n    mode: lockstep\n',
+     r'/nosuchnode: no sus node is named nosuchnode \(known: plant, controller, road, or a '
+     r'wildcard: \* or \*\*\)'),
+    ('/ns/recorder:\n  ros__parameters:\n    use_sim_time: true\n',
+     '/ns/recorder: no sus node is named recorder'),
+    # Of the type the node declares it with, as in a section of the model.
+    ('plant:\n  ros__parameters:\n    publish_sensors: 1\n',
+     'plant: publish_sensors: expected a bool, got the integer 1$'),
+    ('/**/controller:\n  ros__parameters:\n    compute_delay_s: 0\n',
+     r'/\*\*/controller: compute_delay_s: expected a double, got the integer 0: the nodes refuse '
+     r'an integer for a double, write 0.0$'),
+])
+def test_a_node_section_holds_only_that_node_s_parameters(tmp_path, text, line):
+    path = write(tmp_path, text, 'nodes.yaml')
+    with pytest.raises(ConfigError, match=f'^{path}: {line}'):
+        check_node_sections(path)
+
+
+def test_the_parameters_of_each_node_under_any_name_rcl_gives_it_pass(tmp_path):
+    from sus.config import config_dir
+    path = write(tmp_path, "'/*':\n  ros__parameters:\n    realtime_priority: 10\n"
+                           '/ns/**/controller:\n  ros__parameters:\n    law: passive\n'
+                           '    use_sim_time: true\n    start_type_description_service: false\n'
+                           'road:\n  ros__parameters:\n    lead_steps: 5\n' + HEAD
+                 + '    vehicle:\n      sprung_mass_kg: 2.0e4\n')
+    check_node_sections(path)
+    check_node_sections(config_dir() / 'nodes.yaml')
+
+
+@pytest.mark.parametrize('value', ['.nan', '.inf', '-.inf', '-5.0'])
+def test_every_number_a_key_of_an_unbounded_range_refuses_is_one_message(tmp_path, value):
+    # NaN was out of [0, inf], inf in it: "must be in [0, inf], got nan", but "must be finite
+    # and > 0, got inf" (the core's words).
+    from sus.config import default_files
+    path = write(tmp_path, HEAD + f'    vehicle:\n      sprung_mass_kg: {value}\n')
+    got = {'.nan': 'nan', '.inf': 'inf', '-.inf': '-inf', '-5.0': '-5.0'}[value]
+    with pytest.raises(ConfigError, match=rf'^{path}: vehicle: sprung_mass_kg must be a finite '
+                                          rf'number in \[0, inf\], got {got}$'):
+        load_model(default_files('vehicle') + [path])
+
+
+def test_a_section_no_file_holds_names_the_files_read(tmp_path, model):
+    path = write(tmp_path, HEAD + '    continuous_skyhook:\n      skyhook_gain_N_s_per_m: 1.0e3\n'
+                                  '      damping_min_N_s_per_m: 1500.0\n'
+                                  '      damping_max_N_s_per_m: 44000.0\n', 'ctrl.yaml')
+    assert load_law('continuous_skyhook', model.damper, [path]) is not None
+    with pytest.raises(ConfigError, match=rf'^{path}: passive: missing parameter\(s\) for passive: '
+                                          rf'damping_N_s_per_m$'):
+        load_law('passive', model.damper, [path])
+
+
+@pytest.mark.parametrize('text, problem', [
+    ('base: &b\n  sprung_mass_kg: 20000.0\n' + HEAD + '    vehicle:\n      <<: *b\n',
+     r'an alias \(\*b\): ROS 2 reads no aliases in a params file; write the values out '
+     r'\(line 6, column 11\)'),
+    (HEAD + '    vehicle:\n\t  sprung_mass_kg: 1.0\n',
+     r"found character '\\t' that cannot start any token \(line 4, column 1\), while scanning "
+     r'for the next token'),
+    (HEAD + '    vehicle:\n      <<: {sprung_mass_kg: 1.0}\n',
+     r'a merge key \(<<\): ROS 2 merges no mappings in a params file; write the values out '
+     r'\(line 4, column 7\)'),
+    (HEAD + '    a: [1.0, 2.0\n',
+     r"expected ',' or '\]', but got '<stream end>' \(line 4, column 1\), while parsing a flow "
+     r'sequence from line 3, column 8'),
+    (HEAD + '    a: ' + '[' * 2000 + ']' * 2000 + '\n',
+     r'nested more than 100 levels deep \(line 3, column 105\)'),
+    (HEAD + '    a: !!int 1e3\n',
+     r"tag:yaml.org,2002:int: invalid literal for int\(\) with base 10: '1e3' \(line 3, "
+     r'column 8\)'),
+])
+def test_a_yaml_error_is_one_line_naming_file_and_line(tmp_path, text, problem):
+    path = write(tmp_path, text)
+    with pytest.raises(ConfigError, match=f'^{path}: not valid YAML: {problem}$'):
+        load_params_file(path)

@@ -1,6 +1,8 @@
 """What a suite file or ``sus simulate``'s command line may hold: anything else is one line
 naming the file (or the option) and the key, exit status 2, before anything runs."""
 
+import json
+
 import pytest
 import yaml
 
@@ -175,3 +177,88 @@ def test_out_may_not_be_a_file(tmp_path, capsys):
     assert main(SIMULATE + ['--out', str(path)]) == 2
     assert capsys.readouterr().err == (f'sus simulate: error: --out: {path}: cannot make the '
                                        f'folder: File exists\n')
+
+
+def skyhook_gain_file(tmp_path, gain, name='ctrl.yaml'):
+    path = tmp_path / name
+    path.write_text('/**:\n  ros__parameters:\n    continuous_skyhook:\n'
+                    f'      skyhook_gain_N_s_per_m: {gain}\n')
+    return path
+
+
+SKYHOOK = ['simulate', '--road', 'step', '--controller', 'continuous_skyhook', '--duration',
+           '0.5', '--json']
+
+
+@pytest.mark.parametrize('gain', ['-5.0', '1000.0'])
+def test_a_law_s_section_in_a_vehicle_file_is_refused_before_the_run(tmp_path, capsys, gain):
+    # It was ignored: the default gain ran, exit status 0.
+    from sus.config import default_files
+
+    path = skyhook_gain_file(tmp_path, gain)
+    vehicle = ['--vehicle', str(default_files('vehicle')[0]), '--vehicle', str(path)]
+    assert main([*SKYHOOK, *vehicle]) == 2
+    out, err = capsys.readouterr()
+    assert out == ''
+    assert err == (f'sus simulate: error: {path}: continuous_skyhook.skyhook_gain_N_s_per_m: a '
+                   f'parameter of config/controllers.yaml, not of a --vehicle file: a law\'s '
+                   f'gains go in --controllers\n')
+
+
+def test_a_vehicle_section_in_a_controllers_file_is_refused(tmp_path, capsys):
+    from sus.config import default_files
+
+    path = tmp_path / 'heavy.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: 3.0e4\n')
+    controllers = ['--controllers', str(default_files('controllers')[0]), '--controllers',
+                   str(path)]
+    assert main([*SKYHOOK, *controllers]) == 2
+    assert capsys.readouterr().err == (
+        f'sus simulate: error: {path}: vehicle.sprung_mass_kg: a parameter of '
+        f'config/vehicle.yaml, not of a --controllers file: the vehicle\'s go in --vehicle\n')
+
+
+def test_a_law_s_gains_given_with_controllers_are_run_and_checked(tmp_path, capsys):
+    from sus.config import default_files
+
+    assert main(SKYHOOK) == 0
+    default = json.loads(capsys.readouterr().out)['cg_acceleration_rms_m_per_s2']
+    controllers = ['--controllers', str(default_files('controllers')[0]), '--controllers']
+    assert main([*SKYHOOK, *controllers, str(skyhook_gain_file(tmp_path, '1000.0'))]) == 0
+    low_gain = json.loads(capsys.readouterr().out)['cg_acceleration_rms_m_per_s2']
+    # 1 kN s/m of skyhook instead of 44: less comfort on the step.
+    assert (default, low_gain) == (pytest.approx(0.826, rel=0.01),
+                                   pytest.approx(1.073, rel=0.01))
+    bad = skyhook_gain_file(tmp_path, '-5.0', 'bad.yaml')
+    assert main([*SKYHOOK, *controllers, str(bad)]) == 2
+    assert capsys.readouterr().err.startswith(
+        f'sus simulate: error: {bad}: continuous_skyhook: skyhook_gain_N_s_per_m must be in')
+
+
+def test_a_road_parameter_set_twice_is_refused(capsys):
+    # The last won without a word.
+    assert main(['simulate', '--road', 'step', '--controller', 'passive', '--set',
+                 'height_m=0.1', '--set', 'height_m=0.2']) == 2
+    assert capsys.readouterr().err == ('sus simulate: error: --set: height_m: given twice (0.1, '
+                                       'then 0.2)\n')
+
+
+@pytest.mark.parametrize('text, line', [
+    # An integer for a double: the plant refuses it as it starts.
+    ('/**:\n  ros__parameters:\n    vehicle:\n      sprung_mass_kg: 25000\n',
+     'vehicle.sprung_mass_kg: expected a double, got the integer 25000: the nodes refuse an '
+     'integer for a double, write 25000.0'),
+    ('/plant:\n  ros__parameters:\n    nosuchkey: 1\n',
+     '/plant: nosuchkey: unknown parameter of the plant node'),
+    ('/nosuchnode:\n  ros__parameters:\n    mode: lockstep\n',
+     '/nosuchnode: no sus node is named nosuchnode (known: plant, controller, road, or a '
+     'wildcard: * or **)'),
+])
+def test_a_vehicle_file_the_nodes_would_refuse_is_one_line(tmp_path, capsys, text, line):
+    from sus.config import default_files
+
+    path = tmp_path / 'mine.yaml'
+    path.write_text(text)
+    assert main([*SIMULATE, '--vehicle', str(default_files('vehicle')[0]), '--vehicle',
+                 str(path)]) == 2
+    assert capsys.readouterr().err == f'sus simulate: error: {path}: {line}\n'

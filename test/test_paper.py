@@ -87,3 +87,82 @@ def test_the_page_renders_in_a_headless_browser_without_console_errors(tmp_path)
     console = [line for line in result.stderr.splitlines() if 'CONSOLE' in line
                or 'Failed to load resource' in line]
     assert console == []
+
+
+class Ran(Exception):
+    """Raised where sus paper would start its runs."""
+
+
+@pytest.fixture
+def no_runs(monkeypatch):
+    """sus paper raises Ran where its runs would start: what is refused is refused before."""
+    def run_paper(*args, **kwargs):
+        raise Ran
+
+    monkeypatch.setattr('sus.paper.run_paper', run_paper)
+
+
+def test_record_into_a_folder_holding_its_bags_is_one_line_before_the_runs(tmp_path, capsys,
+                                                                           no_runs):
+    # It was a 23-line traceback (BagError ... exists already) after every run.
+    bag = tmp_path / 'bags' / 'pitch_passive'
+    bag.mkdir(parents=True)
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    assert main(['paper', '--out', str(tmp_path / 'out'), '--record',
+                 str(tmp_path / 'bags')]) == 2
+    assert capsys.readouterr().err == (f'sus paper: error: --record: {bag}: exists already and '
+                                       f'is not an empty folder\n')
+
+
+@pytest.mark.parametrize('name, problem', [
+    ('report.md', 'its report.md is not one of sus paper'),
+    ('notes.txt', 'holds notes.txt, which sus paper does not write'),
+    ('pitch.png', 'holds pitch.png but no report of sus paper'),
+])
+def test_an_out_of_someone_else_s_files_is_refused_before_the_runs(tmp_path, capsys, no_runs,
+                                                                   name, problem):
+    # Their report.md and plots were overwritten without a word.
+    mine = tmp_path / name
+    mine.write_text('# my own report\n')
+    assert main(['paper', '--out', str(tmp_path)]) == 2
+    assert capsys.readouterr().err == (f'sus paper: error: --out: {tmp_path}: {problem}: give a '
+                                       f'new or empty folder, or one of an earlier sus paper '
+                                       f'(whose report and plots it replaces)\n')
+    assert mine.read_text() == '# my own report\n'
+
+
+def test_an_out_of_an_earlier_sus_paper_is_written_again(tmp_path, no_runs):
+    from sus.cli.paper import report_markdown
+
+    (tmp_path / 'report.md').write_text(report_markdown('table', None, ['pitch.png'], False))
+    (tmp_path / 'pitch.png').write_bytes(b'')
+    with pytest.raises(Ran):
+        main(['paper', '--out', str(tmp_path)])
+    # Its bags are kept: the bags of a run through the nodes again would be refused.
+    bag = tmp_path / 'bags' / 'roll_onoff_skyhook'
+    bag.mkdir(parents=True)
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    with pytest.raises(Ran):
+        main(['paper', '--out', str(tmp_path)])
+    assert main(['paper', '--out', str(tmp_path), '--nodes']) == 2
+
+
+def test_json_with_record_writes_the_bags_and_prints_only_the_json(tmp_path, capsys,
+                                                                   monkeypatch):
+    # --record was ignored with --json.
+    from sus import paper
+    from sus.config import load_law, load_model, load_road
+    from sus.simulation import simulate
+
+    model, options = load_model()
+    runs = {scenario: {law: simulate(model, load_law(law, model.damper), load_road(
+        profile, model.vehicle.axle_positions_m), 0.05, **options) for law in paper.LAWS}
+        for scenario, profile in paper.SCENARIOS.items()}
+    monkeypatch.setattr(paper, 'run_paper', lambda *args, **kwargs: runs)
+    assert main(['paper', '--json', '--record', str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out) == paper.comparison(runs)
+    names = [f'{scenario}_{law}' for scenario in paper.SCENARIOS for law in paper.LAWS]
+    assert err.splitlines() == [f'wrote {tmp_path / name}' for name in names]
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted(names)
+    assert all((tmp_path / name / 'metadata.yaml').is_file() for name in names)

@@ -72,6 +72,21 @@ def key_value(text):
         raise argparse.ArgumentTypeError(f'{text!r}: {value!r} is not a YAML value') from None
 
 
+def check_params_files(paths, family, option):
+    """Refuse in the params files ``paths``, given with ``option`` (--vehicle) for the
+    sections of config/<family>.yaml (vehicle), what an offline run would not read: a
+    section of another family's (a law's gains in a vehicle file), and in a node's section,
+    what that node would refuse or never read (sus.config.check_node_sections)."""
+    if not paths:
+        return
+    from sus.config import check_family, check_node_sections
+    from sus.node_parameters import NODES
+    from sus.nodes.parameters import ROS_PARAMETERS
+
+    check_family(paths, family, option)
+    check_node_sections(paths, NODES, ROS_PARAMETERS)
+
+
 def run_duration(text):
     """A node set's run length [s]: 0 (until stopped) up to what the plant's duration_s
     allows (sus.node_parameters)."""

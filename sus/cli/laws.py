@@ -30,9 +30,12 @@ def add_arguments(parser):
 def main(args):
     # Imported here so that building the parser (sus --help) stays fast.
     from sus import paper
+    from sus.cli.arguments import check_params_files
     from sus.metrics import ride_metrics
     from sus_controller import LAWS
 
+    check_params_files(args.vehicle, 'vehicle', '--vehicle')
+    check_params_files(args.controllers, 'controllers', '--controllers')
     runs = paper.run_paper(args.vehicle, args.controllers, laws=tuple(LAWS))
     values = {key: {scenario: {law: ride_metrics(run, start_s)[key]
                                for law, run in by_law.items()}

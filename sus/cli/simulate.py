@@ -19,12 +19,15 @@ def add_arguments(parser):
                              'config/sensors.yaml through the estimator (default: %(default)s)')
     parser.add_argument('--vehicle', type=Path, action='append',
                         help='vehicle params file(s) instead of config/vehicle.yaml')
+    parser.add_argument('--controllers', type=Path, action='append',
+                        help='controllers params file(s) instead of config/controllers.yaml')
     parser.add_argument('--out', type=Path, help='folder for a PNG of the time histories')
     parser.add_argument('--json', action='store_true', help='print the metrics as JSON')
 
 
 def main(args):
     from sus import plots
+    from sus.cli.arguments import check_params_files
     from sus.config import (
         ConfigError,
         load_estimator,
@@ -36,10 +39,12 @@ def main(args):
     from sus.metrics import ride_metrics
     from sus.simulation import simulate, simulate_on_sensors
 
+    check_params_files(args.vehicle, 'vehicle', '--vehicle')
+    check_params_files(args.controllers, 'controllers', '--controllers')
     model, options = load_model(args.vehicle)
-    road = load_road(args.road, model.vehicle.axle_positions_m, overrides=dict(args.road_params),
-                     overrides_from='(--set)')
-    law = load_law(args.controller, model.damper, vehicle=model.vehicle)
+    road = load_road(args.road, model.vehicle.axle_positions_m,
+                     overrides=road_overrides(args.road_params), overrides_from='(--set)')
+    law = load_law(args.controller, model.damper, args.controllers, vehicle=model.vehicle)
     _check_before_the_run(args, options['step_s'])
     if args.measurement == 'sensors':
         run = simulate_on_sensors(model, law, road, args.duration,
@@ -63,6 +68,20 @@ def main(args):
         plots.time_histories({args.controller: run}, f'{args.road} / {args.controller}', path)
         print(f'wrote {path}')
     return 0
+
+
+def road_overrides(pairs):
+    """{name: value} of the --set ``pairs``; a name given twice is refused (the last would
+    win without a word)."""
+    from sus.config import ConfigError
+
+    overrides = {}
+    for name, value in pairs:
+        if name in overrides:
+            raise ConfigError(f'--set: {name}: given twice ({overrides[name]!r}, then '
+                              f'{value!r})')
+        overrides[name] = value
+    return overrides
 
 
 def _check_before_the_run(args, step_s):

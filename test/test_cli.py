@@ -244,23 +244,30 @@ def test_a_run_that_diverges_is_one_line(tmp_path, capsys):
         'sus simulate: error: the run diverged at t = 0.412 s: a step too long')
 
 
-@pytest.mark.parametrize('after_s', [0.1, 0.4])
-def test_a_verb_interrupted_in_its_imports_exits_130_without_a_traceback(after_s):
+@pytest.mark.parametrize('module', ['sus.cli.arguments', 'numpy', 'sus.simulation'])
+def test_a_verb_interrupted_in_its_imports_ends_without_a_traceback(module):
     import signal
     import subprocess
     import sys
-    import time
 
-    # SIGINT at its default: a background job of a shell script would have it ignored.
+    # Its imports told on stderr (-X importtime); SIGINT at its default (a background job of
+    # a shell script would have it ignored), sent once ``module`` is in.
     process = subprocess.Popen(
-        [sys.executable, '-m', 'sus.cli.main', 'simulate', '--road', 'step', '--controller',
-         'passive', '--duration', '1'], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(after_s)
-    process.send_signal(signal.SIGINT)
-    err = process.communicate(timeout=30)[1]
-    # 130 from the verb; killed by SIGINT if it came before Python's handler (start-up).
-    assert process.returncode in (130, -signal.SIGINT) and err == '', err
+        [sys.executable, '-X', 'importtime', '-m', 'sus.cli.main', 'simulate', '--road', 'step',
+         '--controller', 'passive', '--duration', '1'], stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    told = []
+    for line in process.stderr:
+        told.append(line)
+        if line.rsplit('|', 1)[-1].strip() == module:
+            process.send_signal(signal.SIGINT)
+            break
+    told += process.communicate(timeout=60)[1]
+    # Killed by SIGINT in the imports of the verb's module, 130 in those it makes itself.
+    assert process.returncode in (130, -signal.SIGINT), ''.join(told)
+    assert all(line.startswith('import time:') for line in ''.join(told).splitlines()), \
+        ''.join(told)
 
 
 def test_laws_refuses_a_law_s_section_in_a_vehicle_file(tmp_path, capsys):

@@ -6,6 +6,7 @@ Each verb module has a one-line docstring (its help), ``add_arguments(parser)`` 
 
 import argparse
 import importlib
+import signal
 import sys
 
 import sus
@@ -44,7 +45,7 @@ def user_errors():
 def main(argv=None):
     try:
         return _dispatch(sys.argv[1:] if argv is None else argv)
-    except KeyboardInterrupt:   # the verb's own imports included: most of a second
+    except KeyboardInterrupt:
         return 130
 
 
@@ -52,7 +53,16 @@ def _dispatch(argv):
     # Only the verb asked for is imported: some verbs talk to a running node set, on a
     # machine whose real-time nodes leave an ordinary process little CPU.
     verb = next((word for word in argv if not word.startswith('-')), None)
-    args = build_parser([verb] if verb in VERBS else VERBS).parse_args(argv)
+    # While the verb's modules are imported (numpy, rclpy: most of a second), a Ctrl-C ends
+    # sus at once and without a word: raised inside a C extension's import, the
+    # KeyboardInterrupt would surface as an ImportError's traceback.
+    quiet = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    if quiet:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+    parser = build_parser([verb] if verb in VERBS else VERBS)
+    if quiet:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    args = parser.parse_args(argv)
     if args.verb in ROS_VERBS and getattr(args, 'domain_id', None) is None:
         from sus.cli.arguments import environment_domain_id
         try:

@@ -168,7 +168,8 @@ def test_a_chunk_kept_of_other_cases_is_run_again(tmp_path):
     out = tmp_path / 'part'
     run_study(study, out)
     parts = Parts(out, study)
-    stale = [row for number in range(2) for row in json.loads(parts.path(number).read_text())]
+    stale = [row for number in range(2)
+             for row in json.loads(parts.path(number).read_text())['rows']]
     for path in parts.folder.iterdir():
         path.unlink()
     parts.save(0, stale[:6])

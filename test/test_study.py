@@ -167,11 +167,18 @@ def test_a_road_the_core_refuses_stops_the_study_before_any_run(tmp_path):
     assert not (tmp_path / 'out').exists()
 
 
-def test_a_case_is_the_run_sus_simulate_makes(tmp_path):
-    study = study_of(tmp_path)
+#: The metrics a batch of runs gives to the bit (extremes of trajectories the same to the
+#: bit, and counts); its sums (rms values, dose, means) are taken in another order.
+EXTREMES = ('peak_body_displacement_m', 'peak_cg_acceleration_m_per_s2', 'peak_pitch_rad',
+            'peak_roll_rad', 'ntf_min', 'ntf_max', 'ntf_range', 'suspension_travel_max_m',
+            'tyre_lift_fraction', 'travel_limit_fraction')
+
+
+def test_a_case_is_the_run_sus_simulate_makes(whole, tmp_path):
+    study, out, _ = whole
     case = next(case for case in study.cases if case.law == 'continuous_skyhook'
                 and case.values['iso8608.road_class'] == 'D' and case.draw == 1)
-    row = run_case(study, case)
+    row = run_study(study, out)[case.index]   # the sweep's row, of its chunk's batch
     # The same run through the config loaders, the mass given in a params file.
     vehicle = tmp_path / 'vehicle.yaml'
     vehicle.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'vehicle': {
@@ -181,8 +188,14 @@ def test_a_case_is_the_run_sus_simulate_makes(tmp_path):
                    paths=default_files('controllers') + [_law_file(tmp_path, case)])
     road = load_road('iso8608', model.vehicle.axle_positions_m, overrides={'road_class': 'D'})
     expected = vehicle_ride_metrics(simulate(model, law, road, 1.0, **options), model, 0.2)
-    assert {key: row[key] for key in expected} == expected   # bit for bit
+    assert {key: row[key] for key in EXTREMES} == {key: expected[key] for key in EXTREMES}
+    # docs/studies.md: 1e-12 (at most 1e-13 measured, over 244 runs of 0.5-10 s).
+    assert {key: row[key] for key in expected} == pytest.approx(expected, rel=1e-12, abs=0.0)
     assert row['case'] == case.index and row['draw'] == 1 and row[GAIN] == case.values[GAIN]
+    # A case run alone (a ride-limited speed's, one that diverged or does not batch) is
+    # simulate's run to the bit.
+    alone = run_case(study, case)
+    assert {key: alone[key] for key in expected} == expected
 
 
 def _law_file(tmp_path, case):
@@ -366,7 +379,8 @@ def test_an_unreachable_scheduler_is_one_line(whole, tmp_path, monkeypatch):
 def test_a_folder_of_another_study_is_refused(whole, tmp_path):
     study, out, _ = whole
     other = study_of(tmp_path, seed=9)
-    with pytest.raises(ConfigError, match='holds the results of another study'):
+    with pytest.raises(ConfigError, match=r'holds the results of another study \(its '
+                                          r'study.json differs in cases\)'):
         Parts(out, other)
 
 
@@ -428,6 +442,22 @@ def test_the_ride_limited_speed_is_the_fastest_that_meets_the_limit(tmp_path):
         'speeds_m_per_s': [speed + 1.0, 30.0], 'tolerance_m_per_s': 1.0,
         'peak_acceleration_limit_g': 0.5}, 'faster.yaml')))
     assert run_case(faster, faster.cases[0])['search'] == 'below the range'
+
+
+def test_a_ride_limited_speed_study_goes_on_from_its_chunks(tmp_path, capsys):
+    # A search of each end: at the top speed, one found, none (NaN) below the range.
+    study = load_study(str(write(tmp_path, {
+        'kind': 'ride_limited_speed', 'laws': ['passive'], 'bump_heights_m': [0.05, 0.1, 0.5],
+        'speeds_m_per_s': [5.0, 30.0], 'tolerance_m_per_s': 10.0,
+        'peak_acceleration_limit_g': 0.5})))
+    out = tmp_path / 'out'
+    rows = run_study(study, out)
+    assert [row['search'] for row in rows] == ['at or above the range', 'found',
+                                               'below the range']
+    assert math.isnan(rows[2]['ride_limited_speed_m_per_s'])
+    capsys.readouterr()
+    assert json.dumps(run_study(study, out)) == json.dumps(rows)   # taken, not run again
+    assert capsys.readouterr().err == ''
 
 
 def test_a_ride_limited_speed_study_refuses_a_speed_axis(tmp_path):
@@ -589,11 +619,13 @@ def test_a_study_on_a_road_file_changed_since_is_refused(tmp_path):
     params.write_text(params.read_text().replace('10.0', '12.0'))
     changed = study_of(tmp_path, laws=['passive'], roads=['csv'], axes={}, draws=1,
                        params_files=['roadp.yaml'])
-    with pytest.raises(ConfigError, match='holds the results of another study'):
+    with pytest.raises(ConfigError, match=rf'{out}: its study read other inputs: {params} '
+                                          rf'gives csv\.speed_m_per_s 12\.0 now, 10\.0 then: '
+                                          rf'give another --out'):
         run_study(changed, out)
 
 
-def test_a_road_file_changed_while_the_study_runs_is_refused_at_its_end(tmp_path):
+def test_a_road_file_changed_while_the_study_runs_is_refused_at_its_end(tmp_path, capsys):
     road = _csv_road(tmp_path / 'road.csv', 0.001)
     params = tmp_path / 'roadp.yaml'
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'csv': {
@@ -607,8 +639,17 @@ def test_a_road_file_changed_while_the_study_runs_is_refused_at_its_end(tmp_path
 
     out = tmp_path / 'out'
     with pytest.raises(ConfigError, match=rf'{road} changed while the study ran, so its runs '
-                                          rf'read both: remove {out} and run it again'):
+                                          rf'read both: put it back and run the study again '
+                                          rf'\(the runs that read another are run again\), or '
+                                          rf'remove {out} to start again'):
         run_study(study, out, progress=change_the_road)
+    # Put back, the rows of the other road are not taken: its chunk says what it read.
+    _csv_road(road, 0.001)
+    capsys.readouterr()
+    assert table_of(study, out) == table_of(study, tmp_path / 'fresh')
+    assert capsys.readouterr().err.splitlines() == [
+        f"sus sweep: {out / 'parts'}: 1 kept chunk is not this study's rows, run again: "
+        f"chunk-00001.json: computed from other inputs ({road})"]
 
 
 def test_a_study_of_another_sus_version_is_refused(whole, tmp_path, monkeypatch):
@@ -951,3 +992,229 @@ def test_a_sweep_of_which_every_run_failed_exits_1(tmp_path, capsys):
                             'axes': {MASS: [1.0]}})   # diverges
     assert main(['sweep', str(path), '--out', str(tmp_path / 'out'), '--quiet']) == 1
     assert 'sus sweep: 1 of 1 runs failed' in capsys.readouterr().err
+
+
+# A third hostile pass: rows that outlive their inputs, chunks of other studies or edited,
+# a killed sweep's workers, damaged histories, schedulers that never answered.
+
+def test_chunks_of_another_study_are_run_again(tmp_path, capsys):
+    # The same cases, another base: the other study's rows are not this one's.
+    (tmp_path / 'heavier.yaml').write_text(yaml.safe_dump({'/**': {'ros__parameters': {
+        'vehicle': {'sprung_mass_kg': 26000.0}}}}))
+    document = {**SMALL, 'laws': ['passive'], 'roads': ['step'], 'axes': {}, 'draws': 1}
+    light = load_study(str(write(tmp_path, document, 'light.yaml')))
+    heavy = load_study(str(write(tmp_path, {**document, 'params_files': ['heavier.yaml']},
+                                 'heavy.yaml')))
+    table_of(light, tmp_path / 'light')
+    expected = table_of(heavy, tmp_path / 'fresh')
+    out = tmp_path / 'out'
+    Parts(out, heavy).release()
+    for chunk in (tmp_path / 'light' / 'parts').glob('chunk-*.json'):
+        (out / 'parts' / chunk.name).write_bytes(chunk.read_bytes())
+    capsys.readouterr()
+    assert table_of(heavy, out) == expected != table_of(light, tmp_path / 'light')
+    assert capsys.readouterr().err.splitlines() == [
+        f"sus sweep: {out / 'parts'}: 1 kept chunk is not this study's rows, run again: "
+        f"chunk-00000.json: computed for another study"]
+
+
+def _renamed(row):
+    row['law'] = 'groundhook'
+    return "law is 'groundhook', the study's is 'continuous_skyhook'"
+
+
+def _negative(row):
+    row['wk_rms_m_per_s2'] = -row['wk_rms_m_per_s2']
+    return f"wk_rms_m_per_s2 is {row['wk_rms_m_per_s2']!r}, below 0"
+
+
+def _lighter(row):
+    mass, row[MASS] = row[MASS], 1.0
+    return f"{MASS} is 1.0, the study's is {mass!r}"
+
+
+def _a_string(row):
+    row['wk_rms_m_per_s2'] = 'about 0.5'
+    return "wk_rms_m_per_s2 is 'about 0.5', no finite number"
+
+
+def _failed_with_metrics(row):
+    row['problems'] = 'the run failed: diverged'
+    return 'cg_acceleration_rms_m_per_s2: not a column of the row'
+
+
+def _a_column_more(row):
+    row['wk_rms_m_per_s3'] = 1.0
+    return 'wk_rms_m_per_s3: not a column of the row'
+
+
+@pytest.mark.parametrize('edit', [_renamed, _negative, _lighter, _a_string,
+                                  _failed_with_metrics, _a_column_more])
+def test_a_chunk_of_edited_rows_is_run_again(whole, tmp_path, capsys, edit):
+    import shutil
+
+    study, kept, expected = whole
+    out = tmp_path / 'out'
+    shutil.copytree(kept, out)
+    chunk = out / 'parts' / 'chunk-00000.json'
+    content = json.loads(chunk.read_text())
+    row = content['rows'][0]
+    said = edit(row)
+    chunk.write_text(json.dumps(content))
+    capsys.readouterr()
+    assert table_of(study, out) == expected
+    assert capsys.readouterr().err.splitlines() == [
+        f"sus sweep: {out / 'parts'}: 1 kept chunk is not this study's rows, run again: "
+        f"chunk-00000.json: case {row['case']}: {said}"]
+
+
+def test_a_chunk_is_refused_unless_it_is_the_studys(whole, tmp_path):
+    study, kept, _ = whole
+    parts = Parts(tmp_path / 'out', study)
+    cases = chunks(study.cases, 4)[0]
+    rows = json.loads((kept / 'parts' / 'chunk-00000.json').read_text())['rows']
+    parts.save(0, rows)
+    assert parts.chunk(0, cases) == (rows, None)
+    assert parts.chunk(1, cases) == (None, None)   # none kept
+    parts.save(0, rows, {'road.csv': None})   # a file these cases do not read
+    assert parts.chunk(0, cases) == (None, 'computed from other inputs (other files)')
+    # Of this study at other code (sus.study.spec.code_fingerprint), as after a git pull.
+    chunk = json.loads(parts.path(0).read_text())
+    chunk['computed_from']['code'] = 'f' * 64
+    parts.path(0).write_text(json.dumps(chunk))
+    assert parts.chunk(0, cases) == (None, 'computed by other code')
+    parts.save(0, rows[:3])
+    assert parts.chunk(0, cases) == (None, 'of other cases (the study cut in chunks of another '
+                                           'size)')
+    parts.path(0).write_text(json.dumps(rows))   # a chunk of a sus before they said more
+    assert parts.chunk(0, cases)[1].startswith('no rows with what they were computed from')
+    parts.path(0).write_text('[' * 100_000)
+    assert parts.chunk(0, cases) == (None, 'unreadable, or no JSON')
+    parts.release()
+
+
+def test_a_table_pyarrow_cannot_type_is_one_line_and_not_written(whole, tmp_path):
+    pytest.importorskip('pyarrow')
+    from sus.study.report import write_table
+
+    study, _, _ = whole
+    rows = [{'case': 0, 'law': 'passive', 'road': 'iso8608', 'wk_rms_m_per_s2': 0.5},
+            {'case': 1, 'law': 'passive', 'road': 'iso8608', 'wk_rms_m_per_s2': 'about 0.5'}]
+    with pytest.raises(ConfigError, match=rf'{tmp_path}: column wk_rms_m_per_s2 of the table: '
+                                          rf'.*; no table is written'):
+        write_table(study, rows, tmp_path)
+    assert sorted(path.name for path in tmp_path.iterdir()) == []
+
+
+def _processes_of(group):
+    """{pid: start time} of the live processes of the process group ``group``."""
+    found = {}
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue   # ended as it was read
+        if int(fields[2]) == group and fields[0] != 'Z':
+            found[int(stat.parent.name)] = fields[19]
+    return found
+
+
+def _command_line(pid):
+    try:
+        return Path(f'/proc/{pid}/cmdline').read_bytes()
+    except OSError:
+        return b''
+
+
+@pytest.mark.skipif(not sys.platform.startswith('linux'), reason="Linux's PR_SET_PDEATHSIG")
+def test_a_killed_sweep_leaves_no_worker_running(tmp_path):
+    # Chunks of runs of an hour: workers left alone would run on for a minute or more.
+    path = write(tmp_path, {**SMALL, 'duration_s': 3600.0, 'draws': 1,
+                            'axes': {'iso8608.seed': list(range(1, 129))}})
+    sweep = subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--out',
+                              str(tmp_path / 'out'), '--workers', '2', '--quiet'],
+                             stderr=subprocess.DEVNULL, start_new_session=True)
+    left = {}
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            started = {pid: _command_line(pid) for pid in _processes_of(sweep.pid)
+                       if pid != sweep.pid}
+            workers = [pid for pid, command in started.items() if b'spawn_main' in command]
+            trackers = [pid for pid, command in started.items()
+                        if b'resource_tracker' in command]
+            if len(workers) == 2 and trackers:
+                break
+            time.sleep(0.1)
+        assert len(workers) == 2 and len(trackers) == 1, started
+        sweep.kill()
+        sweep.wait()
+        deadline = time.monotonic() + 5.0
+        left = _processes_of(sweep.pid)
+        while left and time.monotonic() < deadline:
+            time.sleep(0.05)
+            left = _processes_of(sweep.pid)
+        assert left == {}, {pid: _command_line(pid) for pid in left}
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+            sweep.wait()
+        for pid, start in _processes_of(sweep.pid).items():
+            if left.get(pid) == start:   # the same process, not one given its pid since
+                os.kill(pid, signal.SIGKILL)
+
+
+def _cut_short(bag):
+    mcap = next(bag.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[:-100])
+    return f'{mcap.name} cut short (no whole MCAP footer and summary)'
+
+
+def _not_yaml(bag):
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: [')
+    return 'its metadata.yaml does not read'
+
+
+def _file_gone(bag):
+    mcap = next(bag.glob('*.mcap'))
+    mcap.unlink()
+    return f'{mcap.name}: No such file or directory'
+
+
+@pytest.mark.parametrize('damage', [_cut_short, _not_yaml, _file_gone])
+def test_a_history_damaged_since_is_written_again(whole, tmp_path, capsys, damage):
+    from sus.bag.reader import Bag
+    from sus.study.run import bag_damage
+
+    study, _, _ = whole
+    study = replace(study, histories=(2,))
+    out = tmp_path / 'out'
+    bag = out / 'runs' / 'case-00002'
+    run_study(study, out)
+    mcap = next(bag.glob('*.mcap'))
+    whole_bytes = mcap.read_bytes()
+    assert bag_damage(bag) is None
+    run_study(study, out)   # whole: kept as it is
+    assert mcap.read_bytes() == whole_bytes and capsys.readouterr().err == ''
+    said = damage(bag)
+    assert bag_damage(bag) == said
+    rows = run_study(study, out)
+    assert capsys.readouterr().err.splitlines() == [
+        f'sus sweep: {bag}: damaged ({said}), written again']
+    assert rows[2]['bag'] == str(bag.resolve()) and bag_damage(bag) is None
+    assert len(Bag(rows[2]['bag']).custom) > 0 and mcap.stat().st_size == len(whole_bytes)
+
+
+@pytest.mark.parametrize('address', ['garbage', 'tcp://127.0.0.1:1'])
+def test_a_scheduler_that_never_answered_leaves_no_folder(tmp_path, monkeypatch, capsys,
+                                                         address):
+    from sus.cli.main import main
+
+    pytest.importorskip('distributed')
+    monkeypatch.setattr('sus.study.run.SCHEDULER_TIMEOUT_S', 1.0)
+    out = tmp_path / 'out'
+    assert main(['sweep', str(write(tmp_path, SMALL)), '--out', str(out), '--scheduler',
+                 address, '--quiet']) == 2
+    assert capsys.readouterr().err.splitlines()[-1].startswith(
+        f'sus sweep: error: --scheduler {address}: cannot reach it')
+    assert not out.exists()

@@ -36,21 +36,37 @@ def write_table(study, rows, out):
     written."""
     names = columns(study, rows)
     csv_path, parquet_path = out / 'results.csv', out / 'results.parquet'
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        pyarrow = None
+    # The Parquet table made first: a column it cannot type (the rows are checked, so a
+    # bug) leaves neither table written, not a CSV alone.
+    table = None if pyarrow is None else _arrow_table(pyarrow, names, rows, out)
     with written_aside(csv_path) as aside, aside.open('w', newline='') as stream:
         writer = csv.writer(stream)
         writer.writerow(names)
         for row in rows:
             writer.writerow(['' if row.get(name) is None else _text(row[name])
                              for name in names])
-    try:
-        import pyarrow
-        import pyarrow.parquet
-    except ImportError:
+    if table is None:
         return [csv_path]
-    table = pyarrow.table({name: [row.get(name) for row in rows] for name in names})
     with written_aside(parquet_path) as aside:
         pyarrow.parquet.write_table(table, aside)
     return [csv_path, parquet_path]
+
+
+def _arrow_table(pyarrow, names, rows, out):
+    """The pyarrow table of ``rows``; ConfigError naming the first column it cannot type."""
+    columns = {}
+    for name in names:
+        try:
+            columns[name] = pyarrow.array([row.get(name) for row in rows])
+        except pyarrow.ArrowException as error:
+            raise ConfigError(f'{out}: column {name} of the table: {error}; no table is '
+                              f'written') from None
+    return pyarrow.table(columns)
 
 
 def _text(value):

@@ -6,6 +6,7 @@ study stopped half way goes on where it stopped (docs/studies.md).
 import asyncio
 import errno
 import fcntl
+import hashlib
 import json
 import math
 import os
@@ -14,6 +15,7 @@ import shutil
 import stat
 import sys
 import threading
+import zlib
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -26,7 +28,8 @@ from sus.batch import simulate_batch
 from sus.config import ConfigError, build, build_model, section
 from sus.metrics import vehicle_ride_metrics
 from sus.simulation import simulate
-from sus.study.spec import STANDARD_GRAVITY, VEHICLE_SECTIONS, read_files
+from sus.study.spec import STANDARD_GRAVITY, VEHICLE_SECTIONS, files_read, read_files
+from sus.study.worker import end_with_sweep
 from sus_controller.laws import LAWS, make_law
 from sus_plant.batch import batchable
 from sus_road import make_road
@@ -46,6 +49,23 @@ AXLES = 'vehicle.axle_positions_m'
 SCHEDULER_TIMEOUT_S = 10.0
 #: A bump run goes on this long after the last axle has left the bump, for the body to answer.
 BUMP_SETTLE_S = 1.5
+#: The metrics of a run's row (sus.metrics.ride_metrics with the travel limit and the coil
+#: resistance), which a kept chunk's rows are checked for. All but the tyre-force extremes
+#: are magnitudes (rms and peak values, a range, fractions, powers): never below 0.
+RIDE_METRICS = (
+    'cg_acceleration_rms_m_per_s2', 'pitch_acceleration_rms_rad_per_s2',
+    'roll_acceleration_rms_rad_per_s2', 'pitch_rms_rad', 'roll_rms_rad',
+    'pitch_rate_rms_rad_per_s', 'roll_rate_rms_rad_per_s', 'peak_body_displacement_m',
+    'peak_cg_acceleration_m_per_s2', 'peak_pitch_rad', 'peak_roll_rad', 'ntf_min', 'ntf_max',
+    'ntf_range', 'suspension_travel_max_m', 'suspension_travel_rms_m', 'wk_rms_m_per_s2',
+    'vdv_m_per_s1_75', 'crest_factor', 'absorbed_power_W', 'tyre_lift_fraction',
+    'travel_limit_fraction', 'coil_power_W')
+SIGNED_METRICS = ('ntf_min', 'ntf_max')
+#: The columns of a ride-limited-speed row (ride_limited_speed), and the words of two.
+SPEED_COLUMNS = ('ride_limited_speed_m_per_s', 'criterion', 'limit', 'criterion_value',
+                 'search', 'runs')
+CRITERIA = ('absorbed_power_W', 'peak_cg_acceleration_g')
+SEARCHES = ('at or above the range', 'below the range', 'found')
 
 
 def chunks(cases, size=CHUNK_RUNS):
@@ -192,6 +212,18 @@ def run_chunk(study, cases, node_set=None):
     return [rows[case.index] for case in cases]
 
 
+def computed_chunk(study, cases, node_set=None):
+    """(files, rows): run_chunk's rows of ``cases`` and the files they read as the worker
+    that ran them saw them, {path: SHA-256}, hashed before and after (None for one that
+    changed meanwhile: its runs may have read either). The sweep keeps them with the rows,
+    and takes the rows only for a study that read the same (Parts.save)."""
+    before = read_files(study, cases)
+    rows = run_chunk(study, cases, node_set)
+    after = read_files(study, cases)
+    return {path: digest if after[path] == digest else None
+            for path, digest in before.items()}, rows
+
+
 def ride_limited_speed(study, case):
     """The highest speed in the study's range at which ``case``'s criterion holds, found by
     bisection: absorbed power on a random road (over ``distance_m``), peak vertical CG
@@ -264,13 +296,22 @@ class Parts:
     """The study's folder: its description and each finished chunk's rows, one JSON file a
     chunk, written whole or not at all. Held by one sweep at a time (a lock on
     ``parts/.lock`` until ``release``): two writing one folder took each other's
-    unfinished files."""
+    unfinished files.
+
+    A chunk keeps what its rows were computed from ({'study': SHA-256 of study.json,
+    'code': its fingerprint, 'files': those its runs read, as computed_chunk hashed them}),
+    and is taken only for the study, code and files of this one, each row one a run of its
+    case gives (row_problem): rows never outlive their inputs, nor are another study's or
+    edited ones taken.
+    """
 
     def __init__(self, out, study):
         self.folder = Path(out) / 'parts'
+        self.study = study
         marker = Path(out) / 'study.json'
         try:
-            description = json.dumps(study.description(), sort_keys=True, default=str)
+            described = study.description()
+            description = json.dumps(described, sort_keys=True, default=str)
             if not marker.exists() and _holds_files(Path(out)):
                 raise ConfigError(f'{out}: holds files and no study.json: give an empty or '
                                   f'new folder as --out')
@@ -278,12 +319,15 @@ class Parts:
             self._lock = _hold(self.folder / '.lock', out)
         except OSError as error:
             raise ConfigError(f'{out}: cannot write the study: {error.strerror}') from error
+        #: What the study's rows are computed from: its description, code and files.
+        self.identity = {'study': hashlib.sha256(description.encode()).hexdigest(),
+                         'code': described['code'], 'files': described['files']}
         try:
             if not marker.exists():
                 _write(marker, description)
             elif not marker.is_file() or marker.read_bytes() != description.encode():
-                raise ConfigError(f'{out}: {_changed(_kept(marker), description)}: give '
-                                  f'another --out, or remove {out} to start again')
+                raise ConfigError(f'{out}: {_changed(_kept(marker), description, study)}: '
+                                  f'give another --out, or remove {out} to start again')
         except OSError as error:
             self.release()
             raise ConfigError(f'{out}: cannot write the study: {error.strerror}') from error
@@ -294,19 +338,39 @@ class Parts:
     def path(self, number):
         return self.folder / f'chunk-{number:05d}.json'
 
-    def done(self, number, cases):
-        """Whether chunk ``number``, of ``cases``, has its rows. A chunk of other cases (the
-        study cut in chunks of another size, on another number of workers) is run again."""
-        try:
-            rows = json.loads(self.path(number).read_text())
-        except (OSError, ValueError):
-            return False
-        return isinstance(rows, list) and all(isinstance(row, dict) for row in rows) and \
-            [row.get('case') for row in rows] == [case.index for case in cases]
+    def computed_from(self, cases):
+        """What the rows of ``cases`` must have been computed from to be this study's: it,
+        by its code, from the files they read as the study read them."""
+        files = self.identity['files']
+        return {'study': self.identity['study'], 'code': self.identity['code'],
+                'files': {path: files.get(path) for path in files_read(self.study, cases)}}
 
-    def save(self, number, rows):
+    def chunk(self, number, cases):
+        """(rows, None) of chunk ``number``, of ``cases``, kept and taken; (None, None) if
+        none is kept; (None, why) if the one kept is not taken: not a chunk, computed for
+        another study, by other code or from other files, of other cases (the study cut in
+        chunks of another size), or a row no run of its case gives."""
         try:
-            _write(self.path(number), json.dumps(rows, allow_nan=True))
+            chunk = json.loads(self.path(number).read_bytes())
+        except FileNotFoundError:
+            return None, None
+        except (OSError, ValueError, RecursionError):
+            return None, 'unreadable, or no JSON'
+        problem = _chunk_problem(chunk, self.computed_from(cases), self.study, cases)
+        return (None, problem) if problem else (chunk['rows'], None)
+
+    def done(self, number, cases):
+        """Whether chunk ``number``, of ``cases``, is kept and taken (``chunk``)."""
+        return self.chunk(number, cases)[0] is not None
+
+    def save(self, number, rows, files=None):
+        """Keep ``rows`` as chunk ``number``, with what they were computed from: this study,
+        its code and ``files`` (computed_chunk's; by default none)."""
+        chunk = {'computed_from': {'study': self.identity['study'],
+                                   'code': self.identity['code'], 'files': files or {}},
+                 'rows': rows}
+        try:
+            _write(self.path(number), json.dumps(chunk, allow_nan=True))
         except OSError as error:
             raise ConfigError(f'{self.path(number)}: cannot keep the chunk: {error.strerror};'
                               f' the chunks before it are kept, run the study again to go '
@@ -321,12 +385,137 @@ class Parts:
         """Let another sweep take the folder."""
         self._lock.close()
 
-    def rows(self, count):
-        """Every row of chunks 0..count-1, in case order."""
+    def rows(self, all_chunks):
+        """Every row of ``all_chunks`` (the study's, in order), in case order, each chunk
+        checked again as it is read: no table is written of rows not taken."""
         rows = []
-        for number in range(count):
-            rows += json.loads(self.path(number).read_text())
+        for number, cases in enumerate(all_chunks):
+            kept, problem = self.chunk(number, cases)
+            if kept is None:
+                raise ConfigError(f'{self.path(number)}: {problem or "gone"} since it was '
+                                  f'kept: run the study again to run it again')
+            rows += kept
         return sorted(rows, key=lambda row: row['case'])
+
+
+def _chunk_problem(chunk, computed_from, study, cases):
+    """Why ``chunk`` (a chunk file read) is not the chunk of ``cases`` of ``study``, whose
+    rows are ``computed_from`` (Parts.computed_from); None if it is."""
+    if not isinstance(chunk, dict) or not isinstance(chunk.get('rows'), list) or \
+            not isinstance(chunk.get('computed_from'), dict):
+        return 'no rows with what they were computed from (a chunk of an older sus?)'
+    kept = chunk['computed_from']
+    if kept.get('code') != computed_from['code']:
+        return 'computed by other code'
+    if kept.get('study') != computed_from['study']:
+        return 'computed for another study'
+    if kept.get('files') != computed_from['files']:
+        files = kept['files'] if isinstance(kept.get('files'), dict) else {}
+        other = [path for path, digest in computed_from['files'].items()
+                 if files.get(path) != digest]
+        return f'computed from other inputs ({", ".join(other) or "other files"})'
+    rows = chunk['rows']
+    if [row.get('case') if isinstance(row, dict) else None for row in rows] != \
+            [case.index for case in cases]:
+        return 'of other cases (the study cut in chunks of another size)'
+    for case, row in zip(cases, rows, strict=True):
+        problem = row_problem(study, case, row)
+        if problem:
+            return problem
+    return None
+
+
+def row_problem(study, case, row):
+    """Why ``row`` is not a row a run of ``case`` of ``study`` gives: its inputs the case's,
+    then a run's results (finite metrics, magnitudes not below 0) or a failed run's (its
+    problems and no metrics); None if it is."""
+    inputs = _inputs(case)
+    for name, value in inputs.items():
+        if name not in row:
+            return f'case {case.index}: no {name}'
+        if row[name] != value:
+            return f"case {case.index}: {name} is {row[name]!r}, the study's is {value!r}"
+    problem = _results_problem(study, {name: value for name, value in row.items()
+                                       if name not in inputs})
+    return None if problem is None else f'case {case.index}: {problem}'
+
+
+def _results_problem(study, results):
+    problems = results.get('problems')
+    if problems is not None and not isinstance(problems, str):
+        return f'problems is {problems!r}, no text'
+    if study.mode != 'offline':
+        return _node_results_problem(results)
+    if problems is not None:   # a failed run: its reason, and nothing else
+        return 'problems is empty' if not problems else _columns_problem(results,
+                                                                          ('problems',))
+    columns = RIDE_METRICS if study.speed is None else SPEED_COLUMNS
+    problem = _columns_problem(results, columns)
+    if problem is not None:
+        return problem
+    if study.speed is None:
+        return _metrics_problem(results, RIDE_METRICS)
+    return _speed_problem(study, results)
+
+
+def _columns_problem(results, columns):
+    """Unless ``results`` has exactly ``columns``, the first one it lacks or has besides."""
+    for name in results:
+        if name not in columns:
+            return f'{name}: not a column of the row'
+    for name in columns:
+        if name not in results:
+            return f'no {name}'
+    return None
+
+
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _metrics_problem(results, names):
+    for name in names:
+        value = results[name]
+        if not _is_number(value) or not math.isfinite(value):
+            return f'{name} is {value!r}, no finite number'
+        if value < 0 and name not in SIGNED_METRICS:
+            return f'{name} is {value!r}, below 0'
+    return None
+
+
+def _speed_problem(study, results):
+    """Why the results of a ride-limited-speed row are none its search gives."""
+    for name, words in (('criterion', CRITERIA), ('search', SEARCHES)):
+        if results[name] not in words:
+            return f'{name} is {results[name]!r}, not one of {", ".join(words)}'
+    runs, speed = results['runs'], results['ride_limited_speed_m_per_s']
+    if not isinstance(runs, int) or isinstance(runs, bool) or runs < 1:
+        return f'runs is {runs!r}, no count of runs'
+    low, high = study.speed.speeds_m_per_s
+    below = results['search'] == 'below the range'
+    if not _is_number(speed) or (not math.isnan(speed) if below
+                                   else not low <= speed <= high):
+        return f'ride_limited_speed_m_per_s is {speed!r}, not what a search {results["search"]}' \
+               f' finds'
+    return _metrics_problem(results, ('limit', 'criterion_value'))
+
+
+def _node_results_problem(results):
+    """Why the results of a node-set row are none run_on_nodes gives: its bag and problems,
+    the metrics where the run had none, and the run's timing (numbers: NaN where it
+    measured none)."""
+    for name in ('bag', 'problems'):
+        if not isinstance(results.get(name), str):
+            return f'{name} is {results.get(name)!r}, no text'
+    metrics = [name for name in RIDE_METRICS if name in results]
+    if results['problems'] and metrics:
+        return f'{metrics[0]}: in the row of a run that failed'
+    if not results['problems'] and len(metrics) < len(RIDE_METRICS):
+        return f'no {next(name for name in RIDE_METRICS if name not in results)}'
+    for name, value in results.items():
+        if name not in ('bag', 'problems', *RIDE_METRICS) and not _is_number(value):
+            return f'{name} is {value!r}, no number'
+    return _metrics_problem(results, metrics)
 
 
 def _holds_files(out):
@@ -356,9 +545,10 @@ def _kept(marker):
     return kept
 
 
-def _changed(old, description):
+def _changed(old, description, study):
     """What the study kept in a folder (its study.json read, ``old``) differs in from the one
-    of ``description``: the sus that made it, its code, a file its cases read, or the
+    of ``description`` (of ``study``): the sus that made it, its code, a file its cases
+    read, a parameter of its base (naming the params file it comes from now), or the
     study."""
     new = json.loads(description)
     if old.get('sus') != new['sus']:
@@ -372,7 +562,16 @@ def _changed(old, description):
     for path, digest in new['files'].items():
         if files.get(path, digest) != digest:
             return f'its study read other inputs: {path} holds other data now'
-    return 'holds the results of another study (its study.json differs)'
+    then, now = old.get('base', {}), new['base']
+    for name in sorted(set(then) | set(now)):
+        if name not in then or name not in now or then[name] != now[name]:
+            source = study.base[name][1] if name in study.base else 'no params file'
+            value = repr(now[name]) if name in now else 'nothing'
+            return (f'its study read other inputs: {source} gives {name} {value} now, '
+                    f'{repr(then[name]) if name in then else "nothing"} then')
+    differing = sorted(key for key in set(old) | set(new) if old.get(key) != new.get(key))
+    return f'holds the results of another study (its study.json differs in ' \
+           f'{", ".join(differing)})'
 
 
 def _hold(path, out):
@@ -469,88 +668,138 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
     if study.mode != 'offline' and run_on_nodes is None:
         raise ValueError('a study of the node set needs run_on_nodes')
     check(study)
-    parts = Parts(out, study)
-    files = read_files(study)   # as the runs will read them
+    # The scheduler answers before anything is written: one that does not leaves no folder.
+    client = None if scheduler is None else _client(scheduler)
+    try:
+        parts = Parts(out, study)
+    except BaseException:
+        _close(client)
+        raise
+    out = Path(out)
     all_chunks = chunks(study.cases, chunk_runs(study))
     total = len(study.cases)
     try:
-        todo = [number for number in range(len(all_chunks))
-                if not parts.done(number, all_chunks[number])]
+        todo = _todo(parts, all_chunks)
         done = total - sum(len(all_chunks[number]) for number in todo)
         if progress:
             progress(done, total)
         if study.mode == 'offline':
-            completed = _completed(study, all_chunks, todo, workers, scheduler)
+            completed = _completed(study, all_chunks, todo, workers, client)
         else:
-            completed = _on_node_sets(study, all_chunks, todo,
-                                      (run_on_nodes, Path(out) / 'runs'),
+            completed = _on_node_sets(study, all_chunks, todo, (run_on_nodes, out / 'runs'),
                                       range(domain_id, domain_id + workers))
-        for number, rows in completed:
-            parts.save(number, rows)
+        read_other = set()   # the files a chunk's runs read otherwise than the study did
+        for number, (files, rows) in completed:
+            parts.save(number, rows, files)
+            read_other |= {path for path, digest in
+                           parts.computed_from(all_chunks[number])['files'].items()
+                           if files.get(path) != digest}
             done += len(rows)
             if progress:
                 progress(done, total)
-        # Each run reads its CSV road itself: one changed meanwhile gave runs of both.
-        changed = [path for path, digest in read_files(study).items() if files[path] != digest]
+        # Each run reads its CSV road itself: one changed meanwhile gave runs of both. Its
+        # chunks say so: put back, the runs of the other file are run again.
+        files = parts.identity['files']
+        changed = sorted(read_other | {path for path, digest in read_files(study).items()
+                                       if files[path] != digest})
         if changed:
             raise ConfigError(f'{study.path}: {", ".join(changed)} changed while the study '
-                              f'ran, so its runs read both: remove {out} and run it again')
-        rows = parts.rows(len(all_chunks))
-        for number, bag in keep_histories(study, Path(out) / 'runs').items():
+                              f'ran, so its runs read both: put it back and run the study '
+                              f'again (the runs that read another are run again), or remove '
+                              f'{out} to start again')
+        rows = parts.rows(all_chunks)
+        for number, bag in keep_histories(study, out / 'runs').items():
             rows[number]['bag'] = str(bag.resolve())
         return rows
     except KeyboardInterrupt:
         raise Stopped(parts.kept(all_chunks), total) from None
     finally:
         parts.release()
+        _close(client)
+
+
+def _close(client):
+    if client is not None:
+        client.close()
+
+
+def _todo(parts, all_chunks):
+    """The numbers of the chunks of ``all_chunks`` to run: those not kept, or kept and not
+    taken, which are said in one line."""
+    todo, refused = [], []
+    for number, cases in enumerate(all_chunks):
+        rows, problem = parts.chunk(number, cases)
+        if rows is None:
+            todo.append(number)
+        if problem:
+            refused.append(f'{parts.path(number).name}: {problem}')
+    if refused:
+        more = f' (and {len(refused) - 1} more)' if len(refused) > 1 else ''
+        print(f"sus sweep: {parts.folder}: {len(refused)} kept chunk"
+              f"{'s are' if len(refused) > 1 else ' is'} not this study's rows, run again: "
+              f"{refused[0]}{more}", file=sys.stderr)
+    return todo
 
 
 def keep_histories(study, folder):
     """{case number: bag}: the time histories of the cases of ``study.histories``, each
     run alone (as its row was, to the bit) and written as the bag its node-set run would
     have recorded, ``folder``/case-NNNNN, and those kept there by an earlier run of the
-    study. A bag already there is kept; a folder that is no bag is written again."""
-    from sus.bag.describe import describe
-    from sus.bag.offline import write_run_bag
-
-    for number in study.histories:
-        case = study.cases[number]
+    study. A bag already there is kept if whole (bag_damage); a damaged one, or a folder
+    that is no bag, is written again. A study of the node set: the bags of its runs."""
+    # The folder listed once: a study of a million cases and no history is not a million
+    # looks.
+    listed = sorted(folder.glob('case-[0-9][0-9][0-9][0-9][0-9]')) if folder.is_dir() else []
+    kept = [number for number in (int(path.name[len('case-'):]) for path in listed)
+            if number < len(study.cases) and _is_bag(folder / f'case-{number:05d}')]
+    if study.mode != 'offline':
+        return {number: folder / f'case-{number:05d}' for number in kept}
+    histories = sorted({*study.histories, *kept})
+    for number in histories:
         bag = folder / f'case-{number:05d}'
         if _is_bag(bag):
-            continue
-        if bag.exists() and not bag.is_dir():
+            damage = bag_damage(bag)
+            if damage is None:
+                continue
+            print(f'sus sweep: {bag}: damaged ({damage}), written again', file=sys.stderr)
+        elif bag.exists() and not bag.is_dir():
             raise ConfigError(f'{bag}: in the way of the time history of case {number} (not '
                               f'a bag): move it away, then run the study again')
-        params = case_params(study, case)
-        model, options, law, road = build_case(params, case.law, case.road)
-        run = simulate(model, law, road, study.duration_s, **options)
-        # Written aside, then moved in: a bag cut short (Ctrl-C, a full disk) is not taken
-        # for one, and is written again.
-        aside = folder / '.partial' / bag.name
-        try:
-            for unfinished in (aside, bag):
-                if unfinished.exists():
-                    shutil.rmtree(unfinished)
-            aside.parent.mkdir(parents=True, exist_ok=True)
-            write_run_bag(run, aside, describe(
-                'offline', case.road, controllers=[case.law], params=params, law=case.law,
-                study=str(study.path.resolve()), case=number, duration_s=study.duration_s,
-                start_s=study.start_s))
-            os.replace(aside, bag)
-        except OSError as error:
-            raise ConfigError(f'{error.filename or bag}: cannot keep the time history of '
-                              f'case {number}: {error.strerror}; the rows are kept, run the '
-                              f'study again to go on') from error
+        _write_history(study, number, bag)
     try:
         (folder / '.partial').rmdir()
     except OSError:
         pass   # none made, or another sweep's bag in it
-    # The folder listed once: a study of a million cases and no history is not a million
-    # looks.
-    listed = sorted(folder.glob('case-[0-9][0-9][0-9][0-9][0-9]')) if folder.is_dir() else []
-    numbered = {int(path.name[len('case-'):]): path for path in listed}
-    return {number: bag for number, bag in numbered.items()
-            if number < len(study.cases) and _is_bag(bag)}
+    return {number: folder / f'case-{number:05d}' for number in histories}
+
+
+def _write_history(study, number, bag):
+    """Run case ``number`` of ``study`` alone and write its time history as the bag ``bag``
+    (what is there removed)."""
+    from sus.bag.describe import describe
+    from sus.bag.offline import write_run_bag
+
+    case = study.cases[number]
+    params = case_params(study, case)
+    model, options, law, road = build_case(params, case.law, case.road)
+    run = simulate(model, law, road, study.duration_s, **options)
+    # Written aside, then moved in: a bag cut short (Ctrl-C, a full disk) is not taken for
+    # one, and is written again.
+    aside = bag.parent / '.partial' / bag.name
+    try:
+        for unfinished in (aside, bag):
+            if unfinished.exists():
+                shutil.rmtree(unfinished)
+        aside.parent.mkdir(parents=True, exist_ok=True)
+        write_run_bag(run, aside, describe(
+            'offline', case.road, controllers=[case.law], params=params, law=case.law,
+            study=str(study.path.resolve()), case=number, duration_s=study.duration_s,
+            start_s=study.start_s))
+        os.replace(aside, bag)
+    except OSError as error:
+        raise ConfigError(f'{error.filename or bag}: cannot keep the time history of case '
+                          f'{number}: {error.strerror}; the rows are kept, run the study '
+                          f'again to go on') from error
 
 
 def _is_bag(path):
@@ -559,22 +808,73 @@ def _is_bag(path):
     return (path / metadata.FILE_NAME).is_file()
 
 
-def _completed(study, all_chunks, todo, workers, scheduler):
-    """(chunk number, rows) of each chunk of ``todo`` as it ends."""
-    if workers > 1 or scheduler is not None:
+def bag_damage(bag):
+    """Why the bag folder ``bag`` (with a metadata.yaml) is not whole, cheaply: its
+    metadata.yaml does not read, or a file it lists is missing or cut short (no MCAP
+    footer, or a summary failing its CRC: what a writer killed, a full disk or a cut copy
+    leave); None if whole. The ends of each file are read, not its chunks."""
+    from sus.bag import metadata
+    from sus.bag.errors import BagError
+
+    try:
+        names = metadata.file_names(metadata.read(bag), bag)
+    except BagError:
+        return f'its {metadata.FILE_NAME} does not read'
+    for name in names:
+        try:
+            whole = _mcap_whole(bag / name)
+        except OSError as error:
+            return f'{name}: {error.strerror}'
+        if not whole:
+            return f'{name} cut short (no whole MCAP footer and summary)'
+    return None
+
+
+def _mcap_whole(path):
+    """Whether the MCAP file ``path`` begins with its magic and ends with a footer whose
+    summary is whole (its CRC, where it has one)."""
+    from mcap.opcode import Opcode
+
+    from sus.bag.records import _FOOTER, _PREFIX, MAGIC
+
+    tail = _FOOTER.size + len(MAGIC)
+    with open(path, 'rb') as stream:
+        size = stream.seek(0, os.SEEK_END)
+        if size < len(MAGIC) + tail:
+            return False
+        stream.seek(0)
+        start = stream.read(len(MAGIC))
+        stream.seek(size - tail)
+        footer = stream.read()
+        opcode, length, summary, _, crc = _FOOTER.unpack(footer[:_FOOTER.size])
+        framed = start == MAGIC and footer[-len(MAGIC):] == MAGIC and \
+            opcode == Opcode.FOOTER and length == _FOOTER.size - _PREFIX.size
+        if not framed or not (summary == 0 or len(MAGIC) <= summary <= size - tail):
+            return False
+        if not (summary and crc):
+            return True   # no summary, or one written without its CRC
+        stream.seek(summary)
+        return zlib.crc32(stream.read(size - len(MAGIC) - 4 - summary)) == crc
+
+
+def _completed(study, all_chunks, todo, workers, client):
+    """(chunk number, computed_chunk's (files, rows)) of each chunk of ``todo`` as it
+    ends: in this process, ``workers`` local ones, or on the cluster of dask ``client``."""
+    if workers > 1 or client is not None:
         # Sent without its cases, each chunk bringing its own: the cases of 10 000 runs
         # pickled took 20 ms, each way, for every chunk.
         study = replace(study, cases=[])
-    if scheduler is not None:
-        yield from _on_cluster(study, all_chunks, todo, scheduler)
+    if client is not None:
+        yield from _on_cluster(client, study, all_chunks, todo)
     elif workers == 1:
         for number in todo:
-            yield number, run_chunk(study, all_chunks[number])
+            yield number, computed_chunk(study, all_chunks[number])
     else:
         # spawn: a worker starts clean, without the threads or state of this process.
-        pool = ProcessPoolExecutor(workers, mp_context=get_context('spawn'))
+        pool = ProcessPoolExecutor(workers, mp_context=get_context('spawn'),
+                                   initializer=end_with_sweep, initargs=(os.getpid(),))
         try:
-            futures = {pool.submit(run_chunk, study, all_chunks[n]): n for n in todo}
+            futures = {pool.submit(computed_chunk, study, all_chunks[n]): n for n in todo}
             for future in as_completed(futures):
                 yield futures[future], future.result()
         except BrokenProcessPool:
@@ -592,10 +892,10 @@ def _completed(study, all_chunks, todo, workers, scheduler):
 
 
 def _on_node_sets(study, all_chunks, todo, runner, domain_ids):
-    """(chunk number, rows) of each chunk of ``todo`` as it ends, each run by a thread on
-    a ROS domain no other running chunk has (the work is in the nodes' processes);
-    ``runner`` is (run_on_nodes, folder). Stopped (Ctrl-C, an error), the runs under way
-    are stopped too, and their rows dropped."""
+    """(chunk number, computed_chunk's (files, rows)) of each chunk of ``todo`` as it ends,
+    each run by a thread on a ROS domain no other running chunk has (the work is in
+    the nodes' processes); ``runner`` is (run_on_nodes, folder). Stopped (Ctrl-C, an error),
+    the runs under way are stopped too, and their rows dropped."""
     run_on_nodes, folder = runner
     cancelled = threading.Event()
     free = queue.SimpleQueue()
@@ -605,8 +905,9 @@ def _on_node_sets(study, all_chunks, todo, runner, domain_ids):
     def run(number):
         domain_id = free.get()
         try:
-            return run_chunk(study, all_chunks[number],
-                             (partial(run_on_nodes, cancelled=cancelled), folder, domain_id))
+            return computed_chunk(study, all_chunks[number],
+                                  (partial(run_on_nodes, cancelled=cancelled), folder,
+                                   domain_id))
         finally:
             free.put(domain_id)
 
@@ -623,22 +924,28 @@ def _on_node_sets(study, all_chunks, todo, runner, domain_ids):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _on_cluster(study, all_chunks, todo, scheduler):
+def _client(scheduler):
+    """A dask.distributed Client of ``scheduler``; ConfigError if dask is not installed or
+    the scheduler does not answer."""
     try:
         from distributed import Client
-        from distributed import as_completed as completed
     except ImportError:
         raise ConfigError('--scheduler needs dask.distributed: pip install "sus[study]"') \
             from None
     try:
         asyncio.run(_answers(scheduler))
-        client = Client(scheduler, timeout=f'{SCHEDULER_TIMEOUT_S}s')
+        return Client(scheduler, timeout=f'{SCHEDULER_TIMEOUT_S}s')
     except (OSError, ValueError) as error:   # ValueError: no scheduler's address
         raise ConfigError(f'--scheduler {scheduler}: cannot reach it: {error}') from None
-    with client:
-        futures = {client.submit(run_chunk, study, all_chunks[n], pure=False): n for n in todo}
-        for future in completed(futures):
-            yield futures[future], future.result()
+
+
+def _on_cluster(client, study, all_chunks, todo):
+    from distributed import as_completed as completed
+
+    futures = {client.submit(computed_chunk, study, all_chunks[n], pure=False): n
+               for n in todo}
+    for future in completed(futures):
+        yield futures[future], future.result()
 
 
 async def _answers(scheduler):

@@ -115,13 +115,26 @@ class Study:
         }
 
 
-def read_files(study):
-    """{path: SHA-256 of its bytes} of the files the study's cases read: their CSV roads
-    (the params files are in its base as values)."""
+def read_files(study, cases=None):
+    """{path: SHA-256 of its bytes} of the files ``cases`` (default: the study's) read:
+    their CSV roads (the params files are in its base as values); None for one that cannot
+    be read (removed)."""
+    return {path: _digest(path) for path in files_read(study, cases)}
+
+
+def files_read(study, cases=None):
+    """The paths of the files ``cases`` (default: the study's) read, sorted: their CSV
+    roads."""
     paths = {case.values.get('csv.path', study.base.get('csv.path', (None,))[0])
-             for case in study.cases if case.road == 'csv'}
-    return {str(path): hashlib.sha256(Path(path).read_bytes()).hexdigest()
-            for path in sorted(paths, key=str)}
+             for case in (study.cases if cases is None else cases) if case.road == 'csv'}
+    return sorted(str(path) for path in paths)
+
+
+def _digest(path):
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
 
 
 @functools.cache

@@ -208,10 +208,11 @@ def test_the_params_files_hold_each_value_as_its_node_declares_it(tmp_path):
     from sus.bench.study import write_params_files
     from sus.config import default_files, load_params
 
-    # As a study's own params files may give them: integers for reals, the sensors'.
+    # As a study's own params files may give them (reals, as the nodes take them), the
+    # sensors' left to their node.
     own = tmp_path / 'own.yaml'
     own.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
-        'vehicle': {'sprung_mass_kg': 18000, 'axle_positions_m': [2, 1, -1, -2]},
+        'vehicle': {'sprung_mass_kg': 18000.0, 'axle_positions_m': [2.0, 1.0, -1.0, -2.0]},
         'use_sim_time': True}}}))
     params = load_params(default_files('vehicle', 'controllers', 'roads', 'sensors') + [own])
     files = write_params_files(params, tmp_path / 'case')

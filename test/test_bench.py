@@ -44,8 +44,13 @@ def bench(domain_id, tmp_path, *words, suite=SUITE, timeout=300):
 
 # A stalled controller never finishes: a short wall-clock limit ends it.
 STALL_SUITE = SUITE.replace('wall_limit_s: 150.0', 'wall_limit_s: 10.0')
-# With rejected commands the run goes on, each step after a short timeout.
-NAN_SUITE = SUITE.replace('command_timeout_s: 5.0', 'command_timeout_s: 0.005')
+# With rejected commands the run goes on, each step after a short timeout, as long as the
+# bench lets the plant stay in fail-safe.
+NAN_SUITE = SUITE.replace('command_timeout_s: 5.0',
+                          'command_timeout_s: 0.005\nmax_fail_safe_s: 60.0')
+# Each of those steps waits a second, the default suites' timeout: the bench ends the run.
+FAIL_SAFE_SUITE = SUITE.replace('command_timeout_s: 5.0',
+                                'command_timeout_s: 1.0\nmax_fail_safe_s: 2.0')
 
 
 # Suites -------------------------------------------------------------------------------
@@ -53,6 +58,7 @@ NAN_SUITE = SUITE.replace('command_timeout_s: 5.0', 'command_timeout_s: 0.005')
 def test_the_shipped_suites_load():
     quick, default = load_suite('quick'), load_suite('default')
     assert quick.mode == 'lockstep' and [s.name for s in quick.scenarios] == ['pitch', 'bump']
+    assert quick.max_fail_safe_s == default.max_fail_safe_s == 5.0
     roads = {s.road for s in default.scenarios}
     assert {'pitch_mode', 'roll_mode', 'step', 'iso8608', 'bump'} <= roads
     classes = {s.road_params.get('road_class') for s in default.scenarios if s.road == 'iso8608'}
@@ -73,6 +79,7 @@ def test_the_shipped_suites_load():
     ('scenarios: {a: {road: step, duration_s: 1}}\n'
      'thresholds: {wk_rms_m_per_s2: {below: 1}}\n', 'thresholds.wk_rms_m_per_s2.below'),
     ('scenarios: {a: {road: step, duration_s: 1}}\nmode: fast\n', 'mode'),
+    ('scenarios: {a: {road: step, duration_s: 1}}\nmax_fail_safe_s: 0\n', 'max_fail_safe_s'),
     ('scenarios: {a: {road: step, duration_s: 1}}\nbudget: {scenario: b, cpu_shares: [0.5]}\n',
      'budget.scenario'),
     ('scenarios: {a: {road: step, duration_s: 1}}\nbudget: {scenario: a, cpu_shares: [2]}\n',
@@ -187,6 +194,25 @@ def test_a_controller_sending_nan_is_caught_and_failed(tmp_path):
 
 
 @pytest.mark.timed
+def test_a_controller_left_in_fail_safe_has_its_scenario_ended_early(tmp_path):
+    result, card = bench(223, tmp_path, '--controller', f'{sys.executable} {ACME} --nan-after 0.2',
+                         suite=FAIL_SAFE_SUITE)
+    assert result.returncode == 1, result.stdout + result.stderr
+    pitch = card['scenarios']['pitch']
+    problems = pitch['problems']
+    assert problems[0].startswith('in fail-safe for more than max_fail_safe_s (2 s) without a '
+                                  'valid command (fail-safe '), problems
+    assert [p for p in problems if p.startswith('1 fail-safe events (engaged from step 20')]
+    # A step a second in fail-safe: ended a few steps after 0.2 s, not at wall_limit_s (150 s).
+    assert 0.2 < pitch['cut_short_at_s'] < 0.25 and pitch['duration_s'] == 1.0
+    assert pitch['wall_time_s'] < 60.0
+    # Its figures are of a fifth of the road: none is compared with passive's.
+    assert pitch['ratio_to_passive'] == {} and 'cg_acceleration_rms_m_per_s2' in pitch['values']
+    assert f'| pitch | FAIL | cut short at {pitch["cut_short_at_s"]:.3f} of 1 s |' in \
+        (tmp_path / 'out' / 'scorecard.md').read_text()
+
+
+@pytest.mark.timed
 def test_a_stalled_controller_is_stopped_and_failed(tmp_path):
     result, card = bench(25, tmp_path, '--controller',
                          f'{sys.executable} {ACME} --stall-after 0.3', suite=STALL_SUITE)
@@ -202,6 +228,18 @@ def test_an_unknown_suite_is_an_error_naming_it(tmp_path):
                              '--suite', 'nonesuch'], capture_output=True, text=True)
     assert result.returncode == 2
     assert 'nonesuch.yaml: cannot read suite' in result.stderr
+
+
+@pytest.mark.parametrize('program, why', [
+    ('nonesuch', 'no such program'), ('ctrl.py', 'not an executable program'),
+    ('sus_bench_no_such_controller', 'no such program')])
+def test_a_controller_that_cannot_be_run_is_one_line_naming_it(tmp_path, program, why):
+    (tmp_path / 'ctrl.py').write_text('print("not executable")\n')
+    program = program if program.startswith('sus_') else str(tmp_path / program)
+    result, card = bench(224, tmp_path, '--controller', f'{program} --fast')
+    assert result.returncode == 2 and card is None
+    assert result.stderr == f'sus bench: error: --controller: {program}: {why}\n'
+    assert not (tmp_path / 'out').exists()   # refused before any run started
 
 
 # Compute budget -------------------------------------------------------------------------

@@ -153,3 +153,35 @@ def test_state_0_is_answered_again_only_when_the_plant_still_asks(controller, pl
     assert commands == [commands[0]] * 2
     plant_asks()
     assert len(commands) == 2
+
+
+def test_a_lifecycle_shutdown_ends_the_controller_process(start_node, recorder):
+    """Finalized, a managed node is done: the process reports what it published on
+    /diagnostics, as at any end, says why it ends, and exits 0."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    from sus.topics import DIAGNOSTICS_TOPIC
+
+    process = start_node('controller', DOMAIN_ID, '-r', '__node:=finalized', '-p',
+                         'law:=passive', '-p', 'realtime_priority:=0')
+    client = recorder(DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray}, name='lifecycle_client')
+    get_state = client.node.create_client(GetState, '/finalized/get_state')
+    change_state = client.node.create_client(ChangeState, '/finalized/change_state')
+    assert client.spin_until(lambda: get_state.service_is_ready()
+                             and change_state.service_is_ready(), 30.0)
+    # Asked until it answers: the service has matched this client's reply reader.
+    answer = client.call(get_state, GetState.Request(), timeout=1.0, attempts=30)
+    assert answer is not None and answer.current_state.label == 'active'
+    answer = client.call(change_state,
+                         ChangeState.Request(transition=Transition(label='shutdown')))
+    assert answer is not None and answer.success
+    # Asked at once, as `ros2 lifecycle get` after `set` is, it still answers.
+    answer = client.call(get_state, GetState.Request(), timeout=0.5)
+    assert answer is not None and answer.current_state.label == 'finalized'
+    assert client.wait_for_all_published('finalized', [DIAGNOSTICS_TOPIC])
+    assert process.wait(10.0) == 0
+    output = process.output()
+    assert output.count('finalized by a lifecycle shutdown: ending in 1 s') == 1, output
+    assert 'published 1 messages on 2 topics: /damper/command 0, /diagnostics 1' in output

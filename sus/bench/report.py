@@ -21,6 +21,9 @@ def scorecard(suite, controller, scores, outcomes, overall, budget=()):
                                  if result.ratio(row.key) is not None},
             'bag': str(outcome.bag),
             'wall_time_s': outcome.wall_time_s,
+            'duration_s': result.duration_s,
+            # Set where the run ended early: its figures are not compared with passive's.
+            'cut_short_at_s': result.cut_short_at_s,
         }
     return {
         'suite': suite.name, 'suite_file': str(suite.path), 'mode': suite.mode,
@@ -56,6 +59,12 @@ def _format(value):
     return '—' if value is None else f'{value:.4g}'
 
 
+def cut_short(entry):
+    """'cut short at 0.312 of 1.5 s' of a scenario's entry whose run ended early, else ''."""
+    at = entry.get('cut_short_at_s')
+    return '' if at is None else f'cut short at {at:.3f} of {entry["duration_s"]:g} s'
+
+
 def markdown(card, figures=(), scenario_figures=None):
     """The scorecard as Markdown: verdicts, the overall table, one table per scenario."""
     verdict = 'PASSED' if card['passed'] else 'FAILED'
@@ -65,9 +74,9 @@ def markdown(card, figures=(), scenario_figures=None):
              '| scenario | verdict | CG rms / passive | why |', '|---|---|---:|---|']
     for name, entry in card['scenarios'].items():
         why = '; '.join(entry['problems'] + entry['thresholds_missed']) or ''
-        lines.append(f'| {name} | {"pass" if entry["passed"] else "FAIL"} | '
-                     f'{_format(entry["ratio_to_passive"].get("cg_acceleration_rms_m_per_s2"))}'
-                     f' | {why} |')
+        ratio = cut_short(entry) or \
+            _format(entry['ratio_to_passive'].get('cg_acceleration_rms_m_per_s2'))
+        lines.append(f'| {name} | {"pass" if entry["passed"] else "FAIL"} | {ratio} | {why} |')
     lines += ['', '## Overall', '',
               'Ride rows: geometric mean of the ratio to passive; timing rows: the worst '
               'scenario. Scenarios with problems are left out.', '',
@@ -77,8 +86,11 @@ def markdown(card, figures=(), scenario_figures=None):
         unit = '× passive' if row in RIDE_ROWS else row.unit
         lines.append(f'| {row.label} | {unit} | {_format(value)} |')
     for name, entry in card['scenarios'].items():
+        short = cut_short(entry)
+        short = f' The run was {short}: its ride figures are of that part of the road, not ' \
+                f"compared with passive's." if short else ''
         lines += ['', f'## {name}', '', f'Bag: `{entry["bag"]}`, '
-                  f'{entry["wall_time_s"]:.1f} s wall time.', '',
+                  f'{entry["wall_time_s"]:.1f} s wall time.{short}', '',
                   '| figure | unit | value | passive | ratio |', '|---|---|---:|---:|---:|']
         for row in RIDE_ROWS + TIMING_ROWS:
             if row.key not in entry['values']:

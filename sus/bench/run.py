@@ -9,6 +9,7 @@ process is stopped by its PID (SIGINT, then SIGKILL).
 
 import math
 import shlex
+import shutil
 import subprocess
 import tempfile
 import time
@@ -39,6 +40,8 @@ from sus.topics import (
 )
 
 POLL_S = 0.2
+#: A recording whose last state is this much before the scenario's duration was cut short [s].
+END_TOLERANCE_S = 1e-6
 #: The argument of sus.bag.describe.describe each family of params files is given as.
 DESCRIBED_FILES = {'vehicle': 'vehicle_files', 'roads': 'road_files',
                    'controllers': 'controller_files'}
@@ -58,10 +61,17 @@ class Controller:
 
     @classmethod
     def from_command(cls, text):
-        """A controller of the user's, started as ``text`` says (split like a shell does)."""
+        """A controller of the user's, started as ``text`` says (split like a shell does);
+        ValueError if its program is not one to run, before anything of a run is started."""
         words = shlex.split(text)
         if not words:
             raise ValueError('the controller command is empty')
+        program = words[0]
+        if shutil.which(program) is None:
+            # A path that names a file Popen would not run: not executable, or a folder.
+            there = '/' in program and Path(program).exists()
+            raise ValueError(f'{program}: '
+                             f'{"not an executable program" if there else "no such program"}')
         return cls(text, words)
 
     @classmethod
@@ -99,6 +109,17 @@ class Outcome:
     controller_status: object = None  # its last sus.topics.ControllerStatus
     commands: int = 0                 # commands recorded
     commands_not_finite: int = 0      # of which with a NaN or infinite current
+    duration_s: float | None = None   # the scenario's plant time [s]
+    simulated_s: float | None = None  # the plant time its recording reaches [s]
+
+    @property
+    def cut_short_at_s(self):
+        """The plant time [s] a recording that ends before the scenario's duration reaches;
+        None for a whole run, or one without a recording."""
+        if self.simulated_s is None or self.duration_s is None \
+                or self.simulated_s >= self.duration_s - END_TOLERANCE_S:
+            return None
+        return self.simulated_s
 
 
 def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute_delay_s=0.0,
@@ -162,7 +183,7 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
                                      stdout=logs['recorder'], stderr=subprocess.STDOUT)
         for name, command in commands.items():
             processes[name] = start(command, env, stdout=logs[name], stderr=subprocess.STDOUT)
-        problems = _supervise({**processes, **recorder}, watch, suite, scenario, started,
+        problems = _supervise({**processes, **recorder}, watch, suite, scenario, mode, started,
                               on_progress, cancelled)
     finally:
         # Also on Ctrl-C or an error: nothing started here outlives the run.
@@ -181,8 +202,11 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
     return outcome
 
 
-def _supervise(processes, watch, suite, scenario, started, on_progress, cancelled):
+def _supervise(processes, watch, suite, scenario, mode, started, on_progress, cancelled):
     """Wait for the plant to end; the problems that ended the run otherwise."""
+    # In lockstep each step in fail-safe waits command_timeout_s; in real time a run takes
+    # its duration, fail-safe or not, and shows how far the controller degrades (budget).
+    max_fail_safe_s = suite.max_fail_safe_s if mode == 'lockstep' else math.inf
     while True:
         watch.spin(POLL_S)
         if on_progress is not None and watch.sim_time_s is not None:
@@ -202,6 +226,9 @@ def _supervise(processes, watch, suite, scenario, started, on_progress, cancelle
             return [f'the plant did not start within start_timeout_s '
                     f'({suite.start_timeout_s:g} s) of its first /clock: no valid command '
                     f'answered its first state']
+        if watch.fail_safe_s() > max_fail_safe_s:
+            return [f'in fail-safe for more than max_fail_safe_s ({max_fail_safe_s:g} s) '
+                    f'without a valid command ({watch.watcher.controller.message})']
         if elapsed > suite.wall_limit_s:
             return [f'not finished within wall_limit_s ({suite.wall_limit_s:g} s); reached '
                     f'{watch.sim_time_s or 0.0:.3f} of {scenario.duration_s:g} s']
@@ -230,12 +257,14 @@ def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share, par
 
 
 def _read_bag(outcome, duration_s):
-    """Fill ``outcome`` from its bag: the Recording, diagnostics and the commands sent."""
+    """Fill ``outcome`` from its bag of a run of ``duration_s`` [s]: the Recording,
+    diagnostics, the commands sent, and how far the recording reaches."""
     from sus.bag.analyze import read_recording, run_model
     from sus.bag.errors import BagError
     from sus.bag.reader import Bag
     from sus.metrics import even_step
 
+    outcome.duration_s = duration_s
     try:
         bag = Bag(outcome.bag)
         watcher = StatusWatcher()
@@ -271,14 +300,16 @@ def _read_bag(outcome, duration_s):
     except ValueError as error:
         outcome.problems.append(f'the recording lost plant states: {error}')
         return
-    end_s = recording.run.time_s[-1]
-    if not outcome.problems and end_s < duration_s - 1e-6:
-        outcome.problems.append(f'the recording ends at {end_s:.3f} s of {duration_s:g} s')
+    outcome.simulated_s = float(recording.run.time_s[-1])
+    if not outcome.problems and outcome.cut_short_at_s is not None:
+        outcome.problems.append(f'the recording ends at {outcome.simulated_s:.3f} s of '
+                                f'{outcome.duration_s:g} s')
     outcome.recording = recording
 
 
 class _PlantWatch:
-    """Follows the plant's /diagnostics: its simulated time, for progress and start-up."""
+    """Follows the plant's /diagnostics: its simulated time, for progress and start-up, and
+    how long its fail-safe has been engaged."""
 
     def __init__(self, env):
         from diagnostic_msgs.msg import DiagnosticArray
@@ -291,7 +322,8 @@ class _PlantWatch:
         self.context, self.node = tool_node(f'sus_bench_{env["ROS_DOMAIN_ID"]}',
                                             int(env['ROS_DOMAIN_ID']))
         self.watcher = StatusWatcher()
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.watcher.feed,
+        self.fail_safe = None   # (its first step, when the bench learnt of it) while engaged
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics,
                                       DIAGNOSTICS_DEPTH)
         # The plant's first /clock: it is up and waiting for the road and a controller.
         self.clock = self.node.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, 1)
@@ -304,6 +336,19 @@ class _PlantWatch:
         """The plant's simulated time [s] as its diagnostics last said, None before."""
         loop = self.watcher.loop
         return None if loop is None else loop.sim_time_s
+
+    def on_diagnostics(self, message):
+        self.watcher.feed(message)
+        status = self.watcher.controller
+        if status is None or status.fail_safe != 'engaged':
+            self.fail_safe = None
+        elif self.fail_safe is None or self.fail_safe[0] != status.fail_safe_since_step:
+            self.fail_safe = (status.fail_safe_since_step, time.monotonic())
+
+    def fail_safe_s(self):
+        """Wall time [s] since the plant's fail-safe engaged, while its diagnostics say it
+        still is (no valid command since); 0 while it is off."""
+        return 0.0 if self.fail_safe is None else time.monotonic() - self.fail_safe[1]
 
     def on_clock(self, message):
         if self.first_clock is None:

@@ -63,16 +63,20 @@ class ScenarioScore:
     reference: dict
     problems: list = field(default_factory=list)
     missed: list = field(default_factory=list)    # thresholds not met, as sentences
+    duration_s: float | None = None       # the scenario's plant time [s]
+    cut_short_at_s: float | None = None   # where a run that ended early ends [s]
 
     @property
     def passed(self):
         return not self.problems and not self.missed
 
     def ratio(self, key):
-        """value / passive's, None where passive's is (nearly) zero: roll on a road without
-        roll, for one."""
+        """value / passive's, None where passive's is (nearly) zero (roll on a road without
+        roll, for one) or the run was cut short: its figures are of part of the road,
+        passive's of all of it."""
         value, reference = self.values.get(key), self.reference.get(key)
-        if value is None or reference is None or abs(reference) < NEGLIGIBLE:
+        if value is None or reference is None or abs(reference) < NEGLIGIBLE \
+                or self.cut_short_at_s is not None:
             return None
         return value / reference
 
@@ -111,7 +115,8 @@ def timing_values(outcome):
 def score(outcome, reference, thresholds):
     """ScenarioScore of an Outcome against passive's ``reference`` metrics and the
     scenario's ``thresholds`` ({key: {bound: value}})."""
-    result = ScenarioScore(outcome.scenario, {}, reference, list(outcome.problems))
+    result = ScenarioScore(outcome.scenario, {}, reference, list(outcome.problems),
+                           duration_s=outcome.duration_s, cut_short_at_s=outcome.cut_short_at_s)
     if outcome.recording is not None:
         ride = vehicle_ride_metrics(outcome.recording.run, load_model()[0])
         result.values.update({row.key: ride[row.key] for row in RIDE_ROWS if row.key in ride})
@@ -121,10 +126,14 @@ def score(outcome, reference, thresholds):
                                f'held a NaN or infinite current')
     if result.values.get('commands_rejected'):
         result.problems.append(f'{result.values["commands_rejected"]} commands rejected by '
-                               f'the plant (last: {outcome.loop.last_rejection or ""})')
+                               f'the plant' + _aside(_last(outcome.loop.last_rejection)))
     if result.values.get('fail_safe_events'):
-        result.problems.append(f'{result.values["fail_safe_events"]} fail-safe events '
-                               f'(last: {outcome.controller_status.last_fail_safe or ""})')
+        status = outcome.controller_status
+        # The plant tells an event once it has ended; one not ended, by its first step.
+        engaged = f'engaged from step {status.fail_safe_since_step} to the end' \
+            if status.fail_safe == 'engaged' else ''
+        result.problems.append(f'{result.values["fail_safe_events"]} fail-safe events'
+                               + _aside(_last(status.last_fail_safe), engaged))
     if result.values.get('road_samples_late'):
         # The plant held the last road sample: it integrated a road other than the scenario's.
         result.problems.append(f'{result.values["road_samples_late"]} road samples late: the '
@@ -135,6 +144,16 @@ def score(outcome, reference, thresholds):
     if not result.problems:
         result.missed = missed_thresholds(result, thresholds)
     return result
+
+
+def _last(text):
+    return f'last: {text}' if text else ''
+
+
+def _aside(*texts):
+    """' (text; text)' of those of ``texts`` that say something; '' if none does."""
+    told = [text for text in texts if text]
+    return f' ({"; ".join(told)})' if told else ''
 
 
 def missed_thresholds(result, thresholds):

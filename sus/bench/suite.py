@@ -21,7 +21,7 @@ BOUNDS = ('max', 'min', 'max_ratio', 'min_ratio')
 #: The bound [s] of each of a suite's waits: the plant's for a command, a day for the bench's
 #: own (a scenario not done by then has stalled).
 MAX_WAITS_S = {'command_timeout_s': schema(PlantParameters)['command_timeout_s'].range[1],
-               'wall_limit_s': 86400.0, 'start_timeout_s': 86400.0}
+               'wall_limit_s': 86400.0, 'start_timeout_s': 86400.0, 'max_fail_safe_s': 86400.0}
 #: A scenario's name names its bag's folder: a plain file name, no path.
 SCENARIO_NAME = re.compile(r'[A-Za-z0-9_][A-Za-z0-9_.-]*')
 
@@ -58,6 +58,10 @@ class Suite:
     command_timeout_s: float = 1.0
     wall_limit_s: float = 120.0
     start_timeout_s: float = 30.0
+    # Lockstep: the wall time the plant may stay in fail-safe, no valid command from the
+    # controller, before the scenario ends: a fail-safe fails it anyway, and the rest of the
+    # run would take command_timeout_s a step.
+    max_fail_safe_s: float = 5.0
     thresholds: dict = field(default_factory=dict)
     budget: Budget | None = None
 
@@ -88,8 +92,7 @@ def load_suite(name_or_path):
     check = _Checker(path)
     document = check.mapping(document, 'suite')
     check.keys(document, '', required=('scenarios',),
-               optional=('mode', 'command_timeout_s', 'wall_limit_s', 'start_timeout_s',
-                         'thresholds', 'budget'))
+               optional=('mode', 'thresholds', 'budget', *MAX_WAITS_S))
     scenarios = [check.scenario(name, entry) for name, entry in
                  check.mapping(document['scenarios'], 'scenarios').items()]
     if not scenarios:

@@ -69,13 +69,22 @@ def main(args):
         print(json.dumps(card, indent=2))
     else:
         for name, entry in card['scenarios'].items():
-            why = '; '.join(entry['problems'] + entry['thresholds_missed'])
-            ratio = entry['ratio_to_passive'].get('cg_acceleration_rms_m_per_s2')
-            print(f'{name}: {"pass" if entry["passed"] else "FAIL"}'
-                  f'{f", CG rms {ratio:.3f} x passive" if ratio is not None else ""}'
-                  f'{f" ({why})" if why else ""}')
+            print(summary_line(name, entry))
         print(f'{"PASSED" if card["passed"] else "FAILED"}: scorecard in {path}')
     return 0 if card['passed'] else 1
+
+
+def summary_line(name, entry):
+    """``name: pass, CG rms 0.812 x passive``, with why it failed: scenario ``name`` of the
+    scorecard (its ``entry``) in one line."""
+    from sus.bench.report import cut_short
+
+    why = '; '.join(entry['problems'] + entry['thresholds_missed'])
+    ratio = entry['ratio_to_passive'].get('cg_acceleration_rms_m_per_s2')
+    # A run cut short covered part of the road: nothing to compare with passive's.
+    figure = cut_short(entry) or (f'CG rms {ratio:.3f} x passive' if ratio is not None else '')
+    return (f'{name}: {"pass" if entry["passed"] else "FAIL"}'
+            f'{f", {figure}" if figure else ""}{f" ({why})" if why else ""}')
 
 
 def _slug(text):

@@ -19,6 +19,7 @@ import time
 from functools import partial
 
 import numpy as np
+from lifecycle_msgs.msg import State
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 
@@ -33,11 +34,12 @@ from sus.nodes.interface import (
     subscribed,
 )
 from sus.nodes.main import run_node
-from sus.nodes.pacing import Spinner
+from sus.nodes.pacing import SERVE_TIMEOUT_NS, Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.readers import OwnReaders
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorInput
+from sus.nodes.stopping import running
 from sus.topics import (
     BODY_TOPIC,
     COMMAND_TOPIC,
@@ -66,6 +68,10 @@ SUCCESS = TransitionCallbackReturn.SUCCESS
 # does (the loops read best effort, sus.topics.LOOP_RELIABILITY), and waiting for it
 # would hold the next states too.
 CATCH_UP_NS = 1_000_000
+# How long a finalized controller still answers its services before its process ends: the
+# change_state answer reaches its caller, and one that asks the state next (`ros2 lifecycle
+# get`, a lifecycle manager checking the transition) hears 'finalized', not silence.
+FINALIZED_LINGER_NS = 1_000_000_000
 
 
 class ControllerNode(LifecycleNode):
@@ -201,6 +207,10 @@ class ControllerNode(LifecycleNode):
             self._free()
         return super().on_shutdown(state)
 
+    def finalized(self):
+        """Whether a lifecycle shutdown took the node to its end state."""
+        return self._state_machine.current_state[0] == State.PRIMARY_STATE_FINALIZED
+
     def destroy_node(self):
         self.readers.destroy()   # out of the node's list: destroy_node would miss them
         super().destroy_node()
@@ -328,7 +338,13 @@ def run(node, executor):
     if node.initial_state != 'unconfigured' and node.law is None:
         raise ConfigError(f'{node.law_name}: configuring failed, see the log above')
     freeze_heap()
-    Spinner(executor).serve()
+    # A managed node ends once finalized, as ROS 2 means it to (a lifecycle manager's
+    # shutdown): its end-of-run report and acknowledgements follow (run_node).
+    spinner = Spinner(executor)
+    if spinner.repeat_until(node.finalized, SERVE_TIMEOUT_NS):
+        node.get_logger().info(f'finalized by a lifecycle shutdown: ending in '
+                               f'{FINALIZED_LINGER_NS / 1e9:g} s')
+        spinner.spin_for(FINALIZED_LINGER_NS, lambda: not running())
 
 
 def main(args=None):

@@ -5,6 +5,8 @@ import re
 import signal
 import subprocess
 import sys
+import textwrap
+import threading
 import time
 
 import pytest
@@ -164,6 +166,9 @@ def test_sigint_closes_the_bag(context, tmp_path):
         out, _ = recorder.communicate(timeout=60)
     assert recorder.returncode == 0
     assert f'wrote {path}' in out
+    # Not in a terminal's foreground (sus up's recorder): a Ctrl-C does not reach it.
+    assert 'stopping: taking what was sent before the stop (a second SIGINT or SIGTERM ' \
+           'stops it now)' in out.splitlines()
     assert metadata.read(path)['message_count'] == N_MESSAGES
 
 
@@ -197,6 +202,11 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
         def published_topics(self):
             return ['/a'] if still_published else []
 
+        def stop_at(self, sent_ns, topics):
+            pass   # every message of the stream was sent before the stop
+
+        caught_up = False
+
         def get_logger(self):
             return self
 
@@ -212,6 +222,186 @@ def test_the_drain_ends_while_a_publisher_outside_the_run_goes_on(monkeypatch,
                                    '/a still published: the bag ends here']
     else:
         assert stream.received == 600 and stream.warnings == []   # the backlog, whole
+
+
+# Runs a command with the pseudo-terminal on its stdin as its controlling terminal, as a
+# shell runs one in the foreground: a Ctrl-C typed there reaches it.
+IN_A_TERMINAL = textwrap.dedent('''
+    import fcntl, os, sys, termios
+    fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+    os.execv(sys.executable, [sys.executable, *sys.argv[1:]])
+''')
+
+
+def test_ctrl_c_beside_a_live_run_takes_what_was_sent_before_it_and_ends(context, tmp_path):
+    # It went on recording the live publisher for DRAIN_MAX_S (30 s) without a word, then
+    # warned: 31 s of messages sent after the Ctrl-C were in the bag.
+    from sus.bag.reader import Bag
+    from sus.cdr import header_stamp_ns
+
+    path = tmp_path / 'beside'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 25))
+    terminal, tty = os.openpty()
+    recorder = subprocess.Popen([sys.executable, '-c', IN_A_TERMINAL, '-m', 'sus.cli.main',
+                                 'record', '-o', str(path), '/live/header'], env=env,
+                                stdin=tty, stdout=tty, stderr=tty, start_new_session=True)
+    os.close(tty)
+    said = []   # (monotonic time, line) of what the recorder writes on its terminal
+
+    def read_terminal():
+        text = b''
+        while True:
+            try:
+                chunk = os.read(terminal, 4096)
+            except OSError:   # EIO: the recorder has closed it
+                return
+            if not chunk:
+                return
+            text += chunk
+            *lines, text = text.split(b'\n')
+            said.extend((time.monotonic(), line.decode().strip()) for line in lines)
+
+    reader = threading.Thread(target=read_terminal, daemon=True)
+    reader.start()
+    sent = []   # (index, system time [ns] once published)
+    publishing = threading.Event()
+    try:
+        _, publisher, executor = _source(context, 'live_source', Header, '/live/header')
+        executor.shutdown()
+
+        def publish():   # a live run's 1 kHz, until the test is done
+            i = 0
+            while not publishing.is_set():
+                message = Header()
+                message.stamp.sec, message.stamp.nanosec = i // 1000, i % 1000 * 1_000_000
+                publisher.publish(message)
+                sent.append((i, time.time_ns()))
+                i += 1
+                time.sleep(0.001)
+
+        thread = threading.Thread(target=publish, daemon=True)
+        thread.start()
+        time.sleep(1.0)
+        before = len(sent)
+        ctrl_c_ns, ctrl_c = time.time_ns(), time.monotonic()
+        os.write(terminal, b'\x03')
+        recorder.wait(timeout=10)   # the publisher goes on meanwhile
+        ended, ended_ns = time.monotonic(), time.time_ns()
+        time.sleep(0.3)
+    finally:
+        publishing.set()
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.wait()
+        reader.join(5)
+        os.close(terminal)
+    assert recorder.returncode == 0, said
+    # The terminal echoes the Ctrl-C (^C) before the line.
+    stopping = [(t, line.removeprefix('^C')) for t, line in said if 'stopping' in line]
+    assert [line for _, line in stopping] == [
+        'stopping: taking what was sent before the stop (Ctrl-C again to stop now)'], said
+    assert stopping[0][0] - ctrl_c < 2.0 and ended - ctrl_c < 5.0
+    assert sent[-1][1] > ended_ns   # it ended while the publisher went on
+    stamps = [header_stamp_ns(m.data) // 1_000_000 for m in Bag(path).messages()]
+    # Every message sent before the Ctrl-C, in order; none sent a second after it.
+    assert stamps == list(range(len(stamps))) and len(stamps) >= before
+    last_sent_ns = dict(sent)[stamps[-1]]
+    assert last_sent_ns - ctrl_c_ns < 1_000_000_000, (last_sent_ns - ctrl_c_ns) / 1e9
+
+
+def test_the_cut_leaves_out_only_what_a_topic_published_at_the_stop_sent_after_it(context,
+                                                                                tmp_path):
+    # A topic whose publishers had gone at the stop (a lockstep run's backlog) is taken whole.
+    recorder = Recorder(BagWriter(tmp_path / 'cut'), ['/cut/live', '/cut/gone'],
+                        context=context)
+    source = rclpy.create_node('cut_source', context=context)
+    publishers = {name: source.create_publisher(Header, name, QoSProfile(depth=1000))
+                  for name in ('/cut/live', '/cut/gone')}
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(source)
+    _spin_until(executor, lambda: recorder.housekeeping() or all(
+        p.get_subscription_count() for p in publishers.values()), recorder)
+
+    def send(count):
+        for publisher in publishers.values():
+            for _ in range(count):
+                publisher.publish(Header())
+
+    send(5)
+    recorder.stop_at(time.time_ns(), ['/cut/live'])
+    send(7)
+    _spin_until(executor, lambda: recorder.received + recorder.left_out == 24, recorder)
+    recorder.close()
+    executor.shutdown()
+    assert {name: s.count for name, s in recorder.stats.items()} == {'/cut/live': 5,
+                                                                   '/cut/gone': 12}
+    assert recorder.left_out == 7 and recorder.after_stop == {'/cut/live'}
+    assert not recorder.caught_up   # /cut/gone may still have a backlog to come
+
+
+def test_a_report_another_node_sent_under_a_nodes_name_is_named_and_believed_by_none(
+        context, tmp_path, capsys):
+    # A killed plant's missing report, made up by anyone on the domain: the bag was taken
+    # as whole (exit 0) and the loss hidden.
+    from diagnostic_msgs.msg import KeyValue
+
+    from sus.bag.published import DistrustedReports, check
+    from sus.bag.reader import Bag
+    from sus.cli.main import main
+    from sus.cli.up import losses
+    from sus.topics import PUBLISHED, status_name
+
+    path = tmp_path / 'forged'
+    recorder = Recorder(BagWriter(path, custom={'run_id': '20261224T000000-0a1b2c'}),
+                        [f'{DIAGNOSTICS_TOPIC}:diagnostic_msgs/msg/DiagnosticArray',
+                         '/plant/h:std_msgs/msg/Header'], context=context)
+    nodes = {name: rclpy.create_node(name, context=context)
+             for name in ('plant', 'road', 'intruder')}
+    headers = nodes['plant'].create_publisher(Header, '/plant/h', QoSProfile(depth=1000))
+    diagnostics = {name: node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+                   for name, node in nodes.items() if name != 'plant'}
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes.values():
+        executor.add_node(node)
+    # Once the recorder has seen every writer, as it sees a run's nodes while they run.
+    _spin_until(executor, lambda: recorder.housekeeping() or (
+        headers.get_subscription_count() and len(recorder._writers) >= 3), recorder)
+
+    def report(node, counts):
+        return DiagnosticArray(status=[DiagnosticStatus(
+            name=status_name(node, PUBLISHED), hardware_id=node,
+            values=[KeyValue(key=topic, value=str(n)) for topic, n in counts.items()])])
+
+    vetted, vet = [], recorder._vet   # the reports the recorder took
+    recorder._vet = lambda *taken: vetted.append(taken) or vet(*taken)
+    for _ in range(10):
+        headers.publish(Header())
+    nodes['plant'].destroy_node()   # killed: no report
+    diagnostics['road'].publish(report('road', {DIAGNOSTICS_TOPIC: 1}))
+    diagnostics['intruder'].publish(report('plant', {'/plant/h': 10, DIAGNOSTICS_TOPIC: 1}))
+    _spin_until(executor, lambda: recorder.stats['/plant/h'].count == 10
+                and len(vetted) == 2, recorder)
+    recorder.close()
+    executor.shutdown()
+    # The road's own report is believed; the plant's is not, and its writer is named.
+    assert [(name, writer) for name, _, writer in recorder.forged] == [
+        ('plant: published', '/intruder')]
+    said = (f'{path}: a report of what plant published was written by /intruder, not by '
+            f'plant; taken as no report: sus bag info')
+    assert losses(path) == said
+    assert main(['bag', 'info', str(path)]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert 'not believed, taken as no report: a report of what plant published was ' \
+           'written by /intruder, not by plant' in lines
+    assert '  /plant/h                               ?        10  no node reported it' in lines
+    # The recorder wrote what it saw into the bag, as its status on /diagnostics.
+    statuses = [status for _, array in Bag(path).decoded([DIAGNOSTICS_TOPIC])
+                for status in array.status if status.name == 'recorder: reports']
+    (sent_ns,) = [sent for _, sent, _ in recorder.forged]
+    assert [(s.level, [(v.key, v.value) for v in s.values]) for s in statuses] == [
+        (2, [(f'plant: published, sent at {sent_ns} ns', '/intruder')])]
+    with pytest.raises(DistrustedReports, match='written by /intruder'):
+        check(Bag(path))
 
 
 @pytest.fixture

@@ -291,11 +291,15 @@ def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_pat
 RUN = {'run_id': '20261224T000000-0a1b2c'}
 
 
-def reported_bag(path, published, recorded, unreported=0, custom=None, report=True):
-    """A bag of ``recorded`` headers on /h, of which the road reported ``published`` (no
-    report if not ``report``), and ``unreported`` on /u, which no node reported."""
+def reported_bag(path, published, recorded, unreported=0, custom=None, report=True,
+                 forged_by=None):
+    """A bag of ``recorded`` headers on /h, of which the road reported ``published`` (a
+    count, or one per report of the road's; no report if not ``report``), and ``unreported``
+    on /u, which no node reported; ``forged_by``: the recorder's status says the road's first
+    report was written by that node."""
     from rosbags.typesys import Stores, get_typestore
 
+    from sus.bag.published import REPORTS, forged_values
     from sus.bag.writer import BagWriter
     from sus.topics import PUBLISHED, status_name
 
@@ -303,10 +307,13 @@ def reported_bag(path, published, recorded, unreported=0, custom=None, report=Tr
     types = store.types
     stamp, header = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
     pair = types['diagnostic_msgs/msg/KeyValue']
-    array = types['diagnostic_msgs/msg/DiagnosticArray'](header(stamp(0, 0), ''), [
-        types['diagnostic_msgs/msg/DiagnosticStatus'](
-            0, status_name('road', PUBLISHED), '', '',
-            [pair('/h', str(published)), pair(DIAGNOSTICS_TOPIC, '1')])])
+
+    def diagnostics(name, values):
+        return bytes(store.serialize_cdr(types['diagnostic_msgs/msg/DiagnosticArray'](
+            header(stamp(0, 0), ''), [types['diagnostic_msgs/msg/DiagnosticStatus'](
+                0, name, '', '', [pair(*value) for value in values])]),
+            'diagnostic_msgs/msg/DiagnosticArray'))
+
     with BagWriter(path, custom=custom) as writer:
         for topic, count in (('/h', recorded), ('/u', unreported)):
             handle = writer.add_topic(topic, 'std_msgs/msg/Header')
@@ -314,10 +321,16 @@ def reported_bag(path, published, recorded, unreported=0, custom=None, report=Tr
                 writer.write(handle, i + 1, bytes(store.serialize_cdr(
                     header(stamp(0, i), ''), 'std_msgs/msg/Header')))
         if report:
-            writer.write(writer.add_topic(DIAGNOSTICS_TOPIC,
-                                          'diagnostic_msgs/msg/DiagnosticArray'),
-                         recorded + 1, bytes(store.serialize_cdr(
-                             array, 'diagnostic_msgs/msg/DiagnosticArray')))
+            handle = writer.add_topic(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
+            counts = published if isinstance(published, tuple) else (published,)
+            for i, count in enumerate(counts):
+                writer.write(handle, recorded + 1 + i, diagnostics(
+                    status_name('road', PUBLISHED), [('/h', str(count)),
+                                                     (DIAGNOSTICS_TOPIC, '1')]))
+            if forged_by:
+                writer.write(handle, recorded + 1 + len(counts), diagnostics(
+                    status_name('recorder', REPORTS), forged_values(
+                        [(status_name('road', PUBLISHED), recorded + 1, forged_by)])))
     return path
 
 
@@ -347,6 +360,20 @@ def bag_info(path, capsys):
     ('no report in a run', (0, 10, 3, RUN, False),
      "{bag} holds no node's report of what it published: what it lacks is not known"),
     ('no report, no run', (0, 10, 3, None, False), ''),
+    # Anyone may publish a report under the road's name: two different ones are a second
+    # publisher under its name, whichever came first (the newest was believed: a false
+    # alarm, or the fake one ignored without a word).
+    ('a second report', ((10, 999999), 10, 0, RUN),
+     '{bag}: 2 different reports of what road published (/h 10 and 999999): a second '
+     'publisher under its name; taken as no report: sus bag info'),
+    ('a report before its own', ((999999, 10), 10, 0, RUN),
+     '{bag}: 2 different reports of what road published (/h 999999 and 10): a second '
+     'publisher under its name; taken as no report: sus bag info'),
+    ('the same report twice', ((10, 10), 10), ''),
+    # The recorder saw another node write it: a killed road's report, made up.
+    ('a report another node wrote', (10, 10, 0, RUN, True, '/intruder'),
+     '{bag}: a report of what road published was written by /intruder, not by road; taken '
+     'as no report: sus bag info'),
 ])
 def test_sus_up_and_bag_info_find_the_same_bag_lacking(tmp_path, capsys, name, bag_args,
                                                        lacks):
@@ -356,6 +383,15 @@ def test_sus_up_and_bag_info_find_the_same_bag_lacking(tmp_path, capsys, name, b
     assert losses(path) == lacks.format(bag=path)
     status, lines = bag_info(path, capsys)
     assert status == (1 if lacks else 0), lines
+
+
+def test_bag_info_says_which_report_it_does_not_believe_and_lists_its_topics(tmp_path,
+                                                                             capsys):
+    status, lines = bag_info(reported_bag(tmp_path / 'run', (10, 999999), 10, 0, RUN), capsys)
+    assert status == 1
+    assert 'not believed, taken as no report: 2 different reports of what road published ' \
+           '(/h 10 and 999999): a second publisher under its name' in lines
+    assert '  /h                                     ?        10  no node reported it' in lines
 
 
 def test_bag_info_lists_what_no_node_reported_with_what_was_recorded(tmp_path, capsys):

@@ -1,7 +1,8 @@
 """Inspect a bag (info) or repair one after a crash (repair).
 
 ``info`` prints topics, counts, what the nodes published and the run description, and
-exits 1 if the bag is damaged or lacks messages the nodes reported publishing; ``repair``
+exits 1 if the bag is damaged, lacks messages the nodes reported publishing, or holds a
+report not to be believed (sus.bag.published); ``repair``
 completes cut MCAP files and rewrites metadata.yaml.
 """
 
@@ -56,7 +57,7 @@ def _skipped(damage):
 
 
 def _info(path):
-    from sus.bag.published import check
+    from sus.bag.published import DistrustedReports, check
     from sus.bag.reader import Bag
     from sus.bag.stats import TopicStats, table
 
@@ -67,7 +68,10 @@ def _info(path):
         stats.setdefault(message.topic, TopicStats()).add(message.log_time_ns, len(message.data))
 
     # One pass over the bag: the statistics are taken as the check reads it.
-    result = check(bag, each=tally)
+    try:
+        result = check(bag, each=tally)
+    except DistrustedReports as error:   # said below, with what the other reports say
+        result = error.check
     for topic in bag.topics:   # a topic recorded without a message is listed too
         stats.setdefault(topic, TopicStats())
     print(f'bag: {bag.path} ({len(bag.files)} file(s), '
@@ -82,6 +86,8 @@ def _info(path):
         # A node killed, or its report lost: what it published is not known.
         for topic, recorded in result.unreported.items():
             print(f'  {topic:<30} {"?":>9} {recorded:>9}  no node reported it')
+    for why in result.distrusted:
+        print(f'not believed, taken as no report: {why}')
     for key, value in bag.custom.items():
         print(f'{key}: {value}')
     for error in bag.damage:

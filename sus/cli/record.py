@@ -47,7 +47,8 @@ def main(args):
 
 def record(output, topics=(), custom=None, max_duration_s=None, max_size_bytes=None,
            priority=0):
-    """Record until SIGINT / SIGTERM, then close the bag and print the statistics.
+    """Record until SIGINT / SIGTERM, then take what was sent before the stop (see
+    sus.nodes.recorder.spin), close the bag and print the statistics.
 
     Callable by other verbs (``sus up --record``) with their run description as ``custom``.
     ``priority``: SCHED_FIFO priority, set before rclpy starts so that its threads (DDS

@@ -5,10 +5,13 @@ neither wakes for them nor takes from them. Three nodes need that:
 - a controller, woken by one of its state topics, takes the others when it needs them
   (sus.nodes.controller);
 - the recorder keeps each message's info (its send time), which rclpy's EventsExecutor
-  cannot hand to a callback (sus.nodes.recorder);
+  cannot hand to a callback, and of each /diagnostics message its writer
+  (``TakeWithWriter``), which rclpy 7 does not give (sus.nodes.recorder);
 - the real-time plant takes its commands and road samples once a step, when it steps,
   instead of being woken by each (sus.nodes.plant, sus.nodes.pacing).
 """
+
+import ctypes
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
@@ -80,3 +83,73 @@ class OwnReaders:
             self.node.destroy_subscription(subscription)
         self.subscriptions = []
         self._wait_set = None
+
+
+class _Gid(ctypes.Structure):   # rmw_gid_t
+    _fields_ = [('implementation_identifier', ctypes.c_char_p),
+                ('data', ctypes.c_uint8 * 16)]   # RMW_GID_STORAGE_SIZE (Jazzy)
+
+
+class _MessageInfo(ctypes.Structure):   # rmw_message_info_t
+    _fields_ = [('source_timestamp', ctypes.c_int64), ('received_timestamp', ctypes.c_int64),
+                ('publication_sequence_number', ctypes.c_uint64),
+                ('reception_sequence_number', ctypes.c_uint64), ('publisher_gid', _Gid),
+                ('from_intra_process', ctypes.c_bool)]
+
+
+class _Allocator(ctypes.Structure):   # rcutils_allocator_t
+    _fields_ = [(name, ctypes.c_void_p)
+                for name in ('allocate', 'deallocate', 'reallocate', 'zero_allocate', 'state')]
+
+
+class _Bytes(ctypes.Structure):   # rcl_serialized_message_t
+    _fields_ = [('buffer', ctypes.POINTER(ctypes.c_uint8)), ('buffer_length', ctypes.c_size_t),
+                ('buffer_capacity', ctypes.c_size_t), ('allocator', _Allocator)]
+
+
+RCL_RET_OK = 0
+RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
+
+
+class TakeWithWriter:
+    """Takes a raw message with its writer's GID, which rclpy 7 (Jazzy) leaves out of the
+    message info it returns: rcl_take_serialized_message through ctypes, on the librcl
+    rclpy has loaded, into one buffer that rmw grows as needed.
+
+    Called with a subscription, it gives (bytes, {'source_timestamp', 'received_timestamp'},
+    GID bytes) of its oldest message, or None.
+    """
+
+    def __init__(self):
+        rcl, rcutils = ctypes.CDLL('librcl.so'), ctypes.CDLL('librcutils.so')
+        self._take = rcl.rcl_take_serialized_message
+        self._take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Bytes),
+                               ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+        self._fini = rcutils.rcutils_uint8_array_fini
+        self._fini.argtypes = [ctypes.POINTER(_Bytes)]
+        rcutils.rcutils_get_default_allocator.restype = _Allocator
+        rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_Bytes), ctypes.c_size_t,
+                                                     ctypes.POINTER(_Allocator)]
+        allocator = rcutils.rcutils_get_default_allocator()
+        self._message, self._info = _Bytes(), _MessageInfo()
+        if rcutils.rcutils_uint8_array_init(ctypes.byref(self._message), 4096,
+                                            ctypes.byref(allocator)) != RCL_RET_OK:
+            raise MemoryError('rcutils_uint8_array_init failed')
+
+    def __call__(self, subscription):
+        message, info = self._message, self._info
+        code = self._take(subscription.handle.pointer, ctypes.byref(message),
+                          ctypes.byref(info), None)
+        if code == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
+            return None
+        if code != RCL_RET_OK:
+            raise RuntimeError(f'rcl_take_serialized_message on {subscription.topic_name} '
+                               f'returned {code}')
+        return (ctypes.string_at(message.buffer, message.buffer_length),
+                {'source_timestamp': info.source_timestamp,
+                 'received_timestamp': info.received_timestamp},
+                bytes(info.publisher_gid.data))
+
+    def destroy(self):
+        if self._message.buffer:
+            self._fini(ctypes.byref(self._message))

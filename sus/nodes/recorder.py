@@ -13,7 +13,13 @@ at 1 Hz.
 On SIGINT, SIGTERM or SIGHUP it first takes what DDS still holds for it (the messages its readers
 have acknowledged but the executor has not yet served), until nothing has come for
 ``DRAIN_IDLE_S`` (or for ``DRAIN_MAX_S`` at most), then closes the bag; a second signal
-stops it at once.
+stops it at once. Of a topic still published at the stop it takes only what was sent
+before it (see ``spin``).
+
+The /diagnostics messages holding a node's end-of-run report (``<node>: published``) are
+taken with their writer's GID and checked against the graph: a report that another node
+wrote is logged and listed in the recorder's status ``recorder: reports``, which it writes
+into the bag as it closes (sus.bag.published.check takes such a report as none).
 """
 
 if __name__ == '__main__':
@@ -24,23 +30,32 @@ if __name__ == '__main__':
 
 import collections
 import importlib
+import os
 import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
 
 from sus import params_yaml
 from sus.bag import qos, schema
 from sus.bag.errors import BagError
+from sus.bag.published import REPORTS, forged_values
 from sus.bag.stats import TopicStats, table
 from sus.bag.writer import BagWriter
 from sus.cdr import header_stamp_ns
 from sus.nodes.main import run_node
-from sus.nodes.readers import OwnReaders
+from sus.nodes.readers import OwnReaders, TakeWithWriter
 from sus.nodes.stopping import parent_gone, running, signals_received
-from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, RecorderStatus, status_name
+from sus.topics import (
+    DIAGNOSTICS_DEPTH,
+    DIAGNOSTICS_TOPIC,
+    PUBLISHED,
+    RecorderStatus,
+    status_name,
+)
 
 #: Subscription depth: what DDS buffers while the executor falls behind (a lockstep plant
 #: keeps what the recorder has not acknowledged, so the recorder can lag a whole run).
@@ -51,6 +66,11 @@ DRAIN_IDLE_S = 0.5
 #: would keep the drain going for ever), at the latest this long after the stop [s]. With
 #: its publishers gone a backlog is drained whole, however long it takes.
 DRAIN_MAX_S = 30.0
+#: A send time no message has: no cut (Recorder.stop_at).
+NEVER_NS = 2**63 - 1
+#: What the CDR bytes of a DiagnosticArray hold where a status name ends in ': published'
+#: (a string ends with its NUL): the only /diagnostics messages deserialised as they come.
+PUBLISHED_MARK = f': {PUBLISHED}'.encode() + b'\0'
 #: The loop wakes at least this often to publish diagnostics and discover topics [s].
 SPIN_TIMEOUT_S = 0.05
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -81,8 +101,15 @@ class Recorder(Node):
         self._handles = {}
         self._stamped = {}
         self._offers = {}   # {topic: publishers whose offered QoS the bag has}
-        self.received = 0
+        self.received = 0   # the messages taken to be written
         self.written = 0
+        self._cuts = {}   # {topic: send time [ns] after which its messages are left out}
+        self.after_stop = set()   # the topics that delivered a message sent after their cut
+        self.left_out = 0
+        self._diagnostics_reader = None   # taken with each message's writer
+        self._take_with_writer = None
+        self._writers = {}   # {GID of a /diagnostics writer: (its node's name, full name)}
+        self.forged = []   # [(report's status name, send time [ns], writer)], see _vet
         self.write_error = None   # what stopped the writer thread, if anything did
         self._running = True
         self._thread = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
@@ -116,6 +143,8 @@ class Recorder(Node):
         keep the offered QoS of each topic's publishers, more of whom may come."""
         for name, known in self._offers.items():
             offers = self.get_publishers_info_by_topic(name)
+            if name == DIAGNOSTICS_TOPIC:
+                self._learn_writers(offers)
             if len(offers) > known:
                 self.writer.offered(self._handles[name], [_profile(o.qos_profile) for o in offers])
                 self._offers[name] = len(offers)
@@ -147,7 +176,12 @@ class Recorder(Node):
         self._stamped[name] = schema.starts_with_stamp(type_name)
         # rclpy's EventsExecutor cannot hand a callback the message's info, which holds its
         # send time.
-        self._topics[self._readers.add(message_class, name, request)] = name
+        subscription = self._readers.add(message_class, name, request)
+        self._topics[subscription] = name
+        if name == DIAGNOSTICS_TOPIC:
+            self._diagnostics_reader = subscription
+            self._take_with_writer = TakeWithWriter()
+            self._learn_writers(offers)
         self.get_logger().info(f'recording {name} ({type_name})')
 
     def take(self, timeout_s):
@@ -156,13 +190,32 @@ class Recorder(Node):
         if not self._readers.subscriptions:
             time.sleep(timeout_s)
             return
+        cuts = self._cuts
         for subscription in self._readers.wait(timeout_s * 1e9):
             name = self._topics[subscription]
-            while (taken := self._readers.take(subscription)) is not None:
+            take = (self._take_diagnostics if subscription is self._diagnostics_reader
+                    else self._readers.take)
+            cut_ns = cuts.get(name, NEVER_NS)
+            while (taken := take(subscription)) is not None:
                 data, info = taken
-                self._queue.append((name, info['received_timestamp'], data,
-                                    info['source_timestamp']))
+                sent_ns = info['source_timestamp']
+                if sent_ns > cut_ns:
+                    self.after_stop.add(name)
+                    self.left_out += 1
+                    continue
+                self._queue.append((name, info['received_timestamp'], data, sent_ns))
                 self.received += 1
+
+    def stop_at(self, sent_ns, topics):
+        """From now on leave out the messages of ``topics`` sent after ``sent_ns`` (the
+        system clock's ns, as DDS stamps a message's send time)."""
+        self._cuts = dict.fromkeys(topics, sent_ns)
+
+    @property
+    def caught_up(self):
+        """Whether every recorded topic has delivered a message sent after its cut
+        (stop_at): what was sent before it, and is still to come, is then taken."""
+        return len(self.after_stop) == len(self.types)
 
     def published_topics(self):
         """The recorded topics someone else still publishes (/diagnostics: this node too)."""
@@ -179,6 +232,74 @@ class Recorder(Node):
         if now >= self._next_diagnostics_ns:
             self._publish_diagnostics()
             self._next_diagnostics_ns = now + int(DIAGNOSTICS_PERIOD_S * 1e9)
+
+    # -- the end-of-run reports' writers ---------------------------------------------------
+
+    def _take_diagnostics(self, subscription):
+        """(bytes, info) of the oldest /diagnostics message, or None; one holding an
+        end-of-run report is vetted against its writer (_vet)."""
+        taken = self._take_with_writer(subscription)
+        if taken is None:
+            return None
+        data, info, gid = taken
+        if PUBLISHED_MARK in data:
+            self._vet(data, info['source_timestamp'], gid)
+        return data, info
+
+    def _learn_writers(self, offers):
+        """Keep the node of each /diagnostics writer among ``offers`` (the graph's
+        TopicEndpointInfo): a node's report may be taken after it has gone."""
+        for offer in offers:
+            namespace = offer.node_namespace.rstrip('/')
+            self._writers[bytes(offer.endpoint_gid)] = (
+                offer.node_name, f'{namespace}/{offer.node_name}')
+
+    def _writer(self, gid):
+        """(node name, full name) of the /diagnostics writer ``gid``, None if the graph has
+        not named it."""
+        if gid not in self._writers:
+            self._learn_writers(self.get_publishers_info_by_topic(DIAGNOSTICS_TOPIC))
+        return self._writers.get(gid)
+
+    def _vet(self, data, sent_ns, gid):
+        """Note each ``<node>: published`` report of the DiagnosticArray ``data`` that a
+        writer of another node than ``<node>`` sent (names cannot be authenticated without
+        DDS security, but a writer the graph gives another name is not the node)."""
+        try:
+            statuses = deserialize_message(data, DiagnosticArray).status
+        except Exception as error:   # bytes out of shape, sent by anyone: the bag says so
+            self.get_logger().warning(f'a /diagnostics message cannot be read: {error}')
+            return
+        for status in statuses:
+            node, _, kind = status.name.partition(': ')
+            if kind != PUBLISHED:
+                continue
+            writer = self._writer(gid)
+            if writer is not None and writer[0] == node:
+                continue
+            writer = 'a writer the graph does not name' if writer is None else writer[1]
+            self.forged.append((status.name, sent_ns, writer))
+            self.get_logger().error(f'{status.name!r} sent by {writer}, not by {node}: '
+                                    f'a report under its name that is not its own')
+
+    def _reports_status(self):
+        """``recorder: reports``: the end-of-run reports another node wrote (ERROR)."""
+        return DiagnosticStatus(
+            name=status_name(self.get_name(), REPORTS), hardware_id=str(self.writer.folder),
+            level=DiagnosticStatus.ERROR if self.forged else DiagnosticStatus.OK,
+            message=f'{len(self.forged)} end-of-run reports written by another node than '
+                    f'the one they name',
+            values=[KeyValue(key=k, value=v) for k, v in forged_values(self.forged)])
+
+    def _record_reports(self):
+        """Queue the recorder's ``recorder: reports`` into the bag's /diagnostics, if it
+        has any to say: written as it closes, after every report it vetted."""
+        if not self.forged or DIAGNOSTICS_TOPIC not in self._handles:
+            return
+        now_ns = time.time_ns()
+        array = DiagnosticArray(status=[self._reports_status()])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._queue.append((DIAGNOSTICS_TOPIC, now_ns, serialize_message(array), now_ns))
 
     # -- writing -------------------------------------------------------------------------
 
@@ -210,6 +331,7 @@ class Recorder(Node):
 
     def close(self):
         """Write what is queued, close the bag (metadata.yaml) and stop the writer thread."""
+        self._record_reports()
         self._running = False
         self._thread.join()
         self.check_writing()
@@ -219,6 +341,8 @@ class Recorder(Node):
             self.write_error = error
             self.check_writing()
         self._readers.destroy()
+        if self._take_with_writer is not None:
+            self._take_with_writer.destroy()
 
     def summary(self):
         """Text table of the per-topic statistics."""
@@ -239,6 +363,8 @@ class Recorder(Node):
                 ('count', s.count), ('rate_hz', f'{s.rate_hz:.3f}'), ('bytes', s.bytes),
                 ('gaps', gaps), ('missing', missing), ('period_ns', s.period_ns))]
             array.status.append(status)
+        if self.forged:
+            array.status.append(self._reports_status())
         self._diagnostics.publish(array)
 
 
@@ -276,11 +402,20 @@ RELIABLE_REQUEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
 def spin(recorder, executor):
     """Record until SIGINT, SIGTERM or SIGHUP, then drain what DDS holds for the recorder
     (the ``run`` of run_node, which notes the signals instead of letting rclpy shut the
-    context down before the drain): the first signal ends recording, a second the drain.
+    context down before the drain): the first signal ends recording, saying so at once, a
+    second the drain.
+
+    The drain takes what was sent before the stop. Of a topic still published then (a live
+    run recorded beside it), the messages sent after it are left out, by their send time
+    (DDS's, on the sender's system clock: hosts' clocks must agree); the drain ends once
+    every topic has delivered one of them, all sent before it having come, or once nothing
+    sent before the stop has come for DRAIN_IDLE_S, and DRAIN_MAX_S after the stop at the
+    latest. The backlog of a topic whose publishers had gone at the stop (a lockstep run's,
+    the recorder stopped after its nodes) is taken whole, whatever the clocks say.
 
     A recorder whose parent ended (SIGHUP: a killed sus up, sus.with_parent) was stopped
-    with the nodes, not after them: it drains until they have gone too, their end-of-run reports
-    recorded, rather than until the first lull.
+    with the nodes, not after them: it takes everything until they have gone too, their
+    end-of-run reports recorded, rather than until the first lull.
     """
     while running(recorder.context):
         recorder.take(SPIN_TIMEOUT_S)
@@ -288,8 +423,12 @@ def spin(recorder, executor):
         recorder.housekeeping()
         recorder.check_writing()   # a recorder that cannot write ends at once
     stopped = idle_since = time.monotonic()
-    while signals_received() < 2 and (time.monotonic() - idle_since < DRAIN_IDLE_S
-                                      or parent_gone() and recorder.published_topics()):
+    whole = parent_gone()
+    if not whole:
+        recorder.stop_at(time.time_ns(), recorder.published_topics())
+    _say(_stopping(whole))
+    while signals_received() < 2 and not recorder.caught_up and (
+            time.monotonic() - idle_since < DRAIN_IDLE_S or whole and recorder.published_topics()):
         if time.monotonic() - stopped > DRAIN_MAX_S:
             live = recorder.published_topics()
             if live:
@@ -302,6 +441,41 @@ def spin(recorder, executor):
         recorder.check_writing()
         if recorder.received != received:
             idle_since = time.monotonic()
+
+
+def _stopping(whole):
+    """The line said at the stop; ``whole``: the recorder takes everything until the
+    publishers have gone."""
+    if whole:
+        return ('stopping: its parent has gone; taking everything until the publishers have '
+                'gone (SIGINT or SIGTERM stops it now)')
+    again = ('Ctrl-C again to stop now' if _in_terminal_foreground()
+             else 'a second SIGINT or SIGTERM stops it now')
+    return f'stopping: taking what was sent before the stop ({again})'
+
+
+def _in_terminal_foreground():
+    """Whether a Ctrl-C on this process's terminal reaches it: it has one, and is in its
+    foreground process group (not so a recorder that sus up started, in a session of its
+    own, which a Ctrl-C at sus up does not reach)."""
+    try:
+        terminal = os.open('/dev/tty', os.O_RDONLY | os.O_NOCTTY)
+    except OSError:
+        return False
+    try:
+        return os.tcgetpgrp(terminal) == os.getpgrp()
+    except OSError:
+        return False
+    finally:
+        os.close(terminal)
+
+
+def _say(line):
+    """Print ``line`` at once; a closed output (its reader gone) does not stop the drain."""
+    try:
+        print(line, flush=True)
+    except OSError:
+        pass
 
 
 def finish(recorder):

@@ -242,6 +242,121 @@ def test_a_controller_that_cannot_be_run_is_one_line_naming_it(tmp_path, program
     assert not (tmp_path / 'out').exists()   # refused before any run started
 
 
+# The OUT folder -------------------------------------------------------------------------
+
+def earlier_bench(out):
+    """``out`` as an earlier sus bench left it: mark, scorecard, plots, bags and logs."""
+    from sus.bench.folder import MARKER, MARKER_TEXT
+
+    (out / 'bags' / 'pitch').mkdir(parents=True)
+    (out / 'bags' / 'pitch' / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    (out / 'bags' / 'pitch.recorder.log').write_text('recording\n')
+    (out / 'budget' / 'cpu_share_0.5').mkdir(parents=True)
+    (out / MARKER).write_text(MARKER_TEXT)
+    (out / 'scorecard.json').write_text(json.dumps(
+        {'suite': 'quick', 'controller': 'passive', 'passed': True, 'scenarios': {}}))
+    (out / 'scorecard.md').write_text('# Bench: passive\n')
+    for name in ('ratios.png', 'budget.png', 'bump_time.png', 'bump_psd.png', 'bump_wk.png'):
+        (out / name).write_bytes(b'png')
+
+
+def mine(out, name, text='mine\n'):
+    (out / name).parent.mkdir(parents=True, exist_ok=True)
+    (out / name).write_text(text)
+
+
+REFUSED = 'give a new or empty folder, or one of an earlier sus bench (which it replaces ' \
+          'as a whole)'
+
+
+@pytest.mark.parametrize('make, problem', [
+    (lambda out: mine(out, 'scorecard.md'),
+     'holds scorecard.md but no .sus-bench or scorecard.json of sus bench'),
+    (lambda out: mine(out, 'bags/pitch/notes.txt'),
+     'holds bags but no .sus-bench or scorecard.json of sus bench'),
+    (lambda out: mine(out, 'scorecard.json', '{"rows": []}'),
+     'its scorecard.json is not one of sus bench'),
+    (lambda out: mine(out, '.sus-bench'), 'its .sus-bench is not one of sus bench'),
+    (lambda out: (earlier_bench(out), mine(out, 'notes.txt')),
+     'holds notes.txt, which sus bench does not write'),
+])
+def test_an_out_holding_other_files_is_refused_before_any_node_starts(tmp_path, capsys, make,
+                                                                      problem):
+    from sus.cli.main import main
+
+    out = tmp_path / 'out'
+    out.mkdir()
+    make(out)
+    before = {path: path.read_bytes() for path in out.rglob('*') if path.is_file()}
+    assert main(['bench', '--law', 'passive', '--suite', 'quick', '--out', str(out),
+                 '--domain-id', '228', '--no-budget', '--quiet']) == 2
+    captured = capsys.readouterr()
+    assert captured.err == f'sus bench: error: --out: {out}: {problem}: {REFUSED}\n'
+    assert captured.out == ''
+    # Untouched, and nothing of the bench in it: no node started.
+    assert {path: path.read_bytes() for path in out.rglob('*') if path.is_file()} == before
+
+
+def test_an_out_that_is_a_file_is_refused(tmp_path):
+    from sus.bench.folder import check_out
+
+    (tmp_path / 'out').write_text('mine\n')
+    with pytest.raises(ConfigError, match=f'^--out: {tmp_path / "out"}: is not a folder$'):
+        check_out(tmp_path / 'out')
+
+
+@pytest.mark.parametrize('marked', [True, False])   # False: a bench's of before the mark
+def test_an_earlier_bench_is_replaced_as_a_whole(tmp_path, marked):
+    from sus.bench.folder import MARKER, MARKER_TEXT, check_out, replace_out
+
+    out = tmp_path / 'out'
+    earlier_bench(out)
+    if not marked:
+        (out / MARKER).unlink()
+    # A link it holds is removed, never what it links to.
+    (tmp_path / 'elsewhere').mkdir()
+    (tmp_path / 'elsewhere' / 'keep.txt').write_text('mine\n')
+    (out / 'budget' / 'cpu_share_0.5').rmdir()
+    (out / 'budget').rmdir()
+    (out / 'budget').symlink_to(tmp_path / 'elsewhere')
+    check_out(out)
+    replace_out(out)
+    assert [path.name for path in out.iterdir()] == [MARKER]
+    assert (out / MARKER).read_text() == MARKER_TEXT
+    assert (tmp_path / 'elsewhere' / 'keep.txt').read_text() == 'mine\n'
+    check_out(out)   # and this bench's, stopped before its scorecard, is the next one's
+
+
+def test_a_new_or_empty_out_is_written(tmp_path):
+    from sus.bench.folder import MARKER, check_out, replace_out
+
+    (tmp_path / 'empty').mkdir()
+    for out in (tmp_path / 'empty', tmp_path / 'new' / 'out'):
+        check_out(out)
+        replace_out(out)
+        assert [path.name for path in out.iterdir()] == [MARKER]
+
+
+@pytest.mark.timed
+def test_a_bench_run_again_into_its_out_scores_its_own_bags(tmp_path):
+    from sus.bag.reader import Bag
+
+    first, card = bench(228, tmp_path, '--law', 'passive')
+    assert first.returncode == 0, first.stdout + first.stderr
+    bag = Path(card['scenarios']['pitch']['bag'])
+    first_run = Bag(bag).custom['run_id']
+    (tmp_path / 'out' / 'gone_time.png').write_bytes(b'png')   # a scenario of another suite
+    again, card = bench(228, tmp_path, '--law', 'passive')
+    assert again.returncode == 0 and card['passed'], again.stdout + again.stderr
+    pitch = card['scenarios']['pitch']
+    assert pitch['problems'] == [] and pitch['bag'] == str(bag)
+    assert pitch['ratio_to_passive']['cg_acceleration_rms_m_per_s2'] == pytest.approx(1.0,
+                                                                                     abs=1e-9)
+    assert Bag(bag).custom['run_id'] not in ('', first_run)
+    assert not (tmp_path / 'out' / 'gone_time.png').exists()
+    assert 'exists already' not in (tmp_path / 'out' / 'bags' / 'pitch.recorder.log').read_text()
+
+
 # Compute budget -------------------------------------------------------------------------
 
 def test_a_cpu_share_limits_the_processes_it_starts():

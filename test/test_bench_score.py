@@ -194,3 +194,43 @@ def test_a_fail_safe_event_is_told_by_what_the_plant_said_of_it():
                                                                           {}).problems
     outcome.controller_status = replace(outcome.controller_status, last_fail_safe=None)
     assert '1 fail-safe events' in score(outcome, {}, {}).problems   # nothing said: no aside
+
+
+@pytest.fixture(scope='module')
+def run_bag(model_and_options, tmp_path_factory):
+    """A bag of 0.2 s of the pitch mode described as the run ``20261221T064500-3fa2c1``'s."""
+    from sus.bag.describe import describe
+    from sus.bag.offline import write_run_bag
+    from sus.config import load_law, load_road
+    from sus.simulation import simulate
+
+    model, options = model_and_options
+    road = load_road('pitch_mode', model.vehicle.axle_positions_m)
+    run = simulate(model, load_law('passive', model.damper), road, 0.2, **options)
+    path = tmp_path_factory.mktemp('bench') / 'pitch'
+    write_run_bag(run, path, describe('lockstep', 'pitch_mode', controllers=['passive'],
+                                      run_id='20261221T064500-3fa2c1'), law='passive')
+    return path
+
+
+def test_a_bag_of_another_run_is_never_scored(run_bag):
+    """A bag an earlier run left where this one's recorder was refused: not its figures."""
+    from sus.bench.run import _read_bag
+
+    outcome = Outcome('pitch', run_bag, 'lockstep', 1.0, run_id='20261224T210000-aaaaaa')
+    _read_bag(outcome, 0.2)
+    assert outcome.problems == [f"no usable recording: {run_bag} is another run's (run_id "
+                                f"20261221T064500-3fa2c1, this run's 20261224T210000-aaaaaa)"]
+    assert outcome.recording is None and outcome.loop is None and outcome.commands == 0
+    result = score(outcome, {'cg_acceleration_rms_m_per_s2': 1.0}, {})
+    assert not result.passed and 'cg_acceleration_rms_m_per_s2' not in result.values
+
+
+def test_a_bag_of_the_run_itself_is_read(run_bag):
+    from sus.bench.run import _read_bag
+
+    outcome = Outcome('pitch', run_bag, 'lockstep', 1.0, run_id='20261221T064500-3fa2c1')
+    _read_bag(outcome, 0.2)
+    assert not [p for p in outcome.problems if 'another run' in p], outcome.problems
+    assert outcome.recording is not None and outcome.commands == 201
+    assert outcome.simulated_s == pytest.approx(0.2)

@@ -111,6 +111,7 @@ class Outcome:
     commands_not_finite: int = 0      # of which with a NaN or infinite current
     duration_s: float | None = None   # the scenario's plant time [s]
     simulated_s: float | None = None  # the plant time its recording reaches [s]
+    run_id: str | None = None         # the run's, which its bag must hold (None: not checked)
 
     @property
     def cut_short_at_s(self):
@@ -197,7 +198,8 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
     if codes['plant'] not in (0, None) and not problems:
         problems.append(f'the plant exited with status {codes["plant"]} '
                         f'(see {bag}.plant.log)')
-    outcome = Outcome(scenario.name, bag, mode, time.monotonic() - started, problems)
+    outcome = Outcome(scenario.name, bag, mode, time.monotonic() - started, problems,
+                      run_id=run_id)
     _read_bag(outcome, scenario.duration_s)
     return outcome
 
@@ -258,7 +260,8 @@ def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share, par
 
 def _read_bag(outcome, duration_s):
     """Fill ``outcome`` from its bag of a run of ``duration_s`` [s]: the Recording,
-    diagnostics, the commands sent, and how far the recording reaches."""
+    diagnostics, the commands sent, and how far the recording reaches; nothing but a
+    problem from a bag of another run than ``outcome.run_id``."""
     from sus.bag.analyze import read_recording, run_model
     from sus.bag.errors import BagError
     from sus.bag.reader import Bag
@@ -267,6 +270,13 @@ def _read_bag(outcome, duration_s):
     outcome.duration_s = duration_s
     try:
         bag = Bag(outcome.bag)
+        recorded = bag.custom.get('run_id')
+        if outcome.run_id is not None and recorded != outcome.run_id:
+            # A bag left there (a recorder refuses a folder that exists): not this run's.
+            outcome.problems.append(f'no usable recording: {outcome.bag} is another run\'s '
+                                    f'(run_id {recorded or "none"}, this run\'s '
+                                    f'{outcome.run_id})')
+            return
         watcher = StatusWatcher()
         command = resolved(COMMAND_TOPIC)
         other_runs = ''   # the last the plant said of other runs on the domain

@@ -2,8 +2,9 @@
 
 The controller is a command line of the user's (--controller "ros2 run my_pkg my_ctrl",
 run with the bench's ROS environment) or one of the project's laws (--law). Every scenario
-is recorded to a bag; the scorecard goes to OUT/scorecard.{md,json} with PNG plots. Exit
-status 1 when a scenario fails or misses a threshold of the suite, 2 on a usage error.
+is recorded to a bag; the scorecard goes to OUT/scorecard.{md,json} with PNG plots. OUT is
+a new or empty folder, or an earlier bench's, which it replaces as a whole. Exit status 1
+when a scenario fails or misses a threshold of the suite, 2 on a usage error.
 """
 
 import json
@@ -27,7 +28,9 @@ def add_arguments(parser):
                         help='suite name in config/suites/ or a YAML file (default: '
                              '%(default)s)')
     parser.add_argument('--out', type=Path, metavar='DIR',
-                        help='folder for bags and the scorecard (default: out/bench/<name>)')
+                        help='folder for bags and the scorecard: a new or empty one, or an '
+                             "earlier sus bench's, which it replaces (default: "
+                             'out/bench/<name>)')
     parser.add_argument('--domain-id', type=domain_id, metavar='N',
                         help="ROS_DOMAIN_ID of the runs (default: the environment's, else the "
                              "first free one on this host)")
@@ -40,6 +43,7 @@ def add_arguments(parser):
 def main(args):
     from sus.bench import report
     from sus.bench.bench import run_budget, run_suite
+    from sus.bench.folder import check_out, replace_out
     from sus.bench.run import Controller
     from sus.bench.suite import load_suite
 
@@ -53,9 +57,12 @@ def main(args):
             print(f'sus bench: error: --controller: {error}', file=sys.stderr)
             return 2
     out = args.out or Path('out') / 'bench' / _slug(args.law or controller.command[-1])
+    check_out(out)
     bar = ProgressBar(enabled=not args.quiet)
     try:
         with run_domains(args.domain_id, 1, 'sus bench') as domain_id:
+            # Once the domain is the bench's: a bench refused it keeps the earlier output.
+            replace_out(out)
             scores, outcomes, overall = run_suite(suite, controller, out, domain_id, bar.show)
             budget = []
             if suite.budget is not None and not args.no_budget:

@@ -1,0 +1,84 @@
+"""The bench's --out folder: written when new or empty, replaced as a whole when it holds
+an earlier sus bench's output, refused when it holds anything else (docs/bench.md).
+
+An earlier bench's folder is known by the mark it wrote before its first scenario
+(MARKER), so that one stopped before its scorecard is known too, or by its scorecard.json
+(a bench of before the mark). Replacing it removes its bags before a scenario starts: the
+recorder refuses a bag folder that exists, and the old bag would be read back instead.
+"""
+
+import json
+import re
+import shutil
+
+from sus.bench.suite import SCENARIO_NAME
+from sus.config import ConfigError
+
+MARKER = '.sus-bench'
+MARKER_TEXT = 'Written by sus bench: the next sus bench into this folder replaces it all.\n'
+#: What sus bench writes in its --out, besides the plots of each scenario (FIGURE).
+OUT_NAMES = {MARKER, 'scorecard.json', 'scorecard.md', 'ratios.png', 'budget.png', 'bags',
+             'budget'}
+#: A scenario's plots (sus.bag.report.write_figures).
+FIGURE = re.compile(rf'{SCENARIO_NAME.pattern}_(time|psd|wk)\.png')
+#: The keys every scorecard.json has held (sus.bench.report.scorecard).
+CARD_KEYS = {'suite', 'controller', 'passed', 'scenarios'}
+
+
+def check_out(out):
+    """Refuse (ConfigError) an --out ``out`` that is no folder, or that holds what sus bench
+    did not write: a name it does not write, or no mark of an earlier bench beside them."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f'--out: {out}: is not a folder')
+    try:
+        names = sorted(path.name for path in out.iterdir()) if out.is_dir() else []
+    except OSError as error:
+        raise ConfigError(f'--out: {out}: cannot read the folder: {error.strerror}') from None
+    if not names:
+        return   # new or empty
+    others = [name for name in names if name not in OUT_NAMES and not FIGURE.fullmatch(name)]
+    if others:
+        problem = f'holds {others[0]}, which sus bench does not write'
+    elif MARKER in names:
+        problem = None if _is_marker(out / MARKER) else f'its {MARKER} is not one of sus bench'
+    elif 'scorecard.json' in names:
+        problem = None if _is_scorecard(out / 'scorecard.json') else \
+            'its scorecard.json is not one of sus bench'
+    else:
+        problem = f'holds {names[0]} but no {MARKER} or scorecard.json of sus bench'
+    if problem is None:
+        return   # an earlier bench's
+    raise ConfigError(f'--out: {out}: {problem}: give a new or empty folder, or one of an '
+                      f'earlier sus bench (which it replaces as a whole)')
+
+
+def replace_out(out):
+    """Empty ``out``, checked by check_out, and mark it as this bench's: nothing of an
+    earlier bench (a bag, a scorecard, a plot) outlives this one."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for path in out.iterdir():
+            # A link is removed, never the folder it names.
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+        (out / MARKER).write_text(MARKER_TEXT)
+    except OSError as error:
+        raise ConfigError(f'--out: {out}: cannot write the folder: {error.strerror}') from None
+
+
+def _is_marker(path):
+    try:
+        return path.is_file() and path.read_text(encoding='utf-8') == MARKER_TEXT
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _is_scorecard(path):
+    """Whether ``path`` is a scorecard.json of sus bench."""
+    try:
+        card = json.loads(path.read_bytes())
+    except (OSError, ValueError, RecursionError):   # unreadable, not UTF-8, not JSON
+        return False
+    return isinstance(card, dict) and CARD_KEYS <= card.keys()

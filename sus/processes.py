@@ -2,10 +2,12 @@
 
 Shared by ``sus up`` and ``sus bench``. Every process is started in its own session (so a
 Ctrl-C reaches only the program that started it, which stops them in order) and stopped
-by its PID: SIGINT, then SIGKILL if it has not ended within a timeout.
+by its PID: SIGINT (SIGTERM while it starts), then SIGKILL if it has not ended within a
+timeout or on a Ctrl-C meanwhile.
 """
 
 import errno
+import math
 import os
 import secrets
 import shutil
@@ -21,6 +23,18 @@ from sus.topics import SENSOR_TYPES, TYPES, resolved
 STOP_TIMEOUT_S = 15.0
 # The recorder may be writing a backlog of a lockstep run that went faster than it.
 RECORDER_STOP_TIMEOUT_S = 300.0
+# A process started less than this long ago is stopped with SIGTERM, not SIGINT [s]: it may
+# still be in CPython's own start-up, where a SIGINT is fatal and loud (a traceback and
+# "Fatal Python error: init_import_site"), SIGTERM ends it without a word. Seen there from
+# 0.02 to 0.15 s after its start on a 2-core machine at a load of 5; a sus node that has
+# started notes SIGTERM as it notes SIGINT (sus.nodes.stopping). One that has run longer
+# gets SIGINT, which a user's controller and a wrapper (ros2 run passes it on to its child)
+# expect; what a wrapper ended by SIGTERM leaves of its session is killed (stop).
+STARTING_S = 2.0
+# How often stop() looks at the processes it waits for [s], and after how long it says
+# what it waits for.
+STOP_POLL_S = 0.05
+STOP_NOTICE_S = 3.0
 # What a recorder of a run records, NAME:TYPE so that it subscribes before the nodes start:
 # the topics of docs/topics.md, in the root namespace.
 RECORDED_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in TYPES.items())
@@ -65,40 +79,114 @@ def ros_environment(domain_id=None):
 def start(command, env, **popen_args):
     """Start ``command`` in a session of its own, holding this process's domain claims
     (sus.domain) while it runs, and ending with this process (SIGHUP, sus.with_parent)
-    should it be killed; returns the Popen. FileNotFoundError, as Popen raises it, for a
-    program not found."""
+    should it be killed; returns the Popen, ``started_s`` its start (monotonic).
+    FileNotFoundError, as Popen raises it, for a program not found."""
     if shutil.which(command[0], path=(os.environ if env is None else env).get('PATH')) is None:
         raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), command[0])
-    return subprocess.Popen(
+    process = subprocess.Popen(
         [sys.executable, '-m', 'sus.with_parent', str(os.getpid()), *command], env=env,
         start_new_session=True, pass_fds=held_descriptors(), **popen_args)
+    process.started_s = time.monotonic()
+    return process
 
 
-def stop(processes, timeout_s=STOP_TIMEOUT_S, program='sus'):
-    """SIGINT to each running process by PID, wait, SIGKILL the stragglers.
+def stop(processes, timeout_s=STOP_TIMEOUT_S, program='sus', interrupted=None, spin=None):
+    """Stop each running process by PID, wait, SIGKILL the stragglers; returns {name: exit
+    status}.
 
-    ``processes`` is {name: Popen}; a straggler's whole process group (its session, as
-    ``start`` made it) is killed, so that a wrapper such as ``ros2 run`` takes its child
-    along. Returns {name: exit status}.
+    ``processes`` is {name: Popen}. Each gets SIGINT, or SIGTERM if ``start`` started it
+    less than STARTING_S ago, then SIGCONT: a process stopped (SIGSTOP, Ctrl-Z) wakes and
+    takes the signal. Past STOP_NOTICE_S it says in one line what it waits for. What is
+    still running after ``timeout_s``, or once ``interrupted()`` (if given) is true or a
+    KeyboardInterrupt comes (a Ctrl-C: raised again after), is killed with its whole process
+    group (its session, as ``start`` made it), so that a wrapper such as ``ros2 run`` takes
+    its child along; so is what is left of the session of one started by ``start`` that
+    ended. ``spin(seconds)`` (time.sleep by default) is what it does between two looks.
     """
-    for process in processes.values():
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-    end = time.monotonic() + timeout_s
-    for name, process in processes.items():
-        try:
-            process.wait(max(end - time.monotonic(), 0.0))
-        except subprocess.TimeoutExpired:
-            print(f'{program}: {name} did not stop within {timeout_s:g} s, killing it',
-                  file=sys.stderr)
-            kill(process)
+    waiting = {name: process for name, process in processes.items() if process.poll() is None}
+    for process in waiting.values():
+        # By PID, never reaping it meanwhile (Popen.send_signal would): _ended kills what it
+        # leaves of its session while its PID still names it.
+        young = time.monotonic() - getattr(process, 'started_s', -math.inf) < STARTING_S
+        _signal(process, signal.SIGTERM if young else signal.SIGINT)
+        _signal(process, signal.SIGCONT)
+        _signal_group(process, signal.SIGCONT)   # a wrapper's child too
+    started = time.monotonic()
+    end, told = started + timeout_s, False
+    try:
+        while waiting:
+            waiting = {name: process for name, process in waiting.items()
+                       if not _ended(process)}
+            now = time.monotonic()
+            if not waiting:
+                break
+            if now >= end:
+                for name, process in waiting.items():
+                    print(f'{program}: {name} did not stop within {timeout_s:g} s, killing it',
+                          file=sys.stderr)
+                    kill(process)
+                break
+            if interrupted is not None and interrupted():
+                _kill_on_ctrl_c(waiting, program)
+                break
+            if not told and now - started >= STOP_NOTICE_S:
+                print(f'{program}: waiting for {_listed(waiting)} to end, {end - now:.0f} s at '
+                      f'most (Ctrl-C kills {"it" if len(waiting) == 1 else "them"})',
+                      file=sys.stderr, flush=True)
+                told = True
+            (spin or time.sleep)(STOP_POLL_S)
+    except KeyboardInterrupt:
+        _kill_on_ctrl_c({name: process for name, process in waiting.items()
+                         if process.poll() is None}, program)
+        raise
     return {name: process.returncode for name, process in processes.items()}
+
+
+def _listed(names):
+    """'the a', 'the a and the b', 'the a, the b and the c'."""
+    names = [f'the {name}' for name in names]
+    return names[0] if len(names) == 1 else f'{", ".join(names[:-1])} and {names[-1]}'
+
+
+def _kill_on_ctrl_c(processes, program):
+    if processes:
+        print(f'{program}: killing {_listed(processes)} (Ctrl-C)', file=sys.stderr, flush=True)
+    for process in processes.values():
+        kill(process)
+
+
+def _ended(process):
+    """Whether ``process`` has ended (reaped); what is left of the session of one that
+    ``start`` started (a wrapper's child) is killed first, while the PID of its leader, not
+    yet reaped, still names it."""
+    if process.returncode is not None:
+        return True
+    if hasattr(process, 'started_s'):
+        try:
+            if os.waitid(os.P_PID, process.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is None:
+                return False
+        except ChildProcessError:   # reaped already
+            return process.poll() is not None
+        _signal_group(process, signal.SIGKILL)
+    return process.poll() is not None
+
+
+def _signal(process, number):
+    try:
+        os.kill(process.pid, number)
+    except ProcessLookupError:
+        pass   # reaped already, by a wait elsewhere
+
+
+def _signal_group(process, number):
+    try:
+        os.killpg(process.pid, number)
+    except (ProcessLookupError, PermissionError):
+        pass   # gone, or not a group of its own
 
 
 def kill(process):
     """SIGKILL ``process`` and its process group, then reap it."""
-    try:
-        os.killpg(process.pid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
+    _signal_group(process, signal.SIGKILL)
+    process.kill()   # one not in a group of its own
     process.wait()

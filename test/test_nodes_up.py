@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from node_processes import Recorder, node_processes, ros_environment
@@ -20,6 +21,20 @@ def sus_up(domain_id, *args):
                              '--domain-id', str(domain_id), *args],
                             env=ros_environment(0), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+
+def faults(output):
+    """The error lines of sus up in ``output`` but the one saying the machine did not keep
+    the run in real time (missed steps, road samples late), which a loaded machine makes of
+    any real-time run."""
+    return [line for line in output.splitlines() if line.startswith('sus up: error:')
+            and not line.startswith('sus up: error: the run was not real time: ')]
+
+
+def ended_cleanly(process, output):
+    """Whether sus up ended with status 0, or 1 for nothing but a run not kept in real time
+    (faults)."""
+    return process.returncode == 0 or process.returncode == 1 and not faults(output)
 
 
 @pytest.fixture
@@ -52,25 +67,47 @@ def test_ctrl_c_stops_every_node(run):
     time.sleep(5.0)
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=30)
-    assert process.returncode == 0, output
+    assert ended_cleanly(process, output), output
     assert 'did not stop' not in output
 
 
-def test_ctrl_c_while_starting_leaves_no_node_behind(run):
-    process = run(142, '--road', 'bump')
+def ctrl_c_as_the_first_node_starts(process, domain_id):
+    """Send ``process`` (sus up) SIGINT as soon as its first node process is there (in
+    CPython's own start-up still); its output once it has ended, no node left behind."""
     end = time.monotonic() + 30.0
-    while not node_processes(142) and time.monotonic() < end:
+    while not node_processes(domain_id) and time.monotonic() < end:
         time.sleep(0.01)
-    assert node_processes(142), 'sus up started no node within 30 s'
+    assert node_processes(domain_id), 'sus up started no node within 30 s'
     process.send_signal(signal.SIGINT)
     try:
         process.wait(timeout=30)
     finally:
-        left = node_processes(142)
+        left = node_processes(domain_id) + node_processes(domain_id, recorder=True)
         for pid in left:   # they would hold the output pipe open
             os.kill(pid, signal.SIGKILL)
     assert left == []
-    assert 'sus up: stopping' in process.communicate(timeout=30)[0]
+    return process.communicate(timeout=30)[0]
+
+
+def test_ctrl_c_while_starting_leaves_no_node_behind(run):
+    process = run(142, '--road', 'bump')
+    output = ctrl_c_as_the_first_node_starts(process, 142)
+    assert 'sus up: stopping' in output
+    # Each node just started was stopped without a word (SIGTERM), a clean stop: a SIGINT
+    # in CPython's start-up was "Fatal Python error: init_import_site" and a traceback.
+    assert ended_cleanly(process, output), output
+    assert 'Fatal Python error' not in output and 'Traceback' not in output, output
+    assert 'exited with status' not in output, output
+
+
+def test_ctrl_c_while_starting_a_recorded_run_leaves_no_empty_bag_folder(run, tmp_path):
+    bag = tmp_path / 'bag'
+    process = run(210, '--record', str(bag), '--road', 'bump')
+    output = ctrl_c_as_the_first_node_starts(process, 210)
+    assert ended_cleanly(process, output), output
+    assert 'Fatal Python error' not in output and 'error' not in output, output
+    # Nothing recorded: no folder, as sus record leaves none when stopped before it records.
+    assert not bag.exists(), list(bag.iterdir())
 
 
 def test_a_failing_node_fails_the_run(run, tmp_path):
@@ -81,6 +118,40 @@ def test_a_failing_node_fails_the_run(run, tmp_path):
     assert process.returncode == 1, output
     assert 'plant: error:' in output and 'track_width_m' in output
     assert 'sus up: error: plant exited with status 2' in output
+
+
+def test_a_params_file_the_nodes_cannot_read_is_refused_before_any_starts(run, tmp_path):
+    params, bag = tmp_path / 'gone.yaml', tmp_path / 'bag'
+    process = run(210, '--params-file', str(params), '--duration', '1', '--record', str(bag))
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    # Not a line of each node as it failed, then one of sus up per node.
+    assert output.splitlines() == [
+        f'sus up: error: {params}: cannot read: No such file or directory']
+    assert not bag.exists()
+
+
+@pytest.mark.parametrize('content, said', [
+    ('just words\n', 'expected a mapping of node names to ros__parameters'),
+    ('/**:\n  ros__parameters:\n    vehicle:\n      no_such_key_m: 1.0\n',
+     'vehicle.no_such_key_m: unknown parameter'),
+    # A key of the plant's own, for the plant alone: no node refuses it.
+    ('plant:\n  ros__parameters:\n    watchdog_timeout_steps: 5\n', None),
+])
+def test_a_params_file_is_checked_as_each_node_checks_it(tmp_path, content, said):
+    from sus.cli.main import build_parser
+    from sus.cli.up import check_params_files
+    from sus.config import ConfigError
+
+    params = tmp_path / 'params.yaml'
+    params.write_text(content)
+    args = build_parser(['up']).parse_args(['up', '--params-file', str(params)])
+    if said is None:
+        check_params_files(args)
+    else:
+        with pytest.raises(ConfigError) as error:
+            check_params_files(args)
+        assert str(error.value) == f'{params}: {said}'
 
 
 def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
@@ -101,7 +172,131 @@ def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
     assert process.returncode == 1, output
     assert f'sus up: error: the recorder ended during the run (status -9); {bag} holds what ' \
            f'it wrote until then' in output
+    assert len(faults(output)) == 1, output   # one line for one fault
     assert node_processes(172) == []
+
+
+def recorder_running(process, bag, domain_id):
+    """The PID of the recorder of ``process`` (sus up --record ``bag``) once it writes and
+    the run is on."""
+    for line in process.stdout:
+        if 'running in realtime mode' in line:
+            break
+    end = time.monotonic() + 60.0
+    while not list(bag.glob('*.mcap')) and time.monotonic() < end:
+        time.sleep(0.1)
+    recorders = node_processes(domain_id, recorder=True)
+    assert len(recorders) == 1, recorders
+    return recorders[0]
+
+
+def test_a_stopped_recorder_is_woken_at_the_end_to_close_its_bag(run, tmp_path):
+    bag = tmp_path / 'bag'
+    process = run(211, '--record', str(bag), '--road', 'bump')   # until stopped
+    recorder = recorder_running(process, bag, 211)
+    os.kill(recorder, signal.SIGSTOP)
+    stopped = time.monotonic()
+    try:
+        # It waited for the stopped recorder for RECORDER_STOP_TIMEOUT_S (300 s), saying
+        # nothing.
+        output, _ = process.communicate(timeout=90)
+    finally:
+        if process.poll() is None:   # the recorder, stopped still, would hold the output open
+            os.kill(recorder, signal.SIGKILL)
+    assert time.monotonic() - stopped < 60.0
+    assert process.returncode == 1, output
+    assert re.search(r'^sus up: error: the recorder has reported nothing for \d+ s \(stopped, '
+                     r'or starved of CPU', output, re.MULTILINE), output
+    # The recorder stopped cleanly. Stopped, it held the plant's writes to it over shared
+    # memory (docs/deployment.md): missed steps, said in a line of their own.
+    assert len(faults(output)) == 1, output
+    assert (bag / 'metadata.yaml').exists()   # the bag closed
+    assert node_processes(211) == [] and node_processes(211, recorder=True) == []
+
+
+def test_a_second_ctrl_c_kills_what_is_left_at_once(run, tmp_path):
+    bag = tmp_path / 'bag'
+    process = run(213, '--record', str(bag), '--road', 'bump')   # until stopped
+    recorder_running(process, bag, 213)
+    process.send_signal(signal.SIGINT)
+    for line in process.stdout:
+        if line == 'sus up: stopping\n':
+            break
+    process.send_signal(signal.SIGINT)
+    again = time.monotonic()
+    output, _ = process.communicate(timeout=60)
+    assert time.monotonic() - again < 5.0, output
+    assert re.search(r'^sus up: killing the .+ \(Ctrl-C\)$', output, re.MULTILINE), output
+    assert process.returncode == 1, output
+    assert node_processes(213) == [] and node_processes(213, recorder=True) == []
+
+
+def stray_clock(recorder, domain_id):
+    """A /clock writer of a node named /stray on ``domain_id``, publishing nothing."""
+    from rosgraph_msgs.msg import Clock
+
+    from sus.topics import CLOCK_TOPIC
+
+    stray = recorder(domain_id, {}, 'stray')
+    stray.node.create_publisher(Clock, CLOCK_TOPIC, 10)
+    return stray
+
+
+def test_a_domain_with_a_clock_on_it_is_refused(run, recorder):
+    stray_clock(recorder, 212)
+    process = run(212, '--duration', '2')
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    # The road would answer its ticks.
+    assert output.splitlines() == [
+        'sus up: error: ROS domain 212 has a run on it already (/clock is published by '
+        '/stray): give this one a --domain-id of its own, or stop that one']
+
+
+def test_a_run_stops_at_once_when_a_stray_clock_comes_onto_its_domain(run, recorder):
+    process = run(212, '--quiet')   # until stopped
+    looking = recorder(212, {})
+    looking.wait_for_publishers([SUSPENSION_TOPIC])   # the run's plant is there
+    stray_clock(recorder, 212)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert re.search(r'^sus up: error: another run came onto ROS domain 212 \(/clock is '
+                     r'published by /plant, (/stray|a node not yet named)\); this one stopped$',
+                     output, re.MULTILINE), output
+
+
+def node_pid(domain_id, node):
+    """The PID of the sus node ``node`` (road, controller, plant) on ``domain_id``."""
+    pid, = (pid for pid in node_processes(domain_id)
+            if f'sus.nodes.{node}'.encode() in Path(f'/proc/{pid}/cmdline').read_bytes())
+    return pid
+
+
+def held(pid, seconds):
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(seconds)
+    os.kill(pid, signal.SIGCONT)
+
+
+@pytest.mark.timed
+def test_a_degraded_run_says_so_at_its_end(run):
+    process = run(213, '--road', 'bump', '--duration', '6')
+    for line in process.stdout:
+        if 'running in realtime mode' in line:
+            break
+    time.sleep(1.0)
+    held(node_pid(213, 'road'), 0.5)   # the plant steps on a stale road: the emulator's
+    held(node_pid(213, 'controller'), 1.5)   # fail-safe: the controller's
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert re.search(r'^\[sim [\d.]+ s\] .*; fail-safe since step \d+, \d+ steps in fail-safe$',
+                     output, re.MULTILINE), output
+    last = output.splitlines()[-1]
+    assert re.fullmatch(r"sus up: error: the run was not real time: (\d+ missed steps, )?"
+                        r"(\d+) road samples late; (\d+) steps in fail-safe \(the controller's\)",
+                        last), output
+    road_late, fail_safe = map(int, re.search(r'(\d+) road samples late; (\d+)', last).groups())
+    assert 300 <= road_late <= 6000 and 1200 <= fail_safe <= 6000, last
 
 
 # sus up's node must discover the other run within its DISCOVERY_S: once, with the host
@@ -119,7 +314,8 @@ def test_a_domain_with_a_run_on_it_is_refused(run, start_node, recorder):
     assert process.returncode == 2, output
     assert output.splitlines() == [
         'sus up: error: ROS domain 225 has a run on it already (suspension/state is published '
-        'by /plant): give this one a --domain-id of its own, or stop that one']
+        'by /plant; /clock is published by /plant): give this one a --domain-id of its own, or '
+        'stop that one']
 
 
 @pytest.mark.timed
@@ -150,7 +346,8 @@ def test_a_run_stops_at_once_when_another_comes_onto_its_domain(run, start_node)
     assert process.returncode == 1, output
     # The newcomer may be seen before its name is.
     assert re.search(r'^sus up: error: another run came onto ROS domain 226 \(suspension/state '
-                     r'is published by /plant, (/plant|a node not yet named)\); this one stopped$',
+                     r'is published by /plant, (/plant|a node not yet named)(; /clock is '
+                     r'published by /plant, (/plant|a node not yet named))?\); this one stopped$',
                      output, re.MULTILINE), output
 
 
@@ -234,4 +431,58 @@ def test_sus_switch_asks_the_runs_sus_up(run, start_node):
     assert active == f'sus switch: /hand active, /controller inactive (by sus up, pid ' \
                      f'{process.pid})'
     assert re.fullmatch(r'plant: swap /controller -> /hand at step \d+, gap \d+ steps', swap)
-    assert process.returncode == 0, output
+    assert ended_cleanly(process, output), output
+
+
+# What sus up says at a run's end of the plant's last statuses -----------------------------
+
+def plant_statuses(mode='realtime', missed=0, road_late=0, duplicated=0, fail_safe_steps=0,
+                   steps=30_000):
+    from sus.topics import ControllerStatus, LoopStatus
+
+    return (LoopStatus('plant', 1, '', mode=mode, steps=steps, missed_steps=missed,
+                       road_samples_late=road_late),
+            ControllerStatus('plant', 0, '', owner='/controller', commands_duplicated=duplicated,
+                             fail_safe_steps=fail_safe_steps))
+
+
+def test_a_run_as_asked_is_said_nothing_of():
+    from sus.cli.up import verdict
+
+    assert verdict(*plant_statuses()) == ('', False)
+    assert verdict(None, None) == ('', False)   # no status came: the plant said nothing
+
+
+def test_the_emulators_faults_fail_the_run_the_controllers_fail_safe_is_its_result():
+    from sus.cli.up import verdict
+
+    assert verdict(*plant_statuses(missed=3598, road_late=5573, fail_safe_steps=2158)) == (
+        "the run was not real time: 3598 missed steps, 5573 road samples late; 2158 steps in "
+        "fail-safe (the controller's)", True)
+    # A step in a thousand missed or on a late road sample is said; more fail the run.
+    assert verdict(*plant_statuses(missed=20, road_late=10)) == (
+        'the run was not real time: 20 missed steps, 10 road samples late', False)
+    assert verdict(*plant_statuses(missed=20, road_late=11)) == (
+        'the run was not real time: 20 missed steps, 11 road samples late', True)
+    assert verdict(*plant_statuses(fail_safe_steps=12)) == (
+        "12 steps in fail-safe (the controller's)", False)
+    assert verdict(*plant_statuses(duplicated=40)) == (
+        'a second writer commanded as /controller (40 duplicated commands)', True)
+    # Lockstep has no deadline to miss.
+    assert verdict(*plant_statuses('lockstep', missed=5, road_late=2)) == (
+        'the plant stepped on a stale road: 2 road samples late', True)
+
+
+def test_the_progress_line_says_the_fail_safe_while_it_is_on():
+    from dataclasses import replace
+
+    from sus.cli.up import loop_line
+
+    loop, controller = plant_statuses()
+    loop = replace(loop, message='ok')
+    engaged = replace(controller, fail_safe='engaged', fail_safe_since_step=1200,
+                      fail_safe_steps=35)
+    assert loop_line(loop, engaged).endswith(
+        ': ok; fail-safe since step 1200, 35 steps in fail-safe')
+    assert loop_line(loop, replace(controller, fail_safe='off')).endswith(': ok')
+    assert loop_line(loop).endswith(': ok')

@@ -3,12 +3,21 @@ the publishers' names alone."""
 
 from types import SimpleNamespace
 
-from sus.nodes.graph import BEFORE_A_RUN, IN_A_RUN, UNNAMED, other_runs, writers
-from sus.topics import COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC
+from sus.nodes.graph import (
+    BEFORE_A_ROAD,
+    BEFORE_A_RUN,
+    IN_A_RUN,
+    UNNAMED,
+    WATCHED_TOPICS,
+    other_runs,
+    writers,
+)
+from sus.topics import CLOCK_TOPIC, COMMAND_TOPIC, ROAD_TOPIC, SUSPENSION_TOPIC
 
 
-def graph(plants=('/plant',), roads=('/road',), controllers=('/controller',)):
+def graph(plants=('/plant',), roads=('/road',), controllers=('/controller',), clocks=None):
     return {SUSPENSION_TOPIC: list(plants), ROAD_TOPIC: list(roads),
+            CLOCK_TOPIC: list(plants if clocks is None else clocks),
             COMMAND_TOPIC: list(controllers)}
 
 
@@ -18,10 +27,26 @@ def test_one_run_with_several_controllers_is_alone():
 
 
 def test_a_second_plant_or_road_is_another_run():
+    # A second plant ticks /clock too.
     assert other_runs(graph(plants=('/plant', '/plant')), IN_A_RUN) == \
-        'suspension/state is published by /plant, /plant'
+        'suspension/state is published by /plant, /plant; /clock is published by /plant, /plant'
     assert other_runs(graph(roads=('/road', '/vehicle2/road')), IN_A_RUN) == \
         'road/heights is published by /road, /vehicle2/road'
+
+
+def test_a_second_clock_writer_is_another_run():
+    # The road answers every tick: a stray /clock publisher drives it as the plant does.
+    assert CLOCK_TOPIC in WATCHED_TOPICS
+    assert other_runs(graph(clocks=('/plant', '/stray')), IN_A_RUN) == \
+        '/clock is published by /plant, /stray'
+    assert other_runs(graph(plants=(), roads=(), controllers=(), clocks=('/stray',)),
+                      BEFORE_A_ROAD) == '/clock is published by /stray'
+
+
+def test_before_a_run_a_players_own_clock_is_no_run():
+    # sus play --clock makes its /clock writer before it looks (BEFORE_A_RUN).
+    found = graph(plants=(), roads=(), controllers=(), clocks=('/player',))
+    assert other_runs(found, BEFORE_A_RUN) == ''
 
 
 def test_two_controllers_of_one_name_are_another_run():
@@ -34,6 +59,7 @@ def test_every_finding_is_named_in_one_line():
     found = graph(plants=('/plant', '/plant'), controllers=('/controller', '/controller'))
     assert other_runs(found, IN_A_RUN) == (
         'suspension/state is published by /plant, /plant; '
+        '/clock is published by /plant, /plant; '
         'damper/command is published by 2 nodes named /controller')
 
 

@@ -5,6 +5,7 @@ import sys
 
 from sus.cli.up import loop_line
 from sus.nodes.arbiter import Arbiter
+from sus.nodes.graph import WATCHED_TOPICS
 from sus.nodes.plant_report import LoopCounters, loop_status
 from sus.topics import CORNER_NAMES, ERROR, OK, WARN, ControllerStatus, LoopStatus, parse
 
@@ -182,7 +183,7 @@ def test_the_1_hz_work_is_done_a_part_a_step():
     plant.logger.lines.clear()
     report.each_second()
     report.work()      # the graph, for another run
-    assert plant.graph_queries == 3 and diagnostics.sent == []
+    assert plant.graph_queries == len(WATCHED_TOPICS) and diagnostics.sent == []
     report.work()      # the statuses
     assert [type(status) for status in diagnostics.sent[0]] == [LoopStatus, ControllerStatus]
     report.work()      # the log, queued

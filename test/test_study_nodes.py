@@ -124,7 +124,8 @@ def test_a_case_with_another_run_on_its_domain_says_so_and_scores_nothing(
     row, = run_study(study, tmp_path / 'out', run_on_nodes=run_on_nodes, domain_id=212)
     # The other plant may be seen before its name is.
     assert re.match(r'another run was on the ROS domain \(suspension/state is published by '
-                    r'/plant, (/plant|a node not yet named)\)', row['problems']), row['problems']
+                    r'/plant, (/plant|a node not yet named)(; /clock is published by [^)]*)?\)',
+                    row['problems']), row['problems']
     assert 'cg_acceleration_rms_m_per_s2' not in row
 
 

@@ -20,11 +20,15 @@ PARENT = textwrap.dedent('''
 
 
 def ended_within(pid, timeout_s):
+    """Whether ``pid`` ends within ``timeout_s``: gone, or a zombie (ended, not reaped yet by
+    init, which may take its time)."""
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
         try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
+            with open(f'/proc/{pid}/stat') as stat:
+                if stat.read().rpartition(')')[2].split()[0] == 'Z':
+                    return True
+        except FileNotFoundError:
             return True
         time.sleep(0.02)
     return False
@@ -122,6 +126,124 @@ def test_a_killed_parent_of_many_threads_is_one_hang_up_to_its_node(tmp_path):
         if parent.poll() is None:
             parent.kill()
             parent.wait()
+        try:
+            os.kill(child, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+# A child that says it is ready, then which signal ended it: SIGINT and SIGTERM are noted,
+# as sus's nodes note them, or ignored (a process that will not stop).
+SIGNALLED_CHILD = textwrap.dedent('''
+    import signal, sys, time
+    def note(number, frame):
+        print(number, flush=True)
+        sys.exit(0)
+    handler = signal.SIG_IGN if sys.argv[1] == 'ignore' else note
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    print('ready', flush=True)
+    time.sleep(60)
+''')
+
+
+def signalled_child(how='note'):
+    from sus.processes import start
+
+    child = start([sys.executable, '-c', SIGNALLED_CHILD, how], dict(os.environ),
+                  stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline() == 'ready\n'
+    return child
+
+
+def test_a_process_that_has_run_a_while_gets_sigint_one_starting_sigterm(monkeypatch):
+    from sus import processes
+
+    starting = signalled_child()
+    assert processes.stop({'starting': starting}) == {'starting': 0}
+    assert starting.stdout.read() == f'{signal.SIGTERM}\n'
+    monkeypatch.setattr(processes, 'STARTING_S', 0.0)   # as one started long ago
+    running = signalled_child()
+    assert processes.stop({'running': running}) == {'running': 0}
+    assert running.stdout.read() == f'{signal.SIGINT}\n'
+
+
+def test_a_process_stopped_in_cpythons_start_up_ends_without_a_word():
+    from sus.processes import start, stop
+
+    # A SIGINT there was "Fatal Python error: init_import_site" and a traceback, exit 1.
+    for delay_s in (0.0, 0.03, 0.06, 0.1, 0.15):
+        child = start([sys.executable, '-c', 'import time; time.sleep(60)'], dict(os.environ),
+                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        time.sleep(delay_s)
+        assert stop({'child': child}) == {'child': -signal.SIGTERM}
+        assert child.stdout.read() == ''
+
+
+def test_a_stopped_process_is_woken_to_take_its_stop(monkeypatch):
+    from sus import processes
+
+    monkeypatch.setattr(processes, 'STARTING_S', 0.0, raising=False)
+    child = signalled_child()
+    os.kill(child.pid, signal.SIGSTOP)   # as a recorder stopped (SIGSTOP) is
+    started = time.monotonic()
+    # It was left stopped, and killed once the timeout had passed.
+    assert processes.stop({'child': child}, timeout_s=5.0) == {'child': 0}
+    assert time.monotonic() - started < 3.0
+    assert child.stdout.read() == f'{signal.SIGINT}\n'
+
+
+def test_a_long_stop_is_said_and_a_ctrl_c_kills_what_is_left(monkeypatch, capsys):
+    from sus import processes
+
+    monkeypatch.setattr(processes, 'STOP_NOTICE_S', 0.2)
+    child = signalled_child('ignore')
+    ctrl_c_s = time.monotonic() + 0.6
+    codes = processes.stop({'recorder': child}, timeout_s=30.0, program='sus up',
+                           interrupted=lambda: time.monotonic() > ctrl_c_s)
+    assert codes == {'recorder': -signal.SIGKILL}
+    assert time.monotonic() - ctrl_c_s < 2.0
+    assert capsys.readouterr().err.splitlines() == [
+        'sus up: waiting for the recorder to end, 30 s at most (Ctrl-C kills it)',
+        'sus up: killing the recorder (Ctrl-C)']
+
+
+def test_a_ctrl_c_that_raises_kills_what_is_left_and_is_raised_again(capsys):
+    from sus import processes
+
+    # sus bench lets a Ctrl-C raise KeyboardInterrupt, here in the wait between two looks.
+    children = {'road': signalled_child('ignore'), 'plant': signalled_child('ignore')}
+
+    def ctrl_c(seconds):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        processes.stop(children, program='sus bench', spin=ctrl_c)
+    assert {name: child.returncode for name, child in children.items()} == \
+        {'road': -signal.SIGKILL, 'plant': -signal.SIGKILL}
+    assert capsys.readouterr().err == 'sus bench: killing the road and the plant (Ctrl-C)\n'
+
+
+# A wrapper (as ros2 run is) that starts its child in its session, says the child's PID and
+# ends on SIGTERM without waiting for it.
+WRAPPER = textwrap.dedent('''
+    import subprocess, sys, time
+    child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
+    print(child.pid, flush=True)
+    time.sleep(60)
+''')
+
+
+def test_what_a_stopped_process_leaves_of_its_session_is_killed():
+    from sus.processes import start, stop
+
+    wrapper = start([sys.executable, '-c', WRAPPER], dict(os.environ), stdout=subprocess.PIPE,
+                    text=True)
+    child = int(wrapper.stdout.readline())
+    try:
+        assert stop({'wrapper': wrapper}) == {'wrapper': -signal.SIGTERM}
+        assert ended_within(child, 5.0)
+    finally:
         try:
             os.kill(child, signal.SIGKILL)
         except ProcessLookupError:

@@ -2,8 +2,12 @@
 
 The nodes talk over DDS on the ROS domain of the environment (or --domain-id), with
 discovery kept to this host unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise. The run
-ends with --duration, or on Ctrl-C: each node gets SIGINT, then SIGKILL if it has not
-ended within a few seconds. Exits non-zero if any node failed.
+ends with --duration, or on Ctrl-C: each node gets SIGINT (SIGTERM while it starts), then
+SIGKILL if it has not ended within a few seconds, or at once on a second Ctrl-C. Exits
+non-zero if any node failed, or if the plant's last statuses say the emulator did not run
+as asked (missed steps, road samples late, a second writer under the owner's name); the
+steps the controller left the dampers in fail-safe are its own result, said but no
+failure.
 
 With --record, the recorder starts first and stops last: each node, when it ends, reports
 on /diagnostics how many messages it published per topic and waits until the recorder has
@@ -121,10 +125,22 @@ def describe_run(args, run_id, path):
     Path(path).write_text(yaml.safe_dump(description))
 
 
+def check_params_files(args):
+    """ConfigError, naming the file and the key, for a --params-file that a node of the run
+    would refuse as it starts (sus.nodes.parameters.check_params_files, each node under its
+    own name): said once, before any process starts, rather than by each node."""
+    from sus.nodes.parameters import check_params_files
+
+    for node, command in node_commands(args, run_id='').items():
+        check_params_files(command, node)
+
+
 def main(args):
     from sus.bag.errors import BagError
     from sus.bag.writer import make_bag_folder
 
+    check_params_files(args)
+    made = args.record is not None and not args.record.exists()
     if args.record:
         # Refused before anything starts: a recorder that cannot write would leave the
         # nodes waiting for it.
@@ -133,9 +149,20 @@ def main(args):
         except BagError as error:
             print(f'sus up: error: --record: {error}', file=sys.stderr)
             return 2
-    with run_domains(args.domain_id, 1, 'sus up') as domain:
-        args.domain_id = domain
-        return _run(args)
+    try:
+        with run_domains(args.domain_id, 1, 'sus up') as domain:
+            args.domain_id = domain
+            return _run(args)
+    finally:
+        if made and recorded_nothing(args.record):
+            # Stopped before the recorder wrote anything: as sus record, which makes its bag
+            # folder only once it records, leaves no folder.
+            args.record.rmdir()
+
+
+def recorded_nothing(bag):
+    """Whether the bag folder ``bag`` is there and empty."""
+    return bag.is_dir() and not any(bag.iterdir())
 
 
 def _run(args):
@@ -147,6 +174,7 @@ def _run(args):
     run_id = new_run_id()
     recorder, processes, progress, description, control = {}, {}, None, None, None
     fault = ''   # why the run was stopped before its end
+    said = set()   # the processes whose end the fault says already
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
     # process a Ctrl-C came in the middle of starting included.
     note_signals()
@@ -201,6 +229,7 @@ def _run(args):
                 fault = f'the recorder ended during the run (status ' \
                         f'{recorder["recorder"].returncode}); {args.record} holds what it ' \
                         f'wrote until then (sus bag info, sus bag repair)'
+                said.add('recorder')
             elif progress.recording.stalled:
                 fault = f'{progress.recording.stalled}; {args.record} holds what it ' \
                         f'recorded until then (sus bag info)'
@@ -217,21 +246,69 @@ def _run(args):
             print('sus up: stopping', file=sys.stderr)
         if control is not None:
             control.close()
+        # A signal but the one that stopped the run (a second Ctrl-C, even one that came
+        # with the first) kills what is left at once; meanwhile this node takes the nodes'
+        # last statuses.
+        stopped_by = min(signals_received(), 1)
+        ways = {'program': 'sus up', 'interrupted': lambda: signals_received() > stopped_by,
+                'spin': None if progress is None else progress.show}
+        codes = stop(processes, **ways)
+        codes.update(stop(recorder, RECORDER_STOP_TIMEOUT_S, **ways))
         if progress is not None:
             progress.close()
-        codes = stop(processes, program='sus up')
-        codes.update(stop(recorder, RECORDER_STOP_TIMEOUT_S, program='sus up'))
         if description is not None:
             os.unlink(description.name)
-    failed = [node for node, code in codes.items() if code not in (0, -signal.SIGINT)]
+    # Ended by the signal that stopped it (SIGTERM: while it started), or as told.
+    failed = [node for node, code in codes.items()
+              if code not in (0, -signal.SIGINT, -signal.SIGTERM)]
     for node in failed:
-        print(f'sus up: error: {node} exited with status {codes[node]}', file=sys.stderr)
-    if args.record and not (failed or fault):
+        if node not in said:
+            print(f'sus up: error: {node} exited with status {codes[node]}', file=sys.stderr)
+    run_fault = False
+    if not progress.other_runs:   # else the other run's commands and clock are in it
+        said_of_run, run_fault = verdict(*progress.last_statuses())
+        if said_of_run:
+            print(f'sus up: {"error: " if run_fault else ""}{said_of_run}', file=sys.stderr)
+    if args.record and not (failed or fault or recorded_nothing(args.record)):
         # What went wrong above says already that the bag is short.
         fault = losses(args.record)
         if fault:
             print(f'sus up: error: {fault}', file=sys.stderr)
-    return 1 if failed or fault else 0
+    return 1 if failed or fault or run_fault else 0
+
+
+# A real-time run fails when more than this share of its steps were missed or stepped on a
+# late road sample: the goal of 99.9 % in time (docs/deployment.md). Fewer are said.
+TOLERATED_LATE_FRACTION = 1e-3
+
+
+def verdict(loop, controller):
+    """(one line of how the run was not what was asked, '' if it was; whether that is the
+    emulator's fault) from the plant's last LoopStatus and ControllerStatus (None: none came).
+
+    The emulator's: missed steps and road samples late (in real time more than
+    TOLERATED_LATE_FRACTION of the steps), commands of a second writer under the owner's
+    name. The controller's own result: the steps the plant held the
+    fail-safe current, its commands having stopped, come late or been rejected.
+    """
+    clauses, fault = [], False
+    if loop is not None:
+        realtime = loop.mode == 'realtime'
+        counts = ((loop.missed_steps if realtime else 0, 'missed steps'),
+                  (loop.road_samples_late, 'road samples late'))
+        late = [f'{count} {what}' for count, what in counts if count]
+        if late:
+            clauses.append(('the run was not real time: ' if realtime
+                            else 'the plant stepped on a stale road: ') + ', '.join(late))
+            fault = not realtime or sum(count for count, _ in counts) > \
+                loop.steps * TOLERATED_LATE_FRACTION
+    if controller is not None and controller.commands_duplicated:
+        clauses.append(f'a second writer commanded as {controller.owner or "the owner"} '
+                       f'({controller.commands_duplicated} duplicated commands)')
+        fault = True
+    if controller is not None and controller.fail_safe_steps:
+        clauses.append(f"{controller.fail_safe_steps} steps in fail-safe (the controller's)")
+    return '; '.join(clauses), fault
 
 
 def losses(bag):
@@ -262,11 +339,12 @@ def losses(bag):
     return '; '.join(said) + ': sus bag info'
 
 
-def loop_line(status):
+def loop_line(status, controller=None):
     """The progress line of the plant's LoopStatus ``status``; ? for a value it lacks. It
     ends with the status's message: ``ok``, or what makes it WARN, each with its count
     (missed steps, command timeouts, commands rejected, road samples late in the last
-    second)."""
+    second); then, while the plant's ControllerStatus ``controller`` says the fail-safe
+    current is applied, since when and the run's steps in fail-safe."""
     def shown(value, spec=''):
         if value is None:
             return '?'
@@ -280,7 +358,10 @@ def loop_line(status):
             f'latency p50/p99/max {shown(status.window_latency_us, ".0f")} us, '
             f'missed {shown(status.missed_steps)}, '
             f'commands in time {shown(status.commands_in_time_percent, ".3f")} %, '
-            f'rejected {shown(status.commands_rejected)}: {status.message}')
+            f'rejected {shown(status.commands_rejected)}: {status.message}'
+            + (f'; fail-safe since step {shown(controller.fail_safe_since_step)}, '
+               f'{shown(controller.fail_safe_steps)} steps in fail-safe'
+               if controller is not None and controller.fail_safe == 'engaged' else ''))
 
 
 class Progress:
@@ -324,7 +405,7 @@ class Progress:
         node has listened for DISCOVERY_S."""
         from sus.nodes import graph
         self.show(DISCOVERY_S - (time.monotonic_ns() - self.started_ns) * 1e-9)
-        return graph.other_runs(graph.writers(self.node), graph.BEFORE_A_RUN) or self.other_runs
+        return graph.other_runs(graph.writers(self.node), graph.BEFORE_A_ROAD) or self.other_runs
 
     def show(self, duration_s):
         end = time.monotonic() + duration_s
@@ -354,7 +435,16 @@ class Progress:
                 # Swaps and the watchdog: a line when something changes.
                 print(f'[step {status.step}] controller: {status.message}', flush=True)
             elif isinstance(status, LoopStatus):
-                print(loop_line(status), flush=True)
+                # The controller status of the same message is fed already.
+                print(loop_line(status, self.watcher.controller), flush=True)
+
+    def last_statuses(self):
+        """(LoopStatus, ControllerStatus) the plant of this run sent last; None for one not
+        come."""
+        loop = self.watcher.loop
+        if loop is None or loop.run_id != self.run_id:
+            return None, None
+        return loop, self.watcher.controller
 
     def silent(self, duration_s):
         """(the plant or the recorder, seconds) if one, heard before, has reported nothing

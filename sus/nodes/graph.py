@@ -1,6 +1,6 @@
 """Another run on this ROS domain, as the graph shows it (docs/topics.md, "One run per
-domain"): a second plant or road, or two controllers under one name. Runs that share a
-domain take each other's states, road samples and commands.
+domain"): a second plant, road or /clock writer, or two controllers under one name. Runs
+that share a domain take each other's states, road samples, ticks and commands.
 
 ``writers`` asks the graph; ``other_runs`` is the plain judgement of what it answered;
 ``refuse_another_run`` is what a node started by hand does with it before it starts.
@@ -11,14 +11,20 @@ from collections import Counter
 
 from sus.topics import CLOCK_TOPIC, COMMAND_TOPIC, NS_PER_S, ROAD_TOPIC, SUSPENSION_TOPIC
 
-#: Where a run has one writer: its plant's states, its road's samples.
-SINGLE_WRITER_TOPICS = (SUSPENSION_TOPIC, ROAD_TOPIC)
+#: Where a run has one writer: its plant's states and /clock (a second /clock writer ticks
+#: the road, which answers each tick), its road's samples.
+SINGLE_WRITER_TOPICS = (SUSPENSION_TOPIC, ROAD_TOPIC, CLOCK_TOPIC)
 #: Each controller of a run has its own name (the plant follows a name).
 NAMED_WRITER_TOPICS = (COMMAND_TOPIC,)
 WATCHED_TOPICS = SINGLE_WRITER_TOPICS + NAMED_WRITER_TOPICS
-#: The writers a running plant sees of its own run; before a run, none.
-IN_A_RUN = {SUSPENSION_TOPIC: 1, ROAD_TOPIC: 1}
-BEFORE_A_RUN = {topic: 0 for topic in WATCHED_TOPICS}
+#: The writers a running plant sees of its own run.
+IN_A_RUN = {SUSPENSION_TOPIC: 1, ROAD_TOPIC: 1, CLOCK_TOPIC: 1}
+#: Before a run, no plant, road or controller. /clock is not counted: sus play's player
+#: makes its own /clock writer (--clock) before it looks.
+BEFORE_A_RUN = {SUSPENSION_TOPIC: 0, ROAD_TOPIC: 0, COMMAND_TOPIC: 0}
+#: What a tool about to start a run's road allows (sus up): nothing of a run, and no /clock
+#: writer, whose ticks the road would answer.
+BEFORE_A_ROAD = {**BEFORE_A_RUN, CLOCK_TOPIC: 0}
 #: What a node of each kind may see of its own run before it makes its writers: the plant
 #: a road, the road a plant, a controller both. The plant's /clock too: a plant whose states
 #: are remapped away from another's still ticks its road.
@@ -79,7 +85,7 @@ def refuse_another_run(node, kind, created_ns):
     skip it: their tool looked before it started them, and claims the domain.
     """
     time.sleep(max(created_ns + DISCOVERY_NS - time.monotonic_ns(), 0) / NS_PER_S)
-    problems = [other_runs(writers(node, (*WATCHED_TOPICS, CLOCK_TOPIC)), BESIDE[kind])]
+    problems = [other_runs(writers(node), BESIDE[kind])]
     name = node.get_fully_qualified_name()
     namesakes = sum(f'{namespace.rstrip("/")}/{other}' == name
                     for other, namespace in node.get_node_names_and_namespaces())

@@ -385,7 +385,7 @@ def test_a_report_another_node_sent_under_a_nodes_name_is_named_and_believed_by_
     executor.shutdown()
     # The road's own report is believed; the plant's is not, and its writer is named.
     assert [(name, writer) for name, _, writer in recorder.forged] == [
-        ('plant: published', '/intruder')]
+        (status_name('plant', PUBLISHED), '/intruder')]
     said = (f'{path}: a report of what plant published was written by /intruder, not by '
             f'plant; taken as no report: sus bag info')
     assert losses(path) == said

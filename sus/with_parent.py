@@ -36,6 +36,8 @@ def main(argv=None):
         return 2
     if not end_with(int(argv[0])):
         return 1   # started by a process that ended meanwhile
+    # Under nohup SIGHUP is ignored, and an ignored signal stays so across exec.
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
     try:
         os.execvp(argv[1], argv[1:])
     except OSError as error:

@@ -34,6 +34,17 @@ def ended_within(pid, timeout_s):
     return False
 
 
+def kill_left_over(parent, child):
+    """Kill what a test's parent and its grandchild left running."""
+    if parent.poll() is None:
+        parent.kill()
+        parent.wait()
+    try:
+        os.kill(child, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
 def test_a_node_set_started_by_a_killed_program_ends_with_it():
     parent = subprocess.Popen([sys.executable, '-c', PARENT], stdout=subprocess.PIPE, text=True)
     child = int(parent.stdout.readline())
@@ -45,13 +56,7 @@ def test_a_node_set_started_by_a_killed_program_ends_with_it():
         # Not reaped by the test (a grandchild): gone once init reaps it.
         assert ended_within(child, 5.0)
     finally:
-        if parent.poll() is None:
-            parent.kill()
-            parent.wait()
-        try:
-            os.kill(child, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        kill_left_over(parent, child)
 
 
 def test_a_command_whose_parent_has_gone_is_not_run(tmp_path):
@@ -123,13 +128,7 @@ def test_a_killed_parent_of_many_threads_is_one_hang_up_to_its_node(tmp_path):
         # One stop, not a second signal that would cut a recorder's drain short.
         assert noted.read_text() == '1 True'
     finally:
-        if parent.poll() is None:
-            parent.kill()
-            parent.wait()
-        try:
-            os.kill(child, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        kill_left_over(parent, child)
 
 
 # A child that says it is ready, then which signal ended it: SIGINT and SIGTERM are noted,

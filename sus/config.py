@@ -17,6 +17,7 @@ from pathlib import Path
 import yaml
 
 from sus import params_yaml
+from sus.text_file import NotAText, read_text
 from sus_controller.estimator import EstimatorParameters, VelocityEstimator
 from sus_controller.laws import LAWS, make_law
 from sus_plant import ParameterError, VehicleModel, VehicleParams, make_damper
@@ -85,7 +86,9 @@ def read_yaml(path, what=''):
     """The YAML document of the file ``path``; ConfigError naming the file (as holding
     ``what``, e.g. 'suite') if it cannot be read or is not YAML."""
     try:
-        return params_yaml.load(Path(path).read_text())
+        return params_yaml.load(read_text(path))
+    except NotAText as error:
+        raise ConfigError(f'{path}: {error}') from None
     except UnicodeDecodeError as error:
         raise ConfigError(f'{path}: not a text file (byte {error.start} is not UTF-8)') from None
     except OSError as error:

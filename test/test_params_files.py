@@ -2,6 +2,7 @@
 key for a file that is missing, binary, empty, not a params file, or that names a parameter
 no sus schema knows; a file of known parameters, for any node, passes."""
 
+import os
 import re
 
 import pytest
@@ -46,6 +47,27 @@ def test_a_missing_or_binary_file_is_one_error(tmp_path):
     binary.write_bytes(b'\x00\xab\xff' * 40)
     with pytest.raises(ConfigError, match='binary.yaml: not a text file'):
         check_params_files(argv(binary), 'plant')
+
+
+def test_what_is_not_a_small_regular_file_is_refused_before_it_is_read(tmp_path):
+    # Read whole, a link to /dev/zero took 22 GB before the kernel killed sus up; a FIFO
+    # blocked it until someone wrote to it.
+    zero = tmp_path / 'zero.yaml'
+    zero.symlink_to('/dev/zero')
+    with pytest.raises(ConfigError, match=r'zero.yaml: not a regular file \(a character device\)'):
+        check_params_files(argv(zero), 'plant')
+    fifo = tmp_path / 'fifo.yaml'
+    os.mkfifo(fifo)
+    with pytest.raises(ConfigError, match=r'fifo.yaml: not a regular file \(a FIFO\)'):
+        check_params_files(argv(fifo), 'plant')
+    folder = tmp_path / 'folder.yaml'
+    folder.mkdir()
+    with pytest.raises(ConfigError, match=r'folder.yaml: not a regular file \(a directory\)'):
+        check_params_files(argv(folder), 'plant')
+    large = tmp_path / 'large.yaml'
+    large.write_text('plant:\n  ros__parameters:\n' + '    # a comment\n' * 100_000)
+    with pytest.raises(ConfigError, match=r'large.yaml: more than 1048576 bytes \(1 MiB\)'):
+        check_params_files(argv(large), 'plant')
 
 
 @pytest.mark.parametrize('name', ['vehicle', 'controllers', 'roads', 'sensors', 'nodes'])

@@ -12,6 +12,7 @@ from pathlib import Path, PurePosixPath
 import yaml
 
 from sus.bag.errors import BagError
+from sus.text_file import NotAText, read_text
 
 VERSION = 9
 ROS_DISTRO = 'jazzy'
@@ -141,7 +142,9 @@ def read(folder):
     """The ``rosbag2_bagfile_information`` of ``folder/metadata.yaml``."""
     path = Path(folder) / FILE_NAME
     try:
-        document = yaml.safe_load(path.read_text())
+        document = yaml.safe_load(read_text(path))
+    except NotAText as error:
+        raise BagError(f'{path}: {error}') from None
     except OSError as error:
         raise BagError(f'{path}: cannot read: {error.strerror}') from error
     except UnicodeDecodeError:

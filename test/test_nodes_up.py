@@ -253,6 +253,35 @@ def test_a_domain_with_a_clock_on_it_is_refused(run, recorder):
         '/stray): give this one a --domain-id of its own, or stop that one']
 
 
+def waiting_controller(recorder, domain_id, name):
+    """A damper/command writer of a node named ``name`` on ``domain_id``, commanding
+    nothing: a controller started by hand to be swapped in."""
+    from sus.topics import COMMAND_TOPIC
+
+    waiting = recorder(domain_id, {}, name)
+    waiting.node.create_publisher(JointState, COMMAND_TOPIC, 10)
+    return waiting
+
+
+def test_a_controller_waiting_on_the_domain_is_left_be(run, recorder):
+    waiting_controller(recorder, 212, 'standby')
+    process = run(212, '--mode', 'lockstep', '--controller', 'passive', '--duration', '1')
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 0, output
+    assert 'steps 1000' in output and 'command timeouts 0' in output
+
+
+def test_a_controller_under_the_run_controllers_name_is_refused(run, recorder):
+    waiting_controller(recorder, 212, 'controller')
+    process = run(212, '--duration', '2')
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    assert output.splitlines() == [
+        'sus up: error: ROS domain 212 has a run on it already (damper/command is published '
+        "by /controller, the name of this run's controller): give this one a --domain-id of "
+        'its own, or stop that one']
+
+
 def test_a_run_stops_at_once_when_a_stray_clock_comes_onto_its_domain(run, recorder):
     process = run(212, '--quiet')   # until stopped
     looking = recorder(212, {})

@@ -38,6 +38,7 @@ from sus.processes import (
 )
 from sus.run_control import ControlServer
 from sus.topics import (
+    COMMAND_TOPIC,
     DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
     PLANT_NODE,
@@ -62,6 +63,10 @@ DISCOVERY_S = 2.5
 # and once stopped for longer than the lease (config/fastdds.xml) is forgotten by the
 # writers, losing what they publish meanwhile.
 SILENCE_S = 5.0
+
+
+#: The run's controller, under its default name: the dampers are its.
+OWNER = '/controller'
 
 
 def add_arguments(parser):
@@ -95,9 +100,8 @@ def node_commands(args, run_id):
         'road': ['-p', f'profile:={args.road}', *sim_time],
         'controller': ['-p', f'law:={args.controller}', '-p',
                        f'measurement:={args.measurement}', *sim_time],
-        # The controller runs under its default name: the dampers are its.
         'plant': ['-p', f'mode:={args.mode}', '-p', f'duration_s:={args.duration}',
-                  '-p', 'owner:=/controller',
+                  '-p', f'owner:={OWNER}',
                   '-p', f'publish_sensors:={"true" if args.measurement == "sensors" else "false"}'],
     }
     for node in NODES:
@@ -402,10 +406,16 @@ class Progress:
 
     def other_runs_before(self):
         """What the graph shows of another run on the domain ('' if nothing), once this
-        node has listened for DISCOVERY_S."""
+        node has listened for DISCOVERY_S: a controller waiting there is left be unless
+        it has the name of this run's."""
         from sus.nodes import graph
         self.show(DISCOVERY_S - (time.monotonic_ns() - self.started_ns) * 1e-9)
-        return graph.other_runs(graph.writers(self.node), graph.BEFORE_A_ROAD) or self.other_runs
+        found = graph.writers(self.node)
+        problems = [graph.other_runs(found, graph.BEFORE_A_ROAD), self.other_runs]
+        if OWNER in found[COMMAND_TOPIC]:
+            problems.append(f'{COMMAND_TOPIC} is published by {OWNER}, the name of this '
+                            f"run's controller")
+        return '; '.join(problem for problem in problems if problem)
 
     def show(self, duration_s):
         end = time.monotonic() + duration_s

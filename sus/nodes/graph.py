@@ -22,9 +22,10 @@ IN_A_RUN = {SUSPENSION_TOPIC: 1, ROAD_TOPIC: 1, CLOCK_TOPIC: 1}
 #: Before a run, no plant, road or controller. /clock is not counted: sus play's player
 #: makes its own /clock writer (--clock) before it looks.
 BEFORE_A_RUN = {SUSPENSION_TOPIC: 0, ROAD_TOPIC: 0, COMMAND_TOPIC: 0}
-#: What a tool about to start a run's road allows (sus up): nothing of a run, and no /clock
-#: writer, whose ticks the road would answer.
-BEFORE_A_ROAD = {**BEFORE_A_RUN, CLOCK_TOPIC: 0}
+#: What a tool about to start a run's road allows (sus up): no plant, road or /clock writer
+#: (the road answers each tick). A controller waiting on the domain may stay (one started
+#: by hand to be swapped in): the plant applies its owner's commands only.
+BEFORE_A_ROAD = {SUSPENSION_TOPIC: 0, ROAD_TOPIC: 0, CLOCK_TOPIC: 0}
 #: What a node of each kind may see of its own run before it makes its writers: the plant
 #: a road, the road a plant, a controller both. The plant's /clock too: a plant whose states
 #: are remapped away from another's still ticks its road.

@@ -20,7 +20,6 @@ start in the steady state of the first sample (a run starts from rest).
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from sus_controller.law import Measurement
 from sus_plant.params import STANDARD_GRAVITY_M_PER_S2, ParameterError
@@ -64,6 +63,10 @@ class VelocityEstimator:
         continuous = np.zeros((3, 3))
         continuous[0, 1] = 1.0
         continuous[1, :] = (-corner ** 2, -2.0 * corner, 1.0)
+        # Imported here: every node imports this module (its parameters are a section of
+        # the params files), while only one in sensor mode builds an estimator.
+        from scipy.linalg import expm
+
         discrete = expm(continuous * sample_s)
         self._integrator_a = discrete[:2, :2]
         self._integrator_b = discrete[:2, 2]

@@ -17,7 +17,7 @@ from sus.topics import (
 from sus_plant import CORNERS
 
 DOMAIN_ID = 137
-BEST_EFFORT_DOMAIN_ID = 223
+BEST_EFFORT_DOMAIN_ID = 177
 BAD_COMMANDS = {
     'nan': dict(name=list(CORNERS), position=[math.nan] + [0.5] * 7),
     'inf': dict(name=list(CORNERS), position=[math.inf] * 8),

@@ -29,7 +29,7 @@ from sus.topics import (
 SWITCH_DOMAIN_ID = 185
 HOLD_DOMAIN_ID = 186
 LIFECYCLE_DOMAIN_ID = 187
-HUNG_DOMAIN_ID = 214
+HUNG_DOMAIN_ID = 176
 # Not the states: a recorder of fewer 1 kHz topics keeps up better.
 TOPICS = {
     COMMAND_TOPIC: JointState,

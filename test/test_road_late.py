@@ -10,7 +10,7 @@ from node_processes import plant_statuses
 
 from sus.topics import DIAGNOSTICS_TOPIC, WARN, LoopStatus
 
-DOMAIN_ID = 189
+DOMAIN_ID = 179
 DURATION_S = 5.0
 STOPPED_S = 0.5
 # config/vehicle.yaml and nodes.yaml: a tick's 10 steps and lead_steps, the most the road is

@@ -6,7 +6,7 @@ import pytest
 from sus.cdr import header_stamp_ns
 from sus.config import ConfigError
 
-DOMAIN_ID = 228
+DOMAIN_ID = 178
 STEP_NS = 1_000_000
 TICK_STEPS = 10   # config/vehicle.yaml: plant.clock_period_steps
 LEAD_STEPS = 10   # config/nodes.yaml

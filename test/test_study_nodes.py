@@ -118,10 +118,10 @@ def test_a_case_with_another_run_on_its_domain_says_so_and_scores_nothing(
         tmp_path, start_node, recorder):
     # A plant of another run on the study's domain, waiting for its road: this run's road
     # and controller would drive it, and its states reach this run's controller.
-    start_node('plant', 212, '-p', 'realtime_priority:=0', '-p', 'duration_s:=3.0')
-    recorder(212, {}).wait_for_publishers([SUSPENSION_TOPIC])
+    start_node('plant', 174, '-p', 'realtime_priority:=0', '-p', 'duration_s:=3.0')
+    recorder(174, {}).wait_for_publishers([SUSPENSION_TOPIC])
     study = study_of(tmp_path, laws=['passive'], duration_s=4.0, axes=PASSIVE_AXES)
-    row, = run_study(study, tmp_path / 'out', run_on_nodes=run_on_nodes, domain_id=212)
+    row, = run_study(study, tmp_path / 'out', run_on_nodes=run_on_nodes, domain_id=174)
     # The other plant may be seen before its name is.
     assert re.match(r'another run was on the ROS domain \(suspension/state is published by '
                     r'/plant, (/plant|a node not yet named)(; /clock is published by [^)]*)?\)',
@@ -174,7 +174,7 @@ def test_ctrl_c_stops_the_runs_under_way_and_a_second_sweep_runs_them_afresh(tmp
     path.write_text(yaml.safe_dump({**STUDY, 'laws': ['passive'], 'duration_s': 6.0,
                                     'axes': PASSIVE_AXES}))
     command = [sys.executable, '-m', 'sus.cli.main', 'sweep', str(path), '--quiet',
-               '--domain-id', '213', '--out', str(tmp_path / 'out')]
+               '--domain-id', '175', '--out', str(tmp_path / 'out')]
     sweep = subprocess.Popen(command, env=ros_environment(0), stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
@@ -194,7 +194,7 @@ def test_ctrl_c_stops_the_runs_under_way_and_a_second_sweep_runs_them_afresh(tmp
     assert 'sus sweep: stopping the runs under way (1)' in output
     assert output.splitlines()[-1] == (f'sus sweep: stopped; 0 of 1 runs are kept in '
                                        f'{tmp_path / "out"}: the same command goes on from them')
-    assert node_processes(213) == node_processes(213, recorder=True) == []
+    assert node_processes(175) == node_processes(175, recorder=True) == []
     assert not list((tmp_path / 'out' / 'parts').glob('chunk-*'))
     # Again: the stopped case's files are cleared and it runs whole.
     done = subprocess.run(command, env=ros_environment(0), capture_output=True, text=True,

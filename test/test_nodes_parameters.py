@@ -1,5 +1,7 @@
 """Bad parameters: refused at start-up with one line naming key and file, and at run time."""
 
+import re
+import time
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -47,8 +49,8 @@ def test_unknown_names(start_node):
         assert f'(command line): {key}: must be one of' in line, line
 
 
-def test_run_time_changes_are_checked(start_node, recorder):
-    start_node('controller', 135, '-p', 'law:=continuous_skyhook')
+def test_run_time_changes_are_checked_and_said(start_node, recorder):
+    controller = start_node('controller', 135, '-p', 'law:=continuous_skyhook')
     probe = recorder(135, {})
     client = probe.node.create_client(SetParameters, '/controller/set_parameters')
 
@@ -75,6 +77,16 @@ def test_run_time_changes_are_checked(start_node, recorder):
     result = set_parameter('continuous_skyhook.skyhook_gain_N_s_per_m', ParameterValue(
         type=ParameterType.PARAMETER_DOUBLE, double_value=30000.0))
     assert result.successful, result.reason
+    # Said where it is made: a bystander's `ros2 param set` left no trace.
+    said = (r'\[WARN\] .*continuous_skyhook.skyhook_gain_N_s_per_m set at run time: '
+            r'[\d.]+ -> 30000.0')
+    end = time.monotonic() + 10.0
+    while not re.search(said, controller.output()) and time.monotonic() < end:
+        time.sleep(0.1)
+    assert re.search(said, controller.output()), controller.output()
+    result = set_parameter('use_sim_time', ParameterValue(type=ParameterType.PARAMETER_BOOL,
+                                                          bool_value=True))
+    assert not result.successful and 'fixed for the run' in result.reason, result.reason
 
 
 def test_a_road_height_out_of_range_is_refused_at_run_time(start_node, recorder):

@@ -93,6 +93,7 @@ class NodeParameters:
         self._watched = {}          # {prefix: (build, apply)}
         self._watched_values = {}   # {name: (check, apply)}
         self._pending = []
+        self._changes = []   # (name, value before, value after) of the set being made
 
     def declare(self, name, default, entry):
         """Declare ``name`` with ``default`` (None: no value) and the descriptor of schema
@@ -192,8 +193,13 @@ class NodeParameters:
             self.node.add_post_set_parameters_callback(self._apply)
 
     def _check(self, parameters):
-        self._pending = []
+        self._pending, self._changes = [], []
         for parameter in parameters:
+            if parameter.name == 'use_sim_time':
+                # The node's clock, and so every stamp it gives, comes from it.
+                return SetParametersResult(successful=False,
+                                           reason='use_sim_time: fixed for the run, set as '
+                                                  'the node starts')
             if parameter.name in self._watched_values:
                 check, apply = self._watched_values[parameter.name]
                 reason = check(parameter.value)
@@ -207,7 +213,8 @@ class NodeParameters:
                        if p.name.startswith(start)}
             if not changes:
                 continue
-            values = {**self.section(prefix), **changes}
+            before = self.section(prefix)
+            values = {**before, **changes}
             self._setting = prefix   # what its values are checked with comes from the set
             try:
                 built = build(values)
@@ -216,12 +223,18 @@ class NodeParameters:
             finally:
                 self._setting = None
             self._pending.append((apply, built))
+            self._changes += [(f'{start}{key}', before.get(key), value)
+                              for key, value in changes.items() if value != before.get(key)]
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters):
         for apply, built in self._pending:
             apply(built)
-        self._pending = []
+        # Said where it is made, as nothing else tells of it: the run's description (and a
+        # bag's) holds the values the node started with.
+        for name, before, after in self._changes:
+            self.node.get_logger().warning(f'{name} set at run time: {before!r} -> {after!r}')
+        self._pending, self._changes = [], []
 
 
 def _ros_arguments(argv):

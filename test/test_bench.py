@@ -250,7 +250,10 @@ def earlier_bench(out):
 
     (out / 'bags' / 'pitch').mkdir(parents=True)
     (out / 'bags' / 'pitch' / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    (out / 'bags' / 'pitch' / 'pitch_0.mcap').write_bytes(b'mcap')
+    (out / 'bags' / 'pitch' / 'pitch_0.mcap.damaged').write_bytes(b'mcap')
     (out / 'bags' / 'pitch.recorder.log').write_text('recording\n')
+    (out / 'bags' / 'pitch.controller.log').write_text('commanding\n')
     (out / 'budget' / 'cpu_share_0.5').mkdir(parents=True)
     (out / MARKER).write_text(MARKER_TEXT)
     (out / 'scorecard.json').write_text(json.dumps(
@@ -273,12 +276,23 @@ REFUSED = 'give a new or empty folder, or one of an earlier sus bench (which it 
     (lambda out: mine(out, 'scorecard.md'),
      'holds scorecard.md but no .sus-bench or scorecard.json of sus bench'),
     (lambda out: mine(out, 'bags/pitch/notes.txt'),
+     'holds bags/pitch/notes.txt, which sus bench does not write'),
+    (lambda out: mine(out, 'bags/pitch/pitch_0.mcap'),
      'holds bags but no .sus-bench or scorecard.json of sus bench'),
     (lambda out: mine(out, 'scorecard.json', '{"rows": []}'),
      'its scorecard.json is not one of sus bench'),
     (lambda out: mine(out, '.sus-bench'), 'its .sus-bench is not one of sus bench'),
     (lambda out: (earlier_bench(out), mine(out, 'notes.txt')),
      'holds notes.txt, which sus bench does not write'),
+    # Replacing removes bags/ and budget/ whole: a user's file in them went with them.
+    (lambda out: (earlier_bench(out), mine(out, 'bags/notes.txt')),
+     'holds bags/notes.txt, which sus bench does not write'),
+    (lambda out: (earlier_bench(out), mine(out, 'bags/pitch/mine.txt')),
+     'holds bags/pitch/mine.txt, which sus bench does not write'),
+    (lambda out: (earlier_bench(out), mine(out, 'bags/mybag/orig_0.mcap')),
+     'holds bags/mybag/orig_0.mcap, which sus bench does not write'),
+    (lambda out: (earlier_bench(out), mine(out, 'budget/cpu_share_0.5/x/y.txt')),
+     'holds budget/cpu_share_0.5/x, which sus bench does not write'),
 ])
 def test_an_out_holding_other_files_is_refused_before_any_node_starts(tmp_path, capsys, make,
                                                                       problem):

@@ -21,6 +21,10 @@ OUT_NAMES = {MARKER, 'scorecard.json', 'scorecard.md', 'ratios.png', 'budget.png
              'budget'}
 #: A scenario's plots (sus.bag.report.write_figures).
 FIGURE = re.compile(rf'{SCENARIO_NAME.pattern}_(time|psd|wk)\.png')
+#: What sus bench writes in bags/ and budget/: each run's bag folder (its files named after
+#: it, a repair's kept original too) and each of its processes' log beside it.
+RUN_FOLDERS = ('bags', 'budget')
+RUN_LOG = re.compile(r'.+\.(recorder|road|plant|controller)\.log')
 #: The keys every scorecard.json has held (sus.bench.report.scorecard).
 CARD_KEYS = {'suite', 'controller', 'passed', 'scenarios'}
 
@@ -37,6 +41,11 @@ def check_out(out):
     if not names:
         return   # new or empty
     others = [name for name in names if name not in OUT_NAMES and not FIGURE.fullmatch(name)]
+    try:
+        # Replacing removes these folders whole: what they hold must be a bench's too.
+        others += [path for folder in RUN_FOLDERS for path in _not_runs(out / folder)]
+    except OSError as error:
+        raise ConfigError(f'--out: {out}: cannot read the folder: {error.strerror}') from None
     if others:
         problem = f'holds {others[0]}, which sus bench does not write'
     elif MARKER in names:
@@ -50,6 +59,30 @@ def check_out(out):
         return   # an earlier bench's
     raise ConfigError(f'--out: {out}: {problem}: give a new or empty folder, or one of an '
                       f'earlier sus bench (which it replaces as a whole)')
+
+
+def _bag_file(name):
+    """The names of the files of the bag folder ``name``, as the recorder writes them."""
+    return re.compile(rf'metadata\.yaml|{re.escape(name)}_\d+\.mcap(\.damaged)?')
+
+
+def _not_runs(folder):
+    """The paths (relative to the --out) in ``folder`` (bags/ or budget/) that are neither a
+    run's bag folder nor a run's log; none if it is no folder or a link (replace_out
+    removes a link, never what it names)."""
+    if folder.is_symlink() or not folder.is_dir():
+        return []
+    found = []
+    for path in sorted(folder.iterdir()):
+        if path.is_symlink():
+            found.append(path)
+        elif path.is_dir():
+            bag_file = _bag_file(path.name)
+            found += [inner for inner in sorted(path.iterdir()) if inner.is_symlink()
+                      or not inner.is_file() or not bag_file.fullmatch(inner.name)]
+        elif not RUN_LOG.fullmatch(path.name):
+            found.append(path)
+    return [str(path.relative_to(folder.parent)) for path in found]
 
 
 def replace_out(out):

@@ -1,5 +1,8 @@
 """Figures like the paper's: time histories of the body and the tyre load per scenario."""
 
+import os
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use('Agg')
@@ -40,5 +43,20 @@ def time_histories(runs, title, path):
     axes[-1].set_xlabel('time [s]')
     figure.suptitle(title)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save(figure, path)
+
+
+def save(figure, path, dpi=110):
+    """Write ``figure`` to ``path`` whole or not at all, and close it: drawn into a file
+    beside it, then renamed over it, so that a full disk leaves an earlier plot as it was
+    rather than cut short. OSError where it cannot be written."""
+    path = Path(path)
+    part = path.with_name(f'.{path.name}.part')
+    try:
+        figure.savefig(part, dpi=dpi, format=path.suffix.lstrip('.') or 'png')
+        os.replace(part, path)
+    except BaseException:
+        part.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(figure)

@@ -118,7 +118,7 @@ def ratio_plot(scores, path):
     """Bars of CG rms and Wk rms over passive's, per scenario, to ``path``."""
     import numpy as np
 
-    from sus.plots import plt
+    from sus.plots import plt, save
 
     keys = ('cg_acceleration_rms_m_per_s2', 'wk_rms_m_per_s2')
     names = [s.scenario for s in scores]
@@ -133,14 +133,13 @@ def ratio_plot(scores, path):
     axis.grid(True, axis='y', alpha=0.3)
     axis.legend(fontsize=8)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save(figure, path)
     return path
 
 
 def budget_plot(points, path):
     """CG rms over passive's and commands in time against each budget limit, to ``path``."""
-    from sus.plots import plt
+    from sus.plots import plt, save
 
     limits = list(dict.fromkeys(point['limit'] for point in points))
     figure, axes = plt.subplots(2, len(limits), figsize=(4.5 * len(limits), 5), squeeze=False)
@@ -161,6 +160,5 @@ def budget_plot(points, path):
                 axis.invert_xaxis()
     figure.suptitle('Compute budget (real time)')
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save(figure, path)
     return path

@@ -65,7 +65,12 @@ def main(args):
             print(f'  {name:<40} {value:12.5g}')
     if args.out:
         path = args.out / f'{args.road}_{args.controller}.png'
-        plots.time_histories({args.controller: run}, f'{args.road} / {args.controller}', path)
+        try:
+            plots.time_histories({args.controller: run}, f'{args.road} / {args.controller}',
+                                 path)
+        except OSError as error:
+            raise ConfigError(f'--out: cannot write {path}: {error.strerror or error}; an '
+                              f'earlier one there is left as it was') from None
         print(f'wrote {path}')
     return 0
 

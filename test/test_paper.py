@@ -110,8 +110,20 @@ def test_record_into_a_folder_holding_its_bags_is_one_line_before_the_runs(tmp_p
     (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
     assert main(['paper', '--out', str(tmp_path / 'out'), '--record',
                  str(tmp_path / 'bags')]) == 2
-    assert capsys.readouterr().err == (f'sus paper: error: --record: {bag}: exists already and '
-                                       f'is not an empty folder\n')
+    assert capsys.readouterr().err == (f'sus paper: error: --record: {tmp_path / "bags"}: holds '
+                                       f'pitch_passive: give a new or empty folder\n')
+
+
+def test_record_into_a_bag_is_refused_before_the_runs(tmp_path, capsys, no_runs):
+    # Its 9 bags were written inside the bag.
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'bag_0.mcap').write_bytes(b'')
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    assert main(['paper', '--out', str(tmp_path / 'out'), '--record', str(bag)]) == 2
+    assert capsys.readouterr().err == (f'sus paper: error: --record: {bag}: holds bag_0.mcap: '
+                                       f'give a new or empty folder\n')
+    assert sorted(path.name for path in bag.iterdir()) == ['bag_0.mcap', 'metadata.yaml']
 
 
 @pytest.mark.parametrize('name, problem', [

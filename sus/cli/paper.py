@@ -60,14 +60,20 @@ def main(args):
     if args.record:
         record(runs, args.record, args.vehicle, args.controllers)
     figures = []
-    for scenario, by_law in runs.items():
-        path = args.out / f'{scenario}.png'
-        plots.time_histories(by_law, f'{scenario} disturbance', path)
-        figures.append(path.name)
-        print(f'wrote {path}')
     report = args.out / 'report.md'
-    report.write_text(report_markdown(table, difference, figures, args.nodes))
-    print(f'wrote {report} and {write_html(report)}')
+    try:
+        for scenario, by_law in runs.items():
+            path = args.out / f'{scenario}.png'
+            plots.time_histories(by_law, f'{scenario} disturbance', path)
+            figures.append(path.name)
+            print(f'wrote {path}')
+        report.write_text(report_markdown(table, difference, figures, args.nodes))
+        print(f'wrote {report} and {write_html(report)}')
+    except OSError as error:
+        from sus.config import ConfigError
+
+        raise ConfigError(f'--out: cannot write {error.filename or args.out}: '
+                          f'{error.strerror or error}') from None
     return 0 if difference is None or difference < 1e-9 else 1
 
 
@@ -81,6 +87,10 @@ def check_outputs(args):
     if args.nodes or not args.json:
         _check_out(args.out)
         _make_folder(args.out, '--out')
+    if args.record and args.record.is_dir() and any(args.record.iterdir()):
+        # Its bags beside what is there: inside another bag, say.
+        held = min(path.name for path in args.record.iterdir())
+        raise ConfigError(f'--record: {args.record}: holds {held}: give a new or empty folder')
     bags = [(args.out / 'bags', '--out')] if args.nodes else []
     bags += [(args.record, '--record')] if args.record else []
     for folder, option in bags:

@@ -59,19 +59,22 @@ class VehicleParams:
         if (not isinstance(axles, (list, tuple)) or len(axles) != 4
                 or not all(isinstance(x, (int, float)) and np.isfinite(x) for x in axles)):
             raise ParameterError(f'axle_positions_m must be 4 finite numbers, got {axles!r}')
-        if list(axles) != sorted(axles, reverse=True):
-            raise ParameterError(
-                f'axle_positions_m must run from front (largest) to rear, got {list(axles)!r}')
+        if not all(np.diff(axles) < 0.0):
+            # Two axles in one place would be two wheels on one spot of the road.
+            raise ParameterError(f'axle_positions_m must run from front (largest) to rear, '
+                                 f'each behind the one before, got {list(axles)!r}')
         object.__setattr__(self, 'axle_positions_m', tuple(float(x) for x in axles))
-        with np.errstate(divide='ignore', invalid='ignore'):
+        with np.errstate(all='ignore'):
             loads = self.static_corner_loads_N()
-        if not np.all(np.isfinite(loads) & (loads > 0.0)):
+        if not np.all(np.isfinite(loads)):
+            raise ParameterError(f'the static corner loads are not finite numbers '
+                                 f'({loads.tolist()} N): a mass or a length too large')
+        if not np.all(loads > 0.0):
             # The loads divide the tyre forces (normalised tyre force): each must be > 0.
-            lowest = np.nanmin(loads) if np.any(np.isfinite(loads)) else np.nan
             raise ParameterError(
                 f'axle_positions_m {list(axles)!r} leave a wheel without load at rest (lowest '
-                f'static corner load {lowest:.4g} N): the axles must lie on both sides of the '
-                f'CG')
+                f'static corner load {loads.min():.4g} N): the axles must lie on both sides of '
+                f'the CG')
 
     @classmethod
     def from_params(cls, **params):

@@ -61,8 +61,13 @@ HEAD = '/**:\n  ros__parameters:\n'
     (HEAD + '    vehicle:\n      axle_positions_m: [10.0, 9.5, 9.0, 8.5]\n',
      r'override.yaml.*vehicle: axle_positions_m \[10.0, 9.5, 9.0, 8.5\] leave a wheel without '
      r'load at rest \(lowest static corner load -5.698e\+05 N\)'),
-    (HEAD + '    vehicle:\n      axle_positions_m: [1.0, 1.0, 1.0, 1.0]\n',
-     r'vehicle: axle_positions_m \[1.0, 1.0, 1.0, 1.0\] leave a wheel without load at rest'),
+    # Two axles in one place would be two wheels on one spot of the road.
+    (HEAD + '    vehicle:\n      axle_positions_m: [2.388, 2.388, -1.312, -2.812]\n',
+     r'vehicle: axle_positions_m must run from front \(largest\) to rear, each behind the one '
+     r'before, got \[2.388, 2.388, -1.312, -2.812\]'),
+    (HEAD + '    vehicle:\n      sprung_mass_kg: 1.0e308\n',
+     r'vehicle: the static corner loads are not finite numbers \(.*\): a mass or a length too '
+     r'large'),
 ])
 def test_bad_values_name_key_and_file(tmp_path, text, message):
     from sus.config import default_files

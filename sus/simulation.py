@@ -109,7 +109,7 @@ def n_steps(duration_s, step_s):
     MAX_STEPS."""
     problem = too_long(duration_s, step_s)
     if problem:
-        raise ValueError(f'duration_s: {duration_s:g} s; {problem}')
+        raise ValueError(f'duration_s: {problem}')
     steps = int(round(duration_s / step_s))
     if steps < 1:
         raise ValueError(f'duration_s must be at least one step ({step_s} s), got {duration_s!r}')
@@ -118,12 +118,13 @@ def n_steps(duration_s, step_s):
 
 def too_long(duration_s, step_s):
     """Why a run of ``duration_s`` [s] at ``step_s`` [s] is too long to run offline (more
-    than MAX_STEPS steps), '' if it is not: the one line's end, naming the plant's rate."""
+    than MAX_STEPS steps), '' if it is not: the one line's end, naming the duration as given
+    and the plant's rate."""
     steps = duration_s / step_s
     if math.isfinite(steps) and round(steps) <= MAX_STEPS:
         return ''
-    return (f'an offline run holds at most {MAX_STEPS * step_s:g} s at plant.rate_hz '
-            f'{1.0 / step_s:g} Hz ({MAX_STEPS} steps, every step in memory)')
+    return (f'{duration_s:.12g} s; an offline run holds at most {MAX_STEPS * step_s:g} s at '
+            f'plant.rate_hz {1.0 / step_s:g} Hz ({MAX_STEPS} steps, every step in memory)')
 
 
 def _timeline(road, duration_s, step_s):

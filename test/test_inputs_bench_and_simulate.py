@@ -34,7 +34,7 @@ SCENARIO = 'scenarios:\n  pitch: {road: pitch_mode, duration_s: 0.5}\n'
      r'every step in memory\)$'),
     # One step more than passive's offline reference holds at config/vehicle.yaml's 1 kHz.
     ('scenarios:\n  pitch: {road: pitch_mode, duration_s: 3600.001}\n',
-     'scenarios.pitch.duration_s', r'3600 s; an offline run holds at most 3600 s'),
+     'scenarios.pitch.duration_s', r'3600.001 s; an offline run holds at most 3600 s'),
     ('scenarios:\n  pitch: {road: pitch_mode, duration_s: .inf}\n', 'scenarios.pitch.duration_s',
      r'inf s; an offline run holds at most 3600 s'),
     ('scenarios:\n  pitch: {road: pitch_mode, duration_s: -1.0}\n', 'scenarios.pitch.duration_s',
@@ -69,8 +69,9 @@ def test_the_run_length_bound_counts_steps_not_seconds():
     assert too_long(3600.0, 1e-3) == ''
     assert too_long(14400.0, 1 / 250.0) == ''   # plant.rate_hz's lowest: 4 h
     assert too_long(36.0, 1e-5) == ''
-    assert too_long(36.001, 1e-5) == ('an offline run holds at most 36 s at plant.rate_hz '
-                                      '100000 Hz (3600000 steps, every step in memory)')
+    assert too_long(36.001, 1e-5) == ('36.001 s; an offline run holds at most 36 s at '
+                                      'plant.rate_hz 100000 Hz (3600000 steps, every step in '
+                                      'memory)')
     assert too_long(3600.0, 1e-5) != ''
     assert too_long(float('nan'), 1e-3) != ''
 

@@ -875,9 +875,9 @@ def test_a_range_too_large_to_hold_is_refused_before_it_is_built(tmp_path, spec,
 
 
 @pytest.mark.parametrize('changes, said', [
-    ({'duration_s': 1e9}, r'duration_s: runs of 1e\+09 s'),
+    ({'duration_s': 1e9}, r'duration_s: runs of 1000000000 s'),
     ({'kind': 'ride_limited_speed', 'road_classes': ['C'], 'distance_m': 1e9, 'laws':
-      ['passive']}, r'distance_m: runs of 1e\+09 s'),
+      ['passive']}, r'distance_m: runs of 1000000000 s'),
     ({'kind': 'ride_limited_speed', 'bump_heights_m': [0.1], 'speeds_m_per_s': [1e-3, 1.0],
       'laws': ['passive']}, r'speeds_m_per_s: runs of \d+\.\d s'),   # a bump at 1 mm/s
 ])

@@ -155,7 +155,7 @@ class _Checker:
             self.fail(key, f'must be at least one plant step ({step_s:g} s), got {value!r}')
         problem = too_long(value, step_s)
         if problem:
-            self.fail(key, f'{value:g} s; {problem}')
+            self.fail(key, problem)
         return float(value)
 
     def scenario(self, name, entry):

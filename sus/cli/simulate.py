@@ -97,11 +97,11 @@ def _check_before_the_run(args, step_s):
     from sus.simulation import too_long
 
     if args.duration < step_s:
-        raise ConfigError(f'--duration: {args.duration:g} s is shorter than one plant step '
+        raise ConfigError(f'--duration: {args.duration:.12g} s is shorter than one plant step '
                           f'({step_s:g} s)')
     problem = too_long(args.duration, step_s)
     if problem:
-        raise ConfigError(f'--duration: {args.duration:g} s; {problem}')
+        raise ConfigError(f'--duration: {problem}')
     if args.out:
         try:
             args.out.mkdir(parents=True, exist_ok=True)

@@ -96,7 +96,7 @@ def _check_run_length(study):
     seconds, rate_hz, key = max(runs, key=lambda run: (run[0] * run[1], run))
     problem = too_long(seconds, 1.0 / rate_hz)
     if problem:
-        raise ConfigError(f'{study.path}: {key}: runs of {seconds:g} s; {problem}')
+        raise ConfigError(f'{study.path}: {key}: runs of {problem}')
 
 
 def _run_lengths(study):

@@ -345,8 +345,10 @@ def bag_info(path, capsys):
     ('whole', (10, 10), ''),
     ('short', (10, 7), '{bag} lacks 3 of the 11 messages the nodes published (/h 3): '
                        'sus bag info'),
-    # A controller started by hand, still running at the end, sends no report.
-    ('more', (7, 10), ''),
+    # A publisher that sent no report wrote on /h too (a bystander republishing the run's
+    # samples, changed): which messages are the nodes' is not known.
+    ('more', (7, 10), '{bag}: it holds 3 messages more than the nodes reported publishing '
+                      '(/h 10 of 7), from a publisher that sent no report: sus bag info'),
     # A run's bag (run_id): every node of it reports, so a topic none did is one whose
     # node was killed or whose report was lost, what it lacks not known.
     ('unreported in a run', (10, 10, 3, RUN), '{bag} holds /u, which no node reported '

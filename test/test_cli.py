@@ -211,14 +211,17 @@ def test_bag_info_exits_1_for_a_bag_that_lacks_what_the_nodes_published(tmp_path
     assert '  /h                                    10         7  lost 3' in capsys.readouterr().out
 
 
-def test_a_bag_holding_more_than_was_reported_has_lost_nothing(tmp_path, capsys):
-    # A controller started by hand and still running at the end sends no report.
+def test_a_bag_holding_more_than_was_reported_is_not_believed(tmp_path, capsys):
+    # A publisher that sent no report wrote on the topic (a bystander republishing the
+    # run's samples, changed): which messages are the nodes' is not known.
     from sus.cli.up import losses
 
     more = reported_bag(tmp_path / 'more', 7, 10)
-    assert losses(more) == ''
-    assert main(['bag', 'info', str(more)]) == 0
-    assert 'more than reported' in capsys.readouterr().out
+    assert losses(more) == (f'{more}: it holds 3 messages more than the nodes reported '
+                            f'publishing (/h 10 of 7), from a publisher that sent no report: '
+                            f'sus bag info')
+    assert main(['bag', 'info', str(more)]) == 1
+    assert '3 more than reported' in capsys.readouterr().out
 
 
 def test_a_run_s_bag_with_a_topic_no_node_reported_is_incomplete(tmp_path, capsys):

@@ -12,6 +12,13 @@ different reports of one node mean a second publisher under its name, and the re
 takes each report with its writer and lists, in its status ``<recorder>: reports``, those
 that a writer of another node sent. Such reports are taken as none, and ``check`` raises
 DistrustedReports.
+
+A bag holding more messages of a topic than the nodes reported publishing on it is no more
+to be believed: a publisher that sent no report wrote there too (a bystander republishing
+the run's samples under their stamps, changed), and the bag keeps no writer per message to
+tell its messages from the nodes'. ``check`` raises DistrustedReports for it too, but on the
+topics others may share with the nodes (SHARED_TOPICS: a controller started by hand
+commands, and reports only as it ends).
 """
 
 import re
@@ -20,12 +27,16 @@ from dataclasses import dataclass, field
 
 from sus.bag.errors import BagError
 from sus.diagnostics import StatusWatcher
-from sus.topics import DIAGNOSTICS_TOPIC, PUBLISHED, parse
+from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, PUBLISHED, parse, resolved
 
 #: The kind of the recorder's status ``<recorder>: reports``: the end-of-run reports it took
 #: from a writer of another node than the one they name (sus.nodes.recorder), one value
 #: each: ``<node>: published, sent at <send time> ns`` -> the writer.
 REPORTS = 'reports'
+#: Where a publisher that sends no report may write beside a run's nodes: a controller
+#: started by hand to be swapped in (it reports only as it ends, killed never), and any
+#: tool's statuses. More of them than reported is no defect; of any other topic it is.
+SHARED_TOPICS = frozenset({resolved(COMMAND_TOPIC), DIAGNOSTICS_TOPIC})
 _FORGED_KEY = re.compile(rf'(?P<node>.+): {PUBLISHED}, sent at (?P<sent_ns>\d+) ns')
 
 
@@ -69,10 +80,18 @@ class Check:
 
     @property
     def lost(self):
-        """The reported topics of which the bag holds fewer messages than were published.
-        More recorded than reported is no loss: a publisher that sent no report (a
-        controller started by hand) published on the topic too."""
+        """The reported topics of which the bag holds fewer messages than were published."""
         return [count for count in self.counts if count.lost > 0]
+
+    @property
+    def extra(self):
+        """The reported topics of which the bag holds more messages than were published: a
+        publisher that sent no report wrote on them too (a bystander republishing a run's
+        samples, changed, under its stamps), and which messages are the nodes' the bag
+        does not say (it keeps no writer per message). A defect like a loss, but on the
+        SHARED_TOPICS."""
+        return [count for count in self.counts
+                if count.lost < 0 and count.topic not in SHARED_TOPICS]
 
     @property
     def unknown(self):
@@ -83,19 +102,35 @@ class Check:
 
     @property
     def complete(self):
-        """Nothing lost, nothing unknown, no report distrusted, and a run's bag holds a
-        report."""
-        return not (self.lost or self.unknown or self.distrusted
+        """Nothing lost, nothing more than reported, nothing unknown, no report distrusted,
+        and a run's bag holds a report."""
+        return not (self.lost or self.extra or self.unknown or self.distrusted
                     or (self.run and not self.counts))
 
 
+def extra_clause(check):
+    """What ``check`` holds more than was reported ('' if nothing), one clause."""
+    extra = check.extra
+    if not extra:
+        return ''
+    more = sum(-c.lost for c in extra)
+    return (f'it holds {more} message{"s" if more > 1 else ""} more than the nodes reported '
+            f'publishing (' + ', '.join(f'{c.topic} {c.recorded} of {c.published}'
+                                        for c in extra)
+            + '), from a publisher that sent no report')
+
+
 class DistrustedReports(BagError):
-    """A bag some of whose reports cannot be believed (Check.distrusted): said as an error,
-    by sus up's check as by sus bag info; ``check`` is the Check with them taken as none."""
+    """A bag some of whose reports (Check.distrusted) or messages (Check.extra: more than
+    reported) cannot be believed: said as an error, by sus up's check as by sus bag info,
+    in one line; ``check`` is the Check, distrusted reports taken as none."""
 
     def __init__(self, path, check):
-        super().__init__(f'{path}: {"; ".join(check.distrusted)}; taken as no report: '
-                         f'sus bag info')
+        clauses = [f'{"; ".join(check.distrusted)}; taken as no report'] \
+            if check.distrusted else []
+        if check.extra:
+            clauses.append(extra_clause(check))
+        super().__init__(f'{path}: {"; ".join(clauses)}: sus bag info')
         self.check = check
 
 
@@ -119,7 +154,8 @@ def check(bag, each=None):
     count (a message is a node's when its first status is named ``<node>: ...``), as
     others, the recorder's own included, send no report.
 
-    Raises DistrustedReports if a report is not to be believed (see the module).
+    Raises DistrustedReports if a report is not to be believed (see the module), or the bag
+    holds more messages of a reported topic than the nodes reported (Check.extra).
     """
     watcher, recorded, store = StatusWatcher(), Counter(), None
     reports, forged = [], {}
@@ -150,7 +186,7 @@ def check(bag, each=None):
                                       for node in published)
     result = Check([TopicCount(topic, totals[topic], recorded[topic])
                     for topic in sorted(totals)], unreported, run, distrusted)
-    if distrusted:
+    if distrusted or result.extra:
         raise DistrustedReports(bag.path, result)
     return result
 
@@ -173,18 +209,23 @@ def _forged(status):
 
 def _believed(reports, forged):
     """({node: its counts}, [why a report is not believed], Counter {node: messages of it
-    not its}) of ``reports`` (_Report, in the bag's order), ``forged`` as _forged gives it:
-    a report another node wrote is none, and a node with two different reports has none."""
-    distrusted, versions, uncounted = [], {}, Counter()
+    not its, or copies of its report}) of ``reports`` (_Report, in the bag's order),
+    ``forged`` as _forged gives it: a report another node wrote is none, and a node with
+    two different reports has none."""
+    written, versions, uncounted = Counter(), {}, Counter()
     for report in reports:
         node, counts = report.report.node, report.report.counts
         writer = forged.get((node, report.sent_ns))
         if writer is not None:
-            distrusted.append(f'a report of what {node} published was written by {writer}, '
-                              f'not by {node}')
+            written[node, writer] += 1   # said once, however many it sent
             uncounted[node] += report.first
         elif counts not in versions.setdefault(node, []):
             versions[node].append(counts)
+        else:   # the same report again: one, its copies no messages more than it reported
+            uncounted[node] += report.first
+    distrusted = [f'a report of what {node} published was written by {writer}, not by {node}'
+                  if n == 1 else f'{n} reports of what {node} published were written by '
+                  f'{writer}, not by {node}' for (node, writer), n in written.items()]
     published = {}
     for node, different in versions.items():
         if len(different) == 1:

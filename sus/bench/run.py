@@ -261,9 +261,11 @@ def _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share, par
 def _read_bag(outcome, duration_s):
     """Fill ``outcome`` from its bag of a run of ``duration_s`` [s]: the Recording,
     diagnostics, the commands sent, and how far the recording reaches; nothing but a
-    problem from a bag of another run than ``outcome.run_id``."""
+    problem from a bag of another run than ``outcome.run_id``, or from one holding more
+    messages of a topic than the nodes reported publishing (sus.bag.published)."""
     from sus.bag.analyze import read_recording, run_model
     from sus.bag.errors import BagError
+    from sus.bag.published import DistrustedReports, check, extra_clause
     from sus.bag.reader import Bag
     from sus.metrics import even_step
 
@@ -277,6 +279,15 @@ def _read_bag(outcome, duration_s):
                                     f'(run_id {recorded or "none"}, this run\'s '
                                     f'{outcome.run_id})')
             return
+        try:
+            check(bag)
+        except DistrustedReports as error:
+            extra = extra_clause(error.check)
+            if extra:
+                # A publisher that sent no report wrote on the run's topics: which samples,
+                # and which diagnostics, are the run's is not known.
+                outcome.problems.append(f'no usable recording: {outcome.bag}: {extra}')
+                return
         watcher = StatusWatcher()
         command = resolved(COMMAND_TOPIC)
         other_runs = ''   # the last the plant said of other runs on the domain

@@ -13,8 +13,9 @@ def add_arguments(parser):
     parser.add_argument('--out', type=Path, help='folder for the PNGs and report.md')
     parser.add_argument('--json', action='store_true', help='print the metrics as JSON')
     parser.add_argument('--allow-damaged', action='store_true',
-                        help='analyse what precedes the damage of a cut or corrupt file, and '
-                             'the longest stretch without a gap of a run that lost steps')
+                        help='analyse what precedes the damage of a cut or corrupt file, '
+                             'the longest stretch without a gap of a run that lost steps, and '
+                             'a bag holding more messages than its nodes reported publishing')
 
 
 def main(args):
@@ -46,6 +47,7 @@ def analyse(path, out=None, allow_damaged=False):
 
     bag = Bag(path)
     model = run_model(bag)
+    _check_reported(bag, allow_damaged)
     recording = read_recording(bag, model, allow_damaged)
     for error in bag.damage:
         print(f'sus analyze: warning: {error}', file=sys.stderr)
@@ -72,6 +74,26 @@ def analyse(path, out=None, allow_damaged=False):
         page.write_text(text)
         print(f'wrote {page} and {write_html(page)}')
     return metrics, bag.custom
+
+
+def _check_reported(bag, allow_damaged):
+    """BagError if ``bag`` holds more messages of a topic than its nodes reported publishing
+    (sus.bag.published): a publisher that sent no report wrote there, and which samples are
+    the run's is not known; with ``allow_damaged`` a warning. Its damage is left to the
+    reading that follows."""
+    from sus.bag.errors import BagError
+    from sus.bag.published import DistrustedReports, check, extra_clause
+
+    try:
+        check(bag)
+    except DistrustedReports as error:
+        said = extra_clause(error.check)
+        if said and not allow_damaged:
+            raise BagError(f'{bag.path}: {said}: which samples are the run\'s is not known; '
+                           f'--allow-damaged analyses them all') from None
+        if said:
+            print(f'sus analyze: warning: {bag.path}: {said}: analysed them all',
+                  file=sys.stderr)
 
 
 def _without_gaps(path, recording, allow_damaged):

@@ -1,8 +1,9 @@
 """Inspect a bag (info) or repair one after a crash (repair).
 
 ``info`` prints topics, counts, what the nodes published and the run description, and
-exits 1 if the bag is damaged, lacks messages the nodes reported publishing, or holds a
-report not to be believed (sus.bag.published); ``repair``
+exits 1 if the bag is damaged, lacks messages the nodes reported publishing or holds more
+of a topic than they did, or holds a report not to be believed (sus.bag.published);
+``repair``
 completes cut MCAP files and rewrites metadata.yaml.
 """
 
@@ -82,7 +83,8 @@ def _info(path):
         for count in result.counts:
             print(f'  {count.topic:<30} {count.published:>9} {count.recorded:>9}  '
                   + (f'lost {count.lost}' if count.lost > 0 else 'complete' if not count.lost
-                     else 'more than reported (a publisher that sent no report)'))
+                     else f'{-count.lost} more than reported (a publisher that sent no '
+                          f'report)'))
         # A node killed, or its report lost: what it published is not known.
         for topic, recorded in result.unreported.items():
             print(f'  {topic:<30} {"?":>9} {recorded:>9}  no node reported it')

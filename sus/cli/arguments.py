@@ -21,6 +21,17 @@ def positive_float(text):
     return value
 
 
+def non_negative_float(text):
+    """A finite number >= 0 (a time [s]): NaN and infinity are no time to wait or skip."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (finite, >= 0.0)')
+    return value
+
+
 def domain_id(text):
     """A ROS domain id, 0 to MAX_DOMAIN_ID."""
     if not text.isdigit() or int(text) > MAX_DOMAIN_ID:

@@ -4,7 +4,13 @@ import os
 import sys
 from pathlib import Path
 
-from sus.cli.arguments import domain_id, environment_domain_id, positive_float, run_domains
+from sus.cli.arguments import (
+    domain_id,
+    environment_domain_id,
+    non_negative_float,
+    positive_float,
+    run_domains,
+)
 
 
 def add_arguments(parser):
@@ -15,9 +21,9 @@ def add_arguments(parser):
     parser.add_argument('--clock', type=positive_float, nargs='?', const=40.0, metavar='HZ',
                         help='publish /clock with the bag time at HZ (default 40 if given)')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
-    parser.add_argument('--start-offset', type=float, default=0.0, metavar='S',
+    parser.add_argument('--start-offset', type=non_negative_float, default=0.0, metavar='S',
                         help='start S seconds into the bag (default: %(default)s)')
-    parser.add_argument('--delay', type=float, default=0.0, metavar='S',
+    parser.add_argument('--delay', type=non_negative_float, default=0.0, metavar='S',
                         help='advertise the topics, then wait S seconds before playing, so '
                              'that subscribers are discovered (default: %(default)s)')
     parser.add_argument('--domain-id', type=domain_id, metavar='N',
@@ -30,9 +36,6 @@ def main(args):
     from sus.domain import DomainUnavailable
     from sus.nodes.player import open_bag, play_bag
 
-    if args.start_offset < 0 or args.delay < 0:
-        print('sus play: error: --start-offset and --delay must be >= 0', file=sys.stderr)
-        return 2
     # Where its user's viewers listen: the domain named, never another one free.
     domain = args.domain_id if args.domain_id is not None else environment_domain_id()
     named = os.environ.get('ROS_DOMAIN_ID')

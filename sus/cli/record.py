@@ -18,6 +18,19 @@ def positive_int(text):
     return value
 
 
+def realtime_priority(text):
+    """A SCHED_FIFO priority, 0 (none) to 99, its range said in one short line."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if not 0 <= value <= 99:
+        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (0 to 99)')
+    return value
+
+
 def add_arguments(parser):
     parser.add_argument('topics', nargs='*', metavar='TOPIC',
                         help='topics to record (default: every topic, rediscovered each second)')
@@ -31,7 +44,7 @@ def add_arguments(parser):
                         metavar='NAME=VALUE', help='add to the run description stored in the bag')
     parser.add_argument('--metadata-file', type=Path, metavar='YAML',
                         help='YAML mapping describing the run (e.g. from sus.bag.describe)')
-    parser.add_argument('--realtime-priority', type=int, default=0, choices=range(100),
+    parser.add_argument('--realtime-priority', type=realtime_priority, default=0,
                         metavar='N',
                         help='SCHED_FIFO priority (1-99) of the recorder and its DDS threads, '
                              'so that other processes do not starve it; 0 (default) leaves '
@@ -39,10 +52,75 @@ def add_arguments(parser):
 
 
 def main(args):
+    import sys
+
+    topics, refused = checked_topics(args.topics)
+    for why in refused:   # before anything starts, each in one line
+        print(f'sus record: error: {why}', file=sys.stderr)
+    if refused:
+        return 2
     output = args.output or Path(f'rosbag2_{time.strftime("%Y_%m_%d-%H_%M_%S")}')
     custom = _custom(args)
-    return record(output, args.topics, custom, args.max_duration, args.max_size,
+    return record(output, topics, custom, args.max_duration, args.max_size,
                   args.realtime_priority)
+
+
+def checked_topics(topics):
+    """([TOPIC or TOPIC:TYPE, the name expanded as the recorder's node would, ~/x to
+    /recorder/x], [why each refused one is refused]) of the TOPIC arguments: a name that
+    breaks the ROS 2 name rules, or a type not installed, would otherwise be a warning (or
+    nothing) and an empty bag."""
+    from rclpy.expand_topic_name import expand_topic_name
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    kept, refused = [], []
+    for topic in topics:
+        name, typed, type_name = topic.partition(':')
+        try:
+            full = expand_topic_name(name, RECORDER_NODE, '/')
+            validate_full_topic_name(full)
+        except Exception as error:   # rclpy raises ValueError, or its own exceptions
+            refused.append(f'{name!r} is not a topic name: {_name_rule(error)}')
+            continue
+        if typed:
+            why = _not_installed(type_name)
+            if why:
+                refused.append(f'{full}: {type_name!r} is not an installed message type '
+                               f'({why})')
+                continue
+        kept.append(f'{full}{typed}{type_name}')
+    return kept, refused
+
+
+#: The name of the recorder's node (sus.nodes.recorder), to which ~ expands.
+RECORDER_NODE = 'recorder'
+
+
+def _name_rule(error):
+    """The rule of ROS 2 names ``error`` (of rclpy's name checks) says was broken."""
+    import re
+
+    text = str(error).splitlines()[0]
+    text = re.sub(r', at \S+:\d+$', '', text)   # rcl's source file
+    text = re.sub(r"^topic name '.*' is invalid: ", '', text)
+    return re.sub(r'^Invalid topic name: (.*?):?$', r'\1', text)
+
+
+def _not_installed(type_name):
+    """Why ``type_name`` cannot be recorded ('' if it can): it must be a message type whose
+    Python class and interface files are installed."""
+    import importlib
+
+    from sus.bag import schema
+    from sus.bag.errors import BagError
+
+    try:
+        package, namespace, name = schema.split_type(type_name)
+        getattr(importlib.import_module(f'{package}.{namespace}'), name)
+        schema.message_definition(type_name)
+    except (BagError, ImportError, AttributeError) as error:
+        return str(error)
+    return ''
 
 
 def record(output, topics=(), custom=None, max_duration_s=None, max_size_bytes=None,

@@ -299,10 +299,11 @@ class Parts:
     unfinished files.
 
     A chunk keeps what its rows were computed from ({'study': SHA-256 of study.json,
-    'code': its fingerprint, 'files': those its runs read, as computed_chunk hashed them}),
-    and is taken only for the study, code and files of this one, each row one a run of its
-    case gives (row_problem): rows never outlive their inputs, nor are another study's or
-    edited ones taken.
+    'code': its fingerprint, 'files': those its runs read, as computed_chunk hashed them,
+    'rows': SHA-256 of its rows as written, rows_digest}), and is taken only for the study,
+    code and files of this one, each row one a run of its case gives (row_problem), its rows
+    those written: rows never outlive their inputs, nor are another study's or edited ones
+    taken.
     """
 
     def __init__(self, out, study):
@@ -366,11 +367,14 @@ class Parts:
     def save(self, number, rows, files=None):
         """Keep ``rows`` as chunk ``number``, with what they were computed from: this study,
         its code and ``files`` (computed_chunk's; by default none)."""
-        chunk = {'computed_from': {'study': self.identity['study'],
-                                   'code': self.identity['code'], 'files': files or {}},
-                 'rows': rows}
+        # The rows serialised once: the text written is the text hashed.
+        text = _rows_text(rows)
+        computed_from = {'study': self.identity['study'], 'code': self.identity['code'],
+                         'files': files or {}, 'rows': _digest(text)}
         try:
-            _write(self.path(number), json.dumps(chunk, allow_nan=True))
+            _write(self.path(number), f'{{"computed_from": '
+                                      f'{json.dumps(computed_from, allow_nan=True)}, '
+                                      f'"rows": {text}}}')
         except OSError as error:
             raise ConfigError(f'{self.path(number)}: cannot keep the chunk: {error.strerror};'
                               f' the chunks before it are kept, run the study again to go '
@@ -398,6 +402,23 @@ class Parts:
         return sorted(rows, key=lambda row: row['case'])
 
 
+def _rows_text(rows):
+    """The JSON text of a chunk's ``rows``: the same for rows read back from it (json
+    writes each float by its repr, which reads back to the same float, and keeps the order
+    of each row's keys), other for rows edited in any digit."""
+    return json.dumps(rows, allow_nan=True)
+
+
+def _digest(text):
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def rows_digest(rows):
+    """SHA-256 of ``rows`` as a chunk writes them (Parts.save): what it keeps of them in
+    its ``computed_from``, checked as it is read."""
+    return _digest(_rows_text(rows))
+
+
 def _chunk_problem(chunk, computed_from, study, cases):
     """Why ``chunk`` (a chunk file read) is not the chunk of ``cases`` of ``study``, whose
     rows are ``computed_from`` (Parts.computed_from); None if it is."""
@@ -422,6 +443,15 @@ def _chunk_problem(chunk, computed_from, study, cases):
         problem = row_problem(study, case, row)
         if problem:
             return problem
+    # Last: a row edited to another a run could give (a metric made 0.5, or a digit
+    # changed) has no other tell.
+    try:
+        digest = rows_digest(rows)
+    except (TypeError, ValueError, RecursionError):
+        digest = None
+    if kept.get('rows') != digest:
+        return ('its rows differ from those written (edited since?)' if 'rows' in kept
+                else 'no hash of its rows (a chunk of an older sus?)')
     return None
 
 
@@ -708,7 +738,8 @@ def run_study(study, out, workers=1, scheduler=None, progress=None, run_on_nodes
                               f'again (the runs that read another are run again), or remove '
                               f'{out} to start again')
         rows = parts.rows(all_chunks)
-        for number, bag in keep_histories(study, out / 'runs').items():
+        for number, bag in keep_histories(study, out / 'runs',
+                                          parts.identity['study']).items():
             rows[number]['bag'] = str(bag.resolve())
         return rows
     except KeyboardInterrupt:
@@ -741,31 +772,44 @@ def _todo(parts, all_chunks):
     return todo
 
 
-def keep_histories(study, folder):
+def keep_histories(study, folder, study_hash):
     """{case number: bag}: the time histories of the cases of ``study.histories``, each
     run alone (as its row was, to the bit) and written as the bag its node-set run would
     have recorded, ``folder``/case-NNNNN, and those kept there by an earlier run of the
-    study. A bag already there is kept if whole (bag_damage); a damaged one, or a folder
-    that is no bag, is written again. A study of the node set: the bags of its runs."""
+    study (``study_hash``: Parts.identity's). A bag already there is kept if whole
+    (bag_damage) and this case's (not_this_history: its run description names this study
+    and case); a damaged one, another's, or a folder that is no bag, is written again. A
+    symlink there, or a file, is refused and left as it is. A study of the node set: the
+    bags of its runs."""
     # The folder listed once: a study of a million cases and no history is not a million
     # looks.
     listed = sorted(folder.glob('case-[0-9][0-9][0-9][0-9][0-9]')) if folder.is_dir() else []
     kept = [number for number in (int(path.name[len('case-'):]) for path in listed)
-            if number < len(study.cases) and _is_bag(folder / f'case-{number:05d}')]
+            if number < len(study.cases) and (_is_bag(folder / f'case-{number:05d}')
+                                              or (folder / f'case-{number:05d}').is_symlink())]
+    for number in kept:
+        _refuse_link(folder / f'case-{number:05d}', number)
     if study.mode != 'offline':
         return {number: folder / f'case-{number:05d}' for number in kept}
     histories = sorted({*study.histories, *kept})
+    _refuse_link(folder / '.partial', None)   # removed in: a link would remove elsewhere
     for number in histories:
         bag = folder / f'case-{number:05d}'
+        _refuse_link(bag, number)
         if _is_bag(bag):
             damage = bag_damage(bag)
             if damage is None:
-                continue
-            print(f'sus sweep: {bag}: damaged ({damage}), written again', file=sys.stderr)
+                other = not_this_history(bag, study_hash, number)
+                if other is None:
+                    continue
+                print(f'sus sweep: {bag}: not the time history of case {number} ({other}), '
+                      f'written again', file=sys.stderr)
+            else:
+                print(f'sus sweep: {bag}: damaged ({damage}), written again', file=sys.stderr)
         elif bag.exists() and not bag.is_dir():
             raise ConfigError(f'{bag}: in the way of the time history of case {number} (not '
                               f'a bag): move it away, then run the study again')
-        _write_history(study, number, bag)
+        _write_history(study, number, bag, study_hash)
     try:
         (folder / '.partial').rmdir()
     except OSError:
@@ -773,9 +817,48 @@ def keep_histories(study, folder):
     return {number: folder / f'case-{number:05d}' for number in histories}
 
 
-def _write_history(study, number, bag):
-    """Run case ``number`` of ``study`` alone and write its time history as the bag ``bag``
-    (what is there removed)."""
+def _refuse_link(path, number):
+    """ConfigError naming ``path`` if it is a symlink: a bag there would be another's, named
+    in the table by its target, and one written there would be written where it points."""
+    if path.is_symlink():
+        what = 'the time history of a case' if number is None else \
+            f'the time history of case {number}'
+        raise ConfigError(f'{path}: a symlink in the way of {what} (a study keeps its own '
+                          f'bags): move it away, then run the study again')
+
+
+def not_this_history(bag, study_hash, number):
+    """Why the whole bag ``bag`` is not the time history of case ``number`` of the study
+    whose study.json hashes to ``study_hash``, as its run description (metadata.yaml
+    custom_data) says and its files are: of another study, another case, or a file of it a
+    link (another bag's, which a bag of its own never is); None if it is."""
+    from sus.bag import metadata
+    from sus.bag.errors import BagError
+
+    try:
+        information = metadata.read(bag)
+        custom = metadata.decode_custom(information.get('custom_data'))
+        names = metadata.file_names(information, bag)
+    except BagError:
+        return 'its run description does not read'
+    if custom.get('study_sha256') != study_hash:
+        return 'its run description is of another study'
+    case = custom.get('case')
+    if type(case) is not int or case != number:
+        return f'its run description says case {case!r}'
+    for name in (metadata.FILE_NAME, *names):
+        try:
+            status = os.lstat(bag / name)
+        except OSError as error:
+            return f'{name}: {error.strerror}'
+        if not stat.S_ISREG(status.st_mode) or status.st_nlink != 1:
+            return f'{name}: a link, not a file of its own'
+    return None
+
+
+def _write_history(study, number, bag, study_hash):
+    """Run case ``number`` of ``study`` (its study.json hashing to ``study_hash``) alone and
+    write its time history as the bag ``bag`` (what is there removed)."""
     from sus.bag.describe import describe
     from sus.bag.offline import write_run_bag
 
@@ -793,8 +876,8 @@ def _write_history(study, number, bag):
         aside.parent.mkdir(parents=True, exist_ok=True)
         write_run_bag(run, aside, describe(
             'offline', case.road, controllers=[case.law], params=params, law=case.law,
-            study=str(study.path.resolve()), case=number, duration_s=study.duration_s,
-            start_s=study.start_s))
+            study=str(study.path.resolve()), study_sha256=study_hash, case=number,
+            duration_s=study.duration_s, start_s=study.start_s))
         os.replace(aside, bag)
     except OSError as error:
         raise ConfigError(f'{error.filename or bag}: cannot keep the time history of case '

@@ -625,6 +625,13 @@ def test_a_study_on_a_road_file_changed_since_is_refused(tmp_path):
         run_study(changed, out)
 
 
+def test_a_bad_params_file_of_a_study_is_named_with_the_study_and_its_key(tmp_path):
+    (tmp_path / 'zero.yaml').symlink_to('/dev/zero')
+    with pytest.raises(ConfigError, match=r'study.yaml: params_files: .*zero.yaml: not a '
+                                          r'regular file \(a character device\)$'):
+        study_of(tmp_path, params_files=['zero.yaml'])
+
+
 def test_a_road_file_changed_while_the_study_runs_is_refused_at_its_end(tmp_path, capsys):
     road = _csv_road(tmp_path / 'road.csv', 0.001)
     params = tmp_path / 'roadp.yaml'

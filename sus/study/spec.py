@@ -195,8 +195,13 @@ def load_study(name):
         raise ConfigError(f'{path}: {unknown[0]}: unknown key of a {kind} study (known: '
                           f'{", ".join(sorted(TOP_KEYS[kind]))})')
     laws = reader.names('laws', LAWS)
-    base = load_params(default_files('vehicle', 'controllers', 'roads')
-                       + reader.files('params_files'))
+    params_files = reader.files('params_files')
+    try:
+        base = load_params(default_files('vehicle', 'controllers', 'roads') + params_files)
+    except ConfigError as error:
+        if not any(str(error).startswith(f'{file}:') for file in params_files):
+            raise
+        raise ConfigError(f'{path}: params_files: {error}') from None
     axes, random_axes = reader.axes()
     if random_axes and 'draws' not in document:
         reader.fail('draws', f'missing: a study with random axes ({", ".join(random_axes)}) '

@@ -241,6 +241,10 @@ class ControllerStatus(Status):
     commands_ignored: int = _value('commands ignored', int)
     commands_duplicated: int = _value('commands duplicated', int)
     last_duplicate: str = _value('last duplicate')
+    # Under the owner's name by a writer of another node (docs/topics.md, "Controllers").
+    commands_impersonated: int = _value('commands impersonated', int)
+    last_impersonation: str = _value('last impersonation')
+    commands_of_writers_not_yet_named: int = _value('commands of writers not yet named', int)
 
 
 @_with_keys

@@ -40,6 +40,11 @@ The rules, and the tests that hold each:
   O12 a relative name, of the owner or in a frame_id, is in the
       plant's namespace ......................................... test_a_relative_name_*
   O13 whether the owner has commanded since it was handed over .. test_owner_heard_*
+  O14 under the owner's (or the followed one's) name from a writer
+      of another node: never applied, counted, an event once;
+      a writer not named yet taken at its frame_id, counted ..... test_a_writer_of_another_node_*
+  O15 the first to command (none named) is bound to its writer's
+      node, whatever its frame_id ............................... test_the_first_sender_is_bound_*
 "Swap gap"
   G1 a swap completes at the first step with a fresh command of
      the new controller (previous state in real time, current
@@ -80,6 +85,7 @@ from sus.nodes.arbiter import (
     FOLLOW,
     HANDOVER,
     IGNORED,
+    IMPERSONATED,
     LATE,
     OWNER,
     PENDING,
@@ -122,12 +128,12 @@ class Run:
         return source, float(current[0])
 
     def offer(self, source, answers, value=None, names=CORNER_NAMES, currents=None,
-              efforts=(), stamp_ns=None):
+              efforts=(), stamp_ns=None, writer=None):
         if currents is None:
             currents = [current(source, answers) if value is None else value] * 8
         stamp_ns = answers * STEP_NS if stamp_ns is None else stamp_ns
         return self.arbiter.offer(source, stamp_ns, list(names), currents, list(efforts),
-                                  self.now_ns)
+                                  self.now_ns, writer)
 
     def steps(self, first, last, answers=None):
         """States first..last, each stepped, then answered as ``answers(k)`` says: a list of
@@ -575,3 +581,62 @@ def test_start_run_counts_afresh_but_keeps_the_controller_followed(run):
     run.state(1)
     assert run.step() == (B, current(B, 0))
     assert run.arbiter.counts.swaps == 0   # the handshake's swap is not completed later
+
+
+def test_a_writer_of_another_node_under_the_owners_name_is_caught():
+    run = Run(owner=A)
+    run.steps(0, 10, lambda k: [(A, k)])
+    run.state(11)
+    run.step()
+    stray = '/stray1'
+    assert run.offer(A, 11, value=2.0, writer=stray) == IMPERSONATED   # first: still not
+    assert run.offer(A, 11, writer=A) == APPLIED
+    assert run.offer(A, 11, value=1.9, writer=stray) == IMPERSONATED   # not a duplicate
+    assert run.offer(A, 11, value=2.0, writer=stray, currents=[math.nan] * 8) == IMPERSONATED
+    run.state(12)
+    assert run.step() == (A, current(A, 11))
+    counts = run.arbiter.counts
+    assert (counts.impersonations, counts.duplicates, counts.rejected) == (3, 0, 0)
+    assert counts.last_impersonation == "'/stray1' commands under the name '/a', not its " \
+                                        "own: its commands are ignored"
+    events = [e for e in run.arbiter.drain_events() if e.kind == SPOOFED]
+    assert [e.text for e in events] == [f'step 11: {counts.last_impersonation}']
+    run.arbiter.start_run()   # counted afresh, told once in all
+    assert run.offer(A, 12, writer=stray) == IMPERSONATED
+    assert run.arbiter.counts.impersonations == 1 and not run.arbiter.drain_events()
+    # A writer the graph does not name yet is taken at its frame_id, and counted.
+    assert run.offer(A, 12, value=0.25) == APPLIED
+    assert run.arbiter.counts.unnamed == 1
+    # Another name than the owner's or the followed one's: ignored, as any stranger.
+    assert run.offer(B, 12, writer=stray) == IGNORED
+
+
+def test_during_a_handover_the_followed_one_cannot_be_impersonated():
+    run = Run(owner=A)
+    run.steps(0, 10, lambda k: [(A, k)])
+    run.arbiter.hand_over(B)
+    run.state(11)
+    run.step()
+    assert run.offer(A, 11, value=2.0, writer=B) == IMPERSONATED   # B under A's name
+    assert run.offer(B, 11, value=2.0, writer=A) == IMPERSONATED   # and A under B's
+    assert run.offer(A, 11, writer=A) == APPLIED
+    assert run.offer(B, 11, writer=B) == APPLIED
+    run.state(12)
+    assert run.step() == (B, current(B, 11))
+
+
+def test_the_first_sender_is_bound_to_its_writers_node(run):
+    run.state(0)
+    assert run.offer('', 0, writer='/mine') == APPLIED   # any frame_id, empty included
+    run.state(1)
+    run.step()
+    assert run.offer('', 1, value=2.0, writer='/other') == IMPERSONATED
+    assert run.offer('', 1, writer='/mine') == APPLIED
+    run.state(2)
+    assert run.step() == ('', current('', 1))
+    unbound = Run()   # its writer not named at first: bound once it is
+    unbound.state(0)
+    assert unbound.offer('/c', 0) == APPLIED
+    unbound.state(1)
+    assert unbound.offer('/c', 1, writer='/mine') == APPLIED
+    assert unbound.offer('/c', 1, value=2.0, writer='/other') == IMPERSONATED

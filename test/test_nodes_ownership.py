@@ -38,8 +38,11 @@ def test_a_stray_publisher_cannot_take_the_dampers_and_a_spoofer_is_reported(sta
     """Lockstep, the owner's part played here: each state is answered by the owner (0.5 A),
     then by a second writer under its name (1.5 A), then by a stray publisher under its own
     (1.2 A)."""
+    # A node of the owner's name: the plant applies the owner's commands from its writers
+    # only (test_nodes_impersonation.py has a writer of another node under that name).
     record = recorder(DOMAIN_ID, {DIAGNOSTICS_TOPIC: DiagnosticArray,
-                                  SUSPENSION_TOPIC: JointState, APPLIED_TOPIC: JointState})
+                                  SUSPENSION_TOPIC: JointState, APPLIED_TOPIC: JointState},
+                      name='controller')
     owner, spoofer, stray = (record.node.create_publisher(JointState, COMMAND_TOPIC, 10)
                              for _ in range(3))
     plant = start_node('plant', DOMAIN_ID, '-p', 'mode:=lockstep', '-p', 'duration_s:=0.3',

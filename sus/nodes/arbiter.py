@@ -28,12 +28,15 @@ LATE = 'late'           # so old that, applied, it would trip the watchdog: igno
 IGNORED = 'ignored'     # from a controller that does not own the dampers
 DUPLICATE = 'duplicate'  # a second command of the owner's name for one state: ignored
 REJECTED = 'rejected'   # malformed: never applied (Counts.last_rejection says why)
+IMPERSONATED = 'impersonated'   # under the name of the owner (or the one followed) by a
+#                                 writer of another node: ignored
 
 # Kinds of Event.
 FOLLOW = 'follow'       # the first controller is followed
 OWNER = 'owner'         # the dampers were handed over to another owner
 HANDOVER = 'handover'   # the new owner is followed from now on
-SPOOFED = 'spoofed'     # two writers command under the owner's name
+SPOOFED = 'spoofed'     # two writers command under the owner's name, or a writer of
+#                         another node does
 SWAP = 'swap'           # ... and a swap completed, with its gap
 TRIP = 'trip'           # the watchdog tripped: the fail-safe current is applied
 RESUME = 'resume'       # control resumed after the fail-safe
@@ -87,6 +90,10 @@ class Counts:
     last_ignored: str = ''
     duplicates: int = 0
     last_duplicate: str = ''
+    impersonations: int = 0   # commands under the owner's name from another node's writer
+    impersonator: str = ''    # the latest one's writer node, and the name it claimed
+    impersonated: str = ''
+    unnamed: int = 0          # commands whose writer the plant could not name (None)
     swaps: int = 0
     last_swap: str = ''
     swap_gap_last: int = 0
@@ -100,6 +107,14 @@ class Counts:
     def last_rejection(self):
         """Why the latest rejected command was, as text: made as it is reported."""
         return str(self.rejection)
+
+    @property
+    def last_impersonation(self):
+        """The latest impersonation, as text ('' if none): made as it is reported."""
+        if not self.impersonations:
+            return ''
+        return f'{self.impersonator!r} commands under the name {self.impersonated!r}, ' \
+               f'not its own: its commands are ignored'
 
 
 class Arbiter:
@@ -162,6 +177,10 @@ class Arbiter:
         self.command_source = None           # the controller that sent it
         self.namespace = namespace
         self.owner = qualified(owner, namespace) or None
+        # {controller name: the node whose writers may command under it}: a named owner is
+        # a node's name; the first to command (none named) is bound to its writer's node.
+        self._nodes = {self.owner: self.owner} if self.owner else {}
+        self._impersonations_told = set()   # (writer, name claimed) of the events made
         self.source = None
         self.owner_heard = False
         self._candidate_step = -1            # the step the new owner's newest command
@@ -205,32 +224,43 @@ class Arbiter:
         if owner == self.owner:
             return
         self._event(OWNER, f'{owner!r} owns the dampers from now on (was {self.owner!r})')
+        nodes = self._nodes   # the one followed keeps its node until the new owner is
+        self._nodes = {name: nodes[name] for name in (self.owner, self.source) if name in nodes}
+        self._nodes[owner] = owner
         self.owner = owner
         self.owner_heard = False
         self._candidate_step = -1
 
     # Commands ------------------------------------------------------------------------------
 
-    def offer(self, source, stamp_ns, names, currents, efforts, received_ns):
+    def offer(self, source, stamp_ns, names, currents, efforts, received_ns, writer=None):
         """A command from ``source`` (its ``frame_id``) answering the state stamped
         ``stamp_ns``: ``currents`` [A] and ``efforts`` [N] in the order of ``names``,
-        received at ``received_ns``.
+        received at ``received_ns``, sent by a writer of node ``writer`` (its fully
+        qualified name as the graph gives it; None: not named yet, taken at its frame_id).
 
-        Returns what became of it: APPLIED, PENDING, STALE, LATE, IGNORED, DUPLICATE or
-        REJECTED.
+        Returns what became of it: APPLIED, PENDING, STALE, LATE, IGNORED, DUPLICATE,
+        IMPERSONATED or REJECTED.
         """
+        if source[:1] != '/':
+            source = qualified(source, self.namespace)   # as the owner's name is
+        if writer is None:
+            self.counts.unnamed += 1
+        elif writer != source and (source == self.owner or source == self.source) \
+                and self._impersonates(source, writer):
+            return IMPERSONATED
         reason = self.check(names, currents, efforts, stamp_ns)
         if reason is not None:
             self.refuse(reason)
             return REJECTED
-        if source[:1] != '/':
-            source = qualified(source, self.namespace)   # as the owner's name is
         counts = self.counts
         counts.received += 1
         k = stamp_ns // self.step_ns
         now = self.state_step
         if self.owner is None:
             self.owner = source   # none named: the first to command owns the dampers
+            if writer is not None:
+                self._nodes[source] = writer
         if source not in (self.owner, self.source):
             counts.ignored += 1
             counts.last_ignored = f'ignoring commands from {source!r}: the dampers are ' \
@@ -270,6 +300,25 @@ class Arbiter:
         sent_ns = self._sent_ns[k % len(self._sent_ns)]
         self.latency_ns = received_ns - sent_ns if sent_ns else None
         return APPLIED
+
+    def _impersonates(self, name, writer):
+        """Whether a writer of node ``writer`` commanding under ``name`` (the owner's, or
+        the one followed) is not the node of that name: then counted, an event the first
+        time this writer claims this name (the run started afresh or not), and True."""
+        node = self._nodes.get(name)
+        if node is None:   # the first to command, its writer named only now
+            self._nodes[name] = node = writer
+        if writer == node:
+            return False
+        counts = self.counts
+        counts.received += 1
+        counts.impersonations += 1
+        if writer != counts.impersonator or name != counts.impersonated:
+            counts.impersonator, counts.impersonated = writer, name
+            if (writer, name) not in self._impersonations_told:   # told once, in all
+                self._impersonations_told.add((writer, name))
+                self._event(SPOOFED, counts.last_impersonation)
+        return True
 
     def refuse(self, reason):
         """A command rejected for ``reason`` (a Rejection, or its text): counted (received,

@@ -9,6 +9,7 @@ that share a domain take each other's states, road samples, ticks and commands.
 import time
 from collections import Counter
 
+from sus.nodes.interface import UNKNOWN_NODE_NAME
 from sus.topics import CLOCK_TOPIC, COMMAND_TOPIC, NS_PER_S, ROAD_TOPIC, SUSPENSION_TOPIC
 
 #: Where a run has one writer: its plant's states and /clock (a second /clock writer ticks
@@ -37,7 +38,6 @@ BESIDE = {
 #: How a writer is named whose node's name has not been discovered yet (the rmw answers
 #: with placeholders until it has).
 UNNAMED = 'a node not yet named'
-_UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 #: A node started beside running ones has seen them within this long: config/fastdds.xml
 #: has every participant announce itself every 0.5 s (a waiting plant was seen within
 #: 0.01-0.91 s).
@@ -54,7 +54,7 @@ def writers(node, topics=WATCHED_TOPICS):
     found = {}
     for topic in topics:
         infos = node.get_publishers_info_by_topic(node.resolve_topic_name(topic))
-        found[topic] = [UNNAMED if info.node_name == _UNKNOWN_NAME
+        found[topic] = [UNNAMED if info.node_name == UNKNOWN_NODE_NAME
                         else f'{info.node_namespace.rstrip("/")}/{info.node_name}'
                         for info in infos]
     return found

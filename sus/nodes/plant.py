@@ -27,6 +27,7 @@ from sus.nodes.interface import (
     COMMAND_READER_QOS,
     LOCKSTEP_QOS,
     ROAD_READER_QOS,
+    UNKNOWN_NODE_NAME,
     WRITER_QOS,
     JointStateInput,
     Publications,
@@ -37,7 +38,7 @@ from sus.nodes.pacing import DeadlinePacer, LockstepPacer, Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.plant_messages import RoadSamples, StateMessages
 from sus.nodes.plant_report import PlantReport
-from sus.nodes.readers import OwnReaders
+from sus.nodes.readers import OwnReaders, TakeWithWriter, writer_gid
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorOutputs
 from sus.topics import (
@@ -62,6 +63,10 @@ LOCKSTEP_ACK_PATIENCE_S = 120.0
 # How long after a hand-over the plant looks whether the new owner has commanded: one that
 # has not is warned of, once (a name no controller has, or one that starts later).
 OWNER_SILENCE_S = 1.0
+# A command whose writer the plant cannot name yet has it ask the graph again, at most this
+# often (it also asks with the 1 Hz work).
+WRITERS_REFRESH_NS = 100_000_000
+_UNSEEN = object()   # a writer GID the plant has not learnt of
 
 
 class PlantNode(Node):
@@ -94,7 +99,8 @@ class PlantNode(Node):
             refuse_another_run(self, 'plant', created_ns)
         self._make_topics(params, publish_sensors)
         self.report = PlantReport(self, self.publications.diagnostics, self.messages.stamp,
-                                  self.mode, self.step_s, self.arbiter, run_id=self.run_id)
+                                  self.mode, self.step_s, self.arbiter, run_id=self.run_id,
+                                  learn_writers=self.learn_writers)
 
     def _declare_parameters(self, argv):
         params = NodeParameters(self, argv)
@@ -152,12 +158,22 @@ class PlantNode(Node):
         self.inputs = OwnReaders(self)
         self.road_readers = (self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS,
                                              self.on_road),)
+        # Each command with its writer: applied as the owner's only if the writer is the
+        # owner node's (docs/topics.md, "Controllers").
+        self.take_command = TakeWithWriter()
         self.command_reader = self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS,
-                                              self.on_command)
-        self.held = []   # (command, reception time) of those answering the newest state
+                                              self.on_command, take=self.take_command)
+        self.command_topic = self.command_reader.topic_name
+        # {writer GID: its node's full name, None while the graph does not name it}; the
+        # writers of the graph's answer before last too, so that a writer that just left is
+        # still named when its last commands are taken.
+        self.writers, self._writers_before = {}, {}
+        self._writers_asked_ns = -WRITERS_REFRESH_NS
+        self.held = []   # (command, reception time, writer) of those answering the newest
 
     def destroy_node(self):
         self.inputs.destroy()   # out of the node's list: destroy_node would miss them
+        self.take_command.destroy()
         super().destroy_node()
 
     # Inputs ----------------------------------------------------------------------------
@@ -167,17 +183,47 @@ class PlantNode(Node):
         if sample is None or not self.road.offer(sample.stamp_ns, sample.names, sample.position):
             self.report.counters.road_rejected += 1
 
-    def on_command(self, data, info):
-        self._offer(self.commands.read(data), info['received_timestamp'])
+    def on_command(self, data, info, gid):
+        self._offer(self.commands.read(data), info['received_timestamp'], self.writer(gid))
 
-    def _offer(self, command, received_ns):
+    def _offer(self, command, received_ns, writer):
         arbiter = self.arbiter
         if command is None:
             arbiter.refuse('not a sensor_msgs/JointState (its bytes do not deserialize)')
         elif arbiter.offer(command.frame_id, command.stamp_ns, command.names, command.position,
-                           command.effort, received_ns) == APPLIED \
+                           command.effort, received_ns, writer) == APPLIED \
                 and arbiter.latency_ns is not None:
             self.report.counters.answered(arbiter.latency_ns)
+
+    # Command writers ---------------------------------------------------------------------
+
+    def writer(self, gid):
+        """The full name of the node whose writer ``gid`` sent a command, None if the graph
+        does not name it (yet). A dictionary look-up; the graph is asked again, at most every
+        WRITERS_REFRESH_NS, only for a writer not named yet."""
+        name = self.writers.get(gid, _UNSEEN)
+        if name is None or name is _UNSEEN:
+            now = time.monotonic_ns()
+            if now - self._writers_asked_ns < WRITERS_REFRESH_NS:
+                return None
+            self._writers_asked_ns = now
+            self.writers = {**self.writers, **self._graph_writers()}
+            name = self.writers.get(gid)
+        return name
+
+    def learn_writers(self):
+        """The 1 Hz part: the command topic's writers as the graph gives them now (and at
+        the call before, for a writer that just left)."""
+        found = self._graph_writers()
+        self.writers, self._writers_before = {**self._writers_before, **found}, found
+        self._writers_asked_ns = time.monotonic_ns()
+
+    def _graph_writers(self):
+        found = {}
+        for info in self.get_publishers_info_by_topic(self.command_topic):
+            found[writer_gid(info.endpoint_gid)] = None if info.node_name == UNKNOWN_NODE_NAME \
+                else f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+        return found
 
     def take_inputs(self):
         """Real time, state k out: the road samples and commands that came since the last
@@ -186,16 +232,18 @@ class PlantNode(Node):
         self.inputs.serve(self.road_readers)
         if self.held:
             held, self.held = self.held, []
-            for command, received_ns in held:
-                self._offer(command, received_ns)
+            for command, received_ns, writer in held:
+                self._offer(command, received_ns, writer)
         newest_ns = self.published_step * self.step_ns
-        while (taken := OwnReaders.take(self.command_reader)) is not None:
+        take, reader = self.take_command, self.command_reader
+        while (taken := take(reader)) is not None:
             command = self.commands.read(taken[0])   # views on the bytes, which it keeps
             received_ns = taken[1]['received_timestamp']
+            writer = self.writer(taken[2])
             if command is not None and command.stamp_ns == newest_ns:
-                self.held.append((command, received_ns))
+                self.held.append((command, received_ns, writer))
             else:
-                self._offer(command, received_ns)
+                self._offer(command, received_ns, writer)
 
     # The loop --------------------------------------------------------------------------
 

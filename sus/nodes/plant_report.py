@@ -159,14 +159,18 @@ def loop_status(node, mode, counters, arbiter, step_s, started_ns, other_runs=''
 
 def controller_status(node, arbiter):
     """``<node>: controller``: which controller the plant follows, its swaps, and the
-    watchdog; ERROR while the fail-safe current is applied or once a second writer commanded
-    under the owner's name, WARN before the first controller and after a fail-safe event."""
+    watchdog; ERROR while the fail-safe current is applied, or once a writer of another node
+    commanded under the owner's name (an impersonation) or a second writer did, WARN before
+    the first controller and after a fail-safe event."""
     counts = arbiter.counts
     fail_safe = f'fail-safe {arbiter.fail_safe_current[0]:g} A'
     engaged = arbiter.fail_safe_since is not None
     if engaged:
         level = DiagnosticStatus.ERROR
         message = f'{fail_safe} since step {arbiter.fail_safe_since}: {arbiter.fail_safe_cause}'
+    elif counts.impersonations:
+        level = DiagnosticStatus.ERROR
+        message = f'{counts.last_impersonation} ({counts.impersonations} commands)'
     elif counts.duplicates:
         level, message = DiagnosticStatus.ERROR, counts.last_duplicate
     elif arbiter.source is None:
@@ -198,6 +202,9 @@ def controller_status(node, arbiter):
         (keys['commands_ignored'], str(counts.ignored)),
         (keys['commands_duplicated'], str(counts.duplicates)),
         (keys['last_duplicate'], counts.last_duplicate),
+        (keys['commands_impersonated'], str(counts.impersonations)),
+        (keys['last_impersonation'], counts.last_impersonation),
+        (keys['commands_of_writers_not_yet_named'], str(counts.unnamed)),
     ]
     return DiagnosticStatus(name=status_name(node, CONTROLLER), hardware_id=node, level=level,
                             message=message,
@@ -234,6 +241,8 @@ class PlantReport:
     step_s : the plant step [s]
     arbiter : sus.nodes.arbiter.Arbiter of the plant
     clock : the monotonic clock [ns] (time.monotonic_ns)
+    learn_writers : called with the 1 Hz work, once a second: the plant learns the writers
+        of its command topic from the graph (none: nothing)
 
     Attributes
     ----------
@@ -244,8 +253,9 @@ class PlantReport:
     """
 
     def __init__(self, node, publisher, stamp, mode, step_s, arbiter, clock=time.monotonic_ns,
-                 run_id=''):
+                 run_id='', learn_writers=None):
         self.node = node
+        self.learn_writers = learn_writers
         self.run_id = run_id
         self.clock = clock
         self.name = node.get_name()
@@ -332,13 +342,17 @@ class PlantReport:
 
     def each_second(self):
         """Queue the 1 Hz work, done a part a step by ``work``: what the graph says of other
-        runs on the domain; the loop timing of the last second and of the whole run, and the
-        controller status, on /diagnostics; then the log, a line a step.
+        runs on the domain, and of the command topic's writers (``learn_writers``); the loop
+        timing of the last second and of the whole run, and the controller status, on
+        /diagnostics; then the log, a line a step.
 
         Each part takes a few hundred microseconds of a step's idle time; all at once (and
         a log line per event) they took 1 to 10 ms, a missed step or more every second.
         """
-        self.pending.extend((self._check_graph, self._publish_statuses, self._queue_log))
+        self.pending.append(self._check_graph)
+        if self.learn_writers is not None:
+            self.pending.append(self.learn_writers)
+        self.pending.extend((self._publish_statuses, self._queue_log))
 
     def work(self):
         """Send a trip's or resumption's status once it is due, and do the next part of

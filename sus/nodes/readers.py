@@ -8,7 +8,8 @@ neither wakes for them nor takes from them. Three nodes need that:
   cannot hand to a callback, and of each /diagnostics message its writer
   (``TakeWithWriter``), which rclpy 7 does not give (sus.nodes.recorder);
 - the real-time plant takes its commands and road samples once a step, when it steps,
-  instead of being woken by each (sus.nodes.plant, sus.nodes.pacing).
+  instead of being woken by each (sus.nodes.plant, sus.nodes.pacing); its commands with
+  their writer (``TakeWithWriter``), which it names from the graph (``writer_gid``).
 """
 
 import ctypes
@@ -26,16 +27,20 @@ class OwnReaders:
     def __init__(self, node):
         self.node = node
         self.subscriptions = []
+        self._takes = {}   # {subscription: (take, handler)} of those not taken by ``take``
         self._wait_set = None
 
-    def add(self, message_type, topic, qos, handler=_never_called):
+    def add(self, message_type, topic, qos, handler=_never_called, take=None):
         """A new subscription of ``node`` to ``topic``, taken here only; ``serve`` hands
-        its messages to ``handler(data, info)``."""
-        subscription = self.node.create_subscription(message_type, topic, handler, qos,
-                                                     raw=True)
+        its messages to ``handler(data, info)``, or, given ``take`` (a TakeWithWriter), takes
+        them with it and hands them to ``handler(data, info, writer GID)``."""
+        subscription = self.node.create_subscription(
+            message_type, topic, handler if take is None else _never_called, qos, raw=True)
         # Out of the node's list before its executor next looks at it.
         self.node._subscriptions.remove(subscription)
         self.subscriptions.append(subscription)
+        if take is not None:
+            self._takes[subscription] = (take, handler)
         self._wait_set = None
         return subscription
 
@@ -55,9 +60,13 @@ class OwnReaders:
     def serve(self, subscriptions=None):
         """Hand every message ``subscriptions`` (default: all) hold, oldest first, to each
         one's handler."""
-        take = self.take
+        takes = self._takes
         for subscription in self.subscriptions if subscriptions is None else subscriptions:
-            handler = subscription.callback
+            own = takes.get(subscription)
+            if own is None:
+                take, handler = self.take, subscription.callback
+            else:
+                take, handler = own
             while (taken := take(subscription)) is not None:
                 handler(*taken)
 
@@ -82,12 +91,22 @@ class OwnReaders:
             self.node._subscriptions.append(subscription)
             self.node.destroy_subscription(subscription)
         self.subscriptions = []
+        self._takes = {}
         self._wait_set = None
+
+
+GID_SIZE = 16   # RMW_GID_STORAGE_SIZE (Jazzy)
 
 
 class _Gid(ctypes.Structure):   # rmw_gid_t
     _fields_ = [('implementation_identifier', ctypes.c_char_p),
-                ('data', ctypes.c_uint8 * 16)]   # RMW_GID_STORAGE_SIZE (Jazzy)
+                ('data', ctypes.c_uint8 * GID_SIZE)]
+
+
+def writer_gid(endpoint_gid):
+    """The GID bytes ``TakeWithWriter`` gives of a writer, from the ``endpoint_gid`` the
+    graph gives of it (rclpy's TopicEndpointInfo): the same GID_SIZE bytes."""
+    return bytes(endpoint_gid[:GID_SIZE])
 
 
 class _MessageInfo(ctypes.Structure):   # rmw_message_info_t
@@ -122,9 +141,12 @@ class TakeWithWriter:
 
     def __init__(self):
         rcl, rcutils = ctypes.CDLL('librcl.so'), ctypes.CDLL('librcutils.so')
-        self._take = rcl.rcl_take_serialized_message
-        self._take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Bytes),
-                               ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+        # Called with arguments of ctypes types made once (no argtypes to convert them by):
+        # with argtypes, and the pointer fetched from the handle each call, an empty take
+        # cost 2.3 times rclpy's take_message; 1.3 times without.
+        self._take = rcl['rcl_take_serialized_message']   # this object's own
+        self._take.restype = ctypes.c_int
+        self._pointers = {}   # {subscription: its rcl_subscription_t *, a c_void_p}
         self._fini = rcutils.rcutils_uint8_array_fini
         self._fini.argtypes = [ctypes.POINTER(_Bytes)]
         rcutils.rcutils_get_default_allocator.restype = _Allocator
@@ -132,14 +154,21 @@ class TakeWithWriter:
                                                      ctypes.POINTER(_Allocator)]
         allocator = rcutils.rcutils_get_default_allocator()
         self._message, self._info = _Bytes(), _MessageInfo()
-        if rcutils.rcutils_uint8_array_init(ctypes.byref(self._message), 4096,
+        # Made once, not at each take.
+        self._refs = ctypes.byref(self._message), ctypes.byref(self._info)
+        # The GID's bytes in the info, copied out through a view: a third of bytes(array).
+        start = _MessageInfo.publisher_gid.offset + _Gid.data.offset
+        self._gid = memoryview(self._info).cast('B')[start:start + GID_SIZE]
+        if rcutils.rcutils_uint8_array_init(self._refs[0], 4096,
                                             ctypes.byref(allocator)) != RCL_RET_OK:
             raise MemoryError('rcutils_uint8_array_init failed')
 
     def __call__(self, subscription):
         message, info = self._message, self._info
-        code = self._take(subscription.handle.pointer, ctypes.byref(message),
-                          ctypes.byref(info), None)
+        pointer = self._pointers.get(subscription)
+        if pointer is None:
+            pointer = self._pointers[subscription] = ctypes.c_void_p(subscription.handle.pointer)
+        code = self._take(pointer, *self._refs, None)
         if code == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
             return None
         if code != RCL_RET_OK:
@@ -148,8 +177,10 @@ class TakeWithWriter:
         return (ctypes.string_at(message.buffer, message.buffer_length),
                 {'source_timestamp': info.source_timestamp,
                  'received_timestamp': info.received_timestamp},
-                bytes(info.publisher_gid.data))
+                self._gid.tobytes())
 
     def destroy(self):
+        self._pointers.clear()
+        self._gid.release()
         if self._message.buffer:
             self._fini(ctypes.byref(self._message))

@@ -222,11 +222,11 @@ def test_repair_skips_and_counts_the_messages_of_a_channel_defined_nowhere(tmp_p
             for t in bag.information['topics_with_message_count']] == [('/b', len(on_b))]
 
 
-def _recording(path, custom, n, close=True, **options):
+def _recording(path, custom, n, close=True, start_ns=10**18, **options):
     writer = BagWriter(path, custom=custom, **options)
     topic = writer.add_topic('/h', HEADER)
     for i in range(n):
-        writer.write(topic, 10**18 + i * 1_000_000, _header(i))
+        writer.write(topic, start_ns + i * 1_000_000, _header(i))
     if close:
         writer.close()
     else:
@@ -336,8 +336,10 @@ def test_a_file_without_a_run_description_belongs_to_any_bag(tmp_path, ours, the
     path = _recording(tmp_path / 'bag', ours, 2000, close=False, max_duration_s=0.5)
     listed = metadata.read(path)['relative_file_paths']
     unlisted = path / f'bag_{len(listed) + 1}.mcap'
-    unlisted.write_bytes((_recording(tmp_path / 'other', theirs, 300) / 'other_0.mcap')
-                         .read_bytes())
+    # Recorded later (a recording's messages never share their log times with another's:
+    # those that do are a copy, sus.bag.reader.copies).
+    unlisted.write_bytes((_recording(tmp_path / 'other', theirs, 300, start_ns=2 * 10**18)
+                          / 'other_0.mcap').read_bytes())
     bag = Bag(path)
     data = [m.data for m in bag.messages(tolerate_damage=True)]
     assert len(data) > 1700 and data[-300:] == [_header(i) for i in range(300)]

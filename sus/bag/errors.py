@@ -69,3 +69,18 @@ class OtherRunFile(BagError):
         super().__init__(f'{path}: {text}')
         self.path = path
         self.differing = differing
+
+
+class CopiedFile(BagError):
+    """Two files of a bag folder holding the same messages (the first of each: the same
+    topic, log time and bytes), one a copy of the other, whole or in part: read both, every
+    message would be read twice. ``first`` is (topic, log time [ns], bytes) of that message.
+    """
+
+    def __init__(self, earlier, later, first, then=None):
+        then = then or f'not read; move one of them out of {later.parent}'
+        super().__init__(f'{earlier} and {later} hold the same messages (the first of each: '
+                         f'{first[0]} at log time {first[1]} ns): one is a copy of the '
+                         f'other, its messages would be read twice; {then}')
+        self.paths = earlier, later
+        self.first = first

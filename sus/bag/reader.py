@@ -7,8 +7,11 @@ A bag folder holding a file of another run (its ``sus`` record's run description
 from the bag's: another run_id, vehicle, ...) is refused as it is opened, whether
 metadata.yaml lists that file or not: its messages would be taken for the bag's. Files
 without a run description (rosbag2's) belong to any bag. A folder holding one file under
-two names (a link beside its target), which would be read twice, is refused too, and so is
-a bag holding a file that is no MCAP file at all.
+two names (a link beside its target), which would be read twice, is refused too, and so are
+two files holding the same messages (a copy of a file beside it, whole or cut: the same
+first message, topic, log time and bytes), a bag holding a file that is no MCAP file at
+all, and one whose listed file is there but no regular file (a FIFO, a folder, a link to
+/dev/zero).
 
 Read whole, the files are held against metadata.yaml's message counts (the bag's, each
 topic's, each file's): a disagreement is damage (sus.bag.errors.InconsistentCounts).
@@ -28,6 +31,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from sus.bag import metadata
 from sus.bag.errors import (
     BagError,
+    CopiedFile,
     DamagedFile,
     InconsistentCounts,
     NotMcapFile,
@@ -62,6 +66,8 @@ class Bag:
         For the first file without the MCAP magic (check_files).
     OtherRunFile
         For the first file of the folder of another run than the bag (other_runs).
+    CopiedFile
+        For the first two files of the folder holding the same messages (copies).
     """
 
     def __init__(self, path):
@@ -80,6 +86,8 @@ class Bag:
         check_files(self.files)
         if self.path.is_dir():
             self._refuse_other_runs()
+            for earlier, later, first in copies(sorted(self.files, key=_file_index)):
+                raise CopiedFile(earlier, later, first)
         self.damage = []
         #: Full ros2msg definition of each type seen so far, by type name.
         self.definitions = {}
@@ -98,7 +106,8 @@ class Bag:
                            f'{self.information.get("storage_identifier")!r}, not mcap')
         names = metadata.file_names(self.information, self.path)
         files = [self.path / name for name in names]
-        missing = [str(f) for f in files if not f.is_file()]
+        # A file there but no regular one (a FIFO, a folder) is check_files' to name.
+        missing = [str(f) for f in files if not f.exists()]
         if missing:
             raise BagError(f'{self.path}: metadata.yaml lists missing files: '
                            f'{", ".join(missing)}')
@@ -240,7 +249,7 @@ def check_files(paths):
         try:
             status = os.stat(path)
             if not stat.S_ISREG(status.st_mode):
-                raise BagError(f'{path}: not a file')
+                raise BagError(f'{path}: not a regular file (a {_kind(status.st_mode)})')
             with open(path, 'rb') as stream:
                 head = stream.read(len(MAGIC))
         except OSError as error:
@@ -251,6 +260,43 @@ def check_files(paths):
                            f'messages would be read twice; keep one of the names')
         if head != MAGIC:
             raise NotMcapFile(path)
+
+
+#: What a file that is no regular file is, as sus.text_file says it.
+_NOT_REGULAR = ((stat.S_ISDIR, 'directory'), (stat.S_ISFIFO, 'FIFO'),
+                (stat.S_ISCHR, 'character device'), (stat.S_ISBLK, 'block device'),
+                (stat.S_ISSOCK, 'socket'))
+
+
+def _kind(mode):
+    return next((kind for test, kind in _NOT_REGULAR if test(mode)), 'special file')
+
+
+def copies(paths):
+    """[(earlier, later, (topic, log time [ns], bytes))] of each of ``paths`` (MCAP files
+    of a bag in their order) whose first message is that of an earlier one: the same topic,
+    log time and bytes. Each message of a run is written once, to one file: two files
+    starting with the same one are a copy and its original (whole, or cut short), which
+    would give every message they share twice."""
+    seen, found = {}, []
+    for path in paths:
+        first = first_message(path)
+        if first is not None and seen.setdefault(first, path) != path:
+            found.append((seen[first], path, first))
+    return found
+
+
+def first_message(path):
+    """(topic, log time [ns], bytes) of the first message of ``path`` whose channel it
+    defines, None if it has none readable (or is no MCAP file)."""
+    topics = {}
+    with contextlib.suppress(DamagedFile), contextlib.closing(salvage(path)) as records:
+        for _, record in records:
+            if isinstance(record, Channel):
+                topics[record.id] = record.topic
+            elif isinstance(record, Message) and record.channel_id in topics:
+                return topics[record.channel_id], record.log_time, bytes(record.data)
+    return None
 
 
 def other_runs(folder, paths, listed):

@@ -15,8 +15,9 @@ message counts metadata.yaml gives) is left as it is.
 A file of another run (its ``sus`` record's run description differing from the bag's:
 another run_id, vehicle, ...) is never taken in: repair refuses the bag, touching nothing,
 until it is moved away. Files without a run description (rosbag2's) belong to any bag. A
-bag holding a file that is no MCAP file at all (nothing in it to recover), or one file
-under two names (a link), is refused too, as the reader refuses it.
+bag holding a file that is no MCAP file at all (nothing in it to recover), one file
+under two names (a link), or two files holding the same messages (a copy of one beside it,
+sus.bag.reader.copies), is refused too, as the reader refuses it.
 """
 
 import contextlib
@@ -34,8 +35,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from sus.bag import metadata, qos
-from sus.bag.errors import BagError, DamagedFile, NotMcapFile
-from sus.bag.reader import _file_index, check_files, other_runs
+from sus.bag.errors import BagError, CopiedFile, DamagedFile, NotMcapFile
+from sus.bag.reader import _file_index, check_files, copies, other_runs
 from sus.bag.records import _FOOTER, MAGIC, salvage
 from sus.bag.writer import CHUNK_SIZE_BYTES, LIBRARY, Topic
 
@@ -144,6 +145,9 @@ def repair(folder):
                        f'repair again') from None
     listed = _listed(folder)
     _refuse_other_runs(folder, paths, listed)
+    for earlier, later, first in copies(paths):
+        raise CopiedFile(earlier, later, first, f'not taken in, left as they are; move one '
+                         f'of them out of {folder} and repair again')
     offered = _offered(listed)
     reports, files, topics, custom, counted = [], [], {}, {}, {}
     for path in paths:

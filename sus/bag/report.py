@@ -35,7 +35,7 @@ def psd_plot(segments, path):
     """PSD of the vertical CG acceleration per segment (Welch, 4 s windows) to ``path``."""
     from scipy.signal import welch
 
-    from sus.plots import plt
+    from sus.plots import plt, save
 
     figure, axis = plt.subplots(figsize=(8, 4))
     for label, run in segments.items():
@@ -49,13 +49,12 @@ def psd_plot(segments, path):
     axis.grid(True, which='both', alpha=0.3)
     axis.legend(fontsize=8)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save(figure, path)
 
 
 def weighted_plot(segments, path):
     """ISO 2631-1 Wk-weighted vertical CG acceleration a_w(t) per segment to ``path``."""
-    from sus.plots import plt
+    from sus.plots import plt, save
 
     figure, axis = plt.subplots(figsize=(8, 3.5))
     for label, run in segments.items():
@@ -68,12 +67,12 @@ def weighted_plot(segments, path):
     axis.grid(True, alpha=0.3)
     axis.legend(fontsize=8)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save(figure, path)
 
 
 def write_figures(recording, out, name):
-    """The three PNGs of a recording in ``out``; returns their paths."""
+    """The three PNGs of a recording in ``out``, each written whole or not at all
+    (sus.plots.save); returns their paths. OSError where one cannot be written."""
     from sus import plots
 
     out = Path(out)

@@ -42,6 +42,7 @@ def analyse(path, out=None, allow_damaged=False):
     """(metrics by segment, run description) of the bag at ``path``; report into ``out``."""
     from sus.bag import report
     from sus.bag.analyze import read_recording, run_model
+    from sus.bag.errors import BagError
     from sus.bag.reader import Bag
     from sus.html import write_html
 
@@ -66,13 +67,17 @@ def analyse(path, out=None, allow_damaged=False):
         print(f'sus analyze: warning: {part}', file=sys.stderr)
     if out is not None:
         name = Path(path).name
-        figures = report.write_figures(recording, out, name)
-        page = out / f'{name}.md'
-        text = report.markdown(bag, recording, metrics, figures)
-        if left_out:
-            text += f'\n**Longest stretch without a gap only**: {left_out}.\n'
-        page.write_text(text)
-        print(f'wrote {page} and {write_html(page)}')
+        try:
+            figures = report.write_figures(recording, out, name)
+            page = out / f'{name}.md'
+            text = report.markdown(bag, recording, metrics, figures)
+            if left_out:
+                text += f'\n**Longest stretch without a gap only**: {left_out}.\n'
+            page.write_text(text)
+            print(f'wrote {page} and {write_html(page)}')
+        except OSError as error:   # a name too long, a full disk: said in one line
+            raise BagError(f'--out: cannot write {error.filename or out}: '
+                           f'{error.strerror or error}') from None
     return metrics, bag.custom
 
 

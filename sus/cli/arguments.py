@@ -69,14 +69,20 @@ def run_domains(flag, count, program, naming='--domain-id or ROS_DOMAIN_ID'):
 
 def key_value(text):
     """``name=value`` with value parsed as YAML, as ROS 2 parses ``-p name:=value`` (so 0.1
-    and 1e-1 are floats, C a string)."""
+    and 1e-1 are floats, C a string); spaces around the name are dropped, a name holding
+    one or an empty value is refused."""
     import yaml
 
     from sus import params_yaml
 
     name, sep, value = text.partition('=')
+    name = name.strip()   # 'height_m = 0.2' names height_m
     if not sep or not name:
         raise argparse.ArgumentTypeError(f'{text!r} is not of the form name=value')
+    if any(character.isspace() for character in name):
+        raise argparse.ArgumentTypeError(f'{text!r}: {name!r} is not a name (it holds a space)')
+    if not value.strip():   # YAML would read it as null, which no parameter takes
+        raise argparse.ArgumentTypeError(f'{text!r} has no value')
     try:
         return name, params_yaml.load(value)
     except yaml.YAMLError:

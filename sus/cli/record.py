@@ -67,60 +67,11 @@ def main(args):
 
 def checked_topics(topics):
     """([TOPIC or TOPIC:TYPE, the name expanded as the recorder's node would, ~/x to
-    /recorder/x], [why each refused one is refused]) of the TOPIC arguments: a name that
-    breaks the ROS 2 name rules, or a type not installed, would otherwise be a warning (or
-    nothing) and an empty bag."""
-    from rclpy.expand_topic_name import expand_topic_name
-    from rclpy.validate_full_topic_name import validate_full_topic_name
+    /recorder/x], [why each refused one is refused]) of the TOPIC arguments: the check the
+    recorder node makes of its ``topics`` (sus.nodes.recorder.checked_topics)."""
+    from sus.nodes.recorder import checked_topics
 
-    kept, refused = [], []
-    for topic in topics:
-        name, typed, type_name = topic.partition(':')
-        try:
-            full = expand_topic_name(name, RECORDER_NODE, '/')
-            validate_full_topic_name(full)
-        except Exception as error:   # rclpy raises ValueError, or its own exceptions
-            refused.append(f'{name!r} is not a topic name: {_name_rule(error)}')
-            continue
-        if typed:
-            why = _not_installed(type_name)
-            if why:
-                refused.append(f'{full}: {type_name!r} is not an installed message type '
-                               f'({why})')
-                continue
-        kept.append(f'{full}{typed}{type_name}')
-    return kept, refused
-
-
-#: The name of the recorder's node (sus.nodes.recorder), to which ~ expands.
-RECORDER_NODE = 'recorder'
-
-
-def _name_rule(error):
-    """The rule of ROS 2 names ``error`` (of rclpy's name checks) says was broken."""
-    import re
-
-    text = str(error).splitlines()[0]
-    text = re.sub(r', at \S+:\d+$', '', text)   # rcl's source file
-    text = re.sub(r"^topic name '.*' is invalid: ", '', text)
-    return re.sub(r'^Invalid topic name: (.*?):?$', r'\1', text)
-
-
-def _not_installed(type_name):
-    """Why ``type_name`` cannot be recorded ('' if it can): it must be a message type whose
-    Python class and interface files are installed."""
-    import importlib
-
-    from sus.bag import schema
-    from sus.bag.errors import BagError
-
-    try:
-        package, namespace, name = schema.split_type(type_name)
-        getattr(importlib.import_module(f'{package}.{namespace}'), name)
-        schema.message_definition(type_name)
-    except (BagError, ImportError, AttributeError) as error:
-        return str(error)
-    return ''
+    return checked_topics(topics)
 
 
 def record(output, topics=(), custom=None, max_duration_s=None, max_size_bytes=None,

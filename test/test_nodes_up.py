@@ -111,13 +111,13 @@ def test_ctrl_c_while_starting_a_recorded_run_leaves_no_empty_bag_folder(run, tm
 
 
 def test_a_failing_node_fails_the_run(run, tmp_path):
-    params = tmp_path / 'bad.yaml'
-    params.write_text('/**:\n  ros__parameters:\n    vehicle:\n      track_width_m: -1.0\n')
-    process = run(140, '--params-file', str(params), '--duration', '1')
+    # A CSV road with no file named: the road node refuses it as it starts.
+    process = run(140, '--road', 'csv', '--duration', '1')
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
-    assert 'plant: error:' in output and 'track_width_m' in output
-    assert 'sus up: error: plant exited with status 2' in output
+    assert 'road: error:' in output and 'csv.path' in output
+    assert "sus up: error: the road ended during the run (status 2), before the plant's " \
+           "first status" in output
 
 
 def test_a_params_file_the_nodes_cannot_read_is_refused_before_any_starts(run, tmp_path):
@@ -152,6 +152,17 @@ def test_a_params_file_is_checked_as_each_node_checks_it(tmp_path, content, said
         with pytest.raises(ConfigError) as error:
             check_params_files(args)
         assert str(error.value) == f'{params}: {said}'
+
+
+def test_a_vehicle_value_out_of_range_is_refused_before_any_node_starts(run, tmp_path):
+    # Each node said it in a line of its own, then sus up one per node.
+    params = tmp_path / 'bad.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    vehicle:\n      track_width_m: -1.0\n')
+    process = run(140, '--params-file', str(params), '--duration', '1')
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    assert output.splitlines() == [f'sus up: error: {params}: vehicle: track_width_m must be a '
+                                   f'finite number in [0, inf], got -1.0']
 
 
 def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):

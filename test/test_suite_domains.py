@@ -18,8 +18,9 @@ def domains_named(text):
 
 
 def test_the_pattern_finds_each_way_a_test_names_a_domain():
-    assert domains_named("DOMAIN_ID = 5\nrun(6, '--x')\nstart_node('plant', 7, '-p')\n"
-                         "bench(8, tmp)\n['--domain-id', '9']\nf(domain_id=10)") == set(range(5, 11))
+    named = domains_named("DOMAIN_ID = 5\nrun(6, '--x')\nstart_node('plant', 7, '-p')\n"
+                          "bench(8, tmp)\n['--domain-id', '9']\nf(domain_id=10)")
+    assert named == set(range(5, 11))
 
 
 def test_no_two_test_files_name_one_domain():

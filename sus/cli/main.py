@@ -53,6 +53,14 @@ def _dispatch(argv):
     # Only the verb asked for is imported: some verbs talk to a running node set, on a
     # machine whose real-time nodes leave an ordinary process little CPU.
     verb = next((word for word in argv if not word.startswith('-')), None)
+    if verb == 'up':
+        # sus up notes SIGINT and SIGTERM from its first moment, whatever their inherited
+        # disposition (a background job of a non-interactive shell starts with SIGINT
+        # ignored): a stop before its run began is said in one line, exit 130 (sus.cli.up).
+        # Noted, never raised, the imports are not cut short.
+        from sus.nodes.stopping import note_signals
+        note_signals()
+        return _run_verb(build_parser([verb]), argv)
     # While the verb's modules are imported (numpy, rclpy: most of a second), a Ctrl-C ends
     # sus at once and without a word: raised inside a C extension's import, the
     # KeyboardInterrupt would surface as an ImportError's traceback.
@@ -62,6 +70,10 @@ def _dispatch(argv):
     parser = build_parser([verb] if verb in VERBS else VERBS)
     if quiet:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    return _run_verb(parser, argv)
+
+
+def _run_verb(parser, argv):
     args = parser.parse_args(argv)
     if args.verb in ROS_VERBS and getattr(args, 'domain_id', None) is None:
         from sus.cli.arguments import environment_domain_id

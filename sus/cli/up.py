@@ -3,11 +3,15 @@
 The nodes talk over DDS on the ROS domain of the environment (or --domain-id), with
 discovery kept to this host unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise. The run
 ends with --duration, or on Ctrl-C: each node gets SIGINT (SIGTERM while it starts), then
-SIGKILL if it has not ended within a few seconds, or at once on a second Ctrl-C. Exits
-non-zero if any node failed, or if the plant's last statuses say the emulator did not run
-as asked (missed steps, road samples late, a second writer under the owner's name); the
-steps the controller left the dampers in fail-safe are its own result, said but no
-failure.
+SIGKILL if it has not ended within a few seconds, or at once on a second Ctrl-C. A Ctrl-C
+or SIGTERM is noted from sus up's first moment (sus.cli.main), even where SIGINT was
+inherited ignored; one before the run began is said in a line, exit 130. A node that
+ends before the run's end (the plant's, at its duration), whatever its status, stops the
+run, said at once. Exits non-zero if any node failed, or if the plant's last statuses say
+the emulator did not run as asked (missed steps, road samples late, a second writer under
+the owner's name); the steps the controller left the dampers in fail-safe are its own
+result, said but no failure. The plant's statuses count from the run's plant only, by
+their writer (Progress).
 
 With --record, the recorder starts first and stops last: each node, when it ends, reports
 on /diagnostics how many messages it published per topic and waits until the recorder has
@@ -63,6 +67,16 @@ DISCOVERY_S = 2.5
 # and once stopped for longer than the lease (config/fastdds.xml) is forgotten by the
 # writers, losing what they publish meanwhile.
 SILENCE_S = 5.0
+# How long a plant that ended with status 0 short of its duration is waited for its last
+# statuses, sent as it ends, before its end is taken as one during the run [s].
+LAST_STATUS_S = 1.0
+# How often the loop that spins sus up's node takes the /diagnostics it holds [s].
+TAKE_S = 0.01
+# What a process that sus up stopped ends with when it took the stop as a stop: 0, killed by
+# the signal, or the 128 + signal of a Python program that took it as a KeyboardInterrupt
+# (a recorder stopped while it started).
+STOPPED_STATUSES = (0, -signal.SIGINT, -signal.SIGTERM, 128 + signal.SIGINT,
+                    128 + signal.SIGTERM)
 
 
 #: The run's controller, under its default name: the dampers are its.
@@ -139,11 +153,27 @@ def check_params_files(args):
         check_params_files(command, node)
 
 
+def check_duration(args):
+    """ConfigError for a --duration other than 0 (until stopped) shorter than one step of
+    the plant the run's params files make (sus.config.load_model, as sus simulate reads
+    them): the plant would run no step, or read a number too small for a double (1e-320)
+    as a string, once every node has started."""
+    from sus.config import ConfigError, default_files, load_model
+
+    if args.duration == 0.0:
+        return
+    _, options = load_model(default_files('vehicle') + [Path(f) for f in args.params_file])
+    if args.duration < options['step_s']:
+        raise ConfigError(f'--duration: {args.duration:.12g} s is shorter than one plant step '
+                          f'({options["step_s"]:g} s)')
+
+
 def main(args):
     from sus.bag.errors import BagError
     from sus.bag.writer import make_bag_folder
 
     check_params_files(args)
+    check_duration(args)
     made = args.record is not None and not args.record.exists()
     if args.record:
         # Refused before anything starts: a recorder that cannot write would leave the
@@ -179,10 +209,15 @@ def _run(args):
     recorder, processes, progress, description, control = {}, {}, None, None, None
     fault = ''   # why the run was stopped before its end
     said = set()   # the processes whose end the fault says already
+    stopped = set()   # the processes sus up stopped (signalled) at the end
+    other_runs = ''   # the other run that had come onto the domain before the stop
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
-    # process a Ctrl-C came in the middle of starting included.
-    note_signals()
+    # process a Ctrl-C came in the middle of starting included. sus.cli.main notes them
+    # from sus up's first moment: one noted before is kept.
+    note_signals(forget=False)
     try:
+        if signals_received():
+            return 130   # stopped before the run began (said below)
         # Quiet until the run starts: a status heard before is another run's.
         progress = Progress(env, run_id, quiet=True,
                             recorder=RECORDER_NODE if args.record else None)
@@ -191,6 +226,8 @@ def _run(args):
         tune_process(SWITCH_PRIORITY, children_ordinary=True)
         # Before anything starts: runs that share a domain take each other's messages.
         other_runs = progress.other_runs_before()
+        if signals_received():
+            return 130
         if other_runs:
             print(f'sus up: error: ROS domain {progress.domain_id} has a run on it already '
                   f'({other_runs}): give this one a --domain-id of its own, or stop that one',
@@ -201,7 +238,7 @@ def _run(args):
             print(f'sus up: run {run_id} on ROS domain {progress.domain_id}', flush=True)
         # sus switch of this user reaches the nodes through this run's node, discovered.
         control = ControlServer(progress.domain_id)
-        if args.record:
+        if args.record and not signals_received():
             # The recorder subscribes to its fixed topics before any node publishes.
             description = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
             description.close()
@@ -221,10 +258,23 @@ def _run(args):
             progress.prepare_switch()
             control.serve(progress.answer)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
-            if 'plant' in ended or any(code != 0 for code in ended.values()):
-                break
-            # Either fault stops the run at once, said at once, not at its end.
-            if progress.other_runs:
+            if ended.get('plant') == 0 and args.duration > 0 and \
+                    not progress.reached(args.duration):
+                # Its last statuses, sent as it ended, may be on their way still.
+                progress.show(LAST_STATUS_S, until=lambda: progress.reached(args.duration))
+            early = {node: code for node, code in ended.items()
+                     if not (node == 'plant' and code == 0 and progress.reached(args.duration))}
+            if early:
+                # Any node that ends before the run's end (the plant's, at its duration),
+                # whatever its status: a bystander's lifecycle shutdown of the controller
+                # ends it with 0, and left the plant in fail-safe for the rest of the run.
+                fault = f'{_listed(early)} ended during the run ({_statuses(early)})' \
+                        f'{progress.when()}'
+                said.update(early)
+            elif 'plant' in ended:
+                break   # the run's end
+            # Each fault stops the run at once, said at once, not at its end.
+            elif progress.other_runs:
                 # Nothing of this run can be trusted from here on.
                 fault = f'another run came onto ROS domain {progress.domain_id} ' \
                         f'({progress.other_runs}); this one stopped'
@@ -247,7 +297,13 @@ def _run(args):
                 break
     finally:
         if signals_received():
-            print('sus up: stopping', file=sys.stderr)
+            began = bool(processes or recorder)
+            print('sus up: stopping' if began else 'sus up: stopped before the run began',
+                  file=sys.stderr)
+        if progress is not None:
+            other_runs = progress.other_runs
+        stopped = {name for name, process in {**processes, **recorder}.items()
+                   if process.poll() is None}
         if control is not None:
             control.close()
         # A signal but the one that stopped the run (a second Ctrl-C, even one that came
@@ -262,14 +318,14 @@ def _run(args):
             progress.close()
         if description is not None:
             os.unlink(description.name)
-    # Ended by the signal that stopped it (SIGTERM: while it started), or as told.
-    failed = [node for node, code in codes.items()
-              if code not in (0, -signal.SIGINT, -signal.SIGTERM)]
-    for node in failed:
-        if node not in said:
-            print(f'sus up: error: {node} exited with status {codes[node]}', file=sys.stderr)
+    ends = end_lines(codes, stopped, said, args.record)
+    failed = bool(ends) or any(node in said for node in codes)
+    for line in ends:
+        print(f'sus up: error: {line}', file=sys.stderr)
     run_fault = False
-    if not progress.other_runs:   # else the other run's commands and clock are in it
+    # Each verdict is said, whatever else was. Not if another run had come onto the domain
+    # before the stop: its commands and clock are in the plant's statuses.
+    if not other_runs:
         said_of_run, run_fault = verdict(*progress.last_statuses())
         if said_of_run:
             print(f'sus up: {"error: " if run_fault else ""}{said_of_run}', file=sys.stderr)
@@ -279,6 +335,40 @@ def _run(args):
         if fault:
             print(f'sus up: error: {fault}', file=sys.stderr)
     return 1 if failed or fault or run_fault else 0
+
+
+def _listed(nodes):
+    """'the a', 'the a and the b', 'the a, the b and the c'."""
+    names = [f'the {node}' for node in nodes]
+    return names[0] if len(names) == 1 else f'{", ".join(names[:-1])} and {names[-1]}'
+
+
+def _statuses(codes):
+    """'status 0', or 'status 1, 0' of several, in order."""
+    return 'status ' + ', '.join(str(code) for code in codes.values())
+
+
+def end_lines(codes, stopped, said, bag=None):
+    """The error lines (without ``sus up: error: ``) of how the processes of a run ended:
+    ``codes`` {name: exit status}, ``stopped`` those sus up stopped at the end, ``said``
+    those whose end was said already, ``bag`` the run's bag folder (--record) or None.
+
+    A process sus up stopped that took the stop as one (STOPPED_STATUSES) is no fault,
+    nor one that ended by itself with 0; a recorder that ended otherwise (killed by a
+    second Ctrl-C, or by sus up after its timeout) may have left its bag unclosed, which
+    ``sus bag repair`` closes."""
+    lines = []
+    for name, code in codes.items():
+        if name in said or code in (STOPPED_STATUSES if name in stopped else (0,)):
+            continue
+        line = f'the {name} ' + ('was killed (status -9)' if code == -signal.SIGKILL
+                                 else f'exited with status {code}')
+        if name == 'recorder' and bag is not None:
+            if Path(bag).is_dir() and any(Path(bag).iterdir()) and \
+                    not (Path(bag) / 'metadata.yaml').exists():
+                line += f'; {bag} was left unclosed, without its metadata.yaml (sus bag repair)'
+        lines.append(line)
+    return lines
 
 
 # A real-time run fails when more than this share of its steps were missed or stepped on a
@@ -368,10 +458,70 @@ def loop_line(status, controller=None):
                if controller is not None and controller.fail_safe == 'engaged' else ''))
 
 
+#: The writer of the run's plant statuses: the plant node in the run's (root) namespace.
+PLANT_WRITER = f'/{PLANT_NODE}'
+#: What the graph names a node whose name it has not learnt (Fast DDS's rmw).
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+# How long a /diagnostics message of a writer the graph does not name yet is held for its
+# name [s]: a writer is named as the graph learns of its node, about when it is matched.
+NAMING_S = 2.0
+
+
+def plant_statuses_kept(statuses, writer, run_id):
+    """(the statuses of a DiagnosticArray that ``writer`` (its node's full name, None if the
+    graph does not name it) sent which sus up takes, the plant of another run that they
+    show or '', whether they held statuses of the plant that are not taken).
+
+    The plant's statuses count from the writer of the run's plant (PLANT_WRITER) only, as a
+    status name and a run id are anyone's to copy: a process that republished the plant's
+    statuses rewritten made a failed run pass. A loop status of another run id is taken as
+    that run's from any writer: it stops a run, never passes one.
+    """
+    from sus.topics import parse
+
+    kept, other, dropped = [], '', False
+    for raw in statuses:
+        status = parse(raw)
+        if status.node == PLANT_NODE and writer != PLANT_WRITER:
+            if isinstance(status, LoopStatus) and status.run_id != run_id:
+                other = f'the plant of run {status.run_id or "(none named)"}'
+            else:
+                dropped = True
+            continue
+        kept.append(raw)
+    return kept, other, dropped
+
+
+class _Statuses:
+    """A DiagnosticArray's statuses, for StatusWatcher.feed."""
+
+    def __init__(self, status):
+        self.status = status
+
+
+class _TakingExecutor:
+    """``executor``, whose spin_once also calls ``take()``: sus switch's waits (Switcher)
+    spin it, and see the plant's swaps in the statuses that ``take`` feeds."""
+
+    def __init__(self, executor, take):
+        self._executor, self._take = executor, take
+
+    def spin_once(self, timeout_sec=None):
+        self._executor.spin_once(
+            timeout_sec=TAKE_S if timeout_sec is None else min(timeout_sec, TAKE_S))
+        self._take()
+
+    def __getattr__(self, name):
+        return getattr(self._executor, name)
+
+
 class Progress:
     """Prints a line per 1 Hz /diagnostics message of the plant, and one per change of the
     controller it follows or of its watchdog; watches the recording of the recorder named
     ``recorder`` (None: no recording).
+
+    /diagnostics is taken with each message's writer (sus.nodes.readers.TakeWithWriter):
+    the plant's statuses count from the run's plant only (plant_statuses_kept).
     """
 
     def __init__(self, env, run_id, quiet=False, recorder=None):
@@ -380,6 +530,7 @@ class Progress:
 
         from sus.cli.switch import Switcher
         from sus.nodes.main import tool_node
+        from sus.nodes.readers import OwnReaders, TakeWithWriter
         from sus.nodes.stopping import signals_received
 
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
@@ -389,14 +540,21 @@ class Progress:
         self.run_id = run_id
         # What a plant said of other runs on the domain, or a plant of another run.
         self.other_runs = ''
-        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics,
-                                      DIAGNOSTICS_DEPTH)
+        # Taken here, with each message's writer, never by the executor.
+        self.readers = OwnReaders(self.node)
+        self.diagnostics = self.readers.add(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                            DIAGNOSTICS_DEPTH)
+        self.take_with_writer = TakeWithWriter()
+        self.writers = {}   # {GID of a /diagnostics writer: its node's full name}
+        self.unnamed = []   # [(when taken, GID, message)] of writers not named yet
+        self.ignored = set()   # the writers whose statuses of the plant were said ignored
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.watcher = StatusWatcher()
         self.recording = RecordingWatch(recorder)
         # sus switch's: its clients are kept from one request to the next.
-        self.switcher = Switcher(self.node, self.executor, watcher=self.watcher,
+        self.switcher = Switcher(self.node, _TakingExecutor(self.executor, self.take),
+                                 watcher=self.watcher,
                                  started=self.started_ns * 1e-9, interrupted=signals_received)
         self.prepared_s = -PREPARE_SWITCH_S
         self.quiet = quiet
@@ -409,7 +567,9 @@ class Progress:
         node has listened for DISCOVERY_S: a controller waiting there is left be unless
         it has the name of this run's."""
         from sus.nodes import graph
-        self.show(DISCOVERY_S - (time.monotonic_ns() - self.started_ns) * 1e-9)
+        from sus.nodes.stopping import signals_received
+        self.show(DISCOVERY_S - (time.monotonic_ns() - self.started_ns) * 1e-9,
+                  until=signals_received)
         found = graph.writers(self.node)
         problems = [graph.other_runs(found, graph.BEFORE_A_ROAD), self.other_runs]
         if OWNER in found[COMMAND_TOPIC]:
@@ -417,13 +577,64 @@ class Progress:
                             f"run's controller")
         return '; '.join(problem for problem in problems if problem)
 
-    def show(self, duration_s):
+    def show(self, duration_s, until=None):
+        """Spin this node for ``duration_s``, or until ``until()`` is true."""
         end = time.monotonic() + duration_s
         while (remaining := end - time.monotonic()) > 0:
-            self.executor.spin_once(timeout_sec=remaining)
+            self.executor.spin_once(timeout_sec=min(remaining, TAKE_S))
+            self.take()
+            if until is not None and until():
+                break
 
-    def on_diagnostics(self, message):
-        for status in self.watcher.feed(message):
+    def take(self, last=False):
+        """Feed on_diagnostics every /diagnostics message this node holds, with its writer;
+        one of a writer the graph does not name yet waits NAMING_S for its name (``last``:
+        not any more)."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.serialization import deserialize_message
+
+        while (taken := self.take_with_writer(self.diagnostics)) is not None:
+            data, _, gid = taken
+            try:
+                message = deserialize_message(data, DiagnosticArray)
+            except Exception:   # bytes out of shape, sent by anyone
+                continue
+            self.unnamed.append((time.monotonic(), gid, message))
+        if not self.unnamed:
+            return
+        held, looked, now = [], False, time.monotonic()
+        for taken_s, gid, message in self.unnamed:
+            if gid not in self.writers and not looked:
+                self._learn_writers()
+                looked = True
+            writer = self.writers.get(gid)
+            # A writer's messages in order: once one waits, so do its later ones.
+            if writer is None and not last and now - taken_s < NAMING_S or \
+                    any(gid == waiting for _, waiting, _ in held):
+                held.append((taken_s, gid, message))
+                continue
+            self.on_diagnostics(message, writer)
+        self.unnamed = held
+
+    def _learn_writers(self):
+        for offer in self.node.get_publishers_info_by_topic(DIAGNOSTICS_TOPIC):
+            if offer.node_name != UNKNOWN_NODE:
+                self.writers[bytes(offer.endpoint_gid)] = \
+                    f'{offer.node_namespace.rstrip("/")}/{offer.node_name}'
+
+    def on_diagnostics(self, message, writer):
+        """Take in the DiagnosticArray ``message`` that ``writer`` (its node's full name,
+        None if the graph does not name it) sent."""
+        kept, other, dropped = plant_statuses_kept(message.status, writer, self.run_id)
+        if other:
+            # Seen across hosts too, where no domain claim reaches.
+            self.other_runs = other
+        if dropped and writer not in self.ignored and not self.other_runs:
+            self.ignored.add(writer)
+            print(f'sus up: ignoring statuses of the plant written by '
+                  f'{writer or "a writer the graph does not name"}, not by the run\'s '
+                  f'{PLANT_WRITER}', file=sys.stderr, flush=True)
+        for status in self.watcher.feed(_Statuses(kept)):
             self.recording.feed(status)
             if status.node == self.recorder:
                 self.heard_s[status.node] = time.monotonic()
@@ -447,6 +658,17 @@ class Progress:
             elif isinstance(status, LoopStatus):
                 # The controller status of the same message is fed already.
                 print(loop_line(status, self.watcher.controller), flush=True)
+
+    def reached(self, duration_s):
+        """Whether the plant's statuses say its run of ``duration_s`` (0: endless) was run
+        to its end."""
+        return 0 < duration_s <= self.plant_sim_s + 1e-6
+
+    def when(self):
+        """When, in the run, is now: ' at sim time ...', the plant's simulated time."""
+        if PLANT_NODE not in self.heard_s:
+            return ", before the plant's first status"
+        return f' at sim time {self.plant_sim_s:.3f} s'
 
     def last_statuses(self):
         """(LoopStatus, ControllerStatus) the plant of this run sent last; None for one not
@@ -481,6 +703,9 @@ class Progress:
 
     def close(self):
         import rclpy
+        self.take(last=True)
+        self.take_with_writer.destroy()
+        self.readers.destroy()
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)

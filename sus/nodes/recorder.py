@@ -73,6 +73,8 @@ NEVER_NS = 2**63 - 1
 PUBLISHED_MARK = f': {PUBLISHED}'.encode() + b'\0'
 #: The loop wakes at least this often to publish diagnostics and discover topics [s].
 SPIN_TIMEOUT_S = 0.05
+#: What the graph names a node whose name it has not learnt (Fast DDS's rmw).
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 DIAGNOSTICS_PERIOD_S = 1.0
 
 
@@ -131,6 +133,9 @@ class Recorder(Node):
         output = self.declare_parameter(
             'output', f'rosbag2_{time.strftime("%Y_%m_%d-%H_%M_%S")}').value
         topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY).value or []
+        _, refused = checked_topics(topics, self.get_name(), self.get_namespace())
+        if refused:   # as sus record refuses them: else a warning, or nothing, and no bag
+            raise BagError(f'topics: {"; ".join(refused)}')
         duration = self.declare_parameter('max_duration_s', 0.0).value
         size = self.declare_parameter('max_size_bytes', 0).value
         custom = params_yaml.load(self.declare_parameter('metadata', '{}').value) or {}
@@ -250,6 +255,10 @@ class Recorder(Node):
         """Keep the node of each /diagnostics writer among ``offers`` (the graph's
         TopicEndpointInfo): a node's report may be taken after it has gone."""
         for offer in offers:
+            # A node the graph has not learnt the name of (a node stopped past its lease,
+            # forgotten, then back) is no name: the one it was known by is kept.
+            if offer.node_name == UNKNOWN_NODE:
+                continue
             namespace = offer.node_namespace.rstrip('/')
             self._writers[bytes(offer.endpoint_gid)] = (
                 offer.node_name, f'{namespace}/{offer.node_name}')
@@ -264,7 +273,10 @@ class Recorder(Node):
     def _vet(self, data, sent_ns, gid):
         """Note each ``<node>: published`` report of the DiagnosticArray ``data`` that a
         writer of another node than ``<node>`` sent (names cannot be authenticated without
-        DDS security, but a writer the graph gives another name is not the node)."""
+        DDS security, but a writer the graph gives another name is not the node). A writer
+        the graph does not name (not yet, or not any more: a node stopped past its lease is
+        forgotten, and named unknown when it comes back) is no proof of a report not its
+        own: its report is taken."""
         try:
             statuses = deserialize_message(data, DiagnosticArray).status
         except Exception as error:   # bytes out of shape, sent by anyone: the bag says so
@@ -275,9 +287,9 @@ class Recorder(Node):
             if kind != PUBLISHED:
                 continue
             writer = self._writer(gid)
-            if writer is not None and writer[0] == node:
+            if writer is None or writer[0] == node:
                 continue
-            writer = 'a writer the graph does not name' if writer is None else writer[1]
+            writer = writer[1]
             self.forged.append((status.name, sent_ns, writer))
             self.get_logger().error(f'{status.name!r} sent by {writer}, not by {node}: '
                                     f'a report under its name that is not its own')
@@ -366,6 +378,54 @@ class Recorder(Node):
         if self.forged:
             array.status.append(self._reports_status())
         self._diagnostics.publish(array)
+
+
+def checked_topics(topics, node='recorder', namespace='/'):
+    """([TOPIC or TOPIC:TYPE, the name expanded as the node ``node`` in ``namespace``
+    would, ~/x to /recorder/x], [why each refused one is refused]) of the TOPIC arguments
+    (of sus record, or the recorder's ``topics``): a name that breaks the ROS 2 name rules,
+    or a type not installed, would otherwise be a warning (or nothing) and an empty bag."""
+    from rclpy.expand_topic_name import expand_topic_name
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    kept, refused = [], []
+    for topic in topics:
+        name, typed, type_name = topic.partition(':')
+        try:
+            full = expand_topic_name(name, node, namespace)
+            validate_full_topic_name(full)
+        except Exception as error:   # rclpy raises ValueError, or its own exceptions
+            refused.append(f'{name!r} is not a topic name: {_name_rule(error)}')
+            continue
+        if typed:
+            why = _not_installed(type_name)
+            if why:
+                refused.append(f'{full}: {type_name!r} is not an installed message type '
+                               f'({why})')
+                continue
+        kept.append(f'{full}{typed}{type_name}')
+    return kept, refused
+
+
+def _name_rule(error):
+    """The rule of ROS 2 names ``error`` (of rclpy's name checks) says was broken."""
+    import re
+
+    text = str(error).splitlines()[0]
+    text = re.sub(r', at \S+:\d+$', '', text)   # rcl's source file
+    text = re.sub(r"^topic name '.*' is invalid: ", '', text)
+    return re.sub(r'^Invalid topic name: (.*?):?$', r'\1', text)
+
+
+def _not_installed(type_name):
+    """Why ``type_name`` cannot be recorded ('' if it can): it must be a message type whose
+    Python class and interface files are installed."""
+    try:
+        _message_class(type_name)
+        schema.message_definition(type_name)
+    except (BagError, ImportError, AttributeError) as error:
+        return str(error)
+    return ''
 
 
 def _message_class(type_name):

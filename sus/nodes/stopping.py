@@ -11,8 +11,6 @@ a callback inside the executor's C++ dispatch or rclpy's message conversion incl
 
 import signal
 
-import rclpy
-
 _received = []
 
 
@@ -21,10 +19,14 @@ def _note(number, frame):
         _received.append(number)
 
 
-def note_signals():
-    """From now on note SIGINT, SIGTERM and SIGHUP instead of acting on them; returns the
-    handlers replaced, as ``{signal number: handler}``. Signals noted before are forgotten."""
-    _received.clear()
+def note_signals(forget=True):
+    """From now on note SIGINT, SIGTERM and SIGHUP instead of acting on them, whatever
+    their disposition was (ignored too, as a background job of a non-interactive shell
+    inherits SIGINT); returns the handlers replaced, as ``{signal number: handler}``.
+    Signals noted before are forgotten unless ``forget`` is false (``sus up``, whose
+    signals are noted from its first moment, sus.cli.main)."""
+    if forget:
+        _received.clear()
     return {number: signal.signal(number, _note)
             for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
 
@@ -41,4 +43,6 @@ def parent_gone():
 
 def running(context=None):
     """True until a signal is noted or the context shuts down."""
+    import rclpy  # here: sus.cli.main imports this module before rclpy is needed
+
     return not _received and rclpy.ok(context=context)

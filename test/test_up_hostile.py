@@ -1,0 +1,351 @@
+"""``sus up`` against a hostile pass: a bystander ending a node, a writer forging the plant's
+statuses, a stop in its first second, the end lines of a run that went wrong twice."""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from node_processes import node_processes, ros_environment
+from test_nodes_up import ended_cleanly, faults, sus_up
+
+# This file's ROS domains: 182, 183, 184.
+
+
+@pytest.fixture
+def run():
+    started = []
+
+    def start(*args, **popen_args):
+        if popen_args:
+            process = subprocess.Popen(
+                [sys.executable, '-m', 'sus.cli.main', 'up', '--domain-id', str(args[0]),
+                 *args[1:]], env=ros_environment(0), stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT, text=True, start_new_session=True, **popen_args)
+        else:
+            process = sus_up(*args)
+        started.append(process)
+        return process
+
+    yield start
+    for process in started:
+        if process.poll() is None:
+            process.kill()
+        process.communicate()
+
+
+def running_in_realtime(process):
+    seen = []
+    for line in process.stdout:
+        seen.append(line)
+        if 'running in realtime mode' in line:
+            return
+    pytest.fail(f'the run did not start:\n{"".join(seen)}')
+
+
+# F2: a node of the run that ends during it fails the run, whatever its status ------------
+
+def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
+    from lifecycle_msgs.srv import ChangeState
+
+    process = run(182, '--road', 'bump', '--controller', 'passive', '--duration', '30')
+    running_in_realtime(process)
+    bystander = recorder(182, {}, 'bystander')
+    client = bystander.node.create_client(ChangeState, '/controller/change_state')
+    assert bystander.spin_until(client.service_is_ready, 30.0), 'no /controller/change_state'
+    for transition in (4, 6):   # deactivate, then shut down from inactive
+        request = ChangeState.Request()
+        request.transition.id = transition
+        answer = bystander.call(client, request, attempts=3)
+        assert answer is not None and answer.success, transition
+    shut_down = time.monotonic()
+    output, _ = process.communicate(timeout=60)
+    # It exited 0 and the plant spent the rest of the 30 s in fail-safe, exit 0.
+    assert time.monotonic() - shut_down < 20.0, output
+    assert process.returncode == 1, output
+    assert re.search(r'^sus up: error: the controller ended during the run \(status 0\) at sim '
+                     r'time [\d.]+ s$', output, re.MULTILINE), output
+    assert len(faults(output)) == 1, output
+    assert node_processes(182) == []
+
+
+# F3: the plant's statuses count from the run's plant only ---------------------------------
+
+def test_the_plants_statuses_are_taken_from_its_writer_only():
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    from sus.cli.up import plant_statuses_kept
+    from sus.topics import CONTROLLER_STATUS, LOOP_STATUS, LoopStatus
+
+    ours = DiagnosticStatus(name=LOOP_STATUS, message='ok', values=[
+        KeyValue(key=LoopStatus.KEYS['run_id'], value='run-1')])
+    theirs = DiagnosticStatus(name=LOOP_STATUS, message='ok', values=[
+        KeyValue(key=LoopStatus.KEYS['run_id'], value='run-2')])
+    controller = DiagnosticStatus(name=CONTROLLER_STATUS, message='ok')
+    recorder = DiagnosticStatus(name='recorder: /clock', message='1.0 Hz')
+    assert plant_statuses_kept([ours, controller], '/plant', 'run-1') == (
+        [ours, controller], '', False)
+    # A copy of the run id proves nothing: another writer's, or one the graph does not name.
+    for writer in ('/faker', '/elsewhere/plant', None):
+        assert plant_statuses_kept([ours, controller, recorder], writer, 'run-1') == (
+            [recorder], '', True)
+    # Another run's plant stops a run, from whichever writer.
+    assert plant_statuses_kept([theirs], '/elsewhere/plant', 'run-1') == (
+        [], 'the plant of run run-2', False)
+
+
+# Republishes each status message of the plant, its controller status saying a second
+# writer commanded as the owner: a forgery that would fail the run, where the hostile pass's
+# (rewritten to "ok") passed a failed one.
+FORGER = '''
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, KeyValue
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sus.topics import CONTROLLER_STATUS, DIAGNOSTICS_TOPIC, ControllerStatus
+rclpy.init()
+node = rclpy.create_node('faker')
+publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+KEY = ControllerStatus.KEYS['commands_duplicated']
+
+def forge(message):
+    statuses = [s for s in message.status if s.name == CONTROLLER_STATUS]
+    if not statuses or any(v.key == KEY and v.value == '40' for v in statuses[0].values):
+        return   # not the plant's, or this forger's own
+    for status in statuses:
+        status.values = [v for v in status.values if v.key != KEY] + [
+            KeyValue(key=KEY, value='40')]
+    publisher.publish(message)
+
+node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, forge, 10)
+rclpy.spin(node)
+'''
+
+
+def test_a_forger_of_the_plants_statuses_is_ignored(run, recorder):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from sus.topics import DIAGNOSTICS_TOPIC
+
+    forger = subprocess.Popen([sys.executable, '-c', FORGER], env=ros_environment(183),
+                              start_new_session=True)
+    try:
+        recorder(183, {DIAGNOSTICS_TOPIC: DiagnosticArray}).wait_for_publishers(
+            [DIAGNOSTICS_TOPIC])
+        process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '4')
+        output, _ = process.communicate(timeout=90)
+    finally:
+        forger.kill()
+        forger.wait()
+    # It was: "sus up: error: a second writer commanded as /controller (40 duplicated
+    # commands)", exit 1.
+    assert 'duplicated commands' not in output, output
+    assert ended_cleanly(process, output), output
+    said = [line for line in output.splitlines() if 'ignoring statuses of the plant' in line]
+    assert said == ["sus up: ignoring statuses of the plant written by /faker, not by the "
+                    "run's /plant"], output
+
+
+# F6: a stop in sus up's first moments, whatever the inherited disposition -----------------
+
+def ignoring_stops():
+    # As a background job of a non-interactive shell starts (SIGINT ignored), SIGTERM too.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize('number, after_s', [
+    (signal.SIGINT, 0.3),   # in its imports
+    (signal.SIGINT, 1.0),
+    (signal.SIGTERM, 2.0),   # while it listens to the graph, at the latest
+])
+def test_a_stop_before_the_run_began_is_honoured_and_said(run, number, after_s):
+    process = run(184, '--road', 'bump', preexec_fn=ignoring_stops)
+    time.sleep(after_s)
+    process.send_signal(number)
+    sent = time.monotonic()
+    output, _ = process.communicate(timeout=60)
+    # It was lost (the run started and ran on), or honoured in silence with exit 0.
+    assert time.monotonic() - sent < 5.0, output
+    assert process.returncode == 130, output
+    assert output.splitlines() == ['sus up: stopped before the run began'], output
+    assert node_processes(184) == [] and node_processes(184, recorder=True) == []
+
+
+def test_a_stop_at_its_default_in_the_imports_is_said_too(run):
+    process = run(184, '--road', 'bump')
+    time.sleep(0.3)
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 130, output
+    assert output.splitlines() == ['sus up: stopped before the run began'], output
+
+
+# F8: every verdict is said; a writer the graph does not name forges nothing ---------------
+
+def test_the_end_says_each_process_that_failed_and_nothing_of_a_stop_it_made(tmp_path):
+    from sus.cli.up import end_lines
+
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'bag_0.mcap').write_bytes(b'')
+    codes = {'road': -signal.SIGINT, 'controller': 0, 'plant': 0, 'recorder': -signal.SIGKILL}
+    # F10: a recorder killed by a second Ctrl-C left its bag unclosed.
+    assert end_lines(codes, {'road', 'controller', 'recorder'}, set(), bag) == [
+        f'the recorder was killed (status -9); {bag} was left unclosed, without its '
+        f'metadata.yaml (sus bag repair)']
+    # A recorder that sus up stopped while it started (130: a KeyboardInterrupt in its
+    # imports) took the stop as one: it was "recorder exited with status 130", a fault.
+    assert end_lines({'plant': 2, 'recorder': 130}, {'recorder'}, {'plant'}, bag) == []
+    # A process that ended by itself with another status than 0, or sus up did not stop.
+    assert end_lines({'controller': 1, 'road': 130}, {'controller'}, set()) == [
+        'the controller exited with status 1', 'the road exited with status 130']
+
+
+class _Offer:
+    def __init__(self, gid, name, namespace='/'):
+        self.endpoint_gid, self.node_name, self.node_namespace = gid, name, namespace
+
+
+def vetting_recorder(offers):
+    """A Recorder with nothing but what _vet uses: the graph's /diagnostics writers
+    ``offers``."""
+    from sus.nodes.recorder import Recorder
+
+    class Logger:
+        def error(self, line):
+            pass
+
+        warning = error
+
+    recorder = Recorder.__new__(Recorder)
+    recorder._writers, recorder.forged = {}, []
+    recorder.get_publishers_info_by_topic = lambda topic: offers
+    recorder.get_logger = Logger
+    return recorder
+
+
+def published(node):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.serialization import serialize_message
+
+    return serialize_message(DiagnosticArray(status=[
+        DiagnosticStatus(name=f'{node}: published', message='1 messages')]))
+
+
+def test_a_report_of_a_writer_the_graph_does_not_name_is_no_forgery():
+    controller, plant, unknown = bytes(16), bytes([1] * 16), bytes([2] * 16)
+    recorder = vetting_recorder([_Offer(controller, 'controller'), _Offer(plant, 'plant'),
+                                 _Offer(unknown, '_NODE_NAME_UNKNOWN_',
+                                        '_NODE_NAMESPACE_UNKNOWN_')])
+    recorder._vet(published('controller'), 1, controller)
+    # A node stopped past its lease, forgotten by the graph (named unknown on its return),
+    # or a GID the graph does not hold (any more): it was "a report under its name that is
+    # not its own".
+    recorder._vet(published('controller'), 2, unknown)
+    recorder._vet(published('controller'), 3, bytes([3] * 16))
+    assert recorder.forged == []
+    # A writer the graph names as another node is one.
+    recorder._vet(published('controller'), 4, plant)
+    assert recorder.forged == [('controller: published', 4, '/plant')]
+
+
+def test_a_controller_forgotten_by_the_graph_is_known_by_its_name_still():
+    controller = bytes(16)
+    recorder = vetting_recorder([_Offer(controller, 'controller')])
+    recorder._learn_writers(recorder.get_publishers_info_by_topic('/diagnostics'))
+    recorder._learn_writers([_Offer(controller, '_NODE_NAME_UNKNOWN_',
+                                    '_NODE_NAMESPACE_UNKNOWN_')])
+    assert recorder._writer(controller) == ('controller', '/controller')
+
+
+# A plant of another run, in another namespace, as one on another host looks.
+FOREIGN_PLANT = """
+import time
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from sus.topics import DIAGNOSTICS_TOPIC, LOOP_STATUS, LoopStatus
+rclpy.init()
+node = rclpy.create_node('plant', namespace='/elsewhere')
+publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+status = DiagnosticStatus(name=LOOP_STATUS, hardware_id='plant', message='ok', values=[
+    KeyValue(key=LoopStatus.KEYS['run_id'], value='20261221T000000-0ther0')])
+while True:
+    publisher.publish(DiagnosticArray(status=[status]))
+    time.sleep(0.1)
+"""
+
+
+def test_a_run_stopped_by_its_recorder_still_says_its_verdict(run, tmp_path):
+    from test_nodes_up import held, node_pid
+
+    bag = tmp_path / 'bag'
+    process = run(183, '--record', str(bag), '--road', 'bump')   # until stopped
+    running_in_realtime(process)
+    time.sleep(1.0)
+    held(node_pid(183, 'controller'), 1.0)   # fail-safe steps: the run's verdict
+    recorder, = node_processes(183, recorder=True)
+    os.kill(recorder, signal.SIGSTOP)
+    foreign = None
+    try:
+        seen = []
+        for line in process.stdout:
+            seen.append(line)
+            if 'the recorder has reported nothing' in line:
+                break
+        # While the run stops (its nodes wait for the stopped recorder), another run's
+        # plant comes: it was taken as having been there, and the verdict was left out.
+        foreign = subprocess.Popen([sys.executable, '-c', FOREIGN_PLANT],
+                                   env=ros_environment(183), start_new_session=True)
+        output, _ = process.communicate(timeout=120)
+        output = ''.join(seen) + output
+    finally:
+        if process.poll() is None:
+            os.kill(recorder, signal.SIGKILL)
+        if foreign is not None:
+            foreign.kill()
+            foreign.wait()
+    assert process.returncode == 1, output
+    assert re.search(r'^sus up: error: the recorder has reported nothing for \d+ s', output,
+                     re.MULTILINE), output
+    assert re.search(r"^sus up: (error: )?(the run was not real time: .*; )?\d+ steps in "
+                     r"fail-safe \(the controller's\)$", output, re.MULTILINE), output
+
+
+# F10: a double Ctrl-C in the stop phase leaves a bag that needs repair: said ---------------
+
+def test_a_second_ctrl_c_says_the_bag_needs_repair(run, tmp_path):
+    bag = tmp_path / 'bag'
+    process = run(184, '--record', str(bag), '--road', 'bump')   # until stopped
+    running_in_realtime(process)
+    end = time.monotonic() + 60.0
+    while not list(bag.glob('*.mcap')) and time.monotonic() < end:
+        time.sleep(0.1)
+    time.sleep(1.0)
+    process.send_signal(signal.SIGINT)
+    for line in process.stdout:
+        if line == 'sus up: stopping\n':
+            break
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert node_processes(184) == [] and node_processes(184, recorder=True) == []
+    if (bag / 'metadata.yaml').exists():
+        pytest.skip('the recorder closed its bag before the second Ctrl-C')
+    # It was "sus up: error: recorder exited with status -9", and nothing of the bag.
+    assert f'sus up: error: the recorder was killed (status -9); {bag} was left unclosed, ' \
+           f'without its metadata.yaml (sus bag repair)' in output, output
+
+
+def test_a_stop_during_the_run_is_still_a_stop(run):
+    process = run(184, '--road', 'bump')
+    running_in_realtime(process)
+    time.sleep(1.0)
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    assert ended_cleanly(process, output), output
+    assert 'sus up: stopping' in output and 'stopped before' not in output, output
+    assert 'ended during the run' not in output, output
+    assert node_processes(184) == []

@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 from node_processes import node_processes, ros_environment
+from test_nodes_up import ended_cleanly
 
 from sus.bag.analyze import read_recording, run_model
 from sus.bag.published import compare
@@ -280,7 +281,9 @@ def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_pat
         if up.poll() is None:   # stopped as Ctrl-C stops it, its nodes with it
             up.send_signal(signal.SIGINT)
             up.wait(timeout=60)
-    assert up.returncode == 0, output
+    # Exit 1 only for a run the machine did not keep in real time (a few missed steps under
+    # load), which says nothing of what the bag holds.
+    assert ended_cleanly(up, output), output
     counts = compare(Bag(path))
     assert {resolved(SUSPENSION_TOPIC), resolved(CLOCK_TOPIC)} <= {c.topic for c in counts}
     assert [(c.topic, c.lost) for c in counts if c.lost] == [], output

@@ -18,7 +18,7 @@ from sus.cli.arguments import key_value
 from sus.cli.main import main
 
 #: The domain of a recorder node, should it start after all.
-DOMAIN_ID = 192
+DOMAIN_ID = 193
 
 
 @pytest.fixture

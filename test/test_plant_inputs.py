@@ -34,8 +34,9 @@ def command(step, current, controller='/controller'):
     return message
 
 
-def matched_publisher(plant):
-    publisher = plant.create_publisher(JointState, COMMAND_TOPIC, 10)
+def matched_publisher(plant, node=None):
+    """A command publisher of ``node`` (default: the plant itself) the plant has matched."""
+    publisher = (node or plant).create_publisher(JointState, COMMAND_TOPIC, 10)
     deadline = time.monotonic() + 10.0
     while plant.count_publishers(COMMAND_TOPIC) == 0 or publisher.get_subscription_count() == 0:
         assert time.monotonic() < deadline
@@ -68,14 +69,20 @@ def test_a_command_answering_the_state_just_sent_is_applied_from_the_next_step(p
 def test_a_new_owner_answering_in_time_is_followed_from_the_next_step(plant):
     """Make before break costs no step: a swap waited for the outgoing controller to fall
     behind (seconds) while the plant took the new owner's answers as a step late."""
-    publisher = matched_publisher(plant)
+    import rclpy
+
+    # Each controller a node of its own: the plant takes a command under a name only from
+    # that node's writers.
+    nodes = {name: rclpy.create_node(name[1:]) for name in ('/a', '/b')}
+    publishers = {name: matched_publisher(plant, node) for name, node in nodes.items()}
     arbiter = plant.arbiter
 
     def step(k, *answers):
         """As the real-time pacer: state k out, the answers that came meanwhile taken."""
         plant.publish_state(k)
         for controller in answers:
-            publisher.publish(command(k - 1, 0.5 if controller == '/a' else 1.5, controller))
+            publishers[controller].publish(
+                command(k - 1, 0.5 if controller == '/a' else 1.5, controller))
         time.sleep(0.5)   # delivered (best effort, matched: nothing lost on this host)
         plant.take_inputs()
         plant.state_sent()
@@ -88,3 +95,5 @@ def test_a_new_owner_answering_in_time_is_followed_from_the_next_step(plant):
     assert step(2, '/a', '/b') == '/b'
     assert arbiter.counts.late == 0
     assert [event.kind for event in arbiter.drain_events()][-2:] == ['handover', 'swap']
+    for node in nodes.values():
+        node.destroy_node()

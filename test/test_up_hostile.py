@@ -12,6 +12,8 @@ import pytest
 from node_processes import node_processes, ros_environment
 from test_nodes_up import ended_cleanly, faults, sus_up
 
+from sus.topics import DIAGNOSTICS_TOPIC, PUBLISHED, status_name
+
 # This file's ROS domains: 182, 183, 184.
 
 
@@ -232,7 +234,7 @@ def published(node):
     from rclpy.serialization import serialize_message
 
     return serialize_message(DiagnosticArray(status=[
-        DiagnosticStatus(name=f'{node}: published', message='1 messages')]))
+        DiagnosticStatus(name=status_name(node, PUBLISHED), message='1 messages')]))
 
 
 def test_a_report_of_a_writer_the_graph_does_not_name_is_no_forgery():
@@ -249,13 +251,13 @@ def test_a_report_of_a_writer_the_graph_does_not_name_is_no_forgery():
     assert recorder.forged == []
     # A writer the graph names as another node is one.
     recorder._vet(published('controller'), 4, plant)
-    assert recorder.forged == [('controller: published', 4, '/plant')]
+    assert recorder.forged == [(status_name('controller', PUBLISHED), 4, '/plant')]
 
 
 def test_a_controller_forgotten_by_the_graph_is_known_by_its_name_still():
     controller = bytes(16)
     recorder = vetting_recorder([_Offer(controller, 'controller')])
-    recorder._learn_writers(recorder.get_publishers_info_by_topic('/diagnostics'))
+    recorder._learn_writers(recorder.get_publishers_info_by_topic(DIAGNOSTICS_TOPIC))
     recorder._learn_writers([_Offer(controller, '_NODE_NAME_UNKNOWN_',
                                     '_NODE_NAMESPACE_UNKNOWN_')])
     assert recorder._writer(controller) == ('controller', '/controller')

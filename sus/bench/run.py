@@ -279,15 +279,11 @@ def _read_bag(outcome, duration_s):
                                     f'(run_id {recorded or "none"}, this run\'s '
                                     f'{outcome.run_id})')
             return
+        extra = ''
         try:
             check(bag)
         except DistrustedReports as error:
             extra = extra_clause(error.check)
-            if extra:
-                # A publisher that sent no report wrote on the run's topics: which samples,
-                # and which diagnostics, are the run's is not known.
-                outcome.problems.append(f'no usable recording: {outcome.bag}: {extra}')
-                return
         watcher = StatusWatcher()
         command = resolved(COMMAND_TOPIC)
         other_runs = ''   # the last the plant said of other runs on the domain
@@ -302,7 +298,8 @@ def _read_bag(outcome, duration_s):
                         and status.other_runs:
                     other_runs = status.other_runs
         outcome.loop, outcome.controller_status = watcher.loop, watcher.controller
-        recording = read_recording(bag, run_model(bag), tolerate_damage=True)
+        recording = None if extra else read_recording(bag, run_model(bag),
+                                                      tolerate_damage=True)
     except (BagError, ValueError, OSError) as error:
         outcome.problems.append(f'no usable recording: {error}')
         return
@@ -310,6 +307,11 @@ def _read_bag(outcome, duration_s):
         # Its messages may have reached this run's nodes, and this run's its.
         outcome.problems.append(f'another run was on the ROS domain ({other_runs}): the '
                                 f'figures are not this run\'s alone')
+    if extra:
+        # A publisher that sent no report wrote on the run's topics: which samples are the
+        # run's is not known.
+        outcome.problems.append(f'no usable recording: {outcome.bag}: {extra}')
+        return
     # Each read of a damaged file records its damage again.
     outcome.problems += [f'the bag is damaged: {error}'
                          for error in dict.fromkeys(map(str, bag.damage))]

@@ -185,6 +185,13 @@ def _signal_group(process, number):
         pass   # gone, or not a group of its own
 
 
+def signal_running(processes, number):
+    """Send signal ``number`` to each of ``processes`` ({name: Popen}) still running, by PID."""
+    for process in processes.values():
+        if process.poll() is None:
+            _signal(process, number)
+
+
 def kill(process):
     """SIGKILL ``process`` and its process group, then reap it."""
     _signal_group(process, signal.SIGKILL)

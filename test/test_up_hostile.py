@@ -316,9 +316,9 @@ def test_a_run_stopped_by_its_recorder_still_says_its_verdict(run, tmp_path):
                      r"fail-safe \(the controller's\)$", output, re.MULTILINE), output
 
 
-# F10: a double Ctrl-C in the stop phase leaves a bag that needs repair: said ---------------
+# A second Ctrl-C kills the nodes; the recorder, passed it as its own second, closes its bag -
 
-def test_a_second_ctrl_c_says_the_bag_needs_repair(run, tmp_path):
+def test_a_second_ctrl_c_leaves_the_bag_closed(run, tmp_path):
     bag = tmp_path / 'bag'
     process = run(184, '--record', str(bag), '--road', 'bump')   # until stopped
     running_in_realtime(process)
@@ -332,13 +332,10 @@ def test_a_second_ctrl_c_says_the_bag_needs_repair(run, tmp_path):
             break
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=60)
-    assert process.returncode == 1, output
     assert node_processes(184) == [] and node_processes(184, recorder=True) == []
-    if (bag / 'metadata.yaml').exists():
-        pytest.skip('the recorder closed its bag before the second Ctrl-C')
-    # It was "sus up: error: recorder exited with status -9", and nothing of the bag.
-    assert f'sus up: error: the recorder was killed (status -9); {bag} was left unclosed, ' \
-           f'without its metadata.yaml (sus bag repair)' in output, output
+    # The recorder was killed with the nodes: its bag had no summary, no metadata.yaml.
+    assert (bag / 'metadata.yaml').is_file(), output
+    assert 'left unclosed' not in output and 'recorder was killed' not in output, output
 
 
 def test_a_stop_during_the_run_is_still_a_stop(run):

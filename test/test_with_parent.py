@@ -155,6 +155,20 @@ def signalled_child(how='note'):
     return child
 
 
+def test_a_hang_up_ignored_by_nohup_stays_ignored():
+    # `nohup sus up ...` then logging out stopped the run: its SIGHUP was noted as a stop.
+    code = ('import os, signal\n'
+            'signal.signal(signal.SIGHUP, signal.SIG_IGN)\n'
+            'from sus.nodes.stopping import note_signals, signals_received\n'
+            'note_signals()\n'
+            'os.kill(os.getpid(), signal.SIGHUP)\n'
+            'os.kill(os.getpid(), signal.SIGINT)\n'
+            'print(signals_received(), signal.getsignal(signal.SIGHUP) == signal.SIG_IGN)\n')
+    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                            timeout=30)
+    assert result.stdout == '1 True\n', result.stderr
+
+
 def test_a_process_that_has_run_a_while_gets_sigint_one_starting_sigterm(monkeypatch):
     from sus import processes
 

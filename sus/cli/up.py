@@ -37,6 +37,7 @@ from sus.processes import (
     node_command,
     recorder_command,
     ros_environment,
+    signal_running,
     start,
     stop,
 )
@@ -70,6 +71,8 @@ SILENCE_S = 5.0
 # How long a plant that ended with status 0 short of its duration is waited for its last
 # statuses, sent as it ends, before its end is taken as one during the run [s].
 LAST_STATUS_S = 1.0
+# How long the plant's last statuses, on their way as its process ends, are taken for [s].
+TAKEN_S = 0.1
 # How often the loop that spins sus up's node takes the /diagnostics it holds [s].
 TAKE_S = 0.01
 # What a process that sus up stopped ends with when it took the stop as a stop: 0, killed by
@@ -181,7 +184,7 @@ def main(args):
         try:
             make_bag_folder(args.record)
         except BagError as error:
-            print(f'sus up: error: --record: {error}', file=sys.stderr)
+            say(f'sus up: error: --record: {error}', sys.stderr)
             return 2
     try:
         with run_domains(args.domain_id, 1, 'sus up') as domain:
@@ -229,13 +232,13 @@ def _run(args):
         if signals_received():
             return 130
         if other_runs:
-            print(f'sus up: error: ROS domain {progress.domain_id} has a run on it already '
-                  f'({other_runs}): give this one a --domain-id of its own, or stop that one',
-                  file=sys.stderr)
+            say(f'sus up: error: ROS domain {progress.domain_id} has a run on it already '
+                f'({other_runs}): give this one a --domain-id of its own, or stop that one',
+                sys.stderr)
             return 2
         progress.quiet = args.quiet
         if not args.quiet:
-            print(f'sus up: run {run_id} on ROS domain {progress.domain_id}', flush=True)
+            say(f'sus up: run {run_id} on ROS domain {progress.domain_id}')
         # sus switch of this user reaches the nodes through this run's node, discovered.
         control = ControlServer(progress.domain_id)
         if args.record and not signals_received():
@@ -293,13 +296,13 @@ def _run(args):
                             f'; {args.record} holds what it recorded until then (sus bag '
                             f'info)' if args.record else '')
             if fault:
-                print(f'sus up: error: {fault}', file=sys.stderr)
+                say(f'sus up: error: {fault}', sys.stderr)
                 break
     finally:
         if signals_received():
             began = bool(processes or recorder)
-            print('sus up: stopping' if began else 'sus up: stopped before the run began',
-                  file=sys.stderr)
+            say('sus up: stopping' if began else 'sus up: stopped before the run began',
+                sys.stderr)
         if progress is not None:
             other_runs = progress.other_runs
         stopped = {name for name, process in {**processes, **recorder}.items()
@@ -310,31 +313,55 @@ def _run(args):
         # with the first) kills what is left at once; meanwhile this node takes the nodes'
         # last statuses.
         stopped_by = min(signals_received(), 1)
-        ways = {'program': 'sus up', 'interrupted': lambda: signals_received() > stopped_by,
-                'spin': None if progress is None else progress.show}
-        codes = stop(processes, **ways)
-        codes.update(stop(recorder, RECORDER_STOP_TIMEOUT_S, **ways))
+        spin = time.sleep if progress is None else progress.show
+        codes = stop(processes, program='sus up',
+                     interrupted=lambda: signals_received() > stopped_by, spin=spin)
+        # The recorder is killed only on a signal more: the first beyond the stop is passed
+        # on as its own second, which closes the bag with what it holds (killed, the bag
+        # was left without its summary and metadata.yaml).
+        passed_on = []
+
+        def spin_recorder(seconds):
+            if not passed_on and signals_received() > stopped_by:
+                signal_running(recorder, signal.SIGINT)
+                passed_on.append(True)
+            spin(seconds)
+
+        codes.update(stop(recorder, RECORDER_STOP_TIMEOUT_S, program='sus up',
+                          interrupted=lambda: signals_received() > stopped_by + 1,
+                          spin=spin_recorder))
         if progress is not None:
+            # What the plant sent as it ended, taken before the verdict, not left unread.
+            progress.show(TAKEN_S)
             progress.close()
         if description is not None:
             os.unlink(description.name)
     ends = end_lines(codes, stopped, said, args.record)
     failed = bool(ends) or any(node in said for node in codes)
     for line in ends:
-        print(f'sus up: error: {line}', file=sys.stderr)
+        say(f'sus up: error: {line}', sys.stderr)
     run_fault = False
     # Each verdict is said, whatever else was. Not if another run had come onto the domain
     # before the stop: its commands and clock are in the plant's statuses.
     if not other_runs:
         said_of_run, run_fault = verdict(*progress.last_statuses())
         if said_of_run:
-            print(f'sus up: {"error: " if run_fault else ""}{said_of_run}', file=sys.stderr)
+            say(f'sus up: {"error: " if run_fault else ""}{said_of_run}', sys.stderr)
     if args.record and not (failed or fault or recorded_nothing(args.record)):
         # What went wrong above says already that the bag is short.
         fault = losses(args.record)
         if fault:
-            print(f'sus up: error: {fault}', file=sys.stderr)
+            say(f'sus up: error: {fault}', sys.stderr)
     return 1 if failed or fault or run_fault else 0
+
+
+def say(text, stream=None):
+    """Print ``text`` as a line to stdout (or ``stream``), at once: a terminal closed or a
+    pipe whose reader left (``sus up | head``) loses the line, never the run's stop."""
+    try:
+        print(text, file=stream or sys.stdout, flush=True)
+    except OSError:
+        pass
 
 
 def _listed(nodes):
@@ -631,9 +658,9 @@ class Progress:
             self.other_runs = other
         if dropped and writer not in self.ignored and not self.other_runs:
             self.ignored.add(writer)
-            print(f'sus up: ignoring statuses of the plant written by '
-                  f'{writer or "a writer the graph does not name"}, not by the run\'s '
-                  f'{PLANT_WRITER}', file=sys.stderr, flush=True)
+            say(f'sus up: ignoring statuses of the plant written by '
+                f'{writer or "a writer the graph does not name"}, not by the run\'s '
+                f'{PLANT_WRITER}', sys.stderr)
         for status in self.watcher.feed(_Statuses(kept)):
             self.recording.feed(status)
             if status.node == self.recorder:
@@ -654,10 +681,10 @@ class Progress:
                 continue
             if isinstance(status, ControllerStatus):
                 # Swaps and the watchdog: a line when something changes.
-                print(f'[step {status.step}] controller: {status.message}', flush=True)
+                say(f'[step {status.step}] controller: {status.message}')
             elif isinstance(status, LoopStatus):
                 # The controller status of the same message is fed already.
-                print(loop_line(status, self.watcher.controller), flush=True)
+                say(loop_line(status, self.watcher.controller))
 
     def reached(self, duration_s):
         """Whether the plant's statuses say its run of ``duration_s`` (0: endless) was run

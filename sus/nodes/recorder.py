@@ -487,7 +487,7 @@ def spin(recorder, executor):
     if not whole:
         recorder.stop_at(time.time_ns(), recorder.published_topics())
     _say(_stopping(whole))
-    while signals_received() < 2 and not recorder.caught_up and (
+    while signals_received() - parent_gone() < 2 and not recorder.caught_up and (
             time.monotonic() - idle_since < DRAIN_IDLE_S or whole and recorder.published_topics()):
         if time.monotonic() - stopped > DRAIN_MAX_S:
             live = recorder.published_topics()

@@ -22,13 +22,18 @@ def _note(number, frame):
 def note_signals(forget=True):
     """From now on note SIGINT, SIGTERM and SIGHUP instead of acting on them, whatever
     their disposition was (ignored too, as a background job of a non-interactive shell
-    inherits SIGINT); returns the handlers replaced, as ``{signal number: handler}``.
+    inherits SIGINT), but a SIGHUP ignored (nohup); returns the handlers replaced, as
+    ``{signal number: handler}``.
     Signals noted before are forgotten unless ``forget`` is false (``sus up``, whose
     signals are noted from its first moment, sus.cli.main)."""
     if forget:
         _received.clear()
-    return {number: signal.signal(number, _note)
-            for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    numbers = [signal.SIGINT, signal.SIGTERM]
+    # Ignored, it is nohup's: the terminal's end is not the run's (a node's parent resets
+    # it, sus.with_parent).
+    if signal.getsignal(signal.SIGHUP) != signal.SIG_IGN:
+        numbers.append(signal.SIGHUP)
+    return {number: signal.signal(number, _note) for number in numbers}
 
 
 def signals_received():

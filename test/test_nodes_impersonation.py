@@ -9,6 +9,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from node_processes import plant_statuses
 from sensor_msgs.msg import JointState
+from test_nodes_ownership import command
 
 from sus.cdr import header_stamp_ns
 from sus.topics import (
@@ -19,9 +20,7 @@ from sus.topics import (
     FAIL_SAFE_FRAME,
     SUSPENSION_TOPIC,
     ControllerStatus,
-    set_stamp,
 )
-from sus_plant import CORNERS
 
 LOCKSTEP_DOMAIN_ID = 180
 REALTIME_DOMAIN_ID = 181
@@ -30,13 +29,6 @@ STRAY_A = 1.2345     # the stray's current: no law of ours commands it
 OWNER_A = 0.5
 # What the plant says of it (sus.nodes.arbiter, sus.nodes.plant_report).
 IMPERSONATION = f"'{STRAY}' commands under the name '{OWNER}', not its own"
-
-
-def command(frame_id, stamp_ns, current_A):
-    message = JointState(name=list(CORNERS), position=[current_A] * 8)
-    message.header.frame_id = frame_id
-    set_stamp(message.header.stamp, stamp_ns)
-    return message
 
 
 def assert_impersonation_reported(record, plant):

@@ -10,7 +10,7 @@ import time
 
 import pytest
 from node_processes import node_processes, ros_environment
-from test_nodes_up import ended_cleanly, faults, sus_up
+from test_nodes_up import FOREIGN_PLANT, ended_cleanly, faults, sus_up
 
 from sus.topics import DIAGNOSTICS_TOPIC, PUBLISHED, status_name
 
@@ -261,23 +261,6 @@ def test_a_controller_forgotten_by_the_graph_is_known_by_its_name_still():
     recorder._learn_writers([_Offer(controller, '_NODE_NAME_UNKNOWN_',
                                     '_NODE_NAMESPACE_UNKNOWN_')])
     assert recorder._writer(controller) == ('controller', '/controller')
-
-
-# A plant of another run, in another namespace, as one on another host looks.
-FOREIGN_PLANT = """
-import time
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from sus.topics import DIAGNOSTICS_TOPIC, LOOP_STATUS, LoopStatus
-rclpy.init()
-node = rclpy.create_node('plant', namespace='/elsewhere')
-publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-status = DiagnosticStatus(name=LOOP_STATUS, hardware_id='plant', message='ok', values=[
-    KeyValue(key=LoopStatus.KEYS['run_id'], value='20261221T000000-0ther0')])
-while True:
-    publisher.publish(DiagnosticArray(status=[status]))
-    time.sleep(0.1)
-"""
 
 
 def test_a_run_stopped_by_its_recorder_still_says_its_verdict(run, tmp_path):

@@ -487,8 +487,6 @@ def loop_line(status, controller=None):
 
 #: The writer of the run's plant statuses: the plant node in the run's (root) namespace.
 PLANT_WRITER = f'/{PLANT_NODE}'
-#: What the graph names a node whose name it has not learnt (Fast DDS's rmw).
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 # How long a /diagnostics message of a writer the graph does not name yet is held for its
 # name [s]: a writer is named as the graph learns of its node, about when it is matched.
 NAMING_S = 2.0
@@ -644,9 +642,12 @@ class Progress:
         self.unnamed = held
 
     def _learn_writers(self):
+        from sus.nodes.interface import UNKNOWN_NODE_NAME
+        from sus.nodes.readers import writer_gid
+
         for offer in self.node.get_publishers_info_by_topic(DIAGNOSTICS_TOPIC):
-            if offer.node_name != UNKNOWN_NODE:
-                self.writers[bytes(offer.endpoint_gid)] = \
+            if offer.node_name != UNKNOWN_NODE_NAME:
+                self.writers[writer_gid(offer.endpoint_gid)] = \
                     f'{offer.node_namespace.rstrip("/")}/{offer.node_name}'
 
     def on_diagnostics(self, message, writer):

@@ -46,8 +46,9 @@ from sus.bag.published import REPORTS, forged_values
 from sus.bag.stats import TopicStats, table
 from sus.bag.writer import BagWriter
 from sus.cdr import header_stamp_ns
+from sus.nodes.interface import UNKNOWN_NODE_NAME
 from sus.nodes.main import run_node
-from sus.nodes.readers import OwnReaders, TakeWithWriter
+from sus.nodes.readers import OwnReaders, TakeWithWriter, writer_gid
 from sus.nodes.stopping import parent_gone, running, signals_received
 from sus.topics import (
     DIAGNOSTICS_DEPTH,
@@ -73,8 +74,6 @@ NEVER_NS = 2**63 - 1
 PUBLISHED_MARK = f': {PUBLISHED}'.encode() + b'\0'
 #: The loop wakes at least this often to publish diagnostics and discover topics [s].
 SPIN_TIMEOUT_S = 0.05
-#: What the graph names a node whose name it has not learnt (Fast DDS's rmw).
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 DIAGNOSTICS_PERIOD_S = 1.0
 
 
@@ -257,10 +256,10 @@ class Recorder(Node):
         for offer in offers:
             # A node the graph has not learnt the name of (a node stopped past its lease,
             # forgotten, then back) is no name: the one it was known by is kept.
-            if offer.node_name == UNKNOWN_NODE:
+            if offer.node_name == UNKNOWN_NODE_NAME:
                 continue
             namespace = offer.node_namespace.rstrip('/')
-            self._writers[bytes(offer.endpoint_gid)] = (
+            self._writers[writer_gid(offer.endpoint_gid)] = (
                 offer.node_name, f'{namespace}/{offer.node_name}')
 
     def _writer(self, gid):

@@ -18,6 +18,7 @@ on /diagnostics how many messages it published per topic and waits until the rec
 acknowledged them; then the recorder takes what DDS holds for it and closes the bag.
 """
 
+import math
 import os
 import signal
 import subprocess
@@ -490,6 +491,9 @@ PLANT_WRITER = f'/{PLANT_NODE}'
 # How long a /diagnostics message of a writer the graph does not name yet is held for its
 # name [s]: a writer is named as the graph learns of its node, about when it is matched.
 NAMING_S = 2.0
+# How often the writers of /diagnostics are asked of the graph while statuses come [s] (a
+# query takes some 65 us).
+LEARN_WRITERS_S = 0.1
 
 
 def plant_statuses_kept(statuses, writer, run_id):
@@ -570,7 +574,8 @@ class Progress:
         self.diagnostics = self.readers.add(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                             DIAGNOSTICS_DEPTH)
         self.take_with_writer = TakeWithWriter()
-        self.writers = {}   # {GID of a /diagnostics writer: its node's full name}
+        self.writers = {}   # {GID of a /diagnostics writer: its node's full name}, kept
+        self.writers_learnt_s = -math.inf
         self.unnamed = []   # [(when taken, GID, message)] of writers not named yet
         self.ignored = set()   # the writers whose statuses of the plant were said ignored
         self.executor = EventsExecutor(context=self.context)
@@ -625,9 +630,14 @@ class Progress:
             except Exception:   # bytes out of shape, sent by anyone
                 continue
             self.unnamed.append((time.monotonic(), gid, message))
+        now = time.monotonic()
+        if now - self.writers_learnt_s > LEARN_WRITERS_S:
+            # While the writers are there: a plant's last statuses, sent as it ends (all a
+            # short lockstep run sends), come as it leaves the graph, unnamed from then on.
+            self._learn_writers()
         if not self.unnamed:
             return
-        held, looked, now = [], False, time.monotonic()
+        held, looked = [], False
         for taken_s, gid, message in self.unnamed:
             if gid not in self.writers and not looked:
                 self._learn_writers()
@@ -645,6 +655,7 @@ class Progress:
         from sus.nodes.interface import UNKNOWN_NODE_NAME
         from sus.nodes.readers import writer_gid
 
+        self.writers_learnt_s = time.monotonic()
         for offer in self.node.get_publishers_info_by_topic(DIAGNOSTICS_TOPIC):
             if offer.node_name != UNKNOWN_NODE_NAME:
                 self.writers[writer_gid(offer.endpoint_gid)] = \

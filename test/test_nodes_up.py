@@ -64,11 +64,28 @@ def test_lockstep_run_ends_by_itself(run):
 @pytest.mark.flaky(reruns=1, reruns_delay=2)
 def test_ctrl_c_stops_every_node(run):
     process = run(139, '--road', 'bump')
-    time.sleep(5.0)
+    for line in process.stdout:
+        if 'running in realtime mode' in line:
+            break
+    time.sleep(1.0)
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=30)
     assert ended_cleanly(process, output), output
     assert 'did not stop' not in output
+
+
+def test_a_run_of_a_duration_stopped_before_its_end_says_so_and_exits_130(run):
+    # A run of --duration 20 stopped at 3 s ended with 0, as one run to its end.
+    process = run(139, '--road', 'bump', '--duration', '20')
+    for line in process.stdout:
+        if 'running in realtime mode' in line:
+            break
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=30)
+    assert process.returncode == 130, output
+    assert re.search(r'^sus up: stopped at sim time \d+\.\d{3} s of 20 s$', output,
+                     re.MULTILINE), output
 
 
 def ctrl_c_as_the_first_node_starts(process, domain_id):
@@ -95,7 +112,10 @@ def test_ctrl_c_while_starting_leaves_no_node_behind(run):
     assert 'sus up: stopping' in output
     # Each node just started was stopped without a word (SIGTERM), a clean stop: a SIGINT
     # in CPython's start-up was "Fatal Python error: init_import_site" and a traceback.
-    assert ended_cleanly(process, output), output
+    # Before the first step, as a program stopped by Ctrl-C: 130, said (it was 0).
+    assert process.returncode == 130, output
+    assert output.splitlines()[-1] == 'sus up: stopped at sim time 0.000 s, before the ' \
+                                      'first step', output
     assert 'Fatal Python error' not in output and 'Traceback' not in output, output
     assert 'exited with status' not in output, output
 
@@ -104,7 +124,7 @@ def test_ctrl_c_while_starting_a_recorded_run_leaves_no_empty_bag_folder(run, tm
     bag = tmp_path / 'bag'
     process = run(210, '--record', str(bag), '--road', 'bump')
     output = ctrl_c_as_the_first_node_starts(process, 210)
-    assert ended_cleanly(process, output), output
+    assert process.returncode == 130, output
     assert 'Fatal Python error' not in output and 'error' not in output, output
     # Nothing recorded: no folder, as sus record leaves none when stopped before it records.
     assert not bag.exists(), list(bag.iterdir())
@@ -477,13 +497,17 @@ def test_sus_switch_asks_the_runs_sus_up(run, start_node):
 # What sus up says at a run's end of the plant's last statuses -----------------------------
 
 def plant_statuses(mode='realtime', missed=0, road_late=0, duplicated=0, fail_safe_steps=0,
-                   steps=30_000):
+                   steps=30_000, impersonated=0):
     from sus.topics import ControllerStatus, LoopStatus
 
+    impersonation = "'/stray' commands under the name '/controller', not its own" \
+        if impersonated else ''
     return (LoopStatus('plant', 1, '', mode=mode, steps=steps, missed_steps=missed,
                        road_samples_late=road_late),
             ControllerStatus('plant', 0, '', owner='/controller', commands_duplicated=duplicated,
-                             fail_safe_steps=fail_safe_steps))
+                             fail_safe_steps=fail_safe_steps,
+                             commands_impersonated=impersonated,
+                             last_impersonation=impersonation))
 
 
 def test_a_run_as_asked_is_said_nothing_of():
@@ -508,6 +532,9 @@ def test_the_emulators_faults_fail_the_run_the_controllers_fail_safe_is_its_resu
         "12 steps in fail-safe (the controller's)", False)
     assert verdict(*plant_statuses(duplicated=40)) == (
         'a second writer commanded as /controller (40 duplicated commands)', True)
+    # Never applied, yet a lockstep run with a stray under the owner's name ended with 0.
+    assert verdict(*plant_statuses(mode='lockstep', impersonated=54)) == (
+        "'/stray' commands under the name '/controller', not its own (54 commands)", True)
     # Lockstep has no deadline to miss.
     assert verdict(*plant_statuses('lockstep', missed=5, road_late=2)) == (
         'the plant stepped on a stale road: 2 road samples late', True)

@@ -107,8 +107,9 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sus.topics import CONTROLLER_STATUS, DIAGNOSTICS_TOPIC, ControllerStatus
+import sys
 rclpy.init()
-node = rclpy.create_node('faker')
+node = rclpy.create_node(sys.argv[1])
 publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
 KEY = ControllerStatus.KEYS['commands_duplicated']
 
@@ -131,8 +132,8 @@ def test_a_forger_of_the_plants_statuses_is_ignored(run, recorder):
 
     from sus.topics import DIAGNOSTICS_TOPIC
 
-    forger = subprocess.Popen([sys.executable, '-c', FORGER], env=ros_environment(183),
-                              start_new_session=True)
+    forger = subprocess.Popen([sys.executable, '-c', FORGER, 'faker'],
+                              env=ros_environment(183), start_new_session=True)
     try:
         recorder(183, {DIAGNOSTICS_TOPIC: DiagnosticArray}).wait_for_publishers(
             [DIAGNOSTICS_TOPIC])
@@ -148,6 +149,49 @@ def test_a_forger_of_the_plants_statuses_is_ignored(run, recorder):
     said = [line for line in output.splitlines() if 'ignoring statuses of the plant' in line]
     assert said == ["sus up: ignoring statuses of the plant written by /faker, not by the "
                     "run's /plant"], output
+
+
+def test_a_forger_named_as_the_plant_stops_the_run(run, recorder):
+    # Named plant, its statuses were taken as the plant's: a failed run was judged ok.
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from sus.topics import DIAGNOSTICS_TOPIC
+
+    forger = subprocess.Popen([sys.executable, '-c', FORGER, 'plant'],
+                              env=ros_environment(183), start_new_session=True)
+    try:
+        recorder(183, {DIAGNOSTICS_TOPIC: DiagnosticArray}).wait_for_publishers(
+            [DIAGNOSTICS_TOPIC])
+        process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '4')
+        output, _ = process.communicate(timeout=90)
+    finally:
+        forger.kill()
+        forger.wait()
+    assert process.returncode == 1, output
+    assert re.search(r'^sus up: error: another run came onto ROS domain 183 \(.*/diagnostics '
+                     r'is written by 2 nodes named /plant.*\); this one stopped$', output,
+                     re.MULTILINE), output
+
+
+def test_the_dampers_handed_over_from_outside_the_run_stop_it(run, recorder):
+    # A bystander's `ros2 param set /plant owner /evil` gave /evil the dampers for the rest
+    # of the run, exit 0.
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    process = run(182, '--road', 'bump', '--controller', 'passive', '--duration', '30')
+    running_in_realtime(process)
+    bystander = recorder(182, {}, 'bystander')
+    client = bystander.node.create_client(SetParameters, '/plant/set_parameters')
+    assert bystander.spin_until(client.service_is_ready, 30.0), 'no /plant/set_parameters'
+    request = SetParameters.Request(parameters=[Parameter(name='owner', value=ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value='/evil'))])
+    answer = bystander.call(client, request, timeout=1.0, attempts=10)
+    assert answer is not None and answer.results[0].successful, answer
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert 'sus up: error: the dampers were handed to /evil from outside this run' in output, \
+        output
 
 
 # F6: a stop in sus up's first moments, whatever the inherited disposition -----------------

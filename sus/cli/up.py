@@ -282,6 +282,11 @@ def _run(args):
                 # Nothing of this run can be trusted from here on.
                 fault = f'another run came onto ROS domain {progress.domain_id} ' \
                         f'({progress.other_runs}); this one stopped'
+            elif progress.foreign_owner:
+                # Someone took the dampers: the run is no longer the controller's.
+                fault = f'the dampers were handed to {progress.foreign_owner} from outside ' \
+                        f'this run (the plant\'s owner parameter set by another process; ' \
+                        f'sus switch goes through this sus up); this one stopped'
             elif recorder and recorder['recorder'].poll() is not None:
                 # Nothing more is recorded.
                 fault = f'the recorder ended during the run (status ' \
@@ -335,6 +340,10 @@ def _run(args):
             # What the plant sent as it ended, taken before the verdict, not left unread.
             progress.show(TAKEN_S)
             progress.close()
+        # Stopped before its end, by its statuses (a run of no --duration ends when stopped).
+        cut_short = bool(stopped_by) and progress is not None and (
+            progress.plant_sim_s == 0.0 or args.duration > 0
+            and not progress.reached(args.duration))
         if description is not None:
             os.unlink(description.name)
     ends = end_lines(codes, stopped, said, args.record)
@@ -353,7 +362,15 @@ def _run(args):
         fault = losses(args.record)
         if fault:
             say(f'sus up: error: {fault}', sys.stderr)
-    return 1 if failed or fault or run_fault else 0
+    if failed or fault or run_fault:
+        return 1
+    if cut_short:
+        # As a program stopped by Ctrl-C ends: not a run of the asked length.
+        say(f'sus up: stopped at sim time {progress.plant_sim_s:.3f} s'
+            + (f' of {args.duration:g} s' if args.duration > 0 else ', before the first step'),
+            sys.stderr)
+        return 130
+    return 0
 
 
 def say(text, stream=None):
@@ -410,8 +427,9 @@ def verdict(loop, controller):
 
     The emulator's: missed steps and road samples late (in real time more than
     TOLERATED_LATE_FRACTION of the steps), commands of a second writer under the owner's
-    name. The controller's own result: the steps the plant held the
-    fail-safe current, its commands having stopped, come late or been rejected.
+    name, commands of another node's writer under it (an impersonation, never applied).
+    The controller's own result: the steps the plant held the fail-safe current, its
+    commands having stopped, come late or been rejected.
     """
     clauses, fault = [], False
     if loop is not None:
@@ -427,6 +445,11 @@ def verdict(loop, controller):
     if controller is not None and controller.commands_duplicated:
         clauses.append(f'a second writer commanded as {controller.owner or "the owner"} '
                        f'({controller.commands_duplicated} duplicated commands)')
+        fault = True
+    if controller is not None and controller.commands_impersonated:
+        # Never applied, but someone on the domain tried to drive the dampers.
+        clauses.append(f'{controller.last_impersonation} ({controller.commands_impersonated} '
+                       f'commands)')
         fault = True
     if controller is not None and controller.fail_safe_steps:
         clauses.append(f"{controller.fail_safe_steps} steps in fail-safe (the controller's)")
@@ -569,6 +592,10 @@ class Progress:
         self.run_id = run_id
         # What a plant said of other runs on the domain, or a plant of another run.
         self.other_runs = ''
+        # The owners this run handed the dampers to (its controller, sus switch through it),
+        # and one handed them from outside it, by a parameter set on the plant.
+        self.handed = {OWNER}
+        self.foreign_owner = ''
         # Taken here, with each message's writer, never by the executor.
         self.readers = OwnReaders(self.node)
         self.diagnostics = self.readers.add(DiagnosticArray, DIAGNOSTICS_TOPIC,
@@ -656,10 +683,17 @@ class Progress:
         from sus.nodes.readers import writer_gid
 
         self.writers_learnt_s = time.monotonic()
+        plants = 0
         for offer in self.node.get_publishers_info_by_topic(DIAGNOSTICS_TOPIC):
             if offer.node_name != UNKNOWN_NODE_NAME:
-                self.writers[writer_gid(offer.endpoint_gid)] = \
-                    f'{offer.node_namespace.rstrip("/")}/{offer.node_name}'
+                name = f'{offer.node_namespace.rstrip("/")}/{offer.node_name}'
+                self.writers[writer_gid(offer.endpoint_gid)] = name
+                plants += name == PLANT_WRITER
+        if plants > 1:
+            # The plant has one: another node named as the plant, whose statuses could not
+            # be told from the plant's.
+            self.other_runs = f'{DIAGNOSTICS_TOPIC} is written by {plants} nodes named ' \
+                              f'{PLANT_WRITER}'
 
     def on_diagnostics(self, message, writer):
         """Take in the DiagnosticArray ``message`` that ``writer`` (its node's full name,
@@ -688,6 +722,9 @@ class Progress:
                     self.other_runs = status.other_runs
                 self.heard_s[PLANT_NODE] = time.monotonic()
                 self.plant_sim_s = status.sim_time_s or 0.0
+            elif isinstance(status, ControllerStatus) and status.owner \
+                    and status.owner not in self.handed:
+                self.foreign_owner = status.owner
 
             if self.quiet:
                 continue
@@ -737,7 +774,10 @@ class Progress:
     def answer(self, request):
         """The answer to a request of sus switch (sus.run_control), carried out by this
         node, which has discovered the run."""
-        from sus.cli.switch import answer
+        from sus.cli.switch import answer, node_name
+        target = request.get('switch', {}).get('to') if isinstance(request, dict) else None
+        if isinstance(target, str) and target:
+            self.handed.add(node_name(target))
         return answer(self.switcher, request)
 
     def close(self):

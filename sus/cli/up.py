@@ -288,10 +288,14 @@ def _run(args):
                         f'this run (the plant\'s owner parameter set by another process; ' \
                         f'sus switch goes through this sus up); this one stopped'
             elif recorder and recorder['recorder'].poll() is not None:
-                # Nothing more is recorded.
-                fault = f'the recorder ended during the run (status ' \
-                        f'{recorder["recorder"].returncode}); {args.record} holds what it ' \
-                        f'wrote until then (sus bag info, sus bag repair)'
+                # Nothing more is recorded. Status 2 before its first status: it refused to
+                # start, its line above says why (another run's bag made there meanwhile).
+                code = recorder['recorder'].returncode
+                refused = code == 2 and RECORDER_NODE not in progress.heard_s
+                fault = f'the recorder ended during the run (status {code}); ' + (
+                    'it refused its bag folder (its line above): nothing of this run is '
+                    'recorded' if refused else f'{args.record} holds what it wrote until '
+                                               f'then (sus bag info, sus bag repair)')
                 said.add('recorder')
             elif progress.recording.stalled:
                 fault = f'{progress.recording.stalled}; {args.record} holds what it ' \

@@ -41,8 +41,11 @@ WRITER = textwrap.dedent("""
     publications = interface.Publications(node, patience_s=20.0)
     publisher = publications.track(node.create_publisher(
         String, 'held', QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)))
-    while not any(info.node_name == 'held_reader'
-                  for info in node.get_subscriptions_info_by_topic('held')):
+    # Matched by the writer itself, not only seen in the graph: unmatched, there is no one to
+    # wait for (it closed at once, twice in a loaded suite).
+    while publisher.get_subscription_count() == 0 or not any(
+            info.node_name == 'held_reader'
+            for info in node.get_subscriptions_info_by_topic('held')):
         time.sleep(0.05)
     print('matched', flush=True)
     input()   # the reader is stopped

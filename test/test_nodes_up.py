@@ -404,10 +404,12 @@ def test_a_run_stops_at_once_when_another_comes_onto_its_domain(run, start_node)
                run_id='20261221T000000-0ther0')
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
-    # The newcomer may be seen before its name is.
-    assert re.search(r'^sus up: error: another run came onto ROS domain 226 \(suspension/state '
-                     r'is published by /plant, (/plant|a node not yet named)(; /clock is '
-                     r'published by /plant, (/plant|a node not yet named))?\); this one stopped$',
+    # The newcomer may be seen before its name is; by the plant (its states and /clock), or
+    # by sus up first (a second /plant writing statuses).
+    assert re.search(r'^sus up: error: another run came onto ROS domain 226 \(((suspension/'
+                     r'state is published by /plant, (/plant|a node not yet named)(; /clock is '
+                     r'published by /plant, (/plant|a node not yet named))?)|/diagnostics is '
+                     r'written by 2 nodes named /plant)\); this one stopped$',
                      output, re.MULTILINE), output
 
 

@@ -127,21 +127,24 @@ rclpy.spin(node)
 '''
 
 
-def test_a_forger_of_the_plants_statuses_is_ignored(run, recorder):
+def beside_a_forger(run, recorder, name):
+    """(sus up, its output) of a 4 s run beside FORGER as a node named ``name``."""
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from sus.topics import DIAGNOSTICS_TOPIC
-
-    forger = subprocess.Popen([sys.executable, '-c', FORGER, 'faker'],
+    forger = subprocess.Popen([sys.executable, '-c', FORGER, name],
                               env=ros_environment(183), start_new_session=True)
     try:
         recorder(183, {DIAGNOSTICS_TOPIC: DiagnosticArray}).wait_for_publishers(
             [DIAGNOSTICS_TOPIC])
         process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '4')
-        output, _ = process.communicate(timeout=90)
+        return process, process.communicate(timeout=90)[0]
     finally:
         forger.kill()
         forger.wait()
+
+
+def test_a_forger_of_the_plants_statuses_is_ignored(run, recorder):
+    process, output = beside_a_forger(run, recorder, 'faker')
     # It was: "sus up: error: a second writer commanded as /controller (40 duplicated
     # commands)", exit 1.
     assert 'duplicated commands' not in output, output
@@ -153,20 +156,7 @@ def test_a_forger_of_the_plants_statuses_is_ignored(run, recorder):
 
 def test_a_forger_named_as_the_plant_stops_the_run(run, recorder):
     # Named plant, its statuses were taken as the plant's: a failed run was judged ok.
-    from diagnostic_msgs.msg import DiagnosticArray
-
-    from sus.topics import DIAGNOSTICS_TOPIC
-
-    forger = subprocess.Popen([sys.executable, '-c', FORGER, 'plant'],
-                              env=ros_environment(183), start_new_session=True)
-    try:
-        recorder(183, {DIAGNOSTICS_TOPIC: DiagnosticArray}).wait_for_publishers(
-            [DIAGNOSTICS_TOPIC])
-        process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '4')
-        output, _ = process.communicate(timeout=90)
-    finally:
-        forger.kill()
-        forger.wait()
+    process, output = beside_a_forger(run, recorder, 'plant')
     assert process.returncode == 1, output
     assert re.search(r'^sus up: error: another run came onto ROS domain 183 \(.*/diagnostics '
                      r'is written by 2 nodes named /plant.*\); this one stopped$', output,

@@ -139,6 +139,7 @@ PLANT_NODE = 'plant'
 LOOP = 'loop'
 CONTROLLER = 'controller'
 PUBLISHED = 'published'
+PARAMETERS = 'parameters'   # ``<node>: parameters``: a parameter set at run time
 
 
 def status_name(node, kind):

@@ -50,8 +50,12 @@ def test_unknown_names(start_node):
 
 
 def test_run_time_changes_are_checked_and_said(start_node, recorder):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from sus.topics import DIAGNOSTICS_TOPIC, PARAMETERS, status_name
+
     controller = start_node('controller', 135, '-p', 'law:=continuous_skyhook')
-    probe = recorder(135, {})
+    probe = recorder(135, {DIAGNOSTICS_TOPIC: DiagnosticArray})
     client = probe.node.create_client(SetParameters, '/controller/set_parameters')
 
     def set_parameter(name, value):
@@ -84,6 +88,11 @@ def test_run_time_changes_are_checked_and_said(start_node, recorder):
     while not re.search(said, controller.output()) and time.monotonic() < end:
         time.sleep(0.1)
     assert re.search(said, controller.output()), controller.output()
+    # And on /diagnostics, so in a recorded run's bag (its description keeps the start value).
+    name = status_name('controller', PARAMETERS)
+    assert probe.spin_until(lambda: any(
+        status.name == name for message in probe.messages(DIAGNOSTICS_TOPIC)
+        for status in message.status), 10.0), 'no parameters status'
     result = set_parameter('use_sim_time', ParameterValue(type=ParameterType.PARAMETER_BOOL,
                                                           bool_value=True))
     assert not result.successful and 'fixed for the run' in result.reason, result.reason

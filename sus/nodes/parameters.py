@@ -11,6 +11,7 @@ core's reason.
 
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -30,6 +31,7 @@ from sus.config import (
     section,
 )
 from sus.node_parameters import NODES
+from sus.topics import PARAMETERS, status_name
 from sus_plant import ParameterError
 from sus_plant.schema import schema
 
@@ -230,10 +232,16 @@ class NodeParameters:
     def _apply(self, parameters):
         for apply, built in self._pending:
             apply(built)
-        # Said where it is made, as nothing else tells of it: the run's description (and a
-        # bag's) holds the values the node started with.
+        # Said where it is made, and on /diagnostics (so in a recorded run's bag), as
+        # nothing else tells of it: the run's description holds the start values.
         for name, before, after in self._changes:
-            self.node.get_logger().warning(f'{name} set at run time: {before!r} -> {after!r}')
+            said = f'{name} set at run time: {before!r} -> {after!r}'
+            self.node.get_logger().warning(said)
+            self.node.publications.diagnostics.publish(DiagnosticArray(status=[
+                DiagnosticStatus(level=DiagnosticStatus.WARN, message=said,
+                                 name=status_name(self.node.get_name(), PARAMETERS),
+                                 hardware_id=self.node.get_name(),
+                                 values=[KeyValue(key=name, value=repr(after))])]))
         self._pending, self._changes = [], []
 
 

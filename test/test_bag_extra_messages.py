@@ -16,7 +16,7 @@ from sus.bag.reader import Bag
 from sus.bag.topics import APPLIED, COMMAND, PLANT_TOPICS
 from sus.bag.writer import BagWriter
 from sus.cli.main import main
-from sus.topics import DIAGNOSTICS_TOPIC, JOINT_STATE, PUBLISHED, status_name
+from sus.topics import DIAGNOSTICS_TOPIC, JOINT_STATE, PARAMETERS, PUBLISHED, status_name
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 RUN = {'run_id': '20261224T000000-0a1b2c'}
@@ -36,12 +36,14 @@ def _diagnostics(node, kind, values):
     return bytes(STORE.serialize_cdr(array, 'diagnostic_msgs/msg/DiagnosticArray'))
 
 
-def _run_bag(path, bystander=(), forged=0, standby=0):
+def _run_bag(path, bystander=(), forged=0, standby=0, set_at_run_time=()):
     """A run's bag of the plant's topics over STEPS steps of 1 ms, with the plant's report of
     what it published; ``bystander``: the steps whose body state a publisher that sent no
     report republished with the step's stamp, 1000 m; ``forged``: that many reports of what
     road published, each written by /intruder as the recorder's status says; ``standby``:
-    that many commands of a controller started by hand, which sends no report (killed)."""
+    that many commands of a controller started by hand, which sends no report (killed);
+    ``set_at_run_time``: (node, what it said) of a parameter set while the run ran, each in a
+    status of the node's own (counted in its report as one /diagnostics message)."""
     corner = np.arange(1, 9)
     topics = [*PLANT_TOPICS, APPLIED, COMMAND]
     with BagWriter(path, custom=RUN) as writer:
@@ -62,9 +64,17 @@ def _run_bag(path, bystander=(), forged=0, standby=0):
                 writer.write(handles[BODY], k * 1_000_000 + 2,
                              _joint_state(k, np.full(8, 1000.0), v, []))
         end = STEPS * 1_000_000
+        types = STORE.types
+        for i, (node, said) in enumerate(set_at_run_time):
+            array = types['diagnostic_msgs/msg/DiagnosticArray'](
+                types['std_msgs/msg/Header'](types['builtin_interfaces/msg/Time'](0, 0), ''),
+                [types['diagnostic_msgs/msg/DiagnosticStatus'](
+                    1, status_name(node, PARAMETERS), said, node, [])])
+            writer.write(diagnostics, end // 2 + i, bytes(STORE.serialize_cdr(
+                array, 'diagnostic_msgs/msg/DiagnosticArray')))
         writer.write(diagnostics, end, _diagnostics(
             'plant', PUBLISHED, [(topic, str(STEPS)) for topic in sorted(topics)]
-            + [(DIAGNOSTICS_TOPIC, '1')]))
+            + [(DIAGNOSTICS_TOPIC, str(1 + len(set_at_run_time)))]))
         sent = [end + 1 + i for i in range(forged)]
         for sent_ns in sent:
             writer.write(diagnostics, sent_ns, _diagnostics(
@@ -175,3 +185,12 @@ def test_commands_of_a_controller_that_sent_no_report_are_no_defect(tmp_path):
     assert result.complete and result.extra == []
     assert [(c.topic, c.published, c.recorded) for c in result.counts
             if c.topic == COMMAND] == [(COMMAND, STEPS, STEPS + 300)]
+
+
+def test_a_parameter_set_at_run_time_is_said_by_bag_info(tmp_path, capsys):
+    # The run's description keeps the start value; only the node's status says the change.
+    said = 'pitch_mode.amplitude_m set at run time: 0.05 -> 0.06'
+    result = check(Bag(_run_bag(tmp_path / 'set', set_at_run_time=[('plant', said)])))
+    assert result.complete and result.set_at_run_time == [f'plant: {said}']
+    assert main(['bag', 'info', str(tmp_path / 'set')]) == 0
+    assert f'set at run time: plant: {said}' in capsys.readouterr().out.splitlines()

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 from sus.bag.errors import BagError
 from sus.diagnostics import StatusWatcher
-from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, PUBLISHED, parse, resolved
+from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, PARAMETERS, PUBLISHED, parse, resolved
 
 #: The kind of the recorder's status ``<recorder>: reports``: the end-of-run reports it took
 #: from a writer of another node than the one they name (sus.nodes.recorder), one value
@@ -71,12 +71,17 @@ class Check:
     distrusted : list of str
         Why reports of the bag are taken as none, one clause each: a report another node
         wrote, as the recorder saw it; a node's two different reports.
+    set_at_run_time : list of str
+        The parameters set while the run ran, as their nodes said them (``<node>:
+        parameters``): ``road: pitch_mode.amplitude_m set at run time: 0.05 -> 0.06``. The
+        run's description gives the values the nodes started with.
     """
 
     counts: list
     unreported: dict
     run: bool
     distrusted: list = field(default_factory=list)
+    set_at_run_time: list = field(default_factory=list)
 
     @property
     def lost(self):
@@ -158,7 +163,7 @@ def check(bag, each=None):
     holds more messages of a reported topic than the nodes reported (Check.extra).
     """
     watcher, recorded, store = StatusWatcher(), Counter(), None
-    reports, forged = [], {}
+    reports, forged, set_at_run_time = [], {}, []
     for message in bag.messages(tolerate_damage=True):
         recorded[message.topic] += 1
         if each is not None:
@@ -174,6 +179,8 @@ def check(bag, each=None):
                     reports.append(_Report(parse(status), message.publish_time_ns, i == 0))
                 elif kind == REPORTS:
                     forged.update(_forged(status))
+                elif kind == PARAMETERS:
+                    set_at_run_time.append(f'{status.hardware_id}: {status.message}')
     published, distrusted, uncounted = _believed(reports, forged)
     totals = Counter()
     for counts in published.values():
@@ -185,7 +192,8 @@ def check(bag, each=None):
     recorded[DIAGNOSTICS_TOPIC] = sum(watcher.messages[node] - uncounted[node]
                                       for node in published)
     result = Check([TopicCount(topic, totals[topic], recorded[topic])
-                    for topic in sorted(totals)], unreported, run, distrusted)
+                    for topic in sorted(totals)], unreported, run, distrusted,
+                   set_at_run_time)
     if distrusted or result.extra:
         raise DistrustedReports(bag.path, result)
     return result

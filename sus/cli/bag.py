@@ -92,6 +92,8 @@ def _info(path):
         print(f'not believed, taken as no report: {why}')
     for key, value in bag.custom.items():
         print(f'{key}: {value}')
+    for said in result.set_at_run_time:   # the description above gives the start values
+        print(f'set at run time: {said}')
     for error in bag.damage:
         print(f'damaged: {error}')
     return 1 if bag.damage or not result.complete else 0

@@ -266,8 +266,11 @@ def _run(args):
                     not progress.reached(args.duration):
                 # Its last statuses, sent as it ended, may be on their way still.
                 progress.show(LAST_STATUS_S, until=lambda: progress.reached(args.duration))
+            # A plant this node never heard from ended with 0 at its end too: a short
+            # lockstep run's can be over before this node has discovered it.
             early = {node: code for node, code in ended.items()
-                     if not (node == 'plant' and code == 0 and progress.reached(args.duration))}
+                     if not (node == 'plant' and code == 0 and (
+                         progress.reached(args.duration) or PLANT_NODE not in progress.heard_s))}
             if early:
                 # Any node that ends before the run's end (the plant's, at its duration),
                 # whatever its status: a bystander's lifecycle shutdown of the controller

@@ -15,6 +15,11 @@ _NOT_REGULAR = ((stat.S_ISDIR, 'directory'), (stat.S_ISFIFO, 'FIFO'),
                 (stat.S_ISSOCK, 'socket'))
 
 
+def kind_of(mode):
+    """What a file of ``mode`` (st_mode) that is no regular file is: 'FIFO', 'directory'..."""
+    return next((kind for test, kind in _NOT_REGULAR if test(mode)), 'special file')
+
+
 class NotAText(ValueError):
     """The path names something other than a regular file of at most MAX_TEXT_BYTES."""
 
@@ -31,8 +36,7 @@ def read_text(path):
     mode = os.fstat(descriptor).st_mode
     if not stat.S_ISREG(mode):
         os.close(descriptor)
-        kind = next((kind for test, kind in _NOT_REGULAR if test(mode)), 'special file')
-        raise NotAText(f'not a regular file (a {kind})')
+        raise NotAText(f'not a regular file (a {kind_of(mode)})')
     with open(descriptor, 'rb') as file:
         data = file.read(MAX_TEXT_BYTES + 1)   # the file may grow as it is read
     if len(data) > MAX_TEXT_BYTES:

@@ -39,6 +39,7 @@ from sus.bag.errors import (
     UnlistedFile,
 )
 from sus.bag.records import MAGIC, salvage, scan
+from sus.text_file import kind_of
 
 
 @dataclass
@@ -249,7 +250,7 @@ def check_files(paths):
         try:
             status = os.stat(path)
             if not stat.S_ISREG(status.st_mode):
-                raise BagError(f'{path}: not a regular file (a {_kind(status.st_mode)})')
+                raise BagError(f'{path}: not a regular file (a {kind_of(status.st_mode)})')
             with open(path, 'rb') as stream:
                 head = stream.read(len(MAGIC))
         except OSError as error:
@@ -260,16 +261,6 @@ def check_files(paths):
                            f'messages would be read twice; keep one of the names')
         if head != MAGIC:
             raise NotMcapFile(path)
-
-
-#: What a file that is no regular file is, as sus.text_file says it.
-_NOT_REGULAR = ((stat.S_ISDIR, 'directory'), (stat.S_ISFIFO, 'FIFO'),
-                (stat.S_ISCHR, 'character device'), (stat.S_ISBLK, 'block device'),
-                (stat.S_ISSOCK, 'socket'))
-
-
-def _kind(mode):
-    return next((kind for test, kind in _NOT_REGULAR if test(mode)), 'special file')
 
 
 def copies(paths):

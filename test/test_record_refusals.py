@@ -43,13 +43,13 @@ def test_an_invalid_topic_name_and_an_unknown_type_are_refused_one_line_each(tmp
                   "type name of the form pkg/msg/Type)"),
 ])
 def test_each_refusal_names_its_rule(topic, why):
-    from sus.cli.record import checked_topics
+    from sus.nodes.recorder import checked_topics
 
     assert checked_topics([topic]) == ([], [why])
 
 
 def test_valid_names_are_expanded_as_the_recorders_node_would():
-    from sus.cli.record import checked_topics
+    from sus.nodes.recorder import checked_topics
 
     assert checked_topics(['/a', 'b', '~/c', '/d:std_msgs/msg/Header', 'e:std_msgs/Header']) \
         == (['/a', '/b', '/recorder/c', '/d:std_msgs/msg/Header', '/e:std_msgs/Header'], [])

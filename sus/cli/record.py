@@ -54,6 +54,9 @@ def add_arguments(parser):
 def main(args):
     import sys
 
+    from sus.nodes.recorder import checked_topics
+
+    # The check the recorder node makes of its topics, before anything starts.
     topics, refused = checked_topics(args.topics)
     for why in refused:   # before anything starts, each in one line
         print(f'sus record: error: {why}', file=sys.stderr)
@@ -63,15 +66,6 @@ def main(args):
     custom = _custom(args)
     return record(output, topics, custom, args.max_duration, args.max_size,
                   args.realtime_priority)
-
-
-def checked_topics(topics):
-    """([TOPIC or TOPIC:TYPE, the name expanded as the recorder's node would, ~/x to
-    /recorder/x], [why each refused one is refused]) of the TOPIC arguments: the check the
-    recorder node makes of its ``topics`` (sus.nodes.recorder.checked_topics)."""
-    from sus.nodes.recorder import checked_topics
-
-    return checked_topics(topics)
 
 
 def record(output, topics=(), custom=None, max_duration_s=None, max_size_bytes=None,

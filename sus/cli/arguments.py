@@ -12,23 +12,23 @@ MAX_DOMAIN_ID = 232
 
 
 def positive_float(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (finite, > 0.0)')
-    return value
+    return _finite(text, '>')
 
 
 def non_negative_float(text):
     """A finite number >= 0 (a time [s]): NaN and infinity are no time to wait or skip."""
+    return _finite(text, '>=')
+
+
+def _finite(text, bound):
+    """The finite number ``text`` names, ``bound`` ('>' or '>=') 0.0."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (finite, >= 0.0)')
+    if not (math.isfinite(value) and (value > 0.0 if bound == '>' else value >= 0.0)):
+        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (finite, '
+                                         f'{bound} 0.0)')
     return value
 
 

@@ -21,7 +21,7 @@ import sys
 import time
 
 from sus.diagnostics import StatusWatcher
-from sus.processes import ros_environment, stop
+from sus.processes import paced_priority, ros_environment, stop
 from sus.topics import DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC
 
 GOALS = """goals: lateness p99 < 50 us, 0 missed steps in 60 s, latency p99 < 400 us,
@@ -105,8 +105,8 @@ def stop_load(load):
 
 def start(mode, duration_s, env, standby=0):
     node_args = {
-        'road': ('road', ['-p', 'profile:=pitch_mode']),
-        'controller': ('controller', ['-p', 'law:=continuous_skyhook']),
+        'road': ('road', ['-p', 'profile:=pitch_mode', *paced_priority(mode)]),
+        'controller': ('controller', ['-p', 'law:=continuous_skyhook', *paced_priority(mode)]),
         **{f'standby {i + 1}': ('controller', ['-p', 'law:=continuous_skyhook', '-p',
                                                'initial_state:=inactive', '-r',
                                                f'__node:=standby_{i + 1}'])

@@ -15,30 +15,45 @@
      5 s here, ten announcements, so that a process starved of CPU for a while is kept. Not
      shorter: each lease, every participant checks every other one's in its event thread,
      and Fast DDS 2.14 can deadlock when that check meets the deletion of an endpoint
-     (eProsima/Fast-DDS#6502, seen once here with a 2 s lease). -->
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <participant profile_name="sus_participant" is_default_profile="true">
-    <rtps>
-      <builtin>
-        <discovery_config>
-          <leaseDuration>
-            <sec>5</sec>
-            <nanosec>0</nanosec>
-          </leaseDuration>
-          <leaseAnnouncement>
-            <sec>0</sec>
-            <nanosec>500000000</nanosec>
-          </leaseAnnouncement>
-        </discovery_config>
-      </builtin>
-    </rtps>
-  </participant>
-  <publisher profile_name="sus_writer" is_default_profile="true">
-    <times>
-      <heartbeatPeriod>
-        <sec>0</sec>
-        <nanosec>20000000</nanosec>
-      </heartbeatPeriod>
-    </times>
-  </publisher>
-</profiles>
+     (eProsima/Fast-DDS#6502, seen once here with a 2 s lease).
+     Fast DDS writes its log lines, errors among them, to the standard output by default:
+     a tool's output is its data (the JSON scorecard of sus bench once began with a DDS
+     error). To the standard error here, all of them. -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="sus_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>5</sec>
+              <nanosec>0</nanosec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+    <publisher profile_name="sus_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>20000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </publisher>
+  </profiles>
+  <log>
+    <use_default>FALSE</use_default>
+    <consumer>
+      <class>StdoutErrConsumer</class>
+      <property>
+        <name>stderr_threshold</name>
+        <value>Log::Kind::Info</value>
+      </property>
+    </consumer>
+  </log>
+</dds>

@@ -13,9 +13,9 @@ from sus_plant.schema import parameter
 from sus_road import ROADS
 
 
-def _realtime_priority():
+def _realtime_priority(ignored='where not permitted'):
     return parameter('-', (0, 99), 'SCHED_FIFO priority of the process, 0 to leave the '
-                     'scheduler alone; ignored where not permitted')
+                     f'scheduler alone; ignored {ignored}')
 
 
 def _run_id():
@@ -42,7 +42,8 @@ class PlantParameters:
         None, None, 'start only once a command answers state 0; if false, start at once, '
         'at the fail-safe current')
     wait_for_node: str = _wait_for_node('start')
-    realtime_priority: int = _realtime_priority()
+    realtime_priority: int = _realtime_priority(
+        'where not permitted and in lockstep mode (its time is simulated)')
     run_id: str = _run_id()
     # 100 000 steps: 100 s at 1 kHz.
     watchdog_timeout_steps: int = parameter(

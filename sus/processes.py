@@ -41,6 +41,8 @@ RECORDED_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in TYPES.items
 # What the plant's emulated sensors publish (publish_sensors), recorded in sensor mode.
 RECORDED_SENSOR_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in SENSOR_TYPES.items())
 RECORDER_NODE = 'recorder'
+# The arguments of a sus node that leave the scheduler alone.
+ORDINARY_PRIORITY = ('-p', 'realtime_priority:=0')
 # Below the plant's and the controller's (50) and the road's (45), above every ordinary
 # process: a recorder starved of CPU for seconds would need more than the writers keep.
 RECORDER_PRIORITY = 40
@@ -55,6 +57,15 @@ def new_run_id():
 def node_command(node, ros_args):
     """Command line of the sus node ``node`` (road, plant, controller) with ``ros_args``."""
     return [sys.executable, '-m', f'sus.nodes.{node}', '--ros-args', *ros_args]
+
+
+def paced_priority(mode):
+    """The arguments of the road and the controller of a run in ``mode`` (paced by the
+    plant) on their priority: ordinary in lockstep, whose time is simulated, whose results
+    are the same however it is scheduled, and which goes as fast as its nodes do. At
+    SCHED_FIFO, they held both CPUs of a 2-core machine from everything else. (The plant
+    sees its mode itself.)"""
+    return ORDINARY_PRIORITY if mode == 'lockstep' else ()
 
 
 def recorder_command(bag, description_file, topics=RECORDED_TOPICS):

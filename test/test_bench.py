@@ -38,8 +38,10 @@ def bench(domain_id, tmp_path, *words, suite=SUITE, timeout=300):
                              '--out', str(out), '--json', '--quiet', *words],
                             env=ros_environment(domain_id), capture_output=True, text=True,
                             timeout=timeout)
-    card = json.loads(result.stdout) if result.stdout.startswith('{') else None
-    return result, card
+    # A scorecard, whatever it says, is all of stdout (a DDS error once came before it).
+    scored = result.returncode in (0, 1)
+    assert scored == result.stdout.startswith('{'), result.stdout + result.stderr
+    return result, json.loads(result.stdout) if scored else None
 
 
 # A stalled controller never finishes: a short wall-clock limit ends it.

@@ -27,15 +27,19 @@ A_NODE = ('import os, sys; from sus.nodes.main import run_node\n'
 
 
 def run(code, **env):
-    """``code`` in a Python of its own with ``env``; what it printed (Fast DDS logs to
-    stdout)."""
+    """``code`` in a Python of its own with ``env``; what it printed."""
+    done = run_apart(code, **env)
+    return done.stdout + done.stderr
+
+
+def run_apart(code, **env):
+    """``code`` in a Python of its own with ``env``, its stdout and stderr apart."""
     environment = {**os.environ, 'ROS_DOMAIN_ID': '208',
                    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     environment.pop(FAST_DDS_PROFILES_VARIABLE, None)
     environment.update(env)
-    done = subprocess.run([sys.executable, '-c', code], env=environment, capture_output=True,
+    return subprocess.run([sys.executable, '-c', code], env=environment, capture_output=True,
                           text=True, timeout=60)
-    return done.stdout + done.stderr
 
 
 def test_fast_dds_reads_the_profile_without_a_word(tmp_path):
@@ -44,6 +48,19 @@ def test_fast_dds_reads_the_profile_without_a_word(tmp_path):
     broken = tmp_path / 'broken.xml'
     broken.write_text(PROFILES.read_text().replace('heartbeatPeriod', 'heartbeatPeriodX'))
     assert 'XMLPARSER' in run(A_PUBLISHER, **{FAST_DDS_PROFILES_VARIABLE: str(broken)})
+
+
+def test_its_log_lines_go_to_stderr_leaving_stdout_to_the_program():
+    """By default Fast DDS writes its errors to stdout: a scorecard of sus bench --json that
+    began with one was no JSON."""
+    # Past domain 232 its ports are out of range: an error of its log, "... -> Function ...".
+    past_the_ports = {FAST_DDS_PROFILES_VARIABLE: str(PROFILES), 'ROS_DOMAIN_ID': '233'}
+    done = run_apart(A_PUBLISHER, **past_the_ports)
+    assert ' -> Function ' in done.stderr, done.stderr
+    assert ' -> Function ' not in done.stdout, done.stdout
+    # The check can fail: Fast DDS's own settings.
+    done = run_apart(A_PUBLISHER, ROS_DOMAIN_ID='233')
+    assert ' -> Function ' in done.stdout, done.stdout
 
 
 def test_every_node_runs_with_it_unless_the_environment_names_one(tmp_path):

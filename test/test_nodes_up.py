@@ -234,9 +234,11 @@ def test_a_stopped_recorder_is_woken_at_the_end_to_close_its_bag(run, tmp_path):
         # It waited for the stopped recorder for RECORDER_STOP_TIMEOUT_S (300 s), saying
         # nothing.
         output, _ = process.communicate(timeout=90)
-    finally:
-        if process.poll() is None:   # the recorder, stopped still, would hold the output open
-            os.kill(recorder, signal.SIGKILL)
+    except subprocess.TimeoutExpired:
+        os.kill(recorder, signal.SIGKILL)   # stopped still, it would hold the output open
+        process.send_signal(signal.SIGINT)
+        pytest.fail(f'sus up had not ended 90 s after its recorder stopped; it said:\n'
+                    f'{process.communicate(timeout=60)[0]}')
     assert time.monotonic() - stopped < 60.0
     assert process.returncode == 1, output
     assert re.search(r'^sus up: error: the recorder has reported nothing for \d+ s \(stopped, '

@@ -120,3 +120,45 @@ def test_a_real_time_process_can_start_ordinary_children():
     if not report['fifo']:
         pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
     assert report == {'fifo': True, 'self': os.SCHED_FIFO, 'child': os.SCHED_OTHER}
+
+
+def waiting_scheduling(start_node, mode):
+    """The scheduling of a plant in ``mode`` once it waits for the road (after setting its
+    priority, before it steps)."""
+    plant = start_node('plant', DOMAIN_ID, '-p', f'mode:={mode}')
+    end = time.monotonic() + 30.0
+    while 'waiting for the road' not in plant.output() and time.monotonic() < end:
+        time.sleep(0.1)
+    assert 'waiting for the road' in plant.output(), plant.output()
+    policy = scheduling(plant.process.pid)
+    plant.stop()
+    return policy
+
+
+def test_a_lockstep_plant_runs_at_ordinary_priority(start_node):
+    """Its time is simulated, and it goes flat out spinning on its readers: at SCHED_FIFO
+    it held a CPU from everything else, another run's real-time nodes among them."""
+    if waiting_scheduling(start_node, 'realtime') != [os.SCHED_FIFO, default_priority('plant')]:
+        pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+    assert waiting_scheduling(start_node, 'lockstep') == [os.SCHED_OTHER, 0]
+
+
+def test_the_road_and_controller_of_a_lockstep_run_are_started_ordinary():
+    from sus.bench.run import Controller, scenario_commands
+    from sus.bench.suite import load_suite
+    from sus.cli.main import build_parser
+    from sus.cli.up import node_commands
+    from sus.processes import ORDINARY_PRIORITY
+
+    def ordinary(command):
+        return any(command[i:i + 2] == list(ORDINARY_PRIORITY) for i in range(len(command)))
+
+    suite = load_suite('quick')
+    for mode in ('lockstep', 'realtime'):
+        args = build_parser(['up']).parse_args(['up', '--mode', mode])
+        benched = scenario_commands(suite.scenarios[0], suite, Controller.from_law('passive'),
+                                    mode, 0.0, None, [], 'run')
+        for commands in (node_commands(args, 'run'), benched):
+            assert [ordinary(commands['road']), ordinary(commands['controller'])] == \
+                [mode == 'lockstep'] * 2, commands
+            assert not ordinary(commands['plant'])   # it sees its mode itself

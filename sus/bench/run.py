@@ -20,10 +20,12 @@ import numpy as np
 
 from sus.diagnostics import StatusWatcher
 from sus.processes import (
+    ORDINARY_PRIORITY,
     RECORDER_NODE,
     RECORDER_STOP_TIMEOUT_S,
     new_run_id,
     node_command,
+    paced_priority,
     recorder_command,
     ros_environment,
     start,
@@ -91,7 +93,7 @@ class Controller:
                 command += ['-p', f'compute_delay_s:={float(compute_delay_s)!r}']
             if cpu_share is not None:
                 # A SCHED_FIFO task is outside the CFS quota: leave the scheduler alone.
-                command += ['-p', 'realtime_priority:=0']
+                command += ORDINARY_PRIORITY
         return cpu_share.wrap(command) if cpu_share is not None else command
 
 
@@ -121,6 +123,27 @@ class Outcome:
                 or self.simulated_s >= self.duration_s - END_TOLERANCE_S:
             return None
         return self.simulated_s
+
+
+def scenario_commands(scenario, suite, controller, mode, compute_delay_s, cpu_share, files,
+                      run_id):
+    """{node: command line} of the road, the plant and the controller of a run of
+    ``scenario`` (run_scenario's arguments; ``files`` the params files' words)."""
+    # Both wait for the recorder, so that it holds the run from its first state.
+    common = ['-p', f'wait_for_node:={RECORDER_NODE}', '-p', f'run_id:={run_id}', *files]
+    paced = paced_priority(mode)
+    road_args = [f'{scenario.road}.{key}:={value}' for key, value in scenario.road_params.items()]
+    return {
+        'road': node_command('road', ['-p', f'profile:={scenario.road}', '-p',
+                                      'use_sim_time:=true', *common, *paced,
+                                      *(word for arg in road_args for word in ('-p', arg))]),
+        'plant': node_command('plant', ['-p', f'mode:={mode}',
+                                        '-p', f'duration_s:={scenario.duration_s!r}',
+                                        '-p', f'command_timeout_s:={suite.command_timeout_s!r}',
+                                        *common]),
+        'controller': controller.command_line(compute_delay_s, cpu_share,
+                                              [*files, '-p', f'run_id:={run_id}', *paced]),
+    }
 
 
 def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute_delay_s=0.0,
@@ -161,20 +184,8 @@ def run_scenario(scenario, suite, controller, bag, domain_id, mode=None, compute
     description = _describe(scenario, suite, controller, mode, compute_delay_s, cpu_share,
                             params_files, run_id)
     files = [word for path in params_files.values() for word in ('--params-file', str(path))]
-    # Both wait for the recorder, so that it holds the run from its first state.
-    common = ['-p', f'wait_for_node:={RECORDER_NODE}', '-p', f'run_id:={run_id}', *files]
-    road_args = [f'{scenario.road}.{key}:={value}' for key, value in scenario.road_params.items()]
-    commands = {
-        'road': node_command('road', ['-p', f'profile:={scenario.road}', '-p',
-                                      'use_sim_time:=true', *common,
-                                      *(word for arg in road_args for word in ('-p', arg))]),
-        'plant': node_command('plant', ['-p', f'mode:={mode}',
-                                        '-p', f'duration_s:={scenario.duration_s!r}',
-                                        '-p', f'command_timeout_s:={suite.command_timeout_s!r}',
-                                        *common]),
-        'controller': controller.command_line(compute_delay_s, cpu_share,
-                                              [*files, '-p', f'run_id:={run_id}']),
-    }
+    commands = scenario_commands(scenario, suite, controller, mode, compute_delay_s,
+                                 cpu_share, files, run_id)
     logs = {name: open(f'{bag}.{name}.log', 'w') for name in ('recorder', *commands)}
     watch = _PlantWatch(env)
     started = time.monotonic()

@@ -36,6 +36,7 @@ from sus.processes import (
     RECORDER_STOP_TIMEOUT_S,
     new_run_id,
     node_command,
+    paced_priority,
     recorder_command,
     ros_environment,
     signal_running,
@@ -113,11 +114,11 @@ def add_arguments(parser):
 def node_commands(args, run_id):
     """{node: command line} of the three node processes of the run ``run_id``."""
     files = [word for path in args.params_file for word in ('--params-file', path)]
-    sim_time = ['-p', 'use_sim_time:=true']
+    paced = ['-p', 'use_sim_time:=true', *paced_priority(args.mode)]
     node_args = {
-        'road': ['-p', f'profile:={args.road}', *sim_time],
+        'road': ['-p', f'profile:={args.road}', *paced],
         'controller': ['-p', f'law:={args.controller}', '-p',
-                       f'measurement:={args.measurement}', *sim_time],
+                       f'measurement:={args.measurement}', *paced],
         'plant': ['-p', f'mode:={args.mode}', '-p', f'duration_s:={args.duration}',
                   '-p', f'owner:={OWNER}',
                   '-p', f'publish_sensors:={"true" if args.measurement == "sensors" else "false"}'],

@@ -250,7 +250,9 @@ class PlantNode(Node):
     def run(self, executor):
         """Wait for the road (and a controller), then run until the duration or shutdown."""
         spinner = Spinner(executor, self.inputs)
-        fifo = tune_process(self.priority)
+        # A lockstep run's results are the same however it is scheduled, and it goes flat
+        # out, spinning on its readers: at SCHED_FIFO it held a CPU from everything else.
+        fifo = tune_process(self.priority if self.mode == 'realtime' else 0)
         if not self._start(spinner):
             return
         steps = f' for {self.n_steps} steps' if self.n_steps is not None else ''

@@ -50,20 +50,28 @@ def running_in_realtime(process):
 
 # F2: a node of the run that ends during it fails the run, whatever its status ------------
 
-def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
+def bystanders_transition(process, recorder, domain_id, transition):
+    """Start a run's ``process``, then have a node of a bystander's ask its controller for
+    the lifecycle ``transition`` (its id); when it was done (monotonic)."""
     from lifecycle_msgs.srv import ChangeState
 
-    process = run(182, '--road', 'bump', '--controller', 'passive', '--duration', '30')
     running_in_realtime(process)
-    bystander = recorder(182, {}, 'bystander')
+    bystander = recorder(domain_id, {}, 'bystander')
     client = bystander.node.create_client(ChangeState, '/controller/change_state')
     assert bystander.spin_until(client.service_is_ready, 30.0), 'no /controller/change_state'
-    for transition in (4, 6):   # deactivate, then shut down from inactive
-        request = ChangeState.Request()
-        request.transition.id = transition
-        answer = bystander.call(client, request, attempts=3)
-        assert answer is not None and answer.success, transition
-    shut_down = time.monotonic()
+    request = ChangeState.Request()
+    request.transition.id = transition
+    answer = bystander.call(client, request, attempts=3)
+    assert answer is not None and answer.success, transition
+    return time.monotonic()
+
+
+def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
+    from lifecycle_msgs.msg import Transition
+
+    process = run(182, '--road', 'bump', '--controller', 'passive', '--duration', '30')
+    shut_down = bystanders_transition(process, recorder, 182,
+                                      Transition.TRANSITION_ACTIVE_SHUTDOWN)
     output, _ = process.communicate(timeout=60)
     # It exited 0 and the plant spent the rest of the 30 s in fail-safe, exit 0.
     assert time.monotonic() - shut_down < 20.0, output
@@ -72,6 +80,23 @@ def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
                      r'time [\d.]+ s$', output, re.MULTILINE), output
     assert len(faults(output)) == 1, output
     assert node_processes(182) == []
+
+
+def test_a_controller_deactivated_by_a_bystander_fails_the_run_at_once(run, recorder):
+    from lifecycle_msgs.msg import Transition
+
+    process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '30')
+    deactivated = bystanders_transition(process, recorder, 183,
+                                        Transition.TRANSITION_DEACTIVATE)
+    output, _ = process.communicate(timeout=60)
+    # The plant spent the rest of the 30 s in fail-safe, said as the controller's.
+    assert time.monotonic() - deactivated < 20.0, output
+    assert process.returncode == 1, output
+    assert '\nsus up: error: /controller was deactivated from outside this run (a lifecycle ' \
+           'transition by another process; sus switch goes through this sus up); this one ' \
+           'stopped\n' in output, output
+    assert len(faults(output)) == 1, output
+    assert node_processes(183) == []
 
 
 # F3: the plant's statuses count from the run's plant only ---------------------------------

@@ -291,6 +291,10 @@ def _run(args):
                 fault = f'the dampers were handed to {progress.foreign_owner} from outside ' \
                         f'this run (the plant\'s owner parameter set by another process; ' \
                         f'sus switch goes through this sus up); this one stopped'
+            elif progress.deactivated:
+                fault = f'{progress.deactivated} was deactivated from outside this run (a ' \
+                        f'lifecycle transition by another process; sus switch goes through ' \
+                        f'this sus up); this one stopped'
             elif recorder and recorder['recorder'].poll() is not None:
                 # Nothing more is recorded. Status 2 before its first status: it refused to
                 # start, its line above says why (another run's bag made there meanwhile).
@@ -604,6 +608,12 @@ class Progress:
         # and one handed them from outside it, by a parameter set on the plant.
         self.handed = {OWNER}
         self.foreign_owner = ''
+        # The controller this run handed the dampers to last, and one deactivated by
+        # another process meanwhile ('' if none): its lifecycle transitions are heard.
+        self.in_charge = ''
+        self.switching = False
+        self.deactivated = ''
+        self.transitions = None
         # Taken here, with each message's writer, never by the executor.
         self.readers = OwnReaders(self.node)
         self.diagnostics = self.readers.add(DiagnosticArray, DIAGNOSTICS_TOPIC,
@@ -626,6 +636,7 @@ class Progress:
         self.recorder = recorder
         self.heard_s = {}   # {the plant, the recorder: when its newest status came (monotonic)}
         self.plant_sim_s = 0.0   # the simulated time the plant's newest loop status gave
+        self.hear_transitions(OWNER)
 
     def other_runs_before(self):
         """What the graph shows of another run on the domain ('' if nothing), once this
@@ -786,7 +797,36 @@ class Progress:
         target = request.get('switch', {}).get('to') if isinstance(request, dict) else None
         if isinstance(target, str) and target:
             self.handed.add(node_name(target))
-        return answer(self.switcher, request)
+        # The transitions of a switch are this run's own.
+        self.switching = True
+        try:
+            reply = answer(self.switcher, request)
+        finally:
+            self.switching = False
+        if reply['status'] == 0:
+            self.hear_transitions(node_name(target))
+        return reply
+
+    def hear_transitions(self, controller):
+        """Hear the lifecycle transitions of ``controller``, now the one in charge: its
+        deactivation by another process (``ros2 lifecycle set``), not through this run's sus
+        switch, leaves the plant in fail-safe, which would be taken for the controller's
+        fault."""
+        from lifecycle_msgs.msg import TransitionEvent
+
+        if controller == self.in_charge:
+            return
+        if self.transitions is not None:
+            self.node.destroy_subscription(self.transitions)
+        self.in_charge = controller
+        self.transitions = self.node.create_subscription(
+            TransitionEvent, f'{controller}/transition_event', self.on_transition, 10)
+
+    def on_transition(self, event):
+        from lifecycle_msgs.msg import State
+
+        if not self.switching and event.start_state.id == State.TRANSITION_STATE_DEACTIVATING:
+            self.deactivated = self.in_charge
 
     def close(self):
         import rclpy

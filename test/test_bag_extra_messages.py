@@ -187,10 +187,25 @@ def test_commands_of_a_controller_that_sent_no_report_are_no_defect(tmp_path):
             if c.topic == COMMAND] == [(COMMAND, STEPS, STEPS + 300)]
 
 
-def test_a_parameter_set_at_run_time_is_said_by_bag_info(tmp_path, capsys):
+def test_a_parameter_set_at_run_time_is_said_by_bag_info_and_analyze(tmp_path, capsys):
     # The run's description keeps the start value; only the node's status says the change.
     said = 'pitch_mode.amplitude_m set at run time: 0.05 -> 0.06'
-    result = check(Bag(_run_bag(tmp_path / 'set', set_at_run_time=[('plant', said)])))
+    bag = _run_bag(tmp_path / 'set', set_at_run_time=[('plant', said)])
+    result = check(Bag(bag))
     assert result.complete and result.set_at_run_time == [f'plant: {said}']
-    assert main(['bag', 'info', str(tmp_path / 'set')]) == 0
-    assert f'set at run time: plant: {said}' in capsys.readouterr().out.splitlines()
+    assert main(['bag', 'info', str(bag)]) == 0
+    assert f'plant: {said}' in capsys.readouterr().out.splitlines()
+    assert main(['analyze', '--json', str(bag)]) == 0
+    assert f'sus analyze: warning: {bag}: plant: {said} (the run description gives the value ' \
+           f'it started with)' in capsys.readouterr().err.splitlines()
+
+
+def test_bench_fails_a_run_whose_parameters_were_set_while_it_ran(tmp_path):
+    from sus.bench.run import Outcome, _read_bag
+
+    said = 'continuous_skyhook.skyhook_gain_N_s_per_m set at run time: 2500.0 -> 1e6'
+    bag = _run_bag(tmp_path / 'set', set_at_run_time=[('controller', said)])
+    outcome = Outcome('s', bag, 'lockstep', 1.0, [])
+    _read_bag(outcome, (STEPS - 1) / 1000)
+    assert outcome.problems == [f'parameters were set while it ran (controller: {said}): the '
+                                f"figures are not those of the suite's parameters"]

@@ -273,7 +273,8 @@ def _read_bag(outcome, duration_s):
     """Fill ``outcome`` from its bag of a run of ``duration_s`` [s]: the Recording,
     diagnostics, the commands sent, and how far the recording reaches; nothing but a
     problem from a bag of another run than ``outcome.run_id``, or from one holding more
-    messages of a topic than the nodes reported publishing (sus.bag.published)."""
+    messages of a topic than the nodes reported publishing (sus.bag.published); a problem
+    too for each parameter set while it ran."""
     from sus.bag.analyze import read_recording, run_model
     from sus.bag.errors import BagError
     from sus.bag.published import DistrustedReports, check, extra_clause
@@ -292,8 +293,9 @@ def _read_bag(outcome, duration_s):
             return
         extra = ''
         try:
-            check(bag)
+            checked = check(bag)
         except DistrustedReports as error:
+            checked = error.check
             extra = extra_clause(error.check)
         watcher = StatusWatcher()
         command = resolved(COMMAND_TOPIC)
@@ -318,6 +320,11 @@ def _read_bag(outcome, duration_s):
         # Its messages may have reached this run's nodes, and this run's its.
         outcome.problems.append(f'another run was on the ROS domain ({other_runs}): the '
                                 f'figures are not this run\'s alone')
+    if checked.set_at_run_time:
+        # By a bystander (ros2 param set): the run was not the suite's.
+        outcome.problems.append(f'parameters were set while it ran ('
+                                f'{"; ".join(checked.set_at_run_time)}): the figures are not '
+                                f'those of the suite\'s parameters')
     if extra:
         # A publisher that sent no report wrote on the run's topics: which samples are the
         # run's is not known.

@@ -85,13 +85,15 @@ def _check_reported(bag, allow_damaged):
     """BagError if ``bag`` holds more messages of a topic than its nodes reported publishing
     (sus.bag.published): a publisher that sent no report wrote there, and which samples are
     the run's is not known; with ``allow_damaged`` a warning. Its damage is left to the
-    reading that follows."""
+    reading that follows. A warning for each parameter set while the run ran: the
+    description, in the report, gives the value it started with."""
     from sus.bag.errors import BagError
     from sus.bag.published import DistrustedReports, check, extra_clause
 
     try:
-        check(bag)
+        checked = check(bag)
     except DistrustedReports as error:
+        checked = error.check
         said = extra_clause(error.check)
         if said and not allow_damaged:
             raise BagError(f'{bag.path}: {said}: which samples are the run\'s is not known; '
@@ -99,6 +101,9 @@ def _check_reported(bag, allow_damaged):
         if said:
             print(f'sus analyze: warning: {bag.path}: {said}: analysed them all',
                   file=sys.stderr)
+    for said in checked.set_at_run_time:
+        print(f'sus analyze: warning: {bag.path}: {said} (the run description gives the value '
+              f'it started with)', file=sys.stderr)
 
 
 def _without_gaps(path, recording, allow_damaged):

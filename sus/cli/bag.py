@@ -93,7 +93,7 @@ def _info(path):
     for key, value in bag.custom.items():
         print(f'{key}: {value}')
     for said in result.set_at_run_time:   # the description above gives the start values
-        print(f'set at run time: {said}')
+        print(said)
     for error in bag.damage:
         print(f'damaged: {error}')
     return 1 if bag.damage or not result.complete else 0

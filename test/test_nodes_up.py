@@ -501,6 +501,39 @@ def test_sus_switch_asks_the_runs_sus_up(run, start_node):
     assert ended_cleanly(process, output), output
 
 
+# A lifecycle node that commands nothing: configured and activated, it stays silent.
+SILENT_NODE = ('import rclpy; from rclpy.lifecycle import LifecycleNode; rclpy.init(); '
+               "rclpy.spin(LifecycleNode('silent'))")
+
+
+def test_a_switch_to_a_node_that_never_commands_is_undone(run):
+    """Deactivated as the swap timed out, the controller in charge left the plant in
+    fail-safe for the rest of the run."""
+    process = run(173, '--mode', 'realtime', '--road', 'bump')   # until stopped
+    for line in process.stdout:
+        if 'running in realtime mode' in line:
+            break
+    silent = subprocess.Popen([sys.executable, '-c', SILENT_NODE], env=ros_environment(173),
+                              start_new_session=True)
+    try:
+        switch = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'switch', '--to',
+                                 'silent', '--domain-id', '173'], env=ros_environment(0),
+                                capture_output=True, text=True, timeout=120)
+        time.sleep(2.0)   # the plant in fail-safe meanwhile, if it was left there
+    finally:
+        silent.kill()
+        silent.wait()
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    assert switch.returncode == 1, switch.stdout + switch.stderr
+    assert switch.stderr.splitlines() == [
+        'sus switch: error: no plant reported a swap to /silent within 4 s (no command of it '
+        'came in time): the dampers handed back to /controller; /controller left active, '
+        '/silent active'], switch.stderr
+    last = [line for line in output.splitlines() if '[plant]: controllers: ' in line][-1]
+    assert 'owner /controller,' in last and 'fail-safe off' in last, last
+
+
 # What sus up says at a run's end of the plant's last statuses -----------------------------
 
 def plant_statuses(mode='realtime', missed=0, road_late=0, duplicated=0, fail_safe_steps=0,

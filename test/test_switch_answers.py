@@ -183,7 +183,7 @@ def test_a_switch_the_plant_does_not_report_is_a_failure():
     switcher = SwitchedAlready('/controller')
     status, _, err = switch.carry_out(switcher, 'other')
     assert status == 1 and switcher.waited
-    assert err == ['sus switch: error: no plant reported a swap to /other within 2 s']
+    assert err == ['sus switch: error: no plant reported a swap to /other within 4 s']
 
 
 def test_a_name_that_is_none_is_one_whole_line():

@@ -3,9 +3,11 @@
 Make before break: the named controller is made the owner of the dampers (the plant's
 ``owner`` parameter), then activated (configured before, if it was not); the plant takes it
 over once it has a fresh command of it; only then are the other controllers asked, for
-OTHERS_ANSWER_S, and when the plant reports that swap on /diagnostics (or after
-HANDOVER_TIMEOUT_S) every other active controller on the command topic is deactivated; one
-that does not answer (hung, stopped) is left as it was, and named. Only standard services
+OTHERS_ANSWER_S, and when the plant reports that swap on /diagnostics every other active
+controller on the command topic is deactivated; one that does not answer (hung, stopped) is
+left as it was, and named. A swap no plant reports within HANDOVER_TIMEOUT_S (the named
+controller sends no command) is undone: the dampers go back to the controller in charge,
+which stays active. Only standard services
 are used (``<node>/change_state``, ``<node>/get_state``, ``<plant>/set_parameters``), as
 ``ros2 lifecycle set`` and ``ros2 param set`` do. Prints the swap the plant reports, with
 its gap in steps; exits 1 if no plant reports it.
@@ -26,8 +28,9 @@ from sus.diagnostics import StatusWatcher
 from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, resolved
 
 DISCOVERY_SETTLE_S = 0.5   # from the start, time for the other controllers to be discovered
-# Both controllers stay active until the plant reports it follows the new one, or this long.
-HANDOVER_TIMEOUT_S = 2.0
+# Both controllers stay active until the plant reports it follows the new one; past this
+# long, the swap is undone. A swap took 0.4 s on a loaded 2-core machine.
+HANDOVER_TIMEOUT_S = 4.0
 BASELINE_TIMEOUT_S = 3.0   # /diagnostics comes at 1 Hz, once discovered
 # An unanswered state query or parameter set is sent again after this long: the answer a
 # service dropped never comes. Under a node set's load the first query of a new controller
@@ -339,9 +342,25 @@ class Switcher:
         # Named, each is deactivated whatever its state (refused if it is not active).
         outgoing = [name for name, label in states.items()
                     if label == 'active' or label is not None and outgoing is not None]
-        if outgoing:
-            self.spin_until(lambda: self.swap_to(target, since), HANDOVER_TIMEOUT_S)
+        if outgoing and not self.spin_until(lambda: self.swap_to(target, since),
+                                            HANDOVER_TIMEOUT_S):
+            raise RuntimeError(self._undo(target, since, outgoing, topic))
         return [name for name in outgoing if self._deactivate(name)]
+
+    def _undo(self, target, since, outgoing, topic):
+        """Break only after make: a ``target`` no plant took up (it sent no command in
+        time) leaves the dampers with the controller in charge before (``since``, the
+        plants' statuses then), handed back to it, and the ``outgoing`` ones active; the
+        line saying so. Deactivated, they left the plant in fail-safe."""
+        before = {status.controller for status in since.values()
+                  if status is not None and status.controller} - {target}
+        said = f'no plant reported a swap to {target} within {HANDOVER_TIMEOUT_S:g} s (no ' \
+               f'command of it came in time)'
+        if len(before) == 1:
+            (back,) = before
+            self.hand_over(back, topic)
+            said += f': the dampers handed back to {back}'
+        return f'{said}; {", ".join(outgoing)} left active, {target} active'
 
     def _deactivate(self, name):
         """Deactivate ``name``, which answered a moment ago: whether it did. Its answer is

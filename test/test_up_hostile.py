@@ -99,6 +99,42 @@ def test_a_controller_deactivated_by_a_bystander_fails_the_run_at_once(run, reco
     assert node_processes(183) == []
 
 
+# D1: sus up stopped itself (SIGSTOP, starved) blames no node ------------------------------
+
+def stopped_for(process, seconds):
+    os.kill(process.pid, signal.SIGSTOP)
+    time.sleep(seconds)
+    os.kill(process.pid, signal.SIGCONT)
+
+
+def test_sus_up_not_listening_for_a_while_takes_it_for_no_silence_of_the_nodes(run):
+    # It said "the plant has reported nothing for 7 s" and stopped a run going well.
+    process = run(184, '--road', 'bump', '--controller', 'passive', '--duration', '14')
+    running_in_realtime(process)
+    time.sleep(2.0)
+    stopped_for(process, 7.0)
+    output, _ = process.communicate(timeout=60)
+    assert faults(output) == [], output
+    assert 'steps 14000' in output, output
+
+
+def test_a_plant_that_ended_while_sus_up_was_not_listening_is_not_said_to_have_ended_early(
+        run):
+    # It said "the plant ended during the run (status 0) at sim time 12.002 s" of a plant
+    # that had run its 20 s.
+    process = run(184, '--road', 'bump', '--controller', 'passive', '--duration', '5')
+    running_in_realtime(process)
+    time.sleep(2.0)
+    stopped_for(process, 8.0)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert re.search(r'^sus up: error: the plant ended \(status 0\) while sus up was not '
+                     r'listening \(for \d+ s: stopped, or starved of CPU\): its last statuses '
+                     r'did not come, whether the run was as asked is not known', output,
+                     re.MULTILINE), output
+    assert len(faults(output)) == 1, output
+
+
 # F3: the plant's statuses count from the run's plant only ---------------------------------
 
 def test_the_plants_statuses_are_taken_from_its_writer_only():

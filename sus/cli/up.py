@@ -73,6 +73,11 @@ SILENCE_S = 5.0
 # How long a plant that ended with status 0 short of its duration is waited for its last
 # statuses, sent as it ends, before its end is taken as one during the run [s].
 LAST_STATUS_S = 1.0
+# sus up itself not taking statuses for longer than this (stopped, starved of CPU) was not
+# listening [s]: what it did not hear meanwhile is no silence of the nodes. Stopped for 7 s,
+# it said the plant had reported nothing (its writers drop a stopped reader's port, and
+# past the lease forget it until discovery brings it back).
+DEAF_S = 1.0
 # How long the plant's last statuses, on their way as its process ends, are taken for [s].
 TAKEN_S = 0.1
 # How often the loop that spins sus up's node takes the /diagnostics it holds [s].
@@ -272,7 +277,13 @@ def _run(args):
             early = {node: code for node, code in ended.items()
                      if not (node == 'plant' and code == 0 and (
                          progress.reached(args.duration) or PLANT_NODE not in progress.heard_s))}
-            if early:
+            if early.get('plant') == 0 and progress.deaf_lately():
+                fault = f'the plant ended (status 0) while sus up was not listening (for ' \
+                        f'{progress.deaf_lately():.0f} s: stopped, or starved of CPU): its ' \
+                        f'last statuses did not come, whether the run was as asked is not ' \
+                        f'known (the plant\'s log says)'
+                said.add('plant')
+            elif early:
                 # Any node that ends before the run's end (the plant's, at its duration),
                 # whatever its status: a bystander's lifecycle shutdown of the controller
                 # ends it with 0, and left the plant in fail-safe for the rest of the run.
@@ -636,6 +647,8 @@ class Progress:
         self.recorder = recorder
         self.heard_s = {}   # {the plant, the recorder: when its newest status came (monotonic)}
         self.plant_sim_s = 0.0   # the simulated time the plant's newest loop status gave
+        self.listened_s = time.monotonic()   # when this node last took its statuses
+        self.deaf = (0.0, -math.inf)   # (seconds, when it ended) of its last gap past DEAF_S
         self.hear_transitions(OWNER)
 
     def other_runs_before(self):
@@ -669,6 +682,12 @@ class Progress:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.serialization import deserialize_message
 
+        now = time.monotonic()
+        if now - self.listened_s > DEAF_S:
+            gap = now - self.listened_s
+            self.heard_s = {node: heard + gap for node, heard in self.heard_s.items()}
+            self.deaf = (gap, now)
+        self.listened_s = now
         while (taken := self.take_with_writer(self.diagnostics)) is not None:
             data, _, gid = taken
             try:
@@ -758,6 +777,12 @@ class Progress:
         """Whether the plant's statuses say its run of ``duration_s`` (0: endless) was run
         to its end."""
         return 0 < duration_s <= self.plant_sim_s + 1e-6
+
+    def deaf_lately(self):
+        """How long this node was not listening, if that ended less than SILENCE_S ago
+        (its writers may not have found it again since); else 0."""
+        gap, ended = self.deaf
+        return gap if time.monotonic() - ended < SILENCE_S + LAST_STATUS_S else 0.0
 
     def when(self):
         """When, in the run, is now: ' at sim time ...', the plant's simulated time."""

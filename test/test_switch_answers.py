@@ -3,6 +3,7 @@ reply reader it has not matched yet: state queries are sent again, transitions a
 its clients, made ahead of a swap.
 """
 
+import time
 from dataclasses import replace
 
 import pytest
@@ -310,3 +311,15 @@ def test_sus_switch_to_an_empty_name_exits_at_once(capsys):
     # Domain 216: where the switch would look (it does not, at once refused).
     assert main(['switch', '--to', '', '--domain-id', '216', '--realtime-priority', '0']) == 1
     assert capsys.readouterr().err == 'sus switch: error: --to: the node name is empty\n'
+
+
+def test_a_switch_is_cut_short_at_once_when_its_run_ends(monkeypatch):
+    # In the last second of a run it waited 10 s for the plant's services, holding the end.
+    services = Services({'/c/get_state': DroppingService([None] * 1000)})
+    why = []
+    cut = Switcher(services, services, timeout_s=10.0, interrupted=lambda: ''.join(why))
+    why.append('the plant ended')
+    started = time.monotonic()
+    with pytest.raises(RuntimeError, match='^the plant ended: the switch was cut short$'):
+        cut.state('/c')
+    assert time.monotonic() - started < 1.0

@@ -104,11 +104,12 @@ class Switcher:
 
     ``watcher``: a StatusWatcher ``node`` feeds already (sus up's), else one of its own;
     ``started``: when ``node`` joined the graph (time.monotonic()), default now;
-    ``interrupted()``: True once every wait is to end at once (sus up stopping).
+    ``interrupted()``: why every wait is to end at once ('' while none is: sus up stopping,
+    its run over), raised as a RuntimeError.
     """
 
     def __init__(self, node, executor, timeout_s=10.0, watcher=None, started=None,
-                 interrupted=lambda: False):
+                 interrupted=lambda: ''):
         self.node = node
         self.executor = executor
         self.timeout_s = timeout_s
@@ -225,8 +226,10 @@ class Switcher:
     def spin_until(self, done, timeout_s=None):
         end = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
         while not done():
+            if why := self.interrupted():
+                raise RuntimeError(f'{why}: the switch was cut short')
             remaining = end - time.monotonic()
-            if remaining <= 0 or self.interrupted():
+            if remaining <= 0:
                 return False
             self.executor.spin_once(timeout_sec=min(remaining, 0.05))
         return True

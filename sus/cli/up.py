@@ -229,7 +229,7 @@ def _run(args):
         if signals_received():
             return 130   # stopped before the run began (said below)
         # Quiet until the run starts: a status heard before is another run's.
-        progress = Progress(env, run_id, quiet=True,
+        progress = Progress(env, run_id, processes, quiet=True,
                             recorder=RECORDER_NODE if args.record else None)
         # Above ordinary processes, so that its node keeps up with discovering the run for
         # sus switch (below the nodes and the recorder); the nodes it starts set their own.
@@ -593,20 +593,20 @@ class _TakingExecutor:
 class Progress:
     """Prints a line per 1 Hz /diagnostics message of the plant, and one per change of the
     controller it follows or of its watchdog; watches the recording of the recorder named
-    ``recorder`` (None: no recording).
+    ``recorder`` (None: no recording). ``processes``: the run's node processes, {node: Popen},
+    filled as they start.
 
     /diagnostics is taken with each message's writer (sus.nodes.readers.TakeWithWriter):
     the plant's statuses count from the run's plant only (plant_statuses_kept).
     """
 
-    def __init__(self, env, run_id, quiet=False, recorder=None):
+    def __init__(self, env, run_id, processes, quiet=False, recorder=None):
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.experimental import EventsExecutor
 
         from sus.cli.switch import Switcher
         from sus.nodes.main import tool_node
         from sus.nodes.readers import OwnReaders, TakeWithWriter
-        from sus.nodes.stopping import signals_received
 
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
         self.context, self.node = tool_node('sus_up', domain_id)
@@ -641,12 +641,13 @@ class Progress:
         # sus switch's: its clients are kept from one request to the next.
         self.switcher = Switcher(self.node, _TakingExecutor(self.executor, self.take),
                                  watcher=self.watcher,
-                                 started=self.started_ns * 1e-9, interrupted=signals_received)
+                                 started=self.started_ns * 1e-9, interrupted=self.cut_short)
         self.prepared_s = -PREPARE_SWITCH_S
         self.quiet = quiet
         self.recorder = recorder
         self.heard_s = {}   # {the plant, the recorder: when its newest status came (monotonic)}
         self.plant_sim_s = 0.0   # the simulated time the plant's newest loop status gave
+        self.processes = processes   # the run's node processes, by node, as they start
         self.listened_s = time.monotonic()   # when this node last took its statuses
         self.deaf = (0.0, -math.inf)   # (seconds, when it ended) of its last gap past DEAF_S
         self.hear_transitions(OWNER)
@@ -777,6 +778,16 @@ class Progress:
         """Whether the plant's statuses say its run of ``duration_s`` (0: endless) was run
         to its end."""
         return 0 < duration_s <= self.plant_sim_s + 1e-6
+
+    def cut_short(self):
+        """Why a switch is to end at once ('' if it is not): sus up stopping, or a node of
+        the run ended (its run over: a switch in its last second held its end for 10 s)."""
+        from sus.nodes.stopping import signals_received
+
+        if signals_received():
+            return 'sus up is stopping'
+        ended = [node for node, process in self.processes.items() if process.poll() is not None]
+        return f'the {ended[0]} ended' if ended else ''
 
     def deaf_lately(self):
         """How long this node was not listening, if that ended less than SILENCE_S ago

@@ -537,13 +537,13 @@ def test_a_switch_to_a_node_that_never_commands_is_undone(run):
 # What sus up says at a run's end of the plant's last statuses -----------------------------
 
 def plant_statuses(mode='realtime', missed=0, road_late=0, duplicated=0, fail_safe_steps=0,
-                   steps=30_000, impersonated=0):
+                   steps=30_000, impersonated=0, timeouts=0):
     from sus.topics import ControllerStatus, LoopStatus
 
     impersonation = "'/stray' commands under the name '/controller', not its own" \
         if impersonated else ''
     return (LoopStatus('plant', 1, '', mode=mode, steps=steps, missed_steps=missed,
-                       road_samples_late=road_late),
+                       road_samples_late=road_late, command_timeouts=timeouts),
             ControllerStatus('plant', 0, '', owner='/controller', commands_duplicated=duplicated,
                              fail_safe_steps=fail_safe_steps,
                              commands_impersonated=impersonated,
@@ -578,6 +578,11 @@ def test_the_emulators_faults_fail_the_run_the_controllers_fail_safe_is_its_resu
     # Lockstep has no deadline to miss.
     assert verdict(*plant_statuses('lockstep', missed=5, road_late=2)) == (
         'the plant stepped on a stale road: 2 road samples late', True)
+    # A controller stopped for 6 s: the run diverged from a clean one, said nothing of.
+    assert verdict(*plant_statuses('lockstep', timeouts=6, fail_safe_steps=3)) == (
+        "3 steps in fail-safe (the controller's); 6 command timeouts (the controller's: those "
+        "steps applied its last command)", False)
+    assert verdict(*plant_statuses(timeouts=6)) == ('', False)   # real time has none
 
 
 def test_the_progress_line_says_the_fail_safe_while_it_is_on():

@@ -452,7 +452,8 @@ def verdict(loop, controller):
     TOLERATED_LATE_FRACTION of the steps), commands of a second writer under the owner's
     name, commands of another node's writer under it (an impersonation, never applied).
     The controller's own result: the steps the plant held the fail-safe current, its
-    commands having stopped, come late or been rejected.
+    commands having stopped, come late or been rejected; in lockstep, the steps that waited
+    for its command past ``command_timeout_s`` and applied its last one.
     """
     clauses, fault = [], False
     if loop is not None:
@@ -476,6 +477,11 @@ def verdict(loop, controller):
         fault = True
     if controller is not None and controller.fail_safe_steps:
         clauses.append(f"{controller.fail_safe_steps} steps in fail-safe (the controller's)")
+    if loop is not None and loop.mode == 'lockstep' and loop.command_timeouts:
+        # Each stepped on with the last command: the run is not the one a faster controller
+        # makes, number for number.
+        clauses.append(f'{loop.command_timeouts} command timeouts (the controller\'s: those '
+                       f'steps applied its last command)')
     return '; '.join(clauses), fault
 
 

@@ -14,6 +14,7 @@ Nodes started by hand, and runs on other hosts, are found on the graph instead.
 import errno
 import fcntl
 import os
+import re
 import stat
 import tempfile
 from contextlib import ExitStack, contextmanager
@@ -94,8 +95,8 @@ def _claim(domain_id, program):
             raise DomainUnavailable(f'cannot claim ROS domain {domain_id}: {path}: '
                                     f'{error.strerror}') from None
         raise DomainTaken(f'ROS domain {domain_id} is taken on this host by '
-                          f'{holder or "another process"}: give this run a domain of its '
-                          f'own, or stop that one') from None
+                          f'{_holder(holder)}: give this run a domain of its own, or stop '
+                          f'that one') from None
     if writable:
         try:
             os.ftruncate(descriptor, 0)
@@ -145,3 +146,19 @@ def _make_folder():
         return
     # Open to every user, each keeping its own files, as /tmp is (umask left it narrower).
     LOCK_FOLDER.chmod(0o1777)
+
+
+def _holder(said):
+    """Who holds a claim, from what its lock file ``said`` (``sus up (pid 123)``): the
+    processes a claimer started hold it too (sus.processes.start), a few seconds past its
+    own end."""
+    pid = re.search(r'\(pid (\d+)\)$', said)
+    if pid is None:
+        return said or 'another process'
+    try:
+        os.kill(int(pid[1]), 0)
+    except ProcessLookupError:
+        return f'the processes {said[:pid.start()].rstrip()} started (it ended, pid {pid[1]})'
+    except PermissionError:
+        pass   # another user's, alive
+    return said

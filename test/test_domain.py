@@ -223,9 +223,13 @@ def test_the_processes_a_run_starts_keep_its_domain_when_it_is_killed(locks):
     try:
         run.kill()
         run.wait()
-        with pytest.raises(DomainTaken):   # its node still runs on the domain
+        with pytest.raises(DomainTaken) as refused:   # its node still runs on the domain
             with claimed(DOMAIN, 1, 'sus up'):
                 pass
+        # Not the pid of a process gone as its holder.
+        assert str(refused.value).startswith(
+            f'ROS domain {DOMAIN} is taken on this host by the processes sus up started (it '
+            f'ended, pid {run.pid}): '), refused.value
     finally:
         os.kill(node, signal.SIGKILL)
     deadline = time.monotonic() + 10.0

@@ -194,7 +194,7 @@ def test_a_name_that_is_none_is_one_whole_line():
         def switch(self, target, outgoing, topic):
             raise InvalidServiceNameException('/../x/get_state', 'must not contain ..', 4)
 
-    status, _, err = switch.carry_out(Refusing('/controller'), '/../x')
+    status, _, err = switch.carry_out(Refusing('/controller'), 'x')   # rclpy refuses it
     assert status == 1 and len(err) == 1
     assert err[0].startswith('sus switch: error: Invalid service name') and err[0].endswith(
         "'/../x/get_state'"), err
@@ -296,6 +296,11 @@ def test_a_hung_owner_is_handed_over_from_first_and_named_in_one_line(monkeypatc
     ('', None, '--to: the node name is empty'),
     ('/ns/', None, '--to /ns/: names no node (nothing after its last /)'),
     ('b', ['a', ''], '--from: the node name is empty'),
+    ('a//b', None, '--to a//b: names no node (a / repeated)'),
+    ('other', ['/other'], '--from other: the controller switched to, not from'),
+    ('/ns/1a', None, '--to /ns/1a: names no node (node name must not start with a number)'),
+    ('b', ['a-c'], "--from a-c: names no node (node name must not contain characters other "
+                   "than alphanumerics or '_')"),
 ])
 def test_a_name_naming_no_node_is_said_so_in_one_line(target, outgoing, problem):
     """rclpy said of an empty one: must not contain repeated '/': '//get_state'."""

@@ -87,14 +87,28 @@ def node_name(name):
 
 
 def name_problem(option, names):
-    """Why one of ``names`` given with ``option`` names no node ('' if none does so plainly;
-    rclpy judges the rest): rclpy would say of an empty one that ``//get_state`` repeats
-    '/'."""
+    """Why one of ``names`` given with ``option`` names no node ('' if each does), in words
+    of nodes: rclpy says of ``a//b``, of an empty name too, that the topic name of its
+    ``get_state`` service repeats '/'."""
+    from rclpy.exceptions import InvalidNamespaceException, InvalidNodeNameException
+    from rclpy.validate_namespace import validate_namespace
+    from rclpy.validate_node_name import validate_node_name
+
     for name in names:
         if not name:
             return f'{option}: the node name is empty'
         if name.endswith('/'):
             return f'{option} {name}: names no node (nothing after its last /)'
+        if '//' in name:
+            return f'{option} {name}: names no node (a / repeated)'
+        namespace, _, base = node_name(name).rpartition('/')
+        try:
+            validate_namespace(namespace or '/')
+            validate_node_name(base)
+        except (InvalidNamespaceException, InvalidNodeNameException) as error:
+            # "Invalid node name: node name must not start with a number:", the name under.
+            reason = str(error).splitlines()[0].partition(': ')[2].rstrip(':')
+            return f'{option} {name}: names no node ({reason})'
     return ''
 
 
@@ -389,6 +403,8 @@ def carry_out(switcher, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
     from rclpy.exceptions import NameValidationException
 
     problem = name_problem('--to', [target]) or name_problem('--from', outgoing or [])
+    if not problem and node_name(target) in map(node_name, outgoing or []):
+        problem = f'--from {target}: the controller switched to, not from'
     if problem:
         return 1, [], [f'sus switch: error: {problem}']
     target = node_name(target)

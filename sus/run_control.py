@@ -5,7 +5,9 @@ A new participant takes seconds to discover a running node set well enough to ca
 services; ``sus up`` has discovered it already. So ``sus up`` listens on a Unix socket named
 after its domain, in a folder only its user can enter (mode 0700, owned by the user, else no
 socket is used), and answers requests of processes of that user alone (SO_PEERCRED). A
-request and its answer are one JSON object, one line each. No rclpy here.
+request and its answer are one JSON object, one line each; a request read whole is first
+answered TAKEN, so that a client tells a run that does not take requests (stopped, starved
+of CPU) from one carrying a long one out. No rclpy here.
 """
 
 import json
@@ -21,6 +23,8 @@ from pathlib import Path
 #: send it [s]: the run's loop waits for it.
 MAX_REQUEST_BYTES = 64 * 1024
 REQUEST_TIMEOUT_S = 0.5
+#: The line a request read whole is answered with at once, before its answer.
+TAKEN = {'taken': True}
 
 
 class ControlError(Exception):
@@ -86,14 +90,15 @@ class ControlServer:
             if _peer_uid(connection) != os.getuid():
                 return
             try:
-                request = _read_line(connection, time.monotonic() + REQUEST_TIMEOUT_S)
+                request = _Lines(connection).read(time.monotonic() + REQUEST_TIMEOUT_S)
+                connection.sendall(_line(TAKEN))
                 reply = answer(request)
             except OSError:
                 return   # the client went away, or sent too slowly
             except Exception as error:   # said to the client: the run goes on
                 reply = {'error': str(error) or type(error).__name__}
             try:
-                connection.sendall(json.dumps(reply).encode() + b'\n')
+                connection.sendall(_line(reply))
             except OSError:
                 pass
 
@@ -105,10 +110,11 @@ class ControlServer:
                 self.path.unlink(missing_ok=True)
 
 
-def request(domain_id, message, timeout_s):
+def request(domain_id, message, timeout_s, taken_s=REQUEST_TIMEOUT_S):
     """The answer (a dict) of the run on ``domain_id`` to ``message``, None where no run
-    listens there (or its socket cannot be reached); ControlError if the answer does not
-    come within ``timeout_s`` (a run that ends meanwhile closes the socket at once)."""
+    listens there (or its socket cannot be reached); ControlError if the run has not taken
+    it within ``taken_s``, or its answer has not come within ``timeout_s`` more (a run that
+    ends meanwhile closes the socket at once)."""
     path = socket_path(domain_id)
     if path is None:
         return None
@@ -119,33 +125,49 @@ def request(domain_id, message, timeout_s):
             client.connect(str(path))
         except OSError:   # none there, a dead run's file, a path too long
             return None
+        lines = _Lines(client)
         try:
-            client.sendall(json.dumps(message).encode() + b'\n')
-            return _read_line(client, time.monotonic() + timeout_s)
+            client.sendall(_line(message))
+            try:
+                first = lines.read(time.monotonic() + taken_s)
+            except OSError as error:
+                raise ControlError(f'not taken within {taken_s:g} s ({error}): its sus up is '
+                                   f'stopped, or starved of CPU') from None
+            return first if first != TAKEN else lines.read(time.monotonic() + timeout_s)
         except (OSError, ControlError) as error:
             raise ControlError(f'the run on ROS domain {domain_id} did not answer: '
                                f'{error}') from None
 
 
-def _read_line(connection, deadline):
-    """One JSON object, ended by a newline, from ``connection`` by ``deadline``
-    (time.monotonic()); TimeoutError after it."""
-    data = b''
-    while not data.endswith(b'\n'):
-        connection.settimeout(max(deadline - time.monotonic(), 1e-3))
-        chunk = connection.recv(4096)
-        if not chunk:
-            break
-        data += chunk
-        if len(data) > MAX_REQUEST_BYTES:
-            raise ControlError(f'more than {MAX_REQUEST_BYTES} bytes')
-    try:
-        value = json.loads(data)
-    except (ValueError, RecursionError):
-        raise ControlError('not a JSON line') from None
-    if not isinstance(value, dict):
-        raise ControlError('not a JSON object')
-    return value
+def _line(value):
+    return json.dumps(value).encode() + b'\n'
+
+
+class _Lines:
+    """The JSON objects a ``connection`` sends, one a line."""
+
+    def __init__(self, connection):
+        self.connection = connection
+        self.data = b''
+
+    def read(self, deadline):
+        """The next object, by ``deadline`` (time.monotonic()); TimeoutError after it."""
+        while b'\n' not in self.data:
+            self.connection.settimeout(max(deadline - time.monotonic(), 1e-3))
+            chunk = self.connection.recv(4096)
+            if not chunk:
+                break
+            self.data += chunk
+            if len(self.data) > MAX_REQUEST_BYTES:
+                raise ControlError(f'more than {MAX_REQUEST_BYTES} bytes')
+        line, _, self.data = self.data.partition(b'\n')
+        try:
+            value = json.loads(line)
+        except (ValueError, RecursionError):
+            raise ControlError('not a JSON line') from None
+        if not isinstance(value, dict):
+            raise ControlError('not a JSON object')
+        return value
 
 
 def _peer_uid(connection):

@@ -51,7 +51,7 @@ def test_what_is_no_request_is_answered_with_why():
                 client.connect(str(server.path))
                 client.sendall(data)
                 client.shutdown(socket.SHUT_WR)
-                return client.recv(4096)
+                return b''.join(iter(lambda: client.recv(4096), b''))
         return served(server, lambda request: {'ok': True}, raw)
 
     try:
@@ -61,7 +61,28 @@ def test_what_is_no_request_is_answered_with_why():
         assert send(big) == (b'{"error": "more than %d bytes"}\n'
                              % run_control.MAX_REQUEST_BYTES)
         assert send(b'[' * 60_000 + b'\n') == b'{"error": "not a JSON line"}\n'
-        assert send(b'{}\n') == b'{"ok": true}\n'   # the server still serves
+        # The server still serves: a request taken, then answered.
+        assert send(b'{}\n') == b'{"taken": true}\n{"ok": true}\n'
+    finally:
+        server.close()
+
+
+def test_a_run_that_does_not_take_a_request_is_given_up_on_soon():
+    # Its sus up stopped (SIGSTOP): sus switch --timeout 5 waited for the longest a switch
+    # may take, 58 s.
+    server = run_control.ControlServer(DOMAIN_ID)
+    try:
+        started = time.monotonic()
+        with pytest.raises(run_control.ControlError) as given_up:
+            run_control.request(DOMAIN_ID, {}, 60.0, taken_s=0.3)   # never served
+        assert time.monotonic() - started < 5.0
+        assert str(given_up.value) == (
+            f'the run on ROS domain {DOMAIN_ID} did not answer: not taken within 0.3 s (timed '
+            f'out): its sus up is stopped, or starved of CPU')
+        # Taken, it is waited for as long as the answer may take.
+        answer = served(server, lambda request: time.sleep(1.0) or {'ok': True},
+                        lambda: run_control.request(DOMAIN_ID, {}, 5.0, taken_s=0.3))
+        assert answer == {'ok': True}
     finally:
         server.close()
 

@@ -57,6 +57,9 @@ CHANGE_STATE_TYPE = 'lifecycle_msgs/srv/ChangeState'
 # advertising services by the thousand) leaves the rest to be reached when named.
 PREPARED_NODES_MAX = 32
 RUN_TIMEOUT_MAX_S = 60.0   # the longest --timeout a run of sus up carries out a switch with
+# The shortest a run's sus up is given to take a request (its loop takes one every 50 ms,
+# between its other work), whatever --timeout says [s].
+TAKEN_MIN_S = 1.0
 # Below the nodes' loops (45-50) and a recorder (40): at ordinary priority beside them a swap
 # took 6-17 s, most of it waiting for CPU.
 PRIORITY = 30
@@ -488,7 +491,7 @@ def main(args):
         answered = run_control.request(
             domain, request(args),
             10 * min(args.timeout, RUN_TIMEOUT_MAX_S) + 2 * HANDOVER_TIMEOUT_S
-            + 3 * TRANSITION_ANSWER_S)
+            + 3 * TRANSITION_ANSWER_S, taken_s=max(args.timeout, TAKEN_MIN_S))
     except run_control.ControlError as error:
         print(f'sus switch: error: {error}', file=sys.stderr)
         return 1

@@ -235,8 +235,9 @@ def test_a_stopped_recorder_is_woken_at_the_end_to_close_its_bag(run, tmp_path):
         # nothing.
         output, _ = process.communicate(timeout=90)
     except subprocess.TimeoutExpired:
-        os.kill(recorder, signal.SIGKILL)   # stopped still, it would hold the output open
-        process.send_signal(signal.SIGINT)
+        if node_processes(211, recorder=True):   # stopped still, it holds the output open
+            os.kill(recorder, signal.SIGKILL)
+        process.kill()
         pytest.fail(f'sus up had not ended 90 s after its recorder stopped; it said:\n'
                     f'{process.communicate(timeout=60)[0]}')
     assert time.monotonic() - stopped < 60.0

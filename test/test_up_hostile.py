@@ -67,11 +67,8 @@ def bystanders_transition(process, recorder, domain_id, transition):
 
 
 def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
-    from lifecycle_msgs.msg import Transition
-
     process = run(182, '--road', 'bump', '--controller', 'passive', '--duration', '30')
-    shut_down = bystanders_transition(process, recorder, 182,
-                                      Transition.TRANSITION_ACTIVE_SHUTDOWN)
+    shut_down = bystanders_transition(process, recorder, 182, 7)   # active shutdown
     output, _ = process.communicate(timeout=60)
     # It exited 0 and the plant spent the rest of the 30 s in fail-safe, exit 0.
     assert time.monotonic() - shut_down < 20.0, output
@@ -82,21 +79,26 @@ def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
     assert node_processes(182) == []
 
 
-def test_a_controller_deactivated_by_a_bystander_fails_the_run_at_once(run, recorder):
-    from lifecycle_msgs.msg import Transition
-
-    process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '30')
-    deactivated = bystanders_transition(process, recorder, 183,
-                                        Transition.TRANSITION_DEACTIVATE)
+def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_run(run,
+                                                                                  recorder):
+    process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '8')
+    bystanders_transition(process, recorder, 183, 4)   # deactivate
+    # Said at its end as the controller's fail-safe steps, exit 0. The run goes on: the
+    # plant's fail-safe is what such a user may be trying out.
+    seen = []
+    for line in process.stdout:
+        seen.append(line)
+        if line.startswith('sus up: error: '):
+            break
+    assert seen[-1] == (
+        'sus up: error: /controller was deactivated from outside this run (a lifecycle '
+        'transition by another process; sus switch goes through this sus up): the plant '
+        'applies the fail-safe current until a controller commands\n'), ''.join(seen)
     output, _ = process.communicate(timeout=60)
-    # The plant spent the rest of the 30 s in fail-safe, said as the controller's.
-    assert time.monotonic() - deactivated < 20.0, output
     assert process.returncode == 1, output
-    assert '\nsus up: error: /controller was deactivated from outside this run (a lifecycle ' \
-           'transition by another process; sus switch goes through this sus up); this one ' \
-           'stopped\n' in output, output
-    assert len(faults(output)) == 1, output
-    assert node_processes(183) == []
+    assert 'steps 8000' in output and faults(output) == [], output
+    assert re.search(r"^sus up: .*\b\d+ steps in fail-safe \(the controller's\)$", output,
+                     re.MULTILINE), output
 
 
 # D1: sus up stopped itself (SIGSTOP, starved) blames no node ------------------------------

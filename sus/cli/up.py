@@ -78,6 +78,10 @@ LAST_STATUS_S = 1.0
 # it said the plant had reported nothing (its writers drop a stopped reader's port, and
 # past the lease forget it until discovery brings it back).
 DEAF_S = 1.0
+# How long after it listens again its nodes' silence is not counted yet [s]: their writers
+# may have forgotten it (the lease, 5 s: config/fastdds.xml) and find it again at its next
+# announcements; on a loaded machine the plant's statuses took longer than SILENCE_S.
+REFOUND_S = 5.0
 # How long the plant's last statuses, on their way as its process ends, are taken for [s].
 TAKEN_S = 0.1
 # How often the loop that spins sus up's node takes the /diagnostics it holds [s].
@@ -221,6 +225,7 @@ def _run(args):
     said = set()   # the processes whose end the fault says already
     stopped = set()   # the processes sus up stopped (signalled) at the end
     other_runs = ''   # the other run that had come onto the domain before the stop
+    deactivated = ''   # the controller in charge deactivated from outside the run, said
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
     # process a Ctrl-C came in the middle of starting included. sus.cli.main notes them
     # from sus up's first moment: one noted before is kept.
@@ -268,6 +273,13 @@ def _run(args):
             progress.prepare_switch()
             control.serve(progress.answer)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
+            if progress.deactivated and not deactivated:
+                # Left to run: the plant's fail-safe, which a user may be trying out.
+                deactivated = progress.deactivated
+                say(f'sus up: error: {deactivated} was deactivated from outside this run (a '
+                    f'lifecycle transition by another process; sus switch goes through this '
+                    f'sus up): the plant applies the fail-safe current until a controller '
+                    f'commands', sys.stderr)
             if ended.get('plant') == 0 and args.duration > 0 and \
                     not progress.reached(args.duration):
                 # Its last statuses, sent as it ended, may be on their way still.
@@ -302,10 +314,6 @@ def _run(args):
                 fault = f'the dampers were handed to {progress.foreign_owner} from outside ' \
                         f'this run (the plant\'s owner parameter set by another process; ' \
                         f'sus switch goes through this sus up); this one stopped'
-            elif progress.deactivated:
-                fault = f'{progress.deactivated} was deactivated from outside this run (a ' \
-                        f'lifecycle transition by another process; sus switch goes through ' \
-                        f'this sus up); this one stopped'
             elif recorder and recorder['recorder'].poll() is not None:
                 # Nothing more is recorded. Status 2 before its first status: it refused to
                 # start, its line above says why (another run's bag made there meanwhile).
@@ -385,7 +393,7 @@ def _run(args):
         fault = losses(args.record)
         if fault:
             say(f'sus up: error: {fault}', sys.stderr)
-    if failed or fault or run_fault:
+    if failed or fault or run_fault or deactivated:
         return 1
     if cut_short:
         # As a program stopped by Ctrl-C ends: not a run of the asked length.
@@ -691,9 +699,7 @@ class Progress:
 
         now = time.monotonic()
         if now - self.listened_s > DEAF_S:
-            gap = now - self.listened_s
-            self.heard_s = {node: heard + gap for node, heard in self.heard_s.items()}
-            self.deaf = (gap, now)
+            self.deaf = (now - self.listened_s, now)
         self.listened_s = now
         while (taken := self.take_with_writer(self.diagnostics)) is not None:
             data, _, gid = taken
@@ -796,10 +802,10 @@ class Progress:
         return f'the {ended[0]} ended' if ended else ''
 
     def deaf_lately(self):
-        """How long this node was not listening, if that ended less than SILENCE_S ago
-        (its writers may not have found it again since); else 0."""
+        """How long this node was not listening, if that ended so lately that its writers
+        may not have found it again since; else 0."""
         gap, ended = self.deaf
-        return gap if time.monotonic() - ended < SILENCE_S + LAST_STATUS_S else 0.0
+        return gap if time.monotonic() - ended < REFOUND_S + LAST_STATUS_S else 0.0
 
     def when(self):
         """When, in the run, is now: ' at sim time ...', the plant's simulated time."""
@@ -818,12 +824,13 @@ class Progress:
     def silent(self, duration_s):
         """(the plant or the recorder, seconds) if one, heard before, has reported nothing
         for longer than SILENCE_S while the plant's run of ``duration_s`` (0: endless) has
-        not ended; else None."""
+        not ended, counted from REFOUND_S after this node last listened again; else None."""
         if 0 < duration_s <= self.plant_sim_s:
             return None
         now = time.monotonic()
+        counted = self.deaf[1] + REFOUND_S
         return next(((node, now - heard) for node, heard in self.heard_s.items()
-                     if now - heard > SILENCE_S), None)
+                     if now - max(heard, counted) > SILENCE_S), None)
 
     def prepare_switch(self):
         """Once every PREPARE_SWITCH_S, the clients of the controllers that joined the graph
@@ -871,10 +878,21 @@ class Progress:
             self.deactivated = self.in_charge
 
     def close(self):
+        """Take what is left, then tear the node down, watched as a node's teardown is
+        (sus.nodes.main.watch_end): past END_MARGIN_S sus up prints where it hangs and
+        exits with status 1. A sus up whose recorder had been stopped past the lease was
+        seen not to end, twice in the test suite's runs, where it hung not known."""
+        import faulthandler
+
         import rclpy
+
+        from sus.nodes.main import watch_end
+
         self.take(last=True)
+        watch_end()
         self.take_with_writer.destroy()
         self.readers.destroy()
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+        faulthandler.cancel_dump_traceback_later()

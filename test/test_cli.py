@@ -1,5 +1,6 @@
 import importlib
 import json
+import math
 
 import pytest
 
@@ -176,11 +177,11 @@ def test_sus_up_finds_a_plant_or_recorder_silent_before_the_runs_end_only():
     import time
     from types import SimpleNamespace
 
-    from sus.cli.up import SILENCE_S, Progress
+    from sus.cli.up import REFOUND_S, SILENCE_S, Progress
 
-    def silent(sim_s, duration_s, **heard_s_ago):
+    def silent(sim_s, duration_s, deaf_s_ago=math.inf, **heard_s_ago):
         now = time.monotonic()
-        progress = SimpleNamespace(plant_sim_s=sim_s, heard_s={
+        progress = SimpleNamespace(plant_sim_s=sim_s, deaf=(1.0, now - deaf_s_ago), heard_s={
             node: now - ago for node, ago in heard_s_ago.items()})
         found = Progress.silent(progress, duration_s)
         return found and (found[0], round(found[1]))
@@ -193,6 +194,10 @@ def test_sus_up_finds_a_plant_or_recorder_silent_before_the_runs_end_only():
     assert silent(3.0, 0.0, plant=held) == ('plant', held)   # an endless run
     # Ended: the nodes wait for acknowledgements.
     assert silent(10.0, 10.0, plant=held, recorder=held) is None
+    # sus up itself not listening a while: its nodes find it again, within their lease.
+    assert silent(3.0, 10.0, REFOUND_S, plant=held + REFOUND_S) is None
+    assert silent(3.0, 10.0, 1.0 + REFOUND_S + SILENCE_S, plant=held + 10) == (
+        'plant', held + 10)
 
 
 @pytest.mark.parametrize('verb, extra', [('play', []),

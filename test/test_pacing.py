@@ -109,6 +109,7 @@ def test_a_wait_for_a_condition_wakes_for_each_message_and_serves_the_executor_b
     assert executor.calls <= 1 + elapsed // EXECUTOR_PERIOD_NS
 
 
+@pytest.mark.timed   # counts what a wait did in a few ms of wall time
 def test_a_wait_on_readers_serves_the_executor_every_period_and_does_not_poll(rclpy_running):
     now = time.monotonic_ns()
     readers, executor = Readers([]), Executor([now + 15_000_000])
@@ -194,6 +195,7 @@ def test_lockstep_times_out_asking_again_every_retry(rclpy_running):
     assert loop.stepped == [0, 1, 2, 3]   # stepped on without it, as the plant does
 
 
+@pytest.mark.timed   # counts what a wait did in a few ms of wall time
 def test_a_spinning_wait_takes_what_comes_without_blocking_and_still_serves_the_executor(
         rclpy_running):
     now = time.monotonic_ns()

@@ -179,10 +179,11 @@ def test_sus_up_finds_a_plant_or_recorder_silent_before_the_runs_end_only():
 
     from sus.cli.up import REFOUND_S, SILENCE_S, Progress
 
-    def silent(sim_s, duration_s, deaf_s_ago=math.inf, **heard_s_ago):
+    def silent(sim_s, duration_s, deaf_s_ago=math.inf, listened_s_ago=0.0, **heard_s_ago):
         now = time.monotonic()
-        progress = SimpleNamespace(plant_sim_s=sim_s, deaf=(1.0, now - deaf_s_ago), heard_s={
-            node: now - ago for node, ago in heard_s_ago.items()})
+        progress = SimpleNamespace(plant_sim_s=sim_s, deaf=(1.0, now - deaf_s_ago),
+                                   listened_s=now - listened_s_ago, heard_s={
+                                       node: now - ago for node, ago in heard_s_ago.items()})
         found = Progress.silent(progress, duration_s)
         return found and (found[0], round(found[1]))
 
@@ -198,6 +199,8 @@ def test_sus_up_finds_a_plant_or_recorder_silent_before_the_runs_end_only():
     assert silent(3.0, 10.0, REFOUND_S, plant=held + REFOUND_S) is None
     assert silent(3.0, 10.0, 1.0 + REFOUND_S + SILENCE_S, plant=held + 10) == (
         'plant', held + 10)
+    # Stopped since it last listened (between its take and this check): not yet again.
+    assert silent(3.0, 10.0, listened_s_ago=7.0, plant=held + 7) is None
 
 
 @pytest.mark.parametrize('verb, extra', [('play', []),

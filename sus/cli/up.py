@@ -772,6 +772,10 @@ class Progress:
                 if status.other_runs:
                     self.other_runs = status.other_runs
                 self.heard_s[PLANT_NODE] = time.monotonic()
+                # The recorder reports every second from before the nodes start: one stopped
+                # before its first status reached this node was never found silent.
+                if self.recorder:
+                    self.heard_s.setdefault(self.recorder, self.heard_s[PLANT_NODE])
                 self.plant_sim_s = status.sim_time_s or 0.0
             elif isinstance(status, ControllerStatus) and status.owner \
                     and status.owner not in self.handed:
@@ -822,12 +826,13 @@ class Progress:
         return loop, self.watcher.controller
 
     def silent(self, duration_s):
-        """(the plant or the recorder, seconds) if one, heard before, has reported nothing
-        for longer than SILENCE_S while the plant's run of ``duration_s`` (0: endless) has
-        not ended, counted from REFOUND_S after this node last listened again; else None."""
-        if 0 < duration_s <= self.plant_sim_s:
-            return None
+        """(the plant or the recorder, seconds) if one, heard before (the recorder: since
+        the plant was first heard), has reported nothing for longer than SILENCE_S while the
+        plant's run of ``duration_s`` (0: endless) has not ended, counted from REFOUND_S
+        after this node last listened again; else None."""
         now = time.monotonic()
+        if 0 < duration_s <= self.plant_sim_s or now - self.listened_s > DEAF_S:
+            return None   # ended; or this node stopped since it last listened, not yet again
         counted = self.deaf[1] + REFOUND_S
         return next(((node, now - heard) for node, heard in self.heard_s.items()
                      if now - max(heard, counted) > SILENCE_S), None)

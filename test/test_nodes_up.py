@@ -23,6 +23,16 @@ def sus_up(domain_id, *args):
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
 
+def running_in_realtime(process):
+    """Read the output of ``process`` (sus up) until its plant runs in real time."""
+    seen = []
+    for line in process.stdout:
+        seen.append(line)
+        if 'running in realtime mode' in line:
+            return
+    pytest.fail(f'the run did not start:\n{"".join(seen)}')
+
+
 def faults(output):
     """The error lines of sus up in ``output`` but the one saying the machine did not keep
     the run in real time (missed steps, road samples late), which a loaded machine makes of
@@ -511,9 +521,7 @@ def test_a_switch_to_a_node_that_never_commands_is_undone(run):
     """Deactivated as the swap timed out, the controller in charge left the plant in
     fail-safe for the rest of the run."""
     process = run(173, '--mode', 'realtime', '--road', 'bump')   # until stopped
-    for line in process.stdout:
-        if 'running in realtime mode' in line:
-            break
+    running_in_realtime(process)
     silent = subprocess.Popen([sys.executable, '-c', SILENT_NODE], env=ros_environment(173),
                               start_new_session=True)
     try:

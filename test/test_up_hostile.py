@@ -10,7 +10,7 @@ import time
 
 import pytest
 from node_processes import node_processes, ros_environment
-from test_nodes_up import FOREIGN_PLANT, ended_cleanly, faults, sus_up
+from test_nodes_up import FOREIGN_PLANT, ended_cleanly, faults, held, running_in_realtime, sus_up
 
 from sus.topics import DIAGNOSTICS_TOPIC, PUBLISHED, status_name
 
@@ -37,15 +37,6 @@ def run():
         if process.poll() is None:
             process.kill()
         process.communicate()
-
-
-def running_in_realtime(process):
-    seen = []
-    for line in process.stdout:
-        seen.append(line)
-        if 'running in realtime mode' in line:
-            return
-    pytest.fail(f'the run did not start:\n{"".join(seen)}')
 
 
 # F2: a node of the run that ends during it fails the run, whatever its status ------------
@@ -103,18 +94,12 @@ def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_r
 
 # D1: sus up stopped itself (SIGSTOP, starved) blames no node ------------------------------
 
-def stopped_for(process, seconds):
-    os.kill(process.pid, signal.SIGSTOP)
-    time.sleep(seconds)
-    os.kill(process.pid, signal.SIGCONT)
-
-
 def test_sus_up_not_listening_for_a_while_takes_it_for_no_silence_of_the_nodes(run):
     # It said "the plant has reported nothing for 7 s" and stopped a run going well.
     process = run(184, '--road', 'bump', '--controller', 'passive', '--duration', '14')
     running_in_realtime(process)
     time.sleep(2.0)
-    stopped_for(process, 7.0)
+    held(process.pid, 7.0)
     output, _ = process.communicate(timeout=60)
     assert faults(output) == [], output
     assert 'steps 14000' in output, output
@@ -127,7 +112,7 @@ def test_a_plant_that_ended_while_sus_up_was_not_listening_is_not_said_to_have_e
     process = run(184, '--road', 'bump', '--controller', 'passive', '--duration', '5')
     running_in_realtime(process)
     time.sleep(2.0)
-    stopped_for(process, 8.0)
+    held(process.pid, 8.0)
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
     assert re.search(r'^sus up: error: the plant ended \(status 0\) while sus up was not '
@@ -361,7 +346,7 @@ def test_a_controller_forgotten_by_the_graph_is_known_by_its_name_still():
 
 
 def test_a_run_stopped_by_its_recorder_still_says_its_verdict(run, tmp_path):
-    from test_nodes_up import held, node_pid
+    from test_nodes_up import node_pid
 
     bag = tmp_path / 'bag'
     process = run(183, '--record', str(bag), '--road', 'bump')   # until stopped

@@ -289,9 +289,9 @@ def _run(args):
             early = {node: code for node, code in ended.items()
                      if not (node == 'plant' and code == 0 and (
                          progress.reached(args.duration) or PLANT_NODE not in progress.heard_s))}
-            if early.get('plant') == 0 and progress.deaf_lately():
+            if early.get('plant') == 0 and (deaf_s := progress.deaf_lately()):
                 fault = f'the plant ended (status 0) while sus up was not listening (for ' \
-                        f'{progress.deaf_lately():.0f} s: stopped, or starved of CPU): its ' \
+                        f'{deaf_s:.0f} s: stopped, or starved of CPU): its ' \
                         f'last statuses did not come, whether the run was as asked is not ' \
                         f'known (the plant\'s log says)'
                 said.add('plant')

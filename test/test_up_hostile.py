@@ -94,8 +94,10 @@ def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_r
 
 # D1: sus up stopped itself (SIGSTOP, starved) blames no node ------------------------------
 
-def test_sus_up_not_listening_for_a_while_takes_it_for_no_silence_of_the_nodes(run):
-    # It said "the plant has reported nothing for 7 s" and stopped a run going well.
+def test_sus_up_stopped_past_the_lease_hears_the_run_again_and_blames_no_node(run):
+    # It said "the plant has reported nothing for 7 s" and stopped a run going well; once
+    # past that, in 2 of 7 tries of a 12 s stop it heard nothing of the run any more (the
+    # plant ended 5 s later: "the plant ended during the run (status 0) at sim time 1.002 s").
     process = run(184, '--road', 'bump', '--controller', 'passive', '--duration', '14')
     running_in_realtime(process)
     time.sleep(2.0)
@@ -103,6 +105,36 @@ def test_sus_up_not_listening_for_a_while_takes_it_for_no_silence_of_the_nodes(r
     output, _ = process.communicate(timeout=60)
     assert faults(output) == [], output
     assert 'steps 14000' in output, output
+    heard = [float(sim) for sim in re.findall(r'^\[sim ([\d.]+) s\]', output, re.MULTILINE)]
+    assert [sim for sim in heard if 11.0 <= sim < 14.0], output
+
+
+def test_sus_up_not_listening_for_longer_than_rejoin_s_makes_itself_a_new_participant(
+        monkeypatch):
+    from sus.cli import up
+
+    progress = up.Progress(ros_environment(184), 'run-1', {}, quiet=True)
+    try:
+        first = progress.participant
+        progress.listened_s -= up.REJOIN_S / 2
+        progress.show(0.05)
+        assert progress.participant is first
+        progress.listened_s -= up.REJOIN_S + 0.5
+        progress.show(0.05)
+        second = progress.participant
+        assert second is not first and progress.node is second.node
+        assert progress.switcher.node is second.node
+        assert [s.topic_name for s in second.node.subscriptions] == [
+            '/controller/transition_event']
+        # Left to its lease checks on resuming a while, then closed.
+        assert progress.retired[0][0] is first and first.context.ok()
+        monkeypatch.setattr(up, 'REFOUND_S', 0.0)
+        progress.show(0.05)
+        assert progress.retired == [] and not first.context.ok()
+        assert progress.participant is second
+    finally:
+        progress.close()
+    assert not second.context.ok()
 
 
 def test_a_plant_that_ended_while_sus_up_was_not_listening_is_not_said_to_have_ended_early(

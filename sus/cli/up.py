@@ -76,12 +76,15 @@ LAST_STATUS_S = 1.0
 # sus up itself not taking statuses for longer than this (stopped, starved of CPU) was not
 # listening [s]: what it did not hear meanwhile is no silence of the nodes. Stopped for 7 s,
 # it said the plant had reported nothing (its writers drop a stopped reader's port, and
-# past the lease forget it until discovery brings it back).
+# past the lease forget it).
 DEAF_S = 1.0
 # How long after it listens again its nodes' silence is not counted yet [s]: their writers
 # may have forgotten it (the lease, 5 s: config/fastdds.xml) and find it again at its next
 # announcements; on a loaded machine the plant's statuses took longer than SILENCE_S.
 REFOUND_S = 5.0
+# sus up not listening for longer than this makes itself a new participant (Progress.
+# _rejoin): well inside the lease, past which the nodes forget it [s].
+REJOIN_S = 2.0
 # How long the plant's last statuses, on their way as its process ends, are taken for [s].
 TAKEN_S = 0.1
 # How often the loop that spins sus up's node takes the /diagnostics it holds [s].
@@ -604,6 +607,42 @@ class _TakingExecutor:
         return getattr(self._executor, name)
 
 
+class _Participant:
+    """sus up's own participant in the run's graph: its node, the /diagnostics it takes with
+    each message's writer (sus.nodes.readers.TakeWithWriter), the executor that spins it."""
+
+    def __init__(self, domain_id):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.experimental import EventsExecutor
+
+        from sus.nodes.main import tool_node
+        from sus.nodes.readers import OwnReaders, TakeWithWriter
+
+        self.context, self.node = tool_node('sus_up', domain_id)
+        self.joined_s = time.monotonic()
+        # Taken here, never by the executor.
+        self.readers = OwnReaders(self.node)
+        self.diagnostics = self.readers.add(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                            DIAGNOSTICS_DEPTH)
+        self.take_with_writer = TakeWithWriter()
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def take(self):
+        """(bytes, writer GID) of the oldest /diagnostics message held, or None."""
+        taken = self.take_with_writer(self.diagnostics)
+        return None if taken is None else (taken[0], taken[2])
+
+    def close(self):
+        import rclpy
+
+        self.take_with_writer.destroy()
+        self.readers.destroy()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
 class Progress:
     """Prints a line per 1 Hz /diagnostics message of the plant, and one per change of the
     controller it follows or of its watchdog; watches the recording of the recorder named
@@ -615,16 +654,10 @@ class Progress:
     """
 
     def __init__(self, env, run_id, processes, quiet=False, recorder=None):
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.experimental import EventsExecutor
-
-        from sus.cli.switch import Switcher
-        from sus.nodes.main import tool_node
-        from sus.nodes.readers import OwnReaders, TakeWithWriter
-
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
-        self.context, self.node = tool_node('sus_up', domain_id)
-        self.domain_id = self.context.get_domain_id()
+        self.participant = _Participant(domain_id)
+        self.retired = []   # [(participant, when)] of those left for a new one, closed later
+        self.domain_id = self.participant.context.get_domain_id()
         self.started_ns = time.monotonic_ns()
         self.run_id = run_id
         # What a plant said of other runs on the domain, or a plant of another run.
@@ -639,23 +672,13 @@ class Progress:
         self.switching = False
         self.deactivated = ''
         self.transitions = None
-        # Taken here, with each message's writer, never by the executor.
-        self.readers = OwnReaders(self.node)
-        self.diagnostics = self.readers.add(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                            DIAGNOSTICS_DEPTH)
-        self.take_with_writer = TakeWithWriter()
         self.writers = {}   # {GID of a /diagnostics writer: its node's full name}, kept
         self.writers_learnt_s = -math.inf
         self.unnamed = []   # [(when taken, GID, message)] of writers not named yet
         self.ignored = set()   # the writers whose statuses of the plant were said ignored
-        self.executor = EventsExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.watcher = StatusWatcher()
         self.recording = RecordingWatch(recorder)
-        # sus switch's: its clients are kept from one request to the next.
-        self.switcher = Switcher(self.node, _TakingExecutor(self.executor, self.take),
-                                 watcher=self.watcher,
-                                 started=self.started_ns * 1e-9, interrupted=self.cut_short)
+        self.switcher = self._switcher()
         self.prepared_s = -PREPARE_SWITCH_S
         self.quiet = quiet
         self.recorder = recorder
@@ -665,6 +688,33 @@ class Progress:
         self.listened_s = time.monotonic()   # when this node last took its statuses
         self.deaf = (0.0, -math.inf)   # (seconds, when it ended) of its last gap past DEAF_S
         self.hear_transitions(OWNER)
+
+    @property
+    def node(self):
+        return self.participant.node
+
+    def _switcher(self):
+        """sus switch's, on the participant: its clients are kept from one request to the
+        next."""
+        from sus.cli.switch import Switcher
+
+        return Switcher(self.node, _TakingExecutor(self.participant.executor, self.take),
+                        watcher=self.watcher, started=self.participant.joined_s,
+                        interrupted=self.cut_short)
+
+    def _rejoin(self):
+        """Go on with a participant of its own anew, leaving the one not listening for
+        longer than REJOIN_S: the run's nodes may have forgotten that one, and Fast DDS 2.14
+        does not always match their writers with it again (2 of 7 tries stopped 12 s heard
+        nothing more); a new one is discovered as any is."""
+        in_charge, self.in_charge, self.transitions = self.in_charge, '', None
+        # Closed once its lease checks on resuming are over: Fast DDS can deadlock when one
+        # meets the deletion of an endpoint (config/fastdds.xml).
+        self.retired.append((self.participant, time.monotonic()))
+        self.participant = _Participant(self.domain_id)
+        self.switcher = self._switcher()
+        self.prepared_s = -PREPARE_SWITCH_S
+        self.hear_transitions(in_charge)
 
     def other_runs_before(self):
         """What the graph shows of another run on the domain ('' if nothing), once this
@@ -682,11 +732,17 @@ class Progress:
         return '; '.join(problem for problem in problems if problem)
 
     def show(self, duration_s, until=None):
-        """Spin this node for ``duration_s``, or until ``until()`` is true."""
+        """Spin this node for ``duration_s``, or until ``until()`` is true; after a gap
+        past REJOIN_S, on a new participant (_rejoin)."""
         end = time.monotonic() + duration_s
         while (remaining := end - time.monotonic()) > 0:
-            self.executor.spin_once(timeout_sec=min(remaining, TAKE_S))
+            self.participant.executor.spin_once(timeout_sec=min(remaining, TAKE_S))
             self.take()
+            if self.deaf[0] > REJOIN_S and self.deaf[1] > self.participant.joined_s \
+                    and not self.switching:
+                self._rejoin()
+            while self.retired and time.monotonic() - self.retired[0][1] > REFOUND_S:
+                self.retired.pop(0)[0].close()
             if until is not None and until():
                 break
 
@@ -701,8 +757,8 @@ class Progress:
         if now - self.listened_s > DEAF_S:
             self.deaf = (now - self.listened_s, now)
         self.listened_s = now
-        while (taken := self.take_with_writer(self.diagnostics)) is not None:
-            data, _, gid = taken
+        while (taken := self.participant.take()) is not None:
+            data, gid = taken
             try:
                 message = deserialize_message(data, DiagnosticArray)
             except Exception:   # bytes out of shape, sent by anyone
@@ -889,15 +945,10 @@ class Progress:
         seen not to end, twice in the test suite's runs, where it hung not known."""
         import faulthandler
 
-        import rclpy
-
         from sus.nodes.main import watch_end
 
         self.take(last=True)
         watch_end()
-        self.take_with_writer.destroy()
-        self.readers.destroy()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        for participant, _ in [(self.participant, None), *self.retired]:
+            participant.close()
         faulthandler.cancel_dump_traceback_later()

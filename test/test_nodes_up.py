@@ -74,9 +74,7 @@ def test_lockstep_run_ends_by_itself(run):
 @pytest.mark.flaky(reruns=1, reruns_delay=2)
 def test_ctrl_c_stops_every_node(run):
     process = run(139, '--road', 'bump')
-    for line in process.stdout:
-        if 'running in realtime mode' in line:
-            break
+    running_in_realtime(process)
     time.sleep(1.0)
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=30)
@@ -87,9 +85,7 @@ def test_ctrl_c_stops_every_node(run):
 def test_a_run_of_a_duration_stopped_before_its_end_says_so_and_exits_130(run):
     # A run of --duration 20 stopped at 3 s ended with 0, as one run to its end.
     process = run(139, '--road', 'bump', '--duration', '20')
-    for line in process.stdout:
-        if 'running in realtime mode' in line:
-            break
+    running_in_realtime(process)
     time.sleep(2.0)
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=30)
@@ -223,9 +219,7 @@ def test_a_recorder_that_dies_stops_the_run_at_once(run, tmp_path):
 def recorder_running(process, bag, domain_id):
     """The PID of the recorder of ``process`` (sus up --record ``bag``) once it writes and
     the run is on."""
-    for line in process.stdout:
-        if 'running in realtime mode' in line:
-            break
+    running_in_realtime(process)
     end = time.monotonic() + 60.0
     while not list(bag.glob('*.mcap')) and time.monotonic() < end:
         time.sleep(0.1)
@@ -357,9 +351,7 @@ def held(pid, seconds):
 @pytest.mark.timed
 def test_a_degraded_run_says_so_at_its_end(run):
     process = run(213, '--road', 'bump', '--duration', '6')
-    for line in process.stdout:
-        if 'running in realtime mode' in line:
-            break
+    running_in_realtime(process)
     time.sleep(1.0)
     held(node_pid(213, 'road'), 0.5)   # the plant steps on a stale road: the emulator's
     held(node_pid(213, 'controller'), 1.5)   # fail-safe: the controller's
@@ -494,9 +486,7 @@ def test_sus_switch_asks_the_runs_sus_up(run, start_node):
     """sus switch of the user who started the run is carried out by sus up's node, which
     has discovered the run, instead of joining the domain (sus.run_control)."""
     process = run(173, '--mode', 'realtime', '--road', 'bump')   # until stopped
-    for line in process.stdout:
-        if 'running in realtime mode' in line:
-            break
+    running_in_realtime(process)
     start_node('controller', 173, '-r', '__node:=hand', '-p', 'law:=passive',
                '-p', 'initial_state:=inactive', '-p', 'realtime_priority:=0', run_id=None)
     switch = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'switch', '--to', 'hand',
@@ -579,6 +569,9 @@ def test_the_emulators_faults_fail_the_run_the_controllers_fail_safe_is_its_resu
         'the run was not real time: 20 missed steps, 11 road samples late', True)
     assert verdict(*plant_statuses(fail_safe_steps=12)) == (
         "12 steps in fail-safe (the controller's)", False)
+    assert verdict(*plant_statuses(fail_safe_steps=12), '/controller') == (
+        '12 steps in fail-safe (since /controller was deactivated from outside the run, and '
+        'any before)', False)
     assert verdict(*plant_statuses(duplicated=40)) == (
         'a second writer commanded as /controller (40 duplicated commands)', True)
     # Never applied, yet a lockstep run with a stray under the owner's name ended with 0.

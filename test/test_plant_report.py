@@ -62,6 +62,12 @@ def test_sus_up_shows_what_makes_the_status_warn():
     assert loop_line(status_of(counters)).endswith(': 12 road samples late in the last second')
 
 
+def test_sus_up_shows_no_nan_of_a_window_without_steps():
+    # "lateness p50/p99/max nan/nan/0 us" of the status the plant sent as it stopped.
+    assert loop_line(status_of(LoopCounters())).startswith(
+        '[sim 0.000 s] 0 steps/s, lateness p50/p99/max - us, latency p50/p99/max - us, ')
+
+
 def test_another_run_on_the_domain_is_an_error_named_first():
     counters = LoopCounters()
     counters.missed_steps = 2

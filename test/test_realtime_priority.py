@@ -162,3 +162,18 @@ def test_the_road_and_controller_of_a_lockstep_run_are_started_ordinary():
             assert [ordinary(commands['road']), ordinary(commands['controller'])] == \
                 [mode == 'lockstep'] * 2, commands
             assert not ordinary(commands['plant'])   # it sees its mode itself
+
+
+def test_a_lockstep_controller_with_a_cpu_share_is_made_ordinary_once():
+    from types import SimpleNamespace
+
+    from sus.bench.run import Controller, scenario_commands
+    from sus.bench.suite import load_suite
+    from sus.processes import ORDINARY_PRIORITY
+
+    suite = load_suite('quick')
+    share = SimpleNamespace(wrap=lambda command: command)
+    for mode in ('lockstep', 'realtime'):
+        command = scenario_commands(suite.scenarios[0], suite, Controller.from_law('passive'),
+                                    mode, 0.0, share, [], 'run')['controller']
+        assert command.count(ORDINARY_PRIORITY[1]) == 1, command

@@ -292,6 +292,21 @@ def test_a_hung_owner_is_handed_over_from_first_and_named_in_one_line(monkeypatc
     assert switch.OTHERS_ANSWER_S <= took_s < switcher.timeout_s / 2, took_s
 
 
+@pytest.mark.parametrize('target, outgoing', [('b', ['plant']), ('/plant', None)])
+def test_a_plant_named_as_a_controller_is_refused_before_anything_is_switched(target,
+                                                                              outgoing):
+    from sus.topics import OK, ControllerStatus
+
+    plants = {'plant': ControllerStatus('plant', OK, '', controller='/a', owner='/a',
+                                        swaps=0)}
+    graph = RunningGraph(plants)
+    switcher = Switcher(graph, graph, timeout_s=1.0)
+    switcher.plants.update(plants)
+    assert switch.carry_out(switcher, target, outgoing) == (
+        1, [], ['sus switch: error: /plant is a plant, not a controller: nothing switched'])
+    assert graph.calls == []
+
+
 @pytest.mark.parametrize('target, outgoing, problem', [
     ('', None, '--to: the node name is empty'),
     ('/ns/', None, '--to /ns/: names no node (nothing after its last /)'),

@@ -88,7 +88,8 @@ def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_r
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
     assert 'steps 8000' in output and faults(output) == [], output
-    assert re.search(r"^sus up: .*\b\d+ steps in fail-safe \(the controller's\)$", output,
+    assert re.search(r'^sus up: .*\b\d+ steps in fail-safe \(since /controller was '
+                     r'deactivated from outside the run, and any before\)$', output,
                      re.MULTILINE), output
 
 

@@ -91,7 +91,7 @@ class Controller:
             command += ros_args
             if compute_delay_s:
                 command += ['-p', f'compute_delay_s:={float(compute_delay_s)!r}']
-            if cpu_share is not None:
+            if cpu_share is not None and ORDINARY_PRIORITY[1] not in ros_args:
                 # A SCHED_FIFO task is outside the CFS quota: leave the scheduler alone.
                 command += ORDINARY_PRIORITY
         return cpu_share.wrap(command) if cpu_share is not None else command

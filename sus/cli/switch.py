@@ -338,6 +338,10 @@ class Switcher:
         target = node_name(target)
         self.silent = {}
         self.plants_on(topic)   # discovered before the swap, so that it waits for nothing
+        named = [target] if outgoing is None else [target, *map(node_name, outgoing)]
+        if plants := [name for name in named if name.rpartition('/')[2] in self.plants]:
+            # It has no lifecycle services: "no answer to get_state" said nothing of why.
+            raise RuntimeError(f'{plants[0]} is a plant, not a controller: nothing switched')
         state = self.state(target)
         if state == 'unconfigured':
             self.transition(target, Transition.TRANSITION_CONFIGURE, 'inactive')

@@ -388,7 +388,7 @@ def _run(args):
     # Each verdict is said, whatever else was. Not if another run had come onto the domain
     # before the stop: its commands and clock are in the plant's statuses.
     if not other_runs:
-        said_of_run, run_fault = verdict(*progress.last_statuses())
+        said_of_run, run_fault = verdict(*progress.last_statuses(), deactivated)
         if said_of_run:
             say(f'sus up: {"error: " if run_fault else ""}{said_of_run}', sys.stderr)
     if args.record and not (failed or fault or recorded_nothing(args.record)):
@@ -455,9 +455,10 @@ def end_lines(codes, stopped, said, bag=None):
 TOLERATED_LATE_FRACTION = 1e-3
 
 
-def verdict(loop, controller):
+def verdict(loop, controller, deactivated=''):
     """(one line of how the run was not what was asked, '' if it was; whether that is the
-    emulator's fault) from the plant's last LoopStatus and ControllerStatus (None: none came).
+    emulator's fault) from the plant's last LoopStatus and ControllerStatus (None: none came);
+    ``deactivated``: the controller deactivated from outside the run ('' if none).
 
     The emulator's: missed steps and road samples late (in real time more than
     TOLERATED_LATE_FRACTION of the steps), commands of a second writer under the owner's
@@ -487,7 +488,9 @@ def verdict(loop, controller):
                        f'commands)')
         fault = True
     if controller is not None and controller.fail_safe_steps:
-        clauses.append(f"{controller.fail_safe_steps} steps in fail-safe (the controller's)")
+        whose = f'since {deactivated} was deactivated from outside the run, and any before' \
+            if deactivated else "the controller's"
+        clauses.append(f'{controller.fail_safe_steps} steps in fail-safe ({whose})')
     if loop is not None and loop.mode == 'lockstep' and loop.command_timeouts:
         # Each stepped on with the last command: the run is not the one a faster controller
         # makes, number for number.
@@ -537,10 +540,14 @@ def loop_line(status, controller=None):
             return '/'.join(format(v, spec) for v in value)
         return format(value, spec)
 
+    def window(value):
+        # A status sent as the plant stops may have no step in its window: nan, said as -.
+        return '-' if status.window_steps == 0 else shown(value, '.0f')
+
     return (f'[sim {shown(status.sim_time_s, ".3f")} s] '
             f'{shown(status.window_steps)} steps/s, '
-            f'lateness p50/p99/max {shown(status.window_lateness_us, ".0f")} us, '
-            f'latency p50/p99/max {shown(status.window_latency_us, ".0f")} us, '
+            f'lateness p50/p99/max {window(status.window_lateness_us)} us, '
+            f'latency p50/p99/max {window(status.window_latency_us)} us, '
             f'missed {shown(status.missed_steps)}, '
             f'commands in time {shown(status.commands_in_time_percent, ".3f")} %, '
             f'rejected {shown(status.commands_rejected)}: {status.message}'

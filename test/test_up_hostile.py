@@ -108,10 +108,11 @@ def test_sus_up_stopped_past_the_lease_hears_the_run_again_and_blames_no_node(ru
     assert 'steps 14000' in output, output
     heard = [float(sim) for sim in re.findall(r'^\[sim ([\d.]+) s\]', output, re.MULTILINE)]
     assert [sim for sim in heard if 11.0 <= sim < 14.0], output
+    assert 'rcl.logging_rosout' not in output, output   # of the second node named sus_up
 
 
 def test_sus_up_not_listening_for_longer_than_rejoin_s_makes_itself_a_new_participant(
-        monkeypatch):
+        monkeypatch, capfd):
     from sus.cli import up
 
     progress = up.Progress(ros_environment(184), 'run-1', {}, quiet=True)
@@ -129,6 +130,8 @@ def test_sus_up_not_listening_for_longer_than_rejoin_s_makes_itself_a_new_partic
             '/controller/transition_event']
         # Left to its lease checks on resuming a while, then closed.
         assert progress.retired[0][0] is first and first.context.ok()
+        # rcl warned of a second node named sus_up: "Publisher already registered ...".
+        assert 'already registered' not in capfd.readouterr().err
         monkeypatch.setattr(up, 'REFOUND_S', 0.0)
         progress.show(0.05)
         assert progress.retired == [] and not first.context.ok()

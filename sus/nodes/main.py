@@ -51,7 +51,9 @@ def tool_node(name, domain_id=None):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id,
                signal_handler_options=SignalHandlerOptions.NO)
-    return context, rclpy.create_node(name, context=context)
+    # Its lines are the tool's output, not /rosout's; and a second node of the name (sus up
+    # joining anew) would have rcl warn that its logger's publisher is registered already.
+    return context, rclpy.create_node(name, context=context, enable_rosout=False)
 
 
 def run_node(program, make_node, run, args=None, end=close_publications,

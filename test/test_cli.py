@@ -203,6 +203,23 @@ def test_sus_up_finds_a_plant_or_recorder_silent_before_the_runs_end_only():
     assert silent(3.0, 10.0, listened_s_ago=7.0, plant=held + 7) is None
 
 
+def test_sus_up_tells_whether_the_plants_last_statuses_were_heard_after_its_own_stop():
+    # "the run was not real time: 358 missed steps" of a status at 9 s, the plant's log
+    # saying 473; "stopped at sim time 12.002 s" of a plant at 16.751 s.
+    from types import SimpleNamespace
+
+    from sus.cli.up import PLANT_NODE, Progress
+
+    def heard_lately(deaf_ended_s, plant_heard_s=None):
+        heard = {} if plant_heard_s is None else {PLANT_NODE: plant_heard_s}
+        return Progress.heard_lately(SimpleNamespace(deaf=(3.0, deaf_ended_s), heard_s=heard))
+
+    assert heard_lately(-math.inf, 5.0)   # never stopped
+    assert not heard_lately(10.0, 5.0)   # stopped, nothing heard since
+    assert heard_lately(10.0, 11.0)
+    assert heard_lately(10.0)   # nothing heard at all: no status to be stale
+
+
 @pytest.mark.parametrize('verb, extra', [('play', []),
                                          ('replay-test', ['--controller', 'passive'])])
 def test_play_and_replay_test_refuse_a_domain_id_dds_cannot_take(capsys, verb, extra):

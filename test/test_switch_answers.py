@@ -292,6 +292,52 @@ def test_a_hung_owner_is_handed_over_from_first_and_named_in_one_line(monkeypatc
     assert switch.OTHERS_ANSWER_S <= took_s < switcher.timeout_s / 2, took_s
 
 
+class FollowingB(RunningGraph):
+    """The plant following /b, active; /c inactive; /road, a node with no lifecycle
+    services."""
+
+    def __init__(self, plants):
+        super().__init__(plants)
+        self.services['/b/get_state'] = DroppingService([state('active')] * 5)
+        self.services['/c/get_state'] = DroppingService([state('inactive')] * 5)
+        self.graph += [('/c/get_state', ['lifecycle_msgs/srv/GetState']),
+                       ('/c/change_state', [switch.CHANGE_STATE_TYPE])]
+
+    def get_node_names_and_namespaces(self):
+        return [*super().get_node_names_and_namespaces(), ('c', '/'), ('road', '/')]
+
+
+def following_b():
+    from sus.topics import OK, ControllerStatus
+
+    plants = {'plant': ControllerStatus('plant', OK, '', controller='/b', owner='/b',
+                                        swaps=0)}
+    graph = FollowingB(plants)
+    switcher = Switcher(graph, graph, timeout_s=1.0)
+    switcher.plants.update(plants)
+    graph.services['/plant/set_parameters'].plants = switcher.plants
+    return graph, switcher
+
+
+@pytest.mark.parametrize('target, outgoing', [('b', ['road']), ('road', None)])
+def test_a_node_without_lifecycle_services_is_refused_before_anything_is_switched(target,
+                                                                                  outgoing):
+    # --from road: "/road: no answer to get_state, left as it was", exit 0; --to road: the
+    # timeout, 11-13 s.
+    graph, switcher = following_b()
+    assert switch.carry_out(switcher, target, outgoing) == (
+        1, [], ['sus switch: error: /road has no lifecycle services, not a controller: '
+                'nothing switched'])
+    assert graph.calls == []
+
+
+def test_a_switch_from_an_inactive_one_to_the_one_followed_changes_nothing_and_succeeds():
+    # "no plant reported a swap to /b within 4 s ...; /c left active", exit 1.
+    graph, switcher = following_b()
+    assert switch.carry_out(switcher, 'b', ['c']) == (
+        0, ['sus switch: /b active', 'plant: follows /b already'], [])
+
+
 @pytest.mark.parametrize('target, outgoing', [('b', ['plant']), ('/plant', None)])
 def test_a_plant_named_as_a_controller_is_refused_before_anything_is_switched(target,
                                                                               outgoing):

@@ -93,6 +93,39 @@ def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_r
                      re.MULTILINE), output
 
 
+def test_a_controller_deactivated_while_sus_up_was_stopped_is_said_and_fails_the_run(run,
+                                                                                    recorder):
+    # Its transition event went to the participant sus up left: exit 0, and the fail-safe
+    # said to be the controller's.
+    from lifecycle_msgs.srv import ChangeState
+
+    process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '14')
+    running_in_realtime(process)
+    bystander = recorder(183, {}, 'bystander')
+    client = bystander.node.create_client(ChangeState, '/controller/change_state')
+    assert bystander.spin_until(client.service_is_ready, 30.0), 'no /controller/change_state'
+    for line in process.stdout:
+        if line.startswith('[sim '):
+            break   # the run's plant heard
+    os.kill(process.pid, signal.SIGSTOP)
+    try:
+        time.sleep(1.0)
+        request = ChangeState.Request()
+        request.transition.id = 4   # deactivate
+        answer = bystander.call(client, request, attempts=3)
+        assert answer is not None and answer.success
+        time.sleep(2.0)
+    finally:
+        os.kill(process.pid, signal.SIGCONT)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 1, output
+    assert faults(output) == [
+        'sus up: error: /controller was deactivated from outside this run (a lifecycle '
+        'transition by another process; sus switch goes through this sus up): the plant '
+        'applies the fail-safe current until a controller commands'], output
+    assert 'was deactivated from outside the run, and any before)' in output, output
+
+
 # D1: sus up stopped itself (SIGSTOP, starved) blames no node ------------------------------
 
 def test_sus_up_stopped_past_the_lease_hears_the_run_again_and_blames_no_node(run):

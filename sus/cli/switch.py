@@ -322,9 +322,14 @@ class Switcher:
         statuses = [*since.values(), *self.plants.values()]
         names = self.publishers(topic) | {status.controller for status in statuses
                                           if status.controller}
+        return names - set(self.not_lifecycle(names))
+
+    def not_lifecycle(self, names):
+        """Those of ``names`` on the graph without lifecycle services, in order."""
         on_graph = {f'{namespace.rstrip("/")}/{name}'
                     for name, namespace in self.node.get_node_names_and_namespaces()}
-        return names - (on_graph - self.lifecycle_nodes())
+        lifecycle = self.lifecycle_nodes()
+        return [name for name in names if name in on_graph and name not in lifecycle]
 
     def switch(self, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         """Activate ``target``, then deactivate ``outgoing`` (default: the other active
@@ -337,11 +342,15 @@ class Switcher:
         """
         target = node_name(target)
         self.silent = {}
-        self.plants_on(topic)   # discovered before the swap, so that it waits for nothing
+        plants = self.plants_on(topic)   # discovered before the swap: it waits for nothing
         named = [target] if outgoing is None else [target, *map(node_name, outgoing)]
-        if plants := [name for name in named if name.rpartition('/')[2] in self.plants]:
-            # It has no lifecycle services: "no answer to get_state" said nothing of why.
-            raise RuntimeError(f'{plants[0]} is a plant, not a controller: nothing switched')
+        # Not asked: "no answer to get_state, left as it was", exit 0, said nothing of why.
+        if found := [name for name in named if name in plants]:
+            raise RuntimeError(f'{found[0]} is a plant, not a controller: nothing switched')
+        self.spin_until(lambda: not self.not_lifecycle(named), OTHERS_ANSWER_S)
+        if found := self.not_lifecycle(named):
+            raise RuntimeError(f'{found[0]} has no lifecycle services, not a controller: '
+                               f'nothing switched')
         state = self.state(target)
         if state == 'unconfigured':
             self.transition(target, Transition.TRANSITION_CONFIGURE, 'inactive')
@@ -363,11 +372,13 @@ class Switcher:
             others = {node_name(name) for name in outgoing} - {target}
         states = self.states(sorted(others), OTHERS_ANSWER_S)
         self.silent = {name: 'get_state' for name, label in states.items() if label is None}
-        # Named, each is deactivated whatever its state (refused if it is not active).
-        outgoing = [name for name, label in states.items()
-                    if label == 'active' or label is not None and outgoing is not None]
-        if outgoing and not self.spin_until(lambda: self.swap_to(target, since),
-                                            HANDOVER_TIMEOUT_S):
+        # One named that is not active is left as it is: off already.
+        outgoing = [name for name, label in states.items() if label == 'active']
+        # A plant that follows the target already reports no swap.
+        followed = bool(since) and all(status is not None and status.controller == target
+                                       for status in since.values())
+        if outgoing and not followed and not self.spin_until(
+                lambda: self.swap_to(target, since), HANDOVER_TIMEOUT_S):
             raise RuntimeError(self._undo(target, since, outgoing, topic))
         return [name for name in outgoing if self._deactivate(name)]
 
@@ -376,8 +387,9 @@ class Switcher:
         time) leaves the dampers with the controller in charge before (``since``, the
         plants' statuses then), handed back to it, and the ``outgoing`` ones active; the
         line saying so. Deactivated, they left the plant in fail-safe."""
-        before = {status.controller for status in since.values()
-                  if status is not None and status.controller} - {target}
+        # The owner: the controller followed is none while the plant is in fail-safe.
+        before = {status.owner or status.controller for status in since.values()
+                  if status is not None and (status.owner or status.controller)} - {target}
         said = f'no plant reported a swap to {target} within {HANDOVER_TIMEOUT_S:g} s (no ' \
                f'command of it came in time)'
         if len(before) == 1:

@@ -387,10 +387,13 @@ def _run(args):
     run_fault = False
     # Each verdict is said, whatever else was. Not if another run had come onto the domain
     # before the stop: its commands and clock are in the plant's statuses.
+    # Its last statuses not heard (sus up stopped meanwhile): the plant's log says more.
+    as_of = '' if progress is None or progress.heard_lately() else \
+        f"as of the plant's last status heard (sim time {progress.plant_sim_s:.3f} s): "
     if not other_runs:
         said_of_run, run_fault = verdict(*progress.last_statuses(), deactivated)
         if said_of_run:
-            say(f'sus up: {"error: " if run_fault else ""}{said_of_run}', sys.stderr)
+            say(f'sus up: {"error: " if run_fault else ""}{as_of}{said_of_run}', sys.stderr)
     if args.record and not (failed or fault or recorded_nothing(args.record)):
         # What went wrong above says already that the bag is short.
         fault = losses(args.record)
@@ -400,7 +403,9 @@ def _run(args):
         return 1
     if cut_short:
         # As a program stopped by Ctrl-C ends: not a run of the asked length.
-        say(f'sus up: stopped at sim time {progress.plant_sim_s:.3f} s'
+        reached = f'at sim time {progress.plant_sim_s:.3f} s' if not as_of else \
+            f"after sim time {progress.plant_sim_s:.3f} s (the plant's last status heard)"
+        say(f'sus up: stopped {reached}'
             + (f' of {args.duration:g} s' if args.duration > 0 else ', before the first step'),
             sys.stderr)
         return 130
@@ -650,6 +655,30 @@ class _Participant:
         rclpy.try_shutdown(context=self.context)
 
 
+class _StateAsked:
+    """The lifecycle state of node ``name``, asked of it once from ``node``."""
+
+    def __init__(self, node, name):
+        from lifecycle_msgs.srv import GetState
+
+        self.node, self.name, self.since = node, name, time.monotonic()
+        self.client = node.create_client(GetState, f'{name}/get_state')
+        self.future = None
+
+    def label(self):
+        """Its state's label once answered, else None (asked once its service is ready)."""
+        from lifecycle_msgs.srv import GetState
+
+        if self.future is None and self.client.service_is_ready():
+            self.future = self.client.call_async(GetState.Request())
+        if self.future is None or not self.future.done():
+            return None
+        return self.future.result().current_state.label
+
+    def close(self):
+        self.node.destroy_client(self.client)
+
+
 class Progress:
     """Prints a line per 1 Hz /diagnostics message of the plant, and one per change of the
     controller it follows or of its watchdog; watches the recording of the recorder named
@@ -664,6 +693,7 @@ class Progress:
         domain_id = int(env['ROS_DOMAIN_ID']) if env.get('ROS_DOMAIN_ID') else None
         self.participant = _Participant(domain_id)
         self.retired = []   # [(participant, when)] of those left for a new one, closed later
+        self.asking = None   # the state of the controller in charge, asked after a rejoin
         self.domain_id = self.participant.context.get_domain_id()
         self.started_ns = time.monotonic_ns()
         self.run_id = run_id
@@ -722,6 +752,20 @@ class Progress:
         self.switcher = self._switcher()
         self.prepared_s = -PREPARE_SWITCH_S
         self.hear_transitions(in_charge)
+        if PLANT_NODE in self.heard_s:
+            # Its transitions meanwhile went to the participant left, if anywhere: asked.
+            self.asking = _StateAsked(self.node, in_charge)
+
+    def _heard_state_of_in_charge(self):
+        """Once the controller in charge answers its state, asked after a rejoin: one not
+        active, not by this run's switch, was deactivated from outside it."""
+        label = self.asking.label()
+        if label is None and time.monotonic() - self.asking.since < REFOUND_S:
+            return
+        if label not in (None, 'active') and self.asking.name == self.in_charge:
+            self.deactivated = self.in_charge
+        self.asking.close()
+        self.asking = None
 
     def other_runs_before(self):
         """What the graph shows of another run on the domain ('' if nothing), once this
@@ -748,6 +792,8 @@ class Progress:
             if self.deaf[0] > REJOIN_S and self.deaf[1] > self.participant.joined_s \
                     and not self.switching:
                 self._rejoin()
+            if self.asking is not None and not self.switching:
+                self._heard_state_of_in_charge()
             while self.retired and time.monotonic() - self.retired[0][1] > REFOUND_S:
                 self.retired.pop(0)[0].close()
             if until is not None and until():
@@ -873,6 +919,11 @@ class Progress:
         may not have found it again since; else 0."""
         gap, ended = self.deaf
         return gap if time.monotonic() - ended < REFOUND_S + LAST_STATUS_S else 0.0
+
+    def heard_lately(self):
+        """Whether the plant's statuses came since this node last listened again after a
+        gap past DEAF_S (True if it had none, or never heard the plant)."""
+        return self.heard_s.get(PLANT_NODE, math.inf) > self.deaf[1]
 
     def when(self):
         """When, in the run, is now: ' at sim time ...', the plant's simulated time."""

@@ -100,6 +100,17 @@ def test_a_tick_lost_on_the_way_is_no_other_period(started):
     node.destroy_node()
 
 
+def test_ticks_taken_late_are_no_other_period(started):
+    # Starved of CPU, the road said "/clock ticks every 50 steps, ... give the road the
+    # plant's parameters".
+    node = road(started)
+    node.publisher = Sent()
+    for k in (0, 50, 80, 120, 130, 170):
+        node.on_clock(tick(k))
+    assert not node.told_period
+    node.destroy_node()
+
+
 def test_a_lead_the_plant_cannot_hold_is_refused(started):
     import rclpy
 

@@ -69,7 +69,8 @@ class RoadNode(Node):
                 f'{params.source("lead_steps")}: lead_steps: with plant.clock_period_steps '
                 f'{self.clock_period_steps} it must be below '
                 f'{ROAD_READER_QOS.depth - self.clock_period_steps}, got {self.lead}')
-        self.longer_ticks = 0   # ticks in a row that came further apart than the period
+        self.longer_ticks = 0   # ticks in a row that came longer_apart steps apart, past
+        self.longer_apart = 0   # the period
         self.told_period = False
 
         def build(values):
@@ -127,10 +128,11 @@ class RoadNode(Node):
         if self.last_tick >= 0 and period < apart <= self.longest_period:
             # A plant with a longer period than this node's (another params file) is
             # followed, so that its steps still find their samples; said once it is seen
-            # on TOLD_AFTER_TICKS ticks in a row, not for a tick lost on the way (best
-            # effort) or the plant's asking again.
-            self.longer_ticks += 1
-            period = apart
+            # on TOLD_AFTER_TICKS ticks in a row, the same, not for a tick lost on the way
+            # (best effort), the plant's asking again, or ticks taken late (starved of CPU:
+            # 50, then 30 steps apart).
+            self.longer_ticks = self.longer_ticks + 1 if apart == self.longer_apart else 1
+            self.longer_apart = period = apart
             if self.longer_ticks >= TOLD_AFTER_TICKS and not self.told_period:
                 self.told_period = True
                 self.get_logger().warning(

@@ -268,20 +268,27 @@ class RunningGraph(Services):
         return [('a', '/'), ('b', '/'), ('plant', '/')]
 
 
+def switcher_of(graph_type, controller, timeout_s=1.0):
+    """(graph, a Switcher on it) of ``graph_type`` whose plant follows and is owned by
+    ``controller``."""
+    from sus.topics import OK, ControllerStatus
+
+    plants = {'plant': ControllerStatus('plant', OK, '', controller=controller,
+                                        owner=controller, swaps=0)}
+    graph = graph_type(plants)
+    switcher = Switcher(graph, graph, timeout_s=timeout_s)
+    switcher.plants.update(plants)
+    graph.services['/plant/set_parameters'].plants = switcher.plants
+    return graph, switcher
+
+
 def test_a_hung_owner_is_handed_over_from_first_and_named_in_one_line(monkeypatch):
     """The target gets the dampers before the others are asked anything; the hung one is
     waited for OTHERS_ANSWER_S, not the timeout, and said to be left as it was."""
     import time
 
-    from sus.topics import OK, ControllerStatus
-
     monkeypatch.setattr(switch, 'DISCOVERY_SETTLE_S', 0.0)
-    plants = {'plant': ControllerStatus('plant', OK, '', controller='/a', owner='/a',
-                                        swaps=0)}
-    graph = RunningGraph(plants)
-    switcher = Switcher(graph, graph, timeout_s=5.0)
-    switcher.plants.update(plants)
-    graph.services['/plant/set_parameters'].plants = switcher.plants
+    graph, switcher = switcher_of(RunningGraph, '/a', timeout_s=5.0)
     started = time.monotonic()
     status, out, err = switch.carry_out(switcher, 'b')
     took_s = time.monotonic() - started
@@ -307,24 +314,12 @@ class FollowingB(RunningGraph):
         return [*super().get_node_names_and_namespaces(), ('c', '/'), ('road', '/')]
 
 
-def following_b():
-    from sus.topics import OK, ControllerStatus
-
-    plants = {'plant': ControllerStatus('plant', OK, '', controller='/b', owner='/b',
-                                        swaps=0)}
-    graph = FollowingB(plants)
-    switcher = Switcher(graph, graph, timeout_s=1.0)
-    switcher.plants.update(plants)
-    graph.services['/plant/set_parameters'].plants = switcher.plants
-    return graph, switcher
-
-
 @pytest.mark.parametrize('target, outgoing', [('b', ['road']), ('road', None)])
 def test_a_node_without_lifecycle_services_is_refused_before_anything_is_switched(target,
                                                                                   outgoing):
     # --from road: "/road: no answer to get_state, left as it was", exit 0; --to road: the
     # timeout, 11-13 s.
-    graph, switcher = following_b()
+    graph, switcher = switcher_of(FollowingB, '/b')
     assert switch.carry_out(switcher, target, outgoing) == (
         1, [], ['sus switch: error: /road has no lifecycle services, not a controller: '
                 'nothing switched'])
@@ -333,7 +328,7 @@ def test_a_node_without_lifecycle_services_is_refused_before_anything_is_switche
 
 def test_a_switch_from_an_inactive_one_to_the_one_followed_changes_nothing_and_succeeds():
     # "no plant reported a swap to /b within 4 s ...; /c left active", exit 1.
-    graph, switcher = following_b()
+    graph, switcher = switcher_of(FollowingB, '/b')
     assert switch.carry_out(switcher, 'b', ['c']) == (
         0, ['sus switch: /b active', 'plant: follows /b already'], [])
 
@@ -341,13 +336,7 @@ def test_a_switch_from_an_inactive_one_to_the_one_followed_changes_nothing_and_s
 @pytest.mark.parametrize('target, outgoing', [('b', ['plant']), ('/plant', None)])
 def test_a_plant_named_as_a_controller_is_refused_before_anything_is_switched(target,
                                                                               outgoing):
-    from sus.topics import OK, ControllerStatus
-
-    plants = {'plant': ControllerStatus('plant', OK, '', controller='/a', owner='/a',
-                                        swaps=0)}
-    graph = RunningGraph(plants)
-    switcher = Switcher(graph, graph, timeout_s=1.0)
-    switcher.plants.update(plants)
+    graph, switcher = switcher_of(RunningGraph, '/a')
     assert switch.carry_out(switcher, target, outgoing) == (
         1, [], ['sus switch: error: /plant is a plant, not a controller: nothing switched'])
     assert graph.calls == []

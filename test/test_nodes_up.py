@@ -33,12 +33,16 @@ def running_in_realtime(process):
     pytest.fail(f'the run did not start:\n{"".join(seen)}')
 
 
+NOT_REAL_TIME = re.compile(r"sus up: error: (as of the plant's last status heard \(sim time "
+                           r"[\d.]+ s\): )?the run was not real time: ")
+
+
 def faults(output):
     """The error lines of sus up in ``output`` but the one saying the machine did not keep
     the run in real time (missed steps, road samples late), which a loaded machine makes of
     any real-time run."""
     return [line for line in output.splitlines() if line.startswith('sus up: error:')
-            and not line.startswith('sus up: error: the run was not real time: ')]
+            and not NOT_REAL_TIME.match(line)]
 
 
 def ended_cleanly(process, output):

@@ -189,6 +189,8 @@ def test_a_plant_that_ended_while_sus_up_was_not_listening_is_not_said_to_have_e
                      r'did not come, whether the run was as asked is not known', output,
                      re.MULTILINE), output
     assert len(faults(output)) == 1, output
+    # A verdict, if any, is the last status's heard, not the run's.
+    assert not re.search(r'^sus up: (error: )?the run was not', output, re.MULTILINE), output
 
 
 # F3: the plant's statuses count from the run's plant only ---------------------------------

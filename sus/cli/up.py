@@ -867,7 +867,13 @@ class Progress:
             say(f'sus up: ignoring statuses of the plant written by '
                 f'{writer or "a writer the graph does not name"}, not by the run\'s '
                 f'{PLANT_WRITER}', sys.stderr)
-        for status in self.watcher.feed(_Statuses(kept)):
+        news = self.watcher.feed(_Statuses(kept))
+        # From every status, not its news: an owner set by another process leaves the
+        # message as it was ('/controller' keeps the dampers until the new one commands).
+        controller = self.watcher.controller
+        if controller is not None and controller.owner and controller.owner not in self.handed:
+            self.foreign_owner = controller.owner
+        for status in news:
             self.recording.feed(status)
             if status.node == self.recorder:
                 self.heard_s[status.node] = time.monotonic()
@@ -886,9 +892,6 @@ class Progress:
                 if self.recorder:
                     self.heard_s.setdefault(self.recorder, self.heard_s[PLANT_NODE])
                 self.plant_sim_s = status.sim_time_s or 0.0
-            elif isinstance(status, ControllerStatus) and status.owner \
-                    and status.owner not in self.handed:
-                self.foreign_owner = status.owner
 
             if self.quiet:
                 continue

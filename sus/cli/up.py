@@ -292,9 +292,9 @@ def _run(args):
             early = {node: code for node, code in ended.items()
                      if not (node == 'plant' and code == 0 and (
                          progress.reached(args.duration) or PLANT_NODE not in progress.heard_s))}
-            if early.get('plant') == 0 and (deaf_s := progress.deaf_lately()):
+            if early.get('plant') == 0 and not progress.heard_lately():
                 fault = f'the plant ended (status 0) while sus up was not listening (for ' \
-                        f'{deaf_s:.0f} s: stopped, or starved of CPU): its ' \
+                        f'{progress.deaf[0]:.0f} s: stopped, or starved of CPU): its ' \
                         f'last statuses did not come, whether the run was as asked is not ' \
                         f'known (the plant\'s log says)'
                 said.add('plant')
@@ -916,12 +916,6 @@ class Progress:
             return 'sus up is stopping'
         ended = [node for node, process in self.processes.items() if process.poll() is not None]
         return f'the {ended[0]} ended' if ended else ''
-
-    def deaf_lately(self):
-        """How long this node was not listening, if that ended so lately that its writers
-        may not have found it again since; else 0."""
-        gap, ended = self.deaf
-        return gap if time.monotonic() - ended < REFOUND_S + LAST_STATUS_S else 0.0
 
     def heard_lately(self):
         """Whether the plant's statuses came since this node last listened again after a

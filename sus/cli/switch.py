@@ -389,7 +389,7 @@ class Switcher:
         line saying so. Deactivated, they left the plant in fail-safe."""
         # The owner: the controller followed is none while the plant is in fail-safe.
         before = {status.owner or status.controller for status in since.values()
-                  if status is not None and (status.owner or status.controller)} - {target}
+                  if status is not None} - {target, '', None}
         said = f'no plant reported a swap to {target} within {HANDOVER_TIMEOUT_S:g} s (no ' \
                f'command of it came in time)'
         if len(before) == 1:

@@ -243,6 +243,16 @@ def plant_statuses(record, kind):
             if isinstance(status, kind) and status.node == PLANT_NODE]
 
 
+def next_plant_status(record, kind, timeout_s=10.0):
+    """The plant's first status of ``kind`` published from now on, or None after
+    ``timeout_s``. The road's statuses and the plant's of the other kind share
+    /diagnostics: a count of its messages says nothing of which came."""
+    record.raw[DIAGNOSTICS_TOPIC].clear()
+    record.spin_until(lambda: plant_statuses(record, kind), timeout_s)
+    statuses = plant_statuses(record, kind)
+    return statuses[0] if statuses else None
+
+
 def series(messages, n_samples, field):
     """(n_samples, 8) array of ``field`` of per-step JointStates {k: message}."""
     return np.array([list(getattr(messages[k], field)) for k in range(n_samples)])

@@ -4,7 +4,7 @@ import math
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from node_processes import plant_statuses
+from node_processes import next_plant_status
 from sensor_msgs.msg import JointState
 
 from sus.topics import (
@@ -45,11 +45,8 @@ def test_bad_commands_are_rejected_and_counted(start_node, recorder):
     for fields in [*BAD_COMMANDS.values(), GOOD_COMMAND]:
         publisher.publish(JointState(**fields))   # stamp 0: always a valid plant step
         record.spin_until(lambda: False, 0.05)
-    record.raw[DIAGNOSTICS_TOPIC].clear()
-    assert record.spin_until(lambda: len(record.raw[DIAGNOSTICS_TOPIC]) >= 2, 10.0)
-    assert plant.process.poll() is None, plant.output()
-
-    status = plant_statuses(record, LoopStatus)[-1]
+    status = next_plant_status(record, LoopStatus)
+    assert status is not None and plant.process.poll() is None, plant.output()
     assert status.commands_received == len(BAD_COMMANDS) + 2
     assert status.commands_rejected == len(BAD_COMMANDS) + 1
     assert status.level == WARN and 'rejected' in status.message
@@ -76,7 +73,6 @@ def test_a_controller_publishing_best_effort_is_heard(start_node, recorder):
     for _ in range(3):
         publisher.publish(JointState(**GOOD_COMMAND))
         record.spin_until(lambda: False, 0.05)
-    record.raw[DIAGNOSTICS_TOPIC].clear()
-    assert record.spin_until(lambda: len(record.raw[DIAGNOSTICS_TOPIC]) >= 2, 10.0)
-    status = plant_statuses(record, LoopStatus)[-1]
+    status = next_plant_status(record, LoopStatus)
+    assert status is not None, plant.output()
     assert status.commands_received == 3 and status.commands_rejected == 0, plant.output()

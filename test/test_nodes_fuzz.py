@@ -11,7 +11,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from node_processes import plant_statuses
+from node_processes import next_plant_status
 from sensor_msgs.msg import JointState
 
 from sus.topics import (
@@ -86,14 +86,12 @@ def test_fuzzed_commands_keep_the_state_finite(start_node, recorder):
         record.spin_until(lambda: latest['step'] > step, 5.0)
 
     publish()
-    record.raw[DIAGNOSTICS_TOPIC].clear()
-    assert record.spin_until(lambda: len(record.raw[DIAGNOSTICS_TOPIC]) >= 2, 10.0)
-    assert plant.process.poll() is None, plant.output()
+    loop = next_plant_status(record, LoopStatus)
+    assert loop is not None and plant.process.poll() is None, plant.output()
 
     states = record.messages(SUSPENSION_TOPIC)
     assert len(states) > 0.9 * EXAMPLES   # a state per command sent, at least
     assert all(math.isfinite(x) for m in states for x in (*m.position, *m.velocity, *m.effort))
-    loop = plant_statuses(record, LoopStatus)[-1]
     # Not vacuous: most of the fuzz reached the plant. A plant late on a loaded machine
     # reads its commands in bursts, its reader keeping the newest 10 (86 % seen at 109
     # missed steps; 61 % in CI when paced by the clock at 1 kHz).

@@ -1,6 +1,6 @@
 """SCHED_FIFO for a node's process: the loop's thread at the priority asked for, every thread
-rclpy started before (DDS reception and events) one below it; the road below the plant and
-the controller, above the recorder.
+rclpy started before (DDS reception and events) one below it, DDS's sender of resends two
+below; the road below the plant and the controller, above the recorder.
 """
 
 import json
@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from node_processes import ros_environment
@@ -27,13 +28,19 @@ fifo = tune_process(20)
 def policy(tid):
     return [os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority]
 print(json.dumps({'fifo': fifo, 'loop': policy(0),
-                  'others': [policy(tid) for tid in other_threads()]}))
+                  'others': {name: policy(tid) for tid, name in other_threads()}}))
 node.destroy_node()
 rclpy.shutdown()
 '''
 
 
-def test_the_dds_threads_run_one_below_the_loop():
+def expected_place(name, priority):
+    """[policy, priority] of the thread ``name`` of a process whose loop runs at
+    ``priority``: DDS's sender of resends two below it, the others one below."""
+    return [os.SCHED_FIFO, priority - (2 if name.startswith('dds.asyn') else 1)]
+
+
+def test_the_dds_threads_run_below_the_loop_the_sender_of_resends_below_them():
     result = subprocess.run([sys.executable, '-c', PROBE], env=ros_environment(DOMAIN_ID),
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
@@ -41,8 +48,10 @@ def test_the_dds_threads_run_one_below_the_loop():
     if not report['fifo']:
         pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
     assert report['loop'] == [os.SCHED_FIFO, 20]
-    assert len(report['others']) >= 4   # rclpy's and Fast DDS's threads
-    assert all(policy == [os.SCHED_FIFO, 19] for policy in report['others']), report
+    others = report['others']
+    assert {'dds.ev.0', 'dds.asyn.0.0'} <= set(others), others   # Fast DDS's threads
+    assert others['dds.asyn.0.0'] == [os.SCHED_FIFO, 18]
+    assert all(policy == expected_place(name, 20) for name, policy in others.items()), others
 
 
 def default_priority(node):
@@ -52,6 +61,11 @@ def default_priority(node):
 
 def scheduling(tid):
     return [os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority]
+
+
+def thread_name(pid, tid):
+    """The name of thread ``tid`` of process ``pid``, with its id (names repeat)."""
+    return f"{(Path('/proc') / str(pid) / 'task' / str(tid) / 'comm').read_text().strip()} {tid}"
 
 
 def test_the_road_runs_real_time_below_the_plant_and_the_controller(start_node):
@@ -64,11 +78,11 @@ def test_the_road_runs_real_time_below_the_plant_and_the_controller(start_node):
     if scheduling(pid)[0] != os.SCHED_FIFO:
         pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
     time.sleep(0.5)   # tune_process moves its other threads just after its own
-    others = [scheduling(int(tid)) for tid in os.listdir(f'/proc/{pid}/task')
-              if int(tid) != pid]
+    others = {thread_name(pid, tid): scheduling(int(tid))
+              for tid in os.listdir(f'/proc/{pid}/task') if int(tid) != pid}
     assert scheduling(pid) == [os.SCHED_FIFO, priority]
-    assert len(others) >= 4 and all(policy == [os.SCHED_FIFO, priority - 1]
-                                    for policy in others), others
+    assert len(others) >= 4 and all(policy == expected_place(name, priority)
+                                    for name, policy in others.items()), others
 
 
 def test_sus_switch_runs_real_time_below_the_recorder():
@@ -87,11 +101,12 @@ def test_sus_switch_runs_real_time_below_the_recorder():
         if scheduling(switch.pid)[0] != os.SCHED_FIFO:
             pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
         time.sleep(1.0)   # its node and DDS threads
-        threads = [scheduling(int(tid)) for tid in os.listdir(f'/proc/{switch.pid}/task')]
-        # Its DDS threads inherit it; the few started before, one below (tune_process).
-        assert len(threads) >= 5 and all(policy in ([os.SCHED_FIFO, PRIORITY],
-                                                    [os.SCHED_FIFO, PRIORITY - 1])
-                                         for policy in threads), threads
+        others = {thread_name(switch.pid, tid): scheduling(int(tid))
+                  for tid in os.listdir(f'/proc/{switch.pid}/task') if int(tid) != switch.pid}
+        # Its DDS threads inherit it, then go below it once its node is made (tool_node).
+        assert any(name.startswith('dds.asyn') for name in others), others
+        assert all(policy == expected_place(name, PRIORITY)
+                   for name, policy in others.items()), others
         assert scheduling(switch.pid) == [os.SCHED_FIFO, PRIORITY]
     finally:
         switch.kill()

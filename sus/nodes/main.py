@@ -21,6 +21,7 @@ from sus.fast_dds import use_fast_dds_profiles
 from sus.node_parameters import NODES
 from sus.nodes.graph import AnotherRun
 from sus.nodes.parameters import check_params_files
+from sus.nodes.realtime import place_threads
 from sus.nodes.stopping import note_signals
 
 # How long a node may take to end beyond its wait for acknowledgements [s], and to be torn
@@ -53,7 +54,9 @@ def tool_node(name, domain_id=None):
                signal_handler_options=SignalHandlerOptions.NO)
     # Its lines are the tool's output, not /rosout's; and a second node of the name (sus up
     # joining anew) would have rcl warn that its logger's publisher is registered already.
-    return context, rclpy.create_node(name, context=context, enable_rosout=False)
+    node = rclpy.create_node(name, context=context, enable_rosout=False)
+    place_threads()   # its DDS threads, which inherited the tool's priority
+    return context, node
 
 
 def run_node(program, make_node, run, args=None, end=close_publications,

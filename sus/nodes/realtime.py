@@ -5,21 +5,22 @@ import ctypes
 import gc
 import os
 import threading
+from pathlib import Path
 
 import numpy as np
 
 PR_SET_TIMERSLACK = 29
+DDS_SENDER = 'dds.asyn'
 
 
 def tune_process(priority, children_ordinary=False):
     """Timer slack of 1 ns, and SCHED_FIFO at ``priority`` (1-99) if permitted.
 
     The calling thread (the loop) gets ``priority``; the threads the process started before
-    (DDS's reception and events, which rclpy starts with the node) one less, so that they
-    deliver the loop's messages in time without preempting it. Returns True if the process
-    runs SCHED_FIFO. Where the scheduler refuses (no CAP_SYS_NICE, a container), the process
-    carries on as it was. ``children_ordinary``: the processes and threads it starts from
-    now on do not inherit the priority (SCHED_RESET_ON_FORK).
+    are placed below it (``place_threads``). Returns True if the process runs SCHED_FIFO.
+    Where the scheduler refuses (no CAP_SYS_NICE, a container), the process carries on as
+    it was. ``children_ordinary``: the processes and threads it starts from now on do not
+    inherit the priority (SCHED_RESET_ON_FORK).
     """
     try:
         ctypes.CDLL(None).prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0)
@@ -32,22 +33,50 @@ def tune_process(priority, children_ordinary=False):
         os.sched_setscheduler(0, policy, os.sched_param(priority))
     except (OSError, AttributeError):
         return False
-    for thread in other_threads():
-        try:
-            os.sched_setscheduler(thread, policy, os.sched_param(max(1, priority - 1)))
-        except OSError:
-            pass   # it ended meanwhile
+    place_threads()
     return True
 
 
+def place_threads():
+    """Put this process's threads but the calling one below it (nothing unless it runs
+    SCHED_FIFO): DDS's reception and events one
+    below, so that they deliver the loop's messages in time without preempting it; DDS's
+    sender of resends (Fast DDS's ``dds.asyn``) two below.
+
+    The sender spins on a writer's lock while another thread holds it (ros2/rmw_fastrtps#666).
+    At the holder's priority, on a core of its own, it keeps that holder waiting behind it:
+    seen once, a sender of the plant's and one of the controller's spun at 90 % of a core
+    each for 16 min, and nothing below the loops ran. One below, any holder preempts it.
+    """
+    policy = os.sched_getscheduler(0)
+    priority = os.sched_getparam(0).sched_priority
+    if policy & ~os.SCHED_RESET_ON_FORK != os.SCHED_FIFO:
+        return
+    for thread, name in other_threads():
+        below = 2 if name.startswith(DDS_SENDER) else 1
+        try:
+            os.sched_setscheduler(thread, policy, os.sched_param(max(1, priority - below)))
+        except OSError:
+            pass   # it ended meanwhile
+
+
 def other_threads():
-    """Kernel thread ids of this process's threads but the calling one (Linux; else none)."""
+    """[(kernel thread id, name)] of this process's threads but the calling one (Linux;
+    else none)."""
     try:
         tasks = os.listdir('/proc/self/task')
     except OSError:
         return []
     me = threading.get_native_id()
-    return [int(task) for task in tasks if int(task) != me]
+    found = []
+    for task in tasks:
+        try:
+            name = Path(f'/proc/self/task/{task}/comm').read_text().strip()
+        except OSError:
+            continue   # it ended meanwhile
+        if int(task) != me:
+            found.append((int(task), name))
+    return found
 
 
 def freeze_heap():

@@ -49,6 +49,7 @@ from sus.cdr import header_stamp_ns
 from sus.nodes.interface import UNKNOWN_NODE_NAME
 from sus.nodes.main import run_node
 from sus.nodes.readers import OwnReaders, TakeWithWriter, writer_gid
+from sus.nodes.realtime import place_threads
 from sus.nodes.stopping import parent_gone, running, signals_received
 from sus.topics import (
     DIAGNOSTICS_DEPTH,
@@ -88,6 +89,7 @@ class Recorder(Node):
     def __init__(self, writer=None, topics=(), discovery_period_s=1.0, node_name='recorder',
                  context=None):
         super().__init__(node_name, context=context)
+        place_threads()   # its DDS threads, which inherited the recorder's priority
         if writer is None:
             writer, topics = self._from_parameters()
         self.writer = writer

@@ -37,6 +37,7 @@ from sus.nodes.main import run_node
 from sus.nodes.pacing import SERVE_TIMEOUT_NS, Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.readers import OwnReaders
+from sus.nodes.quick_log import QuickLog
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorInput
 from sus.nodes.stopping import running
@@ -126,6 +127,7 @@ class ControllerNode(LifecycleNode):
             refuse_another_run(self, 'controller', created_ns)
         self.publications = Publications(self)
         self.readers = OwnReaders(self)
+        self.loop_log = QuickLog(self.get_logger())   # for what the loop says of a state
 
     def start(self):
         """Bring the node to ``initial_state``, as a lifecycle manager would."""
@@ -273,13 +275,13 @@ class ControllerNode(LifecycleNode):
         order."""
         state = self.states.read(data)
         if state is None:
-            self.get_logger().warning(f'ignoring a state on {topic} that is not a '
-                                      f'JointState', throttle_duration_sec=1.0)
+            self.loop_log.warning(f'ignoring a state on {topic} that is not a JointState',
+                                  throttle_duration_sec=1.0)
             return False
         fields = self.sources[topic]
         if state.names != CORNER_NAMES or any(
                 len(getattr(state, source)) != N_CORNERS for source, _ in fields):
-            self.get_logger().warning(
+            self.loop_log.warning(
                 f'ignoring a state on {topic} without the {N_CORNERS} corners in order '
                 f'in {", ".join(source for source, _ in fields)}', throttle_duration_sec=1.0)
             return False

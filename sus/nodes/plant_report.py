@@ -11,12 +11,12 @@ import re
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from functools import partial
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from sus.nodes import graph
 from sus.nodes.arbiter import OWNER, RESUME, SPOOFED, SWAP, TRIP
+from sus.nodes.quick_log import QuickLog
 from sus.nodes.realtime import Histogram
 from sus.topics import CONTROLLER, LOOP, NS_PER_S, ControllerStatus, LoopStatus, status_name
 
@@ -127,25 +127,36 @@ def run_summary(mode, counters, arbiter, step_s, started_ns):
     ]
 
 
-def loop_status(node, mode, counters, arbiter, step_s, started_ns, other_runs='', run_id=''):
-    """``<node>: loop``: the loop timing of the last second and of the whole run; WARN once
-    there are missed steps, command timeouts or rejected commands, and while road samples
-    come late (in the last second), the message naming each with its count; ERROR while
-    ``other_runs`` (sus.nodes.graph) says another run shares the domain, the message first."""
+def window_summary(counters):
+    """The last second's figures, as (key, value) strings of the ``plant: loop`` status; its
+    road samples late an int besides (the status's level and message say them)."""
+    keys = LOOP_KEYS
+    road_late = counters.window_road_late
+    return road_late, [
+        (keys['window_steps'], str(counters.window_steps)),
+        (keys['window_lateness_us'], _percentiles(counters.lateness_window.summary(50, 99))),
+        (keys['window_latency_us'], _percentiles(counters.latency_window.summary(50, 99))),
+        (keys['window_road_samples_late'], str(road_late)),
+    ]
+
+
+def loop_status(node, mode, window, counters, arbiter, step_s, started_ns, other_runs='',
+                run_id=''):
+    """``<node>: loop``: the loop timing of the last second (``window``, window_summary's)
+    and of the whole run; WARN once there are missed steps, command timeouts or rejected
+    commands, and while road samples come late (in the last second), the message naming
+    each with its count; ERROR while ``other_runs`` (sus.nodes.graph) says another run
+    shares the domain, the message first."""
+    window_road_late, window_values = window
     rejected = arbiter.counts.rejected
     problems = [f'{count} {what}' for count, what in (
         (counters.missed_steps, 'missed steps'), (counters.command_timeouts, 'command timeouts'),
         (rejected, 'commands rejected'),
-        (counters.window_road_late, 'road samples late in the last second')) if count]
+        (window_road_late, 'road samples late in the last second')) if count]
     if other_runs:
         problems.insert(0, f'another run on this ROS domain: {other_runs}')
     keys = LOOP_KEYS
-    values = [
-        (keys['window_steps'], str(counters.window_steps)),
-        (keys['window_lateness_us'], _percentiles(counters.lateness_window.summary(50, 99))),
-        (keys['window_latency_us'], _percentiles(counters.latency_window.summary(50, 99))),
-        (keys['window_road_samples_late'], str(counters.window_road_late)),
-    ] + run_summary(mode, counters, arbiter, step_s, started_ns) + [
+    values = window_values + run_summary(mode, counters, arbiter, step_s, started_ns) + [
         (keys['other_runs'], other_runs),
         (keys['run_id'], run_id),
     ]
@@ -229,6 +240,12 @@ class FaultLog:
         return lines
 
 
+def _call(function):
+    """``function()`` as a part of the 1 Hz work (PlantReport.work): called at its turn."""
+    function()
+    yield
+
+
 class PlantReport:
     """What the plant says of its run, on /diagnostics and in its log.
 
@@ -243,6 +260,7 @@ class PlantReport:
     clock : the monotonic clock [ns] (time.monotonic_ns)
     learn_writers : called with the 1 Hz work, once a second: the plant learns the writers
         of its command topic from the graph (none: nothing)
+    log : where its lines go (default: sus.nodes.quick_log.QuickLog of the node's logger)
 
     Attributes
     ----------
@@ -253,13 +271,13 @@ class PlantReport:
     """
 
     def __init__(self, node, publisher, stamp, mode, step_s, arbiter, clock=time.monotonic_ns,
-                 run_id='', learn_writers=None):
+                 run_id='', learn_writers=None, log=None):
         self.node = node
         self.learn_writers = learn_writers
         self.run_id = run_id
         self.clock = clock
         self.name = node.get_name()
-        self.log = node.get_logger()
+        self.log = QuickLog(node.get_logger()) if log is None else log
         self.publisher = publisher
         self.stamp = stamp
         self.mode = mode
@@ -272,7 +290,7 @@ class PlantReport:
         # resumption since then is still to be told.
         self.status_sent_ns = -WATCHDOG_STATUS_NS
         self.status_owed = False
-        self.pending = deque()    # the parts of the 1 Hz work not done yet (each_second)
+        self.pending = deque()    # the 1 Hz work not done yet (each_second): iterators
         self.start_run()
 
     def start_run(self):
@@ -332,49 +350,55 @@ class PlantReport:
                         for line in self.fault_log.news(self.counters, self.arbiter)]
 
     def _log(self, severity, text):
-        # A call site each: rclpy fixes the severity of a call site at its first call.
-        if severity == ERROR:
-            self.log.error(text)
-        elif severity == WARNING:
-            self.log.warning(text)
-        else:
-            self.log.info(text)
+        getattr(self.log, severity)(text)
 
     def each_second(self):
         """Queue the 1 Hz work, done a part a step by ``work``: what the graph says of other
-        runs on the domain, and of the command topic's writers (``learn_writers``); the loop
-        timing of the last second and of the whole run, and the controller status, on
-        /diagnostics; then the log, a line a step.
+        runs on the domain, a topic a step, and of the command topic's writers
+        (``learn_writers``); the loop timing of the last second, then of the whole run, then
+        both statuses published on /diagnostics; then the log.
 
-        Each part takes a few hundred microseconds of a step's idle time; all at once (and
-        a log line per event) they took 1 to 10 ms, a missed step or more every second.
+        Each part takes 100 to 300 us of a step's idle time (2-core VM). The graph's topics
+        at once took 500 us, the statuses built and published at once 650 us, a line logged
+        through rclpy's logger 460 us: steps late by a millisecond each second, more with a
+        line per event. All at once, 1 to 10 ms: a missed step or more every second.
         """
-        self.pending.append(self._check_graph)
+        self.pending.append(self._check_graph())
         if self.learn_writers is not None:
-            self.pending.append(self.learn_writers)
-        self.pending.extend((self._publish_statuses, self._queue_log))
+            self.pending.append(_call(self.learn_writers))
+        self.pending.extend((self._publish_statuses(), _call(self.log_events)))
 
     def work(self):
-        """Send a trip's or resumption's status once it is due, and do the next part of
-        the queued 1 Hz work, if any (the loops call it each step): one publish a step."""
-        if not self._send_owed_status() and self.pending:
-            self.pending.popleft()()
+        """Send a trip's or resumption's status once it is due, or do the next part of the
+        queued 1 Hz work, if any (the loops call it each step): one publish a step. A part
+        is what one of the iterators queued does up to its next ``yield``."""
+        if self._send_owed_status():
+            return
+        while self.pending:
+            try:
+                return next(self.pending[0])
+            except StopIteration:
+                self.pending.popleft()
 
     def _check_graph(self):
-        other_runs = graph.other_runs(graph.writers(self.node), graph.IN_A_RUN)
+        found = {}
+        for topic in graph.WATCHED_TOPICS:
+            found.update(graph.writers(self.node, (topic,)))
+            yield
+        other_runs = graph.other_runs(found, graph.IN_A_RUN)
         if other_runs and other_runs != self.other_runs:
             self.log.error(f'another run on this ROS domain: {other_runs}')
         self.other_runs = other_runs
 
     def _publish_statuses(self):
-        self._publish(loop_status(self.name, self.mode, self.counters, self.arbiter,
-                                  self.step_s, self.started_ns, self.other_runs, self.run_id),
-                      controller_status(self.name, self.arbiter))
-        self.counters.clear_window()
-
-    def _queue_log(self):
-        self.pending.extend(partial(self._log, severity, text)
-                            for severity, text in self._news())
+        window = window_summary(self.counters)
+        self.counters.clear_window()   # the steps from now on count in the next window
+        yield
+        loop = loop_status(self.name, self.mode, window, self.counters, self.arbiter,
+                           self.step_s, self.started_ns, self.other_runs, self.run_id)
+        yield
+        self._publish(loop, controller_status(self.name, self.arbiter))
+        yield
 
     def run_ended(self):
         """The last statuses, and the run's figures in the log."""

@@ -38,8 +38,9 @@ def main():
 
     rclpy.init(domain_id=args.domain_id)
     node = rclpy.create_node('plant')
-    writers = [node.create_publisher(JointState, topic, 10) for topic in WATCHED_TOPICS
-               if topic != DIAGNOSTICS_TOPIC]
+    for topic in WATCHED_TOPICS:   # writers for the graph to list
+        if topic != DIAGNOSTICS_TOPIC:
+            node.create_publisher(JointState, topic, 10)
     diagnostics = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
     received = []
     node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, received.append, 10)

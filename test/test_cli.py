@@ -220,6 +220,28 @@ def test_sus_up_tells_whether_the_plants_last_statuses_were_heard_after_its_own_
     assert heard_lately(10.0)   # nothing heard at all: no status to be stale
 
 
+def test_a_run_whose_plant_sent_nothing_for_begin_s_has_not_begun():
+    # A road stopped as the run began: sus up said nothing for as long as it was stopped
+    # (45 s), a road that never came, nothing for 3.5 min until a Ctrl-C.
+    import time
+    from types import SimpleNamespace
+
+    from sus.cli.up import BEGIN_S, PLANT_NODE, Progress
+
+    def not_begun(started_ago, heard=False, listened_again_ago=math.inf, listened_ago=0.0):
+        now = time.monotonic()
+        progress = SimpleNamespace(heard_s={PLANT_NODE: now} if heard else {},
+                                   deaf=(3.0, now - listened_again_ago),
+                                   listened_s=now - listened_ago)
+        return Progress.not_begun(progress, now - started_ago)
+
+    assert not_begun(BEGIN_S + 1)
+    assert not not_begun(BEGIN_S - 1)
+    assert not not_begun(BEGIN_S + 1, heard=True)
+    assert not not_begun(BEGIN_S + 1, listened_again_ago=1.0)   # sus up was stopped itself
+    assert not not_begun(BEGIN_S + 1, listened_ago=2.0)   # and is not listening now
+
+
 @pytest.mark.parametrize('verb, extra', [('play', []),
                                          ('replay-test', ['--controller', 'passive'])])
 def test_play_and_replay_test_refuse_a_domain_id_dds_cannot_take(capsys, verb, extra):

@@ -109,6 +109,17 @@ def test_a_wait_for_a_condition_wakes_for_each_message_and_serves_the_executor_b
     assert executor.calls <= 1 + elapsed // EXECUTOR_PERIOD_NS
 
 
+def test_lockstep_counts_no_command_timeout_for_a_road_sample_that_did_not_come(
+        rclpy_running):
+    # A road stopped: "7 command timeouts (the controller's: those steps applied its last
+    # command)" of a controller that answered every state.
+    loop = LossyLoop(road_only=[1])
+    loop.ready = lambda k: k != 1   # the road's sample for step 1 never comes
+    LockstepPacer(Spinner(Executor([])), 100_000_000, 20_000_000).run(loop)
+    assert loop.report.counters.timeouts == []
+    assert loop.stepped == [0, 1, 2, 3]
+
+
 @pytest.mark.timed   # counts what a wait did in a few ms of wall time
 def test_a_wait_on_readers_serves_the_executor_every_period_and_does_not_poll(rclpy_running):
     now = time.monotonic_ns()
@@ -154,8 +165,9 @@ class LossyLoop:
 
     n_steps = 4
 
-    def __init__(self, lost=()):
+    def __init__(self, lost=(), road_only=()):
         self.lost = set(lost)
+        self.road_only = set(road_only)   # steps whose command came, but not the road's
         self.asked = []
         self.stepped = []
         self.report = Report()
@@ -168,6 +180,9 @@ class LossyLoop:
 
     def ready(self, k):
         return k not in self.lost or k in self.asked
+
+    def commanded(self, k):
+        return self.ready(k) or k in self.road_only
 
     def ask_again(self, k):
         self.asked.append(k)

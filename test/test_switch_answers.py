@@ -378,3 +378,67 @@ def test_a_switch_is_cut_short_at_once_when_its_run_ends(monkeypatch):
     with pytest.raises(RuntimeError, match='^the plant ended: the switch was cut short$'):
         cut.state('/c')
     assert time.monotonic() - started < 1.0
+
+
+class DyingPlant(Plant):
+    """The plant's set_parameters: takes the owner; /b, once taken up, stops commanding at
+    once (killed as it began), and the plant reports its fail-safe; handed back, /a."""
+
+    def call_async(self, request):
+        future = super().call_async(request)
+        status = self.plants['plant']
+        if status.owner == '/b':
+            self.plants['plant'] = replace(status, fail_safe='engaged',
+                                           fail_safe_since_step=12)
+        else:
+            self.plants['plant'] = replace(status, fail_safe='off')
+        return future
+
+
+class BDies(RunningGraph):
+    """The plant following /a, active and answering; /b inactive, which dies once the
+    plant takes it up."""
+
+    def __init__(self, plants):
+        super().__init__(plants)
+        self.services['/a/get_state'] = DroppingService([state('active')] * 5)
+        self.services['/a/change_state'] = Hung(self.calls, '/a/change_state')
+        self.services['/plant/set_parameters'] = DyingPlant(self.calls, plants)
+
+
+def test_a_controller_that_stops_commanding_once_taken_up_is_undone(monkeypatch):
+    # "/b active, /a inactive", "swap /a -> /b", exit 0: the plant in fail-safe for the
+    # rest of the run.
+    monkeypatch.setattr(switch, 'DISCOVERY_SETTLE_S', 0.0)
+    graph, switcher = switcher_of(BDies, '/a')
+    status, out, err = switch.carry_out(switcher, 'b')
+    assert (status, out) == (1, []), out
+    assert err == ['sus switch: error: /b stopped commanding once plant had taken it up '
+                   '(its fail-safe since step 12): the dampers handed back to /a; /a left '
+                   'active']
+    assert '/a/change_state' not in graph.calls   # never deactivated
+    assert switcher.plants['plant'].owner == '/a'
+
+
+class Stopped(DroppingService):
+    """A service of a node stopped before it could answer this client's discovery."""
+
+    def service_is_ready(self):
+        return False
+
+
+def test_a_node_whose_services_are_listed_but_never_ready_is_said_to_not_answer():
+    # "no get_state, change_state service of /sky4 within 10 s": the services were there.
+    services = {'/sky4/get_state': Stopped([]), '/sky4/change_state': Stopped([])}
+    listed = [('/sky4/get_state', ['lifecycle_msgs/srv/GetState']),
+              ('/sky4/change_state', [switch.CHANGE_STATE_TYPE])]
+    graph = Services(services, listed)
+    with pytest.raises(RuntimeError) as stopped:
+        Switcher(graph, graph, timeout_s=0.1).connect('/sky4')
+    assert str(stopped.value) == (
+        '/sky4 did not answer within 0.1 s: its get_state, change_state services are on the '
+        'graph, but not its answers to their discovery (stopped, or hung)')
+    unlisted = Services(services)
+    with pytest.raises(RuntimeError) as absent:
+        Switcher(unlisted, unlisted, timeout_s=0.1).connect('/sky4')
+    assert str(absent.value) == 'no get_state, change_state service of /sky4 within 0.1 s'

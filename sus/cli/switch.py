@@ -3,11 +3,12 @@
 Make before break: the named controller is made the owner of the dampers (the plant's
 ``owner`` parameter), then activated (configured before, if it was not); the plant takes it
 over once it has a fresh command of it; only then are the other controllers asked, for
-OTHERS_ANSWER_S, and when the plant reports that swap on /diagnostics every other active
-controller on the command topic is deactivated; one that does not answer (hung, stopped) is
-left as it was, and named. A swap no plant reports within HANDOVER_TIMEOUT_S (the named
-controller sends no command) is undone: the dampers go back to the controller in charge,
-which stays active. Only standard services
+OTHERS_ANSWER_S, and when the plant reports that swap on /diagnostics, and the named
+controller still commands CONFIRM_S later, every other active controller on the command
+topic is deactivated; one that does not answer (hung, stopped) is left as it was, and named.
+A swap no plant reports within HANDOVER_TIMEOUT_S (the named controller sends no command),
+or one whose controller has stopped commanding by then (killed), is undone: the dampers go
+back to the controller in charge, which stays active. Only standard services
 are used (``<node>/change_state``, ``<node>/get_state``, ``<plant>/set_parameters``), as
 ``ros2 lifecycle set`` and ``ros2 param set`` do. Prints the swap the plant reports, with
 its gap in steps; exits 1 if no plant reports it.
@@ -39,6 +40,12 @@ ASK_AGAIN_S = 0.2
 # How long a transition's answer is waited for (a configure loads the law's kernel) before
 # its outcome is read from the state reached: a transition is never sent twice.
 TRANSITION_ANSWER_S = 1.0
+# Once a plant reports the swap, the outgoing controllers stay active this long, and the
+# target is seen to command on: a target killed 50 ms after it began commanding left the
+# plant in fail-safe for the rest of the run, sus switch saying the swap was made.
+CONFIRM_S = 0.2
+# A plant in fail-safe then is given this long to say it resumed before the swap is undone.
+RESUMED_S = 0.2
 # How long the controllers other than the target are waited for, all at once, once the
 # target has the dampers: a hung one (SIGSTOPped), waited for --timeout before the handover,
 # kept the plant in fail-safe for 11-15 s.
@@ -161,6 +168,11 @@ class Switcher:
         ready (default: the lifecycle services)."""
         clients = self._clients(name, services)
         if not self.spin_until(lambda: all(c.service_is_ready() for c in clients.values())):
+            listed = {service for node, service, _ in self._services() if node == name}
+            if set(clients) <= listed:   # a node that stopped answering (SIGSTOP, hung)
+                raise RuntimeError(f'{name} did not answer within {self.timeout_s:g} s: its '
+                                   f'{", ".join(clients)} services are on the graph, but '
+                                   f'not its answers to their discovery (stopped, or hung)')
             raise RuntimeError(f'no {", ".join(clients)} service of {name} within '
                                f'{self.timeout_s:g} s')
         return clients
@@ -377,26 +389,51 @@ class Switcher:
         # A plant that follows the target already reports no swap.
         followed = bool(since) and all(status is not None and status.controller == target
                                        for status in since.values())
-        if outgoing and not followed and not self.spin_until(
-                lambda: self.swap_to(target, since), HANDOVER_TIMEOUT_S):
-            raise RuntimeError(self._undo(target, since, outgoing, topic))
+        if outgoing and not followed:
+            if not self.spin_until(lambda: self.swap_to(target, since), HANDOVER_TIMEOUT_S):
+                raise RuntimeError(self._undo(
+                    target, since, outgoing, topic, f'no plant reported a swap to {target} '
+                    f'within {HANDOVER_TIMEOUT_S:g} s (no command of it came in time)') + (
+                    f', {target} active'))
+            if lost := self._lost_after_swap(target, since):
+                raise RuntimeError(self._undo(target, since, outgoing, topic, lost))
         return [name for name in outgoing if self._deactivate(name)]
 
-    def _undo(self, target, since, outgoing, topic):
+    def _lost_after_swap(self, target, since):
+        """The line saying that ``target`` stopped commanding once a plant had taken it
+        up (killed as it began), or ''. A plant in fail-safe CONFIRM_S after the swap, and
+        not resumed RESUMED_S later, says so: a trip is published 100 ms after the status
+        before at the latest (sus.nodes.plant_report), a resumption as soon."""
+        swapped = [plant for plant, status in self.plants.items()
+                   if status.swaps > (since[plant].swaps if plant in since else 0)]
+
+        def in_fail_safe():
+            return [plant for plant in swapped if self.plants[plant].fail_safe == 'engaged']
+
+        self.spin_until(lambda: False, CONFIRM_S)
+        if in_fail_safe():
+            self.spin_until(lambda: not in_fail_safe(), RESUMED_S)
+        if lost := in_fail_safe():
+            status = self.plants[lost[0]]
+            return f'{target} stopped commanding once {lost[0]} had taken it up (its ' \
+                   f'fail-safe since step {status.fail_safe_since_step})'
+        return ''
+
+    def _undo(self, target, since, outgoing, topic, why):
         """Break only after make: a ``target`` no plant took up (it sent no command in
-        time) leaves the dampers with the controller in charge before (``since``, the
-        plants' statuses then), handed back to it, and the ``outgoing`` ones active; the
-        line saying so. Deactivated, they left the plant in fail-safe."""
+        time), or that stopped commanding once taken up, leaves the dampers with the
+        controller in charge before (``since``, the plants' statuses then), handed back to
+        it, and the ``outgoing`` ones active; the line saying so, after ``why``.
+        Deactivated, they left the plant in fail-safe."""
         # The owner: the controller followed is none while the plant is in fail-safe.
         before = {status.owner or status.controller for status in since.values()
                   if status is not None} - {target, '', None}
-        said = f'no plant reported a swap to {target} within {HANDOVER_TIMEOUT_S:g} s (no ' \
-               f'command of it came in time)'
+        said = why
         if len(before) == 1:
             (back,) = before
             self.hand_over(back, topic)
             said += f': the dampers handed back to {back}'
-        return f'{said}; {", ".join(outgoing)} left active, {target} active'
+        return f'{said}; {", ".join(outgoing)} left active'
 
     def _deactivate(self, name):
         """Deactivate ``name``, which answered a moment ago: whether it did. Its answer is

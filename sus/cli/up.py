@@ -85,6 +85,10 @@ REFOUND_S = 5.0
 # sus up not listening for longer than this makes itself a new participant (Progress.
 # _rejoin): well inside the lease, past which the nodes forget it [s].
 REJOIN_S = 2.0
+# A run whose plant has sent no status this long after its nodes were started has not begun:
+# the plant waits for a road or a controller that does not come (stopped, hung). Its start
+# took 2-5 s on the loaded 2-core VM [s].
+BEGIN_S = 30.0
 # How long the plant's last statuses, on their way as its process ends, are taken for [s].
 TAKEN_S = 0.1
 # How often the loop that spins sus up's node takes the /diagnostics it holds [s].
@@ -271,6 +275,7 @@ def _run(args):
             if signals_received():
                 break
             processes[node] = start(command, env)
+        nodes_started_s = time.monotonic()
         while not signals_received():
             progress.show(POLL_S)
             progress.prepare_switch()
@@ -335,6 +340,10 @@ def _run(args):
                         f'or starved of CPU: docs/deployment.md)' + (
                             f'; {args.record} holds what it recorded until then (sus bag '
                             f'info)' if args.record else '')
+            elif progress.not_begun(nodes_started_s):
+                fault = f'the run has not begun {BEGIN_S:g} s after its nodes started: no ' \
+                        f'status of the plant came (it waits for its road or its ' \
+                        f'controller: its lines above say which)'
             if fault:
                 say(f'sus up: error: {fault}', sys.stderr)
                 break
@@ -394,11 +403,13 @@ def _run(args):
         said_of_run, run_fault = verdict(*progress.last_statuses(), deactivated)
         if said_of_run:
             say(f'sus up: {"error: " if run_fault else ""}{as_of}{said_of_run}', sys.stderr)
-    if args.record and not (failed or fault or recorded_nothing(args.record)):
-        # What went wrong above says already that the bag is short.
-        fault = losses(args.record)
-        if fault:
-            say(f'sus up: error: {fault}', sys.stderr)
+    said_lines = ' '.join([fault, *ends])
+    if args.record and not recorded_nothing(args.record) and str(args.record) not in said_lines:
+        # Unless what went wrong above says what the bag holds already: a plant stopped
+        # past the lease ended the run with its bag short by 25 783 states, unsaid.
+        if lost := losses(args.record):
+            say(f'sus up: error: {lost}', sys.stderr)
+            fault = fault or lost
     if failed or fault or run_fault or deactivated:
         return 1
     if cut_short:
@@ -935,6 +946,14 @@ class Progress:
         if loop is None or loop.run_id != self.run_id:
             return None, None
         return loop, self.watcher.controller
+
+    def not_begun(self, started_s):
+        """Whether the plant, its node started at ``started_s`` (monotonic), has sent no
+        status for BEGIN_S while this node listened (counted from REFOUND_S after it last
+        listened again)."""
+        counted = max(started_s, self.deaf[1] + REFOUND_S)
+        return PLANT_NODE not in self.heard_s and time.monotonic() - counted > BEGIN_S \
+            and time.monotonic() - self.listened_s <= DEAF_S
 
     def silent(self, duration_s):
         """(the plant or the recorder, seconds) if one, heard before (the recorder: since

@@ -36,8 +36,8 @@ from sus.nodes.interface import (
 from sus.nodes.main import run_node
 from sus.nodes.pacing import SERVE_TIMEOUT_NS, Spinner
 from sus.nodes.parameters import NodeParameters
-from sus.nodes.readers import OwnReaders
 from sus.nodes.quick_log import QuickLog
+from sus.nodes.readers import OwnReaders
 from sus.nodes.realtime import freeze_heap, tune_process
 from sus.nodes.sensing import SensorInput
 from sus.nodes.stopping import running

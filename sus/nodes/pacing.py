@@ -243,9 +243,9 @@ class LockstepPacer:
             found = self._wait(loop, ready, k, spin)
             if found == STOPPED:
                 break   # nothing counted
-            if found == TIMED_OUT:
+            if found == TIMED_OUT and not loop.commanded(k):
                 counters.timed_out(k)
-            else:
+            else:   # in time; a road sample that did not come counts as late in the step
                 counters.command_checked(True)
             if k == loop.n_steps:
                 break

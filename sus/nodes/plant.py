@@ -311,7 +311,11 @@ class PlantNode(Node):
 
     def ready(self, k):
         """Lockstep: step k can be taken (its command and the road sample for t_{k+1} in)."""
-        return self.arbiter.command_step == k and (k == self.n_steps or self.road.has(k + 1))
+        return self.commanded(k) and (k == self.n_steps or self.road.has(k + 1))
+
+    def commanded(self, k):
+        """Lockstep: the command answering state k is in."""
+        return self.arbiter.command_step == k
 
     def acknowledged(self):
         """Lockstep: every reliable reader (a recorder) has all the plant published."""

@@ -341,9 +341,9 @@ def _run(args):
                             f'; {args.record} holds what it recorded until then (sus bag '
                             f'info)' if args.record else '')
             elif progress.not_begun(nodes_started_s):
-                fault = f'the run has not begun {BEGIN_S:g} s after its nodes started: no ' \
-                        f'status of the plant came (it waits for its road or its ' \
-                        f'controller: its lines above say which)'
+                fault = f'the run has not begun {BEGIN_S:g} s after its nodes started: the ' \
+                        f'plant has not stepped (it waits for its road or its controller: ' \
+                        f'its lines above say which)'
             if fault:
                 say(f'sus up: error: {fault}', sys.stderr)
                 break
@@ -949,7 +949,7 @@ class Progress:
 
     def not_begun(self, started_s):
         """Whether the plant, its node started at ``started_s`` (monotonic), has sent no
-        status for BEGIN_S while this node listened (counted from REFOUND_S after it last
+        loop status (it has not stepped) for BEGIN_S while this node listened (counted from REFOUND_S after it last
         listened again)."""
         counted = max(started_s, self.deaf[1] + REFOUND_S)
         return PLANT_NODE not in self.heard_s and time.monotonic() - counted > BEGIN_S \

@@ -135,9 +135,13 @@ class RoadNode(Node):
             self.longer_apart = period = apart
             if self.longer_ticks >= TOLD_AFTER_TICKS and not self.told_period:
                 self.told_period = True
+                # A plant catching up on missed steps ticks faster than this node takes
+                # ticks: every 5th was seen 50 steps apart, with the same parameters.
                 self.get_logger().warning(
-                    f'/clock ticks every {period} steps, plant.clock_period_steps here is '
-                    f'{self.clock_period_steps}: give the road the plant\'s parameters')
+                    f'/clock ticks came {period} steps apart {TOLD_AFTER_TICKS} times in a '
+                    f'row, plant.clock_period_steps here is {self.clock_period_steps}: a '
+                    f'plant of other parameters (give the road the plant\'s), or ticks lost '
+                    f'while this node fell behind')
         else:
             self.longer_ticks = 0
         self.last_tick = k

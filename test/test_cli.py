@@ -242,6 +242,30 @@ def test_a_run_whose_plant_sent_nothing_for_begin_s_has_not_begun():
     assert not not_begun(BEGIN_S + 1, listened_ago=2.0)   # and is not listening now
 
 
+def test_a_controller_in_charge_not_started_by_the_run_is_noted_once_it_leaves_the_graph():
+    # Swapped in, then killed: "steps in fail-safe (the controller's)", nothing of it gone.
+    from types import SimpleNamespace
+
+    from sus.cli.up import OWNER, Progress
+
+    counts = [0, 1, 1, 0]   # not discovered yet, seen, seen, gone
+
+    def progress(in_charge):
+        return SimpleNamespace(
+            in_charge=in_charge, left='', in_charge_seen=False, in_charge_checked_s=-math.inf,
+            transitions=SimpleNamespace(topic_name=f'{in_charge}/transition_event'),
+            node=SimpleNamespace(count_publishers=lambda topic: counts.pop(0)))
+
+    swapped_in = progress('/sky6')
+    for left in ('', '', '', '/sky6'):
+        swapped_in.in_charge_checked_s = -math.inf   # a check's period past
+        Progress.check_in_charge(swapped_in)
+        assert swapped_in.left == left
+    own = progress(OWNER)   # its process's end says it
+    Progress.check_in_charge(own)
+    assert own.left == '' and len(counts) == 0
+
+
 @pytest.mark.parametrize('verb, extra', [('play', []),
                                          ('replay-test', ['--controller', 'passive'])])
 def test_play_and_replay_test_refuse_a_domain_id_dds_cannot_take(capsys, verb, extra):

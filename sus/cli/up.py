@@ -233,6 +233,7 @@ def _run(args):
     stopped = set()   # the processes sus up stopped (signalled) at the end
     other_runs = ''   # the other run that had come onto the domain before the stop
     deactivated = ''   # the controller in charge deactivated from outside the run, said
+    left = ''   # the controller in charge, not started by this run, gone from the graph, said
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
     # process a Ctrl-C came in the middle of starting included. sus.cli.main notes them
     # from sus up's first moment: one noted before is kept.
@@ -279,6 +280,7 @@ def _run(args):
         while not signals_received():
             progress.show(POLL_S)
             progress.prepare_switch()
+            progress.check_in_charge()
             control.serve(progress.answer)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
             if progress.deactivated and not deactivated:
@@ -288,6 +290,11 @@ def _run(args):
                     f'lifecycle transition by another process; sus switch goes through this '
                     f'sus up): the plant applies the fail-safe current until a controller '
                     f'commands', sys.stderr)
+            if progress.left and not left:
+                left = progress.left
+                say(f'sus up: error: {left}, the controller in charge, has left the graph '
+                    f'(killed, or ended): the plant applies the fail-safe current until a '
+                    f'controller commands', sys.stderr)
             if ended.get('plant') == 0 and args.duration > 0 and \
                     not progress.reached(args.duration):
                 # Its last statuses, sent as it ended, may be on their way still.
@@ -410,7 +417,7 @@ def _run(args):
         if lost := losses(args.record):
             say(f'sus up: error: {lost}', sys.stderr)
             fault = fault or lost
-    if failed or fault or run_fault or deactivated:
+    if failed or fault or run_fault or deactivated or left:
         return 1
     if cut_short:
         # As a program stopped by Ctrl-C ends: not a run of the asked length.
@@ -720,6 +727,11 @@ class Progress:
         self.switching = False
         self.deactivated = ''
         self.transitions = None
+        # A controller in charge that this run did not start and that left the graph ('' if
+        # none), and whether its transitions' writer was seen on this node's graph.
+        self.left = ''
+        self.in_charge_seen = False
+        self.in_charge_checked_s = -math.inf
         self.writers = {}   # {GID of a /diagnostics writer: its node's full name}, kept
         self.writers_learnt_s = -math.inf
         self.unnamed = []   # [(when taken, GID, message)] of writers not named yet
@@ -974,6 +986,22 @@ class Progress:
             self.switcher.prepare()
             self.prepared_s = time.monotonic()
 
+    def check_in_charge(self):
+        """Once every PREPARE_SWITCH_S, note in ``left`` the controller in charge, if this
+        run did not start it (one swapped in, started by hand), once the writer of its
+        transitions has left the graph: killed, or ended. This run's own is its process,
+        whose end says it. A controller killed just after a swap left the plant in
+        fail-safe for the rest of the run, said only as steps in fail-safe."""
+        now = time.monotonic()
+        if self.in_charge == OWNER or self.left or self.transitions is None \
+                or now - self.in_charge_checked_s < PREPARE_SWITCH_S:
+            return
+        self.in_charge_checked_s = now
+        if self.node.count_publishers(self.transitions.topic_name):
+            self.in_charge_seen = True
+        elif self.in_charge_seen:
+            self.left = self.in_charge
+
     def answer(self, request):
         """The answer to a request of sus switch (sus.run_control), carried out by this
         node, which has discovered the run."""
@@ -1002,7 +1030,7 @@ class Progress:
             return
         if self.transitions is not None:
             self.node.destroy_subscription(self.transitions)
-        self.in_charge = controller
+        self.in_charge, self.in_charge_seen = controller, False
         self.transitions = self.node.create_subscription(
             TransitionEvent, f'{controller}/transition_event', self.on_transition, 10)
 

@@ -961,8 +961,8 @@ class Progress:
 
     def not_begun(self, started_s):
         """Whether the plant, its node started at ``started_s`` (monotonic), has sent no
-        loop status (it has not stepped) for BEGIN_S while this node listened (counted from REFOUND_S after it last
-        listened again)."""
+        loop status (it has not stepped) for BEGIN_S while this node listened (counted from
+        REFOUND_S after it last listened again)."""
         counted = max(started_s, self.deaf[1] + REFOUND_S)
         return PLANT_NODE not in self.heard_s and time.monotonic() - counted > BEGIN_S \
             and time.monotonic() - self.listened_s <= DEAF_S

@@ -1,6 +1,6 @@
 """SCHED_FIFO for a node's process: the loop's thread at the priority asked for, every thread
-rclpy started before (DDS reception and events) one below it, DDS's sender of resends two
-below; the road below the plant and the controller, above the recorder.
+rclpy started before (DDS reception and events) one below it, DDS's sender of resends one
+below and round-robin; the road below the plant and the controller, above the recorder.
 """
 
 import json
@@ -36,11 +36,11 @@ rclpy.shutdown()
 
 def expected_place(name, priority):
     """[policy, priority] of the thread ``name`` of a process whose loop runs at
-    ``priority``: DDS's sender of resends two below it, the others one below."""
-    return [os.SCHED_FIFO, priority - (2 if name.startswith('dds.asyn') else 1)]
+    ``priority``: one below it, DDS's sender of resends round-robin."""
+    return [os.SCHED_RR if name.startswith('dds.asyn') else os.SCHED_FIFO, priority - 1]
 
 
-def test_the_dds_threads_run_below_the_loop_the_sender_of_resends_below_them():
+def test_the_dds_threads_run_below_the_loop_the_sender_of_resends_round_robin():
     result = subprocess.run([sys.executable, '-c', PROBE], env=ros_environment(DOMAIN_ID),
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
@@ -50,7 +50,7 @@ def test_the_dds_threads_run_below_the_loop_the_sender_of_resends_below_them():
     assert report['loop'] == [os.SCHED_FIFO, 20]
     others = report['others']
     assert {'dds.ev.0', 'dds.asyn.0.0'} <= set(others), others   # Fast DDS's threads
-    assert others['dds.asyn.0.0'] == [os.SCHED_FIFO, 18]
+    assert others['dds.asyn.0.0'] == [os.SCHED_RR, 19]
     assert all(policy == expected_place(name, 20) for name, policy in others.items()), others
 
 

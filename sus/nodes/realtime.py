@@ -38,24 +38,31 @@ def tune_process(priority, children_ordinary=False):
 
 
 def place_threads():
-    """Put this process's threads but the calling one below it (nothing unless it runs
-    SCHED_FIFO): DDS's reception and events one
-    below, so that they deliver the loop's messages in time without preempting it; DDS's
-    sender of resends (Fast DDS's ``dds.asyn``) two below.
+    """Put this process's threads but the calling one one priority below it (nothing
+    unless it runs SCHED_FIFO): DDS's reception and events, so that they deliver the loop's
+    messages in time without preempting it; DDS's sender of resends (Fast DDS's
+    ``dds.asyn``) too, but round-robin (SCHED_RR).
 
-    The sender spins on a writer's lock while another thread holds it (ros2/rmw_fastrtps#666).
-    At the holder's priority, on a core of its own, it keeps that holder waiting behind it:
-    seen once, a sender of the plant's and one of the controller's spun at 90 % of a core
-    each for 16 min, and nothing below the loops ran. One below, any holder preempts it.
+    The sender spins on a writer's lock while another thread holds it (ros2/rmw_fastrtps#666):
+    at FIFO it keeps a holder of its priority waiting behind it for as long as it spins.
+    Seen once, a sender of the plant's and one of the controller's spun at 90 % of a core
+    each for 16 min, and nothing below the loops ran. Round-robin, it yields its CPU to the
+    holder after its time slice (/proc/sys/kernel/sched_rr_timeslice_ms, 100 ms), and the
+    spin ends. Not lower: a sender below the other DDS threads, holding the lock of a writer
+    the loop publishes on while they preempt it, stalled the loop (a recorder's resends
+    beside a second run: 3 runs of 6 with 200-300 missed steps and a 51-55 ms stall,
+    against 1 of 6 at its priority).
     """
     policy = os.sched_getscheduler(0)
     priority = os.sched_getparam(0).sched_priority
     if policy & ~os.SCHED_RESET_ON_FORK != os.SCHED_FIFO:
         return
+    below = os.sched_param(max(1, priority - 1))
+    sender = os.SCHED_RR | (policy & os.SCHED_RESET_ON_FORK)
     for thread, name in other_threads():
-        below = 2 if name.startswith(DDS_SENDER) else 1
         try:
-            os.sched_setscheduler(thread, policy, os.sched_param(max(1, priority - below)))
+            os.sched_setscheduler(thread, sender if name.startswith(DDS_SENDER) else policy,
+                                  below)
         except OSError:
             pass   # it ended meanwhile
 

@@ -282,6 +282,19 @@ def test_bag_info_exits_1_for_a_bag_that_lacks_what_the_nodes_published(tmp_path
     assert '  /h                                    10         7  lost 3' in capsys.readouterr().out
 
 
+def test_what_a_short_bag_lacks_is_said_whatever_ended_the_run_unless_said_already(tmp_path):
+    from sus.cli.up import unsaid_losses
+
+    short = reported_bag(tmp_path / 'short', 10, 7)
+    ended = "the plant ended (status 0) while sus up was not listening (for 11 s: stopped)"
+    assert unsaid_losses(short, [ended]).startswith(f'{short} lacks 3 of the 11 messages')
+    assert unsaid_losses(short, [f'the recorder ended during the run; {short} holds what '
+                                 f'it wrote until then']) == ''
+    assert unsaid_losses(reported_bag(tmp_path / 'whole', 10, 10), [ended]) == ''
+    (tmp_path / 'empty').mkdir()
+    assert unsaid_losses(tmp_path / 'empty', []) == ''
+
+
 def test_a_bag_holding_more_than_was_reported_is_not_believed(tmp_path, capsys):
     # A publisher that sent no report wrote on the topic (a bystander republishing the
     # run's samples, changed): which messages are the nodes' is not known.

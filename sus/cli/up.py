@@ -410,13 +410,9 @@ def _run(args):
         said_of_run, run_fault = verdict(*progress.last_statuses(), deactivated)
         if said_of_run:
             say(f'sus up: {"error: " if run_fault else ""}{as_of}{said_of_run}', sys.stderr)
-    said_lines = ' '.join([fault, *ends])
-    if args.record and not recorded_nothing(args.record) and str(args.record) not in said_lines:
-        # Unless what went wrong above says what the bag holds already: a plant stopped
-        # past the lease ended the run with its bag short by 25 783 states, unsaid.
-        if lost := losses(args.record):
-            say(f'sus up: error: {lost}', sys.stderr)
-            fault = fault or lost
+    if args.record and (lost := unsaid_losses(args.record, [fault, *ends])):
+        say(f'sus up: error: {lost}', sys.stderr)
+        fault = fault or lost
     if failed or fault or run_fault or deactivated or left:
         return 1
     if cut_short:
@@ -520,6 +516,16 @@ def verdict(loop, controller, deactivated=''):
         clauses.append(f'{loop.command_timeouts} command timeouts (the controller\'s: those '
                        f'steps applied its last command)')
     return '; '.join(clauses), fault
+
+
+def unsaid_losses(bag, said):
+    """What the run's ``bag`` lacks (``losses``), unless a line of ``said`` (what sus up
+    said of the run's end) names the bag already or it holds nothing. A plant stopped past
+    the lease ended a run with its bag short by 25 783 states, said only as the plant's
+    end."""
+    if recorded_nothing(bag) or any(str(bag) in line for line in said):
+        return ''
+    return losses(bag)
 
 
 def losses(bag):

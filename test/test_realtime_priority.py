@@ -100,13 +100,21 @@ def test_sus_switch_runs_real_time_below_the_recorder():
             time.sleep(0.05)
         if scheduling(switch.pid)[0] != os.SCHED_FIFO:
             pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
-        time.sleep(1.0)   # its node and DDS threads
-        others = {thread_name(switch.pid, tid): scheduling(int(tid))
-                  for tid in os.listdir(f'/proc/{switch.pid}/task') if int(tid) != switch.pid}
-        # Its DDS threads inherit it, then go below it once its node is made (tool_node).
-        assert any(name.startswith('dds.asyn') for name in others), others
+        def threads():
+            return {thread_name(switch.pid, tid): scheduling(int(tid))
+                    for tid in os.listdir(f'/proc/{switch.pid}/task')
+                    if int(tid) != switch.pid}
+
+        # Its DDS threads inherit it, then go below it once its node is made (tool_node):
+        # the sender round-robin says they have been placed.
+        while time.monotonic() < end and not any(
+                name.startswith('dds.asyn') and policy[0] == os.SCHED_RR
+                for name, policy in threads().items()):
+            time.sleep(0.05)
+        placed = threads()
+        assert any(name.startswith('dds.asyn') for name in placed), placed
         assert all(policy == expected_place(name, PRIORITY)
-                   for name, policy in others.items()), others
+                   for name, policy in placed.items()), placed
         assert scheduling(switch.pid) == [os.SCHED_FIFO, PRIORITY]
     finally:
         switch.kill()
@@ -192,3 +200,27 @@ def test_a_lockstep_controller_with_a_cpu_share_is_made_ordinary_once():
         command = scenario_commands(suite.scenarios[0], suite, Controller.from_law('passive'),
                                     mode, 0.0, share, [], 'run')['controller']
         assert command.count(ORDINARY_PRIORITY[1]) == 1, command
+
+
+ORDINARY_PROBE = '''
+import json, os
+from sus.nodes.realtime import at_ordinary_priority, tune_process
+fifo = tune_process(20)
+with at_ordinary_priority():
+    inside = [os.sched_getscheduler(0), os.sched_getparam(0).sched_priority]
+print(json.dumps({'fifo': fifo, 'inside': inside,
+                  'after': [os.sched_getscheduler(0), os.sched_getparam(0).sched_priority]}))
+'''
+
+
+def test_long_work_of_a_real_time_thread_runs_at_ordinary_priority_then_it_is_put_back():
+    """A controller configured at SCHED_FIFO beside a running plant (its law's kernel
+    loaded, hundreds of ms) stalled the plant's loop 100 ms, twice."""
+    result = subprocess.run([sys.executable, '-c', ORDINARY_PROBE], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout.splitlines()[-1])
+    if not report['fifo']:
+        pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+    assert report['inside'] == [os.SCHED_OTHER, 0]
+    assert report['after'] == [os.SCHED_FIFO, 20]

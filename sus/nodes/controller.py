@@ -38,7 +38,7 @@ from sus.nodes.pacing import SERVE_TIMEOUT_NS, Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.quick_log import QuickLog
 from sus.nodes.readers import OwnReaders
-from sus.nodes.realtime import freeze_heap, tune_process
+from sus.nodes.realtime import at_ordinary_priority, freeze_heap, tune_process
 from sus.nodes.sensing import SensorInput
 from sus.nodes.stopping import running
 from sus.topics import (
@@ -152,12 +152,14 @@ class ControllerNode(LifecycleNode):
         return change_state(request, response)
 
     def on_configure(self, state):
-        self.law = self.build_law(self.params.section(self.law_name))
+        with at_ordinary_priority():   # configured while a plant runs (sus switch)
+            self.law = self.build_law(self.params.section(self.law_name))
+            # A throw-away update: loading the law's compiled kernel takes a few hundred
+            # ms, which the first command after activation must not wait for.
+            self.law.update(Measurement(**{field: np.zeros(N_CORNERS)
+                                           for field in FIELD_SOURCES}))
         # Fields the law does not read stay NaN (see Measurement).
         self.measurement = Measurement()
-        # A throw-away update: loading the law's compiled kernel takes a few hundred ms,
-        # which the first command after activation must not wait for.
-        self.law.update(Measurement(**{field: np.zeros(N_CORNERS) for field in FIELD_SOURCES}))
         self.stamps = dict.fromkeys(self.sources, -1)
         self.answered = -1    # stamp [ns] of the last state answered
         self.asked_again = 0  # times it came again since, each long after the last
@@ -335,11 +337,13 @@ class ControllerNode(LifecycleNode):
 
 
 def run(node, executor):
-    tune_process(node.priority)
+    # Its start (the law's kernel loaded, the heap frozen) at ordinary priority: at
+    # SCHED_FIFO, beside a running plant, it stalled the plant's loop 100 ms.
     node.start()
     if node.initial_state != 'unconfigured' and node.law is None:
         raise ConfigError(f'{node.law_name}: configuring failed, see the log above')
     freeze_heap()
+    tune_process(node.priority)
     # A managed node ends once finalized, as ROS 2 means it to (a lifecycle manager's
     # shutdown): its end-of-run report and acknowledgements follow (run_node).
     spinner = Spinner(executor)

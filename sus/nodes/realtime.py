@@ -5,6 +5,7 @@ import ctypes
 import gc
 import os
 import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +66,25 @@ def place_threads():
                                   below)
         except OSError:
             pass   # it ended meanwhile
+
+
+@contextmanager
+def at_ordinary_priority():
+    """Run the block with the calling thread at ordinary priority, then put it back: work
+    that takes a core for long (a law's kernel loaded, hundreds of ms) must not keep the
+    loops of other processes off it. A controller configured at SCHED_FIFO as it started
+    beside a running plant stalled the plant's loop 100 ms, twice."""
+    policy = os.sched_getscheduler(0)
+    param = os.sched_getparam(0)
+    lowered = policy & ~os.SCHED_RESET_ON_FORK in (os.SCHED_FIFO, os.SCHED_RR)
+    if lowered:
+        os.sched_setscheduler(0, os.SCHED_OTHER | (policy & os.SCHED_RESET_ON_FORK),
+                              os.sched_param(0))
+    try:
+        yield
+    finally:
+        if lowered:
+            os.sched_setscheduler(0, policy, param)
 
 
 def other_threads():

@@ -43,7 +43,9 @@ class PlantParameters:
         'at the fail-safe current')
     wait_for_node: str = _wait_for_node('start')
     realtime_priority: int = _realtime_priority(
-        'where not permitted and in lockstep mode (its time is simulated)')
+        'where not permitted and in lockstep mode (its time is simulated); above 0, the '
+        'CPUs are also kept out of deep idle while the loop runs (/dev/cpu_dma_latency, '
+        'where permitted)')
     run_id: str = _run_id()
     # 100 000 steps: 100 s at 1 kHz.
     watchdog_timeout_steps: int = parameter(

@@ -224,3 +224,33 @@ def test_long_work_of_a_real_time_thread_runs_at_ordinary_priority_then_it_is_pu
         pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
     assert report['inside'] == [os.SCHED_OTHER, 0]
     assert report['after'] == [os.SCHED_FIFO, 20]
+
+
+AWAKE_PROBE = '''
+import json, os, struct
+from sus.nodes.realtime import CPU_DMA_LATENCY, keep_cpus_awake
+
+def latency():
+    with open(CPU_DMA_LATENCY, 'rb') as device:
+        return struct.unpack('i', device.read(4))[0]
+
+fd = keep_cpus_awake()
+held = latency()
+os.close(fd)
+print(json.dumps({'held': held}))
+'''
+
+
+def test_a_real_time_plant_keeps_the_cpus_awake_while_it_holds_its_request():
+    """A CPU woken from idle for a deadline is late by its exit latency: p99 91 us idle,
+    9 us with the CPUs kept awake, on the 2-core VM. (Its release, at the file's close, is
+    the kernel's; another test's plant may hold the request meanwhile.)"""
+    from sus.nodes.realtime import CPU_DMA_LATENCY
+
+    if not os.access(CPU_DMA_LATENCY, os.W_OK):
+        pytest.skip(f'{CPU_DMA_LATENCY} not writable here (needs root)')
+    result = subprocess.run([sys.executable, '-c', AWAKE_PROBE], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout.splitlines()[-1])
+    assert report == {'held': 0}

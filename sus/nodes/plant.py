@@ -13,6 +13,7 @@ if __name__ == '__main__':
 
     plant()
 
+import os
 import time
 
 from nav_msgs.msg import Odometry
@@ -39,7 +40,7 @@ from sus.nodes.parameters import NodeParameters
 from sus.nodes.plant_messages import RoadSamples, StateMessages
 from sus.nodes.plant_report import PlantReport
 from sus.nodes.readers import OwnReaders, TakeWithWriter, writer_gid
-from sus.nodes.realtime import freeze_heap, tune_process
+from sus.nodes.realtime import freeze_heap, keep_cpus_awake, tune_process
 from sus.nodes.sensing import SensorOutputs
 from sus.topics import (
     ACK_PATIENCE_S,
@@ -255,15 +256,23 @@ class PlantNode(Node):
         fifo = tune_process(self.priority if self.mode == 'realtime' else 0)
         if not self._start(spinner):
             return
+        # Real time: the CPUs kept out of deep idle while the loop runs (released with the
+        # file descriptor, at the run's end or the process's).
+        awake = keep_cpus_awake() if fifo else None
         steps = f' for {self.n_steps} steps' if self.n_steps is not None else ''
         run = f', run {self.run_id}' if self.run_id else ''
+        tuned = (', SCHED_FIFO' if fifo else '') + (', CPUs kept awake' if awake else '')
         self.get_logger().info(f'running in {self.mode} mode at {NS_PER_S / self.step_ns:g} '
-                               f'Hz{", SCHED_FIFO" if fifo else ""}{steps}{run}')
+                               f'Hz{tuned}{steps}{run}')
         pacer = DeadlinePacer(spinner, self.step_ns) if self.mode == 'realtime' \
             else LockstepPacer(spinner, self.command_timeout_ns, HANDSHAKE_RETRY_NS)
         freeze_heap()
         self.report.started_ns = time.monotonic_ns()
-        pacer.run(self)
+        try:
+            pacer.run(self)
+        finally:
+            if awake is not None:
+                os.close(awake)
         self.report.run_ended()
 
     def _start(self, spinner):

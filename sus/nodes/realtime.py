@@ -4,6 +4,7 @@ spinning: sus.nodes.pacing). No rclpy here."""
 import ctypes
 import gc
 import os
+import struct
 import threading
 from contextlib import contextmanager
 from pathlib import Path
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 PR_SET_TIMERSLACK = 29
+CPU_DMA_LATENCY = '/dev/cpu_dma_latency'
 DDS_SENDER = 'dds.asyn'
 
 
@@ -104,6 +106,28 @@ def other_threads():
         if int(task) != me:
             found.append((int(task), name))
     return found
+
+
+def keep_cpus_awake():
+    """Ask the kernel to keep every CPU out of its deeper idle states (a PM QoS request of
+    0 us on CPU_DMA_LATENCY) for as long as the file descriptor returned stays open; None
+    where refused (it needs root), the CPUs left as they were.
+
+    A CPU woken from idle to serve a deadline is late by its exit latency. On the 2-core VM
+    (cpuidle haltpoll), held at 0 us: lateness p99 9 us against 91, p99.9 75 against 676,
+    missed steps 1 against 21 of 30 000 (benchmarks/realtime.py --duration 30, one run
+    each). An idle CPU then polls: the host sees it busy.
+    """
+    try:
+        fd = os.open(CPU_DMA_LATENCY, os.O_WRONLY)
+    except OSError:
+        return None
+    try:
+        os.write(fd, struct.pack('i', 0))
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
 
 
 def freeze_heap():

@@ -34,6 +34,18 @@ rclpy.shutdown()
 '''
 
 
+def probe_report(code, env=None):
+    """The JSON the last line of Python ``code`` run in a process of its own prints; the
+    test skipped if it says (``fifo``) that SCHED_FIFO was refused."""
+    result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout.splitlines()[-1])
+    if not report.get('fifo', True):
+        pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+    return report
+
+
 def expected_place(name, priority):
     """[policy, priority] of the thread ``name`` of a process whose loop runs at
     ``priority``: one below it, DDS's sender of resends round-robin."""
@@ -41,12 +53,7 @@ def expected_place(name, priority):
 
 
 def test_the_dds_threads_run_below_the_loop_the_sender_of_resends_round_robin():
-    result = subprocess.run([sys.executable, '-c', PROBE], env=ros_environment(DOMAIN_ID),
-                            capture_output=True, text=True, timeout=60)
-    assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout.splitlines()[-1])
-    if not report['fifo']:
-        pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+    report = probe_report(PROBE, ros_environment(DOMAIN_ID))
     assert report['loop'] == [os.SCHED_FIFO, 20]
     others = report['others']
     assert {'dds.ev.0', 'dds.asyn.0.0'} <= set(others), others   # Fast DDS's threads
@@ -136,12 +143,7 @@ def test_a_real_time_process_can_start_ordinary_children():
     """As sus up runs: real time, so that its node keeps discovering the run beside the
     loops for sus switch; the nodes and the recorder it starts set their own priorities,
     from an ordinary start."""
-    result = subprocess.run([sys.executable, '-c', CHILD_PROBE], capture_output=True,
-                            text=True, timeout=60)
-    assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout.splitlines()[-1])
-    if not report['fifo']:
-        pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+    report = probe_report(CHILD_PROBE)
     assert report == {'fifo': True, 'self': os.SCHED_FIFO, 'child': os.SCHED_OTHER}
 
 
@@ -216,12 +218,7 @@ print(json.dumps({'fifo': fifo, 'inside': inside,
 def test_long_work_of_a_real_time_thread_runs_at_ordinary_priority_then_it_is_put_back():
     """A controller configured at SCHED_FIFO beside a running plant (its law's kernel
     loaded, hundreds of ms) stalled the plant's loop 100 ms, twice."""
-    result = subprocess.run([sys.executable, '-c', ORDINARY_PROBE], capture_output=True,
-                            text=True, timeout=60)
-    assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout.splitlines()[-1])
-    if not report['fifo']:
-        pytest.skip('SCHED_FIFO not permitted here (needs CAP_SYS_NICE)')
+    report = probe_report(ORDINARY_PROBE)
     assert report['inside'] == [os.SCHED_OTHER, 0]
     assert report['after'] == [os.SCHED_FIFO, 20]
 
@@ -249,8 +246,4 @@ def test_a_real_time_plant_keeps_the_cpus_awake_while_it_holds_its_request():
 
     if not os.access(CPU_DMA_LATENCY, os.W_OK):
         pytest.skip(f'{CPU_DMA_LATENCY} not writable here (needs root)')
-    result = subprocess.run([sys.executable, '-c', AWAKE_PROBE], capture_output=True,
-                            text=True, timeout=60)
-    assert result.returncode == 0, result.stderr
-    report = json.loads(result.stdout.splitlines()[-1])
-    assert report == {'held': 0}
+    assert probe_report(AWAKE_PROBE) == {'held': 0}

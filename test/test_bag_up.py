@@ -1,6 +1,7 @@
 """A run recorded by sus up --record: complete, analysable, replayable and playable."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -258,6 +259,12 @@ def test_every_curve_of_the_plotjuggler_layout_is_in_a_recorded_bag(bag):
             assert resolves(message, segments), curve
 
 
+# sus up's line when it was not listening (sus.cli.up), and the lease past which Fast DDS's
+# writers forget a reader (config/fastdds.xml) [s].
+STARVED = re.compile(r'while sus up was not listening \(for (\d+) s')
+LEASE_S = 5
+
+
 def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_path):
     """The recorder stopped (SIGSTOP) for 0.3 s of a real-time run, long enough to fill its
     shared-memory queue: the samples dropped meanwhile are sent again once it asks, every
@@ -281,6 +288,13 @@ def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_pat
         if up.poll() is None:   # stopped as Ctrl-C stops it, its nodes with it
             up.send_signal(signal.SIGINT)
             up.wait(timeout=60)
+    starved = STARVED.search(output)
+    if starved and int(starved.group(1)) >= LEASE_S:
+        # The machine starved the run past the lease (seen in CI beside another file's run:
+        # a 2.7 s stall, sus up not listening for 6 s): the writers forgot their readers
+        # meanwhile, and what the bag lacks is to be said, not that it lacks nothing.
+        assert up.returncode == 1 and f'{path} lacks ' in output, output
+        return
     # Exit 1 only for a run the machine did not keep in real time (a few missed steps under
     # load), which says nothing of what the bag holds.
     assert ended_cleanly(up, output), output

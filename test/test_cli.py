@@ -252,13 +252,12 @@ def test_a_controller_in_charge_not_started_by_the_run_is_noted_once_it_leaves_t
 
     def progress(in_charge):
         return SimpleNamespace(
-            in_charge=in_charge, left='', in_charge_seen=False, in_charge_checked_s=-math.inf,
+            in_charge=in_charge, left='', in_charge_seen=False,
             transitions=SimpleNamespace(topic_name=f'{in_charge}/transition_event'),
             node=SimpleNamespace(count_publishers=lambda topic: counts.pop(0)))
 
     swapped_in = progress('/sky6')
     for left in ('', '', '', '/sky6'):
-        swapped_in.in_charge_checked_s = -math.inf   # a check's period past
         Progress.check_in_charge(swapped_in)
         assert swapped_in.left == left
     own = progress(OWNER)   # its process's end says it

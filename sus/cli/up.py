@@ -279,8 +279,7 @@ def _run(args):
         nodes_started_s = time.monotonic()
         while not signals_received():
             progress.show(POLL_S)
-            progress.prepare_switch()
-            progress.check_in_charge()
+            progress.look_at_graph()
             control.serve(progress.answer)
             ended = {node: p.returncode for node, p in processes.items() if p.poll() is not None}
             if progress.deactivated and not deactivated:
@@ -737,7 +736,6 @@ class Progress:
         # none), and whether its transitions' writer was seen on this node's graph.
         self.left = ''
         self.in_charge_seen = False
-        self.in_charge_checked_s = -math.inf
         self.writers = {}   # {GID of a /diagnostics writer: its node's full name}, kept
         self.writers_learnt_s = -math.inf
         self.unnamed = []   # [(when taken, GID, message)] of writers not named yet
@@ -985,24 +983,24 @@ class Progress:
         return next(((node, now - heard) for node, heard in self.heard_s.items()
                      if now - max(heard, counted) > SILENCE_S), None)
 
-    def prepare_switch(self):
-        """Once every PREPARE_SWITCH_S, the clients of the controllers that joined the graph
-        (Switcher.prepare): a switch to one of them waits for no discovery."""
+    def look_at_graph(self):
+        """Once every PREPARE_SWITCH_S, what has changed on the graph: the clients of the
+        controllers that joined it (Switcher.prepare), so that a switch to one of them
+        waits for no discovery; and whether the controller in charge left it
+        (``check_in_charge``)."""
         if time.monotonic() - self.prepared_s >= PREPARE_SWITCH_S:
             self.switcher.prepare()
+            self.check_in_charge()
             self.prepared_s = time.monotonic()
 
     def check_in_charge(self):
-        """Once every PREPARE_SWITCH_S, note in ``left`` the controller in charge, if this
-        run did not start it (one swapped in, started by hand), once the writer of its
-        transitions has left the graph: killed, or ended. This run's own is its process,
-        whose end says it. A controller killed just after a swap left the plant in
-        fail-safe for the rest of the run, said only as steps in fail-safe."""
-        now = time.monotonic()
-        if self.in_charge == OWNER or self.left or self.transitions is None \
-                or now - self.in_charge_checked_s < PREPARE_SWITCH_S:
+        """Note in ``left`` the controller in charge, if this run did not start it (one
+        swapped in, started by hand), once the writer of its transitions has left the graph:
+        killed, or ended. This run's own is its process, whose end says it. A controller
+        killed just after a swap left the plant in fail-safe for the rest of the run, said
+        only as steps in fail-safe."""
+        if self.in_charge == OWNER or self.left or self.transitions is None:
             return
-        self.in_charge_checked_s = now
         if self.node.count_publishers(self.transitions.topic_name):
             self.in_charge_seen = True
         elif self.in_charge_seen:

@@ -4,7 +4,7 @@ rclpy's logger finds its caller with ``inspect.getframeinfo``, which reads the c
 source file on every call, throttled or not: 370-390 us a line on the 2-core VM, a third
 of a step. This one takes the caller's function, file and line from its frame alone and
 hands the line to rcutils as rclpy does (the console, /rosout and the log file the same):
-6 us a line.
+9 us a line.
 """
 
 import sys

@@ -98,13 +98,13 @@ def other_threads():
         return []
     me = threading.get_native_id()
     found = []
-    for task in tasks:
+    for task in map(int, tasks):
+        if task == me:
+            continue
         try:
-            name = Path(f'/proc/self/task/{task}/comm').read_text().strip()
+            found.append((task, Path(f'/proc/self/task/{task}/comm').read_text().strip()))
         except OSError:
-            continue   # it ended meanwhile
-        if int(task) != me:
-            found.append((int(task), name))
+            pass   # it ended meanwhile
     return found
 
 

@@ -35,6 +35,8 @@ STARTING_S = 2.0
 # what it waits for.
 STOP_POLL_S = 0.05
 STOP_NOTICE_S = 3.0
+# Names, in a process started held (start), the pipe it waits on until released.
+HOLD_ENV = 'SUS_HOLD_FD'
 # What a recorder of a run records, NAME:TYPE so that it subscribes before the nodes start:
 # the topics of docs/topics.md, in the root namespace.
 RECORDED_TOPICS = tuple(f'{resolved(name)}:{kind}' for name, kind in TYPES.items())
@@ -87,18 +89,65 @@ def ros_environment(domain_id=None):
     return env
 
 
-def start(command, env, **popen_args):
+def start(command, env, held=False, **popen_args):
     """Start ``command`` in a session of its own, holding this process's domain claims
     (sus.domain) while it runs, and ending with this process (SIGHUP, sus.with_parent)
     should it be killed; returns the Popen, ``started_s`` its start (monotonic).
-    FileNotFoundError, as Popen raises it, for a program not found."""
-    if shutil.which(command[0], path=(os.environ if env is None else env).get('PATH')) is None:
+    FileNotFoundError, as Popen raises it, for a program not found.
+
+    ``held``: a sus node (or recorder) does its imports, most of a second, then waits
+    before it joins the graph until ``release(process)``; it ends quietly, status 0, if it
+    is stopped, or this process ends, before."""
+    env = os.environ if env is None else env
+    if shutil.which(command[0], path=env.get('PATH')) is None:
         raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), command[0])
-    process = subprocess.Popen(
-        [sys.executable, '-m', 'sus.with_parent', str(os.getpid()), *command], env=env,
-        start_new_session=True, pass_fds=held_descriptors(), **popen_args)
+    descriptors = held_descriptors()
+    if held:
+        waits_on, hold = os.pipe()
+        env, descriptors = {**env, HOLD_ENV: str(waits_on)}, (*descriptors, waits_on)
+    try:
+        process = subprocess.Popen(
+            [sys.executable, '-m', 'sus.with_parent', str(os.getpid()), *command], env=env,
+            start_new_session=True, pass_fds=descriptors, **popen_args)
+    except BaseException:
+        if held:
+            os.close(hold)
+        raise
+    finally:
+        if held:
+            os.close(waits_on)
     process.started_s = time.monotonic()
+    process.hold = hold if held else None
     return process
+
+
+def release(process):
+    """Let ``process``, started held, go on (to join the graph); nothing if it was not
+    held, or was released already."""
+    _let_go(process, b'1')
+
+
+def _let_go(process, word=b''):
+    """Close ``process``'s hold, ``word`` written first: released, or (none) called off."""
+    hold, process.hold = getattr(process, 'hold', None), None
+    if hold is None:
+        return
+    try:
+        os.write(hold, word)
+    except BrokenPipeError:
+        pass   # it ended while held
+    finally:
+        os.close(hold)
+
+
+def released():
+    """In a process ``start`` started held, wait until it is released: False if it never
+    will be (its starter called it off, or ended). True at once in any other process."""
+    descriptor = os.environ.pop(HOLD_ENV, None)
+    if descriptor is None:
+        return True
+    with open(int(descriptor), 'rb', buffering=0) as hold:
+        return hold.read(1) == b'1'
 
 
 def stop(processes, timeout_s=STOP_TIMEOUT_S, program='sus', interrupted=None, spin=None):
@@ -116,6 +165,7 @@ def stop(processes, timeout_s=STOP_TIMEOUT_S, program='sus', interrupted=None, s
     """
     waiting = {name: process for name, process in processes.items() if process.poll() is None}
     for process in waiting.values():
+        _let_go(process)   # one still held ends by itself
         # By PID, never reaping it meanwhile (Popen.send_signal would): _ended kills what it
         # leaves of its session while its PID still names it.
         young = time.monotonic() - getattr(process, 'started_s', -math.inf) < STARTING_S

@@ -108,6 +108,12 @@ def ctrl_c_as_the_first_node_starts(process, domain_id):
     while not node_processes(domain_id) and time.monotonic() < end:
         time.sleep(0.01)
     assert node_processes(domain_id), 'sus up started no node within 30 s'
+    return ctrl_c(process, domain_id)
+
+
+def ctrl_c(process, domain_id):
+    """Send ``process`` (sus up) SIGINT; its output (what it has not printed yet) once it
+    has ended, no node left behind."""
     process.send_signal(signal.SIGINT)
     try:
         process.wait(timeout=30)
@@ -119,12 +125,22 @@ def ctrl_c_as_the_first_node_starts(process, domain_id):
     return process.communicate(timeout=30)[0]
 
 
-def test_ctrl_c_while_starting_leaves_no_node_behind(run):
+def test_ctrl_c_while_the_nodes_start_leaves_no_node_behind(run):
+    # They start held while sus up looks at the graph, in CPython's start-up here: each
+    # ends without a word (a SIGINT there was "Fatal Python error: init_import_site" and a
+    # traceback), none has joined the graph.
     process = run(142, '--road', 'bump')
     output = ctrl_c_as_the_first_node_starts(process, 142)
+    assert process.returncode == 130, output
+    assert output == 'sus up: stopped before the run began\n'
+
+
+def test_ctrl_c_as_the_nodes_join_the_graph_leaves_no_node_behind(run):
+    process = run(142, '--road', 'bump')
+    first = process.stdout.readline()   # said as they are let go
+    assert first.startswith('sus up: run '), first
+    output = first + ctrl_c(process, 142)
     assert 'sus up: stopping' in output
-    # Each node just started was stopped without a word (SIGTERM), a clean stop: a SIGINT
-    # in CPython's start-up was "Fatal Python error: init_import_site" and a traceback.
     # Before the first step, as a program stopped by Ctrl-C: 130, said (it was 0).
     assert process.returncode == 130, output
     assert output.splitlines()[-1] == 'sus up: stopped at sim time 0.000 s, before the ' \

@@ -261,3 +261,59 @@ def test_what_a_stopped_process_leaves_of_its_session_is_killed():
             os.kill(child, signal.SIGKILL)
         except ProcessLookupError:
             pass
+
+
+# A program as a sus node is: its imports, then (sus.nodes.main.run_node) released() before
+# it joins the graph.
+HELD = 'from sus.processes import released; print("imported", flush=True); ' \
+       'print(released(), flush=True)'
+
+
+def test_a_process_started_held_goes_on_once_released_only():
+    from sus.processes import release, start
+
+    child = start([sys.executable, '-c', HELD], dict(os.environ), held=True,
+                  stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline() == 'imported\n'
+    time.sleep(0.3)
+    assert child.poll() is None   # held
+    release(child)
+    release(child)   # once is all it takes
+    assert child.stdout.readline() == 'True\n'
+    assert child.wait(timeout=30) == 0
+
+
+def test_a_process_held_by_a_run_called_off_ends_quietly_by_itself():
+    from sus.processes import start, stop
+
+    child = start([sys.executable, '-c', HELD], dict(os.environ), held=True,
+                  stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline() == 'imported\n'
+    # Its hold closed, then SIGTERM (it started just now): whichever it takes first, the
+    # signal perhaps as it writes.
+    status = stop({'child': child})['child']
+    output = child.stdout.read()
+    assert (status == 0 and output == 'False\n'
+            or status == -signal.SIGTERM and 'False\n'.startswith(output)), (status, output)
+
+
+def test_a_process_held_by_a_killed_program_ends_quietly_by_itself():
+    program = textwrap.dedent(f'''
+        import os, sys, time
+        from sus.processes import start
+        child = start([sys.executable, '-c', {HELD!r}], dict(os.environ), held=True)
+        time.sleep(60)
+    ''')
+    parent = subprocess.Popen([sys.executable, '-c', program], stdout=subprocess.PIPE,
+                              text=True)
+    assert parent.stdout.readline() == 'imported\n'
+    parent.kill()
+    parent.wait()
+    # Its pipe closed with the program, which never released it (and SIGHUP, sus.with_parent).
+    assert parent.stdout.read() in ('False\n', '')
+
+
+def test_a_process_not_held_goes_on_at_once():
+    result = subprocess.run([sys.executable, '-c', HELD], capture_output=True, text=True,
+                            timeout=30)
+    assert result.stdout == 'imported\nTrue\n'

@@ -38,6 +38,7 @@ from sus.processes import (
     node_command,
     paced_priority,
     recorder_command,
+    release,
     ros_environment,
     signal_running,
     start,
@@ -49,7 +50,6 @@ from sus.topics import (
     DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
     PLANT_NODE,
-    ControllerStatus,
     LoopStatus,
 )
 from sus_controller import LAWS
@@ -232,6 +232,7 @@ def _run(args):
     said = set()   # the processes whose end the fault says already
     stopped = set()   # the processes sus up stopped (signalled) at the end
     other_runs = ''   # the other run that had come onto the domain before the stop
+    began = False   # whether the run's processes were released (start, held)
     deactivated = ''   # the controller in charge deactivated from outside the run, said
     left = ''   # the controller in charge, not started by this run, gone from the graph, said
     # Ctrl-C and SIGTERM are noted, never raised: whatever has started is stopped, the
@@ -247,7 +248,24 @@ def _run(args):
         # Above ordinary processes, so that its node keeps up with discovering the run for
         # sus switch (below the nodes and the recorder); the nodes it starts set their own.
         tune_process(SWITCH_PRIORITY, children_ordinary=True)
-        # Before anything starts: runs that share a domain take each other's messages.
+        # The recorder and the nodes start now, held before they join the graph: their
+        # imports, most of a second each, while this node listens to it.
+        if args.record:
+            description = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
+            description.close()
+            describe_run(args, run_id, description.name)
+            topics = RECORDED_TOPICS + (
+                RECORDED_SENSOR_TOPICS if args.measurement == 'sensors' else ())
+            recorder['recorder'] = start(recorder_command(args.record, description.name, topics),
+                                         env, held=True,
+                                         stdout=subprocess.DEVNULL if args.quiet else None)
+        # Own sessions: a Ctrl-C reaches this process only, which stops the nodes in order.
+        for node, command in node_commands(args, run_id).items():
+            if signals_received():
+                break
+            processes[node] = start(command, env, held=True)
+        # Before anything joins the graph: runs that share a domain take each other's
+        # messages.
         other_runs = progress.other_runs_before()
         if signals_received():
             return 130
@@ -261,21 +279,11 @@ def _run(args):
             say(f'sus up: run {run_id} on ROS domain {progress.domain_id}')
         # sus switch of this user reaches the nodes through this run's node, discovered.
         control = ControlServer(progress.domain_id)
-        if args.record and not signals_received():
-            # The recorder subscribes to its fixed topics before any node publishes.
-            description = tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False)
-            description.close()
-            describe_run(args, run_id, description.name)
-            topics = RECORDED_TOPICS + (
-                RECORDED_SENSOR_TOPICS if args.measurement == 'sensors' else ())
-            recorder['recorder'] = start(recorder_command(args.record, description.name, topics),
-                                         env, stdout=subprocess.DEVNULL if args.quiet else None)
-        # Own sessions: a Ctrl-C reaches this process only, which stops the nodes in order,
-        # and starts none after it.
-        for node, command in node_commands(args, run_id).items():
-            if signals_received():
-                break
-            processes[node] = start(command, env)
+        # The recorder first: it subscribes to its fixed topics before any node publishes
+        # (the nodes wait for it, wait_for_node).
+        for process in (*recorder.values(), *processes.values()):
+            release(process)
+        began = True
         nodes_started_s = time.monotonic()
         while not signals_received():
             progress.show(POLL_S)
@@ -355,7 +363,6 @@ def _run(args):
                 break
     finally:
         if signals_received():
-            began = bool(processes or recorder)
             say('sus up: stopping' if began else 'sus up: stopped before the run began',
                 sys.stderr)
         if progress is not None:
@@ -369,6 +376,10 @@ def _run(args):
         # last statuses.
         stopped_by = min(signals_received(), 1)
         spin = time.sleep if progress is None else progress.show
+        # A recorder stopped (SIGSTOP) is woken first: it takes the nodes' reports of what
+        # they published, sent as they stop, while they wait for it; its bag's account
+        # then says what it lacks.
+        signal_running(recorder, signal.SIGCONT)
         codes = stop(processes, program='sus up',
                      interrupted=lambda: signals_received() > stopped_by, spin=spin)
         # The recorder is killed only on a signal more: the first beyond the stop is passed
@@ -920,12 +931,8 @@ class Progress:
                     self.heard_s.setdefault(self.recorder, self.heard_s[PLANT_NODE])
                 self.plant_sim_s = status.sim_time_s or 0.0
 
-            if self.quiet:
-                continue
-            if isinstance(status, ControllerStatus):
-                # Swaps and the watchdog: a line when something changes.
-                say(f'[step {status.step}] controller: {status.message}')
-            elif isinstance(status, LoopStatus):
+            # Swaps and the watchdog are the plant's own log lines, not repeated here.
+            if isinstance(status, LoopStatus) and not self.quiet:
                 # The controller status of the same message is fed already.
                 say(loop_line(status, self.watcher.controller))
 

@@ -23,6 +23,7 @@ from sus.nodes.graph import AnotherRun
 from sus.nodes.parameters import check_params_files
 from sus.nodes.realtime import place_threads
 from sus.nodes.stopping import note_signals
+from sus.processes import released
 
 # How long a node may take to end beyond its wait for acknowledgements [s], and to be torn
 # down after it: past it, it prints where it hangs and exits with status 1, rather than wait
@@ -67,11 +68,16 @@ def run_node(program, make_node, run, args=None, end=close_publications,
     watches itself with watch_end, if its length is bounded, and returns the exit status),
     then tear the node down within END_MARGIN_S.
 
+    A process started held (sus.processes.start) waits, before all of this, until it is
+    released.
+
     Returns the status of ``end``, 0 if the context was shut down from outside, or 2 and one
     line (``program: error: <error>``) if one of ``errors``, a user's mistake (a bad
     parameter, a bag that cannot be read, a domain another run is on), was raised.
     """
     argv = sys.argv if args is None else args
+    if not released():
+        return 0   # started held by a run that was called off (sus.processes.start)
     try:
         use_fast_dds_profiles()
     except ConfigError as error:

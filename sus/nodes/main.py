@@ -19,6 +19,7 @@ from rclpy.signals import SignalHandlerOptions
 from sus.config import ConfigError
 from sus.fast_dds import use_fast_dds_profiles
 from sus.node_parameters import NODES
+from sus.nodes.announce import Announcer
 from sus.nodes.graph import AnotherRun
 from sus.nodes.parameters import check_params_files
 from sus.nodes.realtime import place_threads
@@ -97,6 +98,7 @@ def run_node(program, make_node, run, args=None, end=close_publications,
     node = executor = None
     try:
         node = make_node(argv)
+        Announcer(node)   # kept by its timer, which the node holds
         executor = EventsExecutor()
         executor.add_node(node)
         run(node, executor)

@@ -31,13 +31,27 @@ scenarios:
 
 
 def bench(domain_id, tmp_path, *words, suite=SUITE, timeout=300):
+    return benched(start_bench(domain_id, tmp_path, *words, suite=suite), timeout)
+
+
+def start_bench(domain_id, tmp_path, *words, suite=SUITE):
+    """sus bench of ``suite`` into ``tmp_path``/out on ``domain_id``, started."""
     path = tmp_path / 'suite.yaml'
     path.write_text(suite)
-    out = tmp_path / 'out'
-    result = subprocess.run([sys.executable, '-m', 'sus.cli.main', 'bench', '--suite', str(path),
-                             '--out', str(out), '--json', '--quiet', *words],
-                            env=ros_environment(domain_id), capture_output=True, text=True,
-                            timeout=timeout)
+    return subprocess.Popen([sys.executable, '-m', 'sus.cli.main', 'bench', '--suite', str(path),
+                             '--out', str(tmp_path / 'out'), '--json', '--quiet', *words],
+                            env=ros_environment(domain_id), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def benched(process, timeout=300):
+    """(the CompletedProcess of the sus bench ``process``, its scorecard or None)."""
+    try:
+        stdout, stderr = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        raise
+    result = subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
     # A scorecard, whatever it says, is all of stdout (a DDS error once came before it).
     scored = result.returncode in (0, 1)
     assert scored == result.stdout.startswith('{'), result.stdout + result.stderr
@@ -135,10 +149,14 @@ def test_overall_is_the_geometric_mean_ratio_and_the_worst_timing():
 @pytest.fixture(scope='module')
 def laws(tmp_path_factory):
     """Scorecards of the project's three controllers of the paper, on the same suite."""
+    # At once, each on its domain: a lockstep run's results do not depend on its timing.
+    started = {law: start_bench(domain_id, tmp_path_factory.mktemp(law), '--law', law)
+               for domain_id, law in zip((20, 21, 22),
+                                         ('passive', 'onoff_skyhook', 'continuous_skyhook'),
+                                         strict=True)}
     cards = {}
-    for domain_id, law in zip((20, 21, 22), ('passive', 'onoff_skyhook', 'continuous_skyhook'),
-                              strict=True):
-        result, card = bench(domain_id, tmp_path_factory.mktemp(law), '--law', law)
+    for law, process in started.items():
+        result, card = benched(process)
         assert card is not None, result.stdout + result.stderr
         cards[law] = (result.returncode, card)
     return cards

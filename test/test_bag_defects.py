@@ -199,9 +199,10 @@ def test_repair_keeps_every_intact_chunk_after_a_damaged_one(many_chunks, capsys
     assert main(['bag', 'repair', str(path)]) == 0
     out = capsys.readouterr().out
     recovered = [m.data for m in Bag(path).messages()]
-    lost = [_header(i) for i in range(16000) if _header(i) not in set(recovered)]
+    written = [_header(i) for i in range(16000)]
+    lost = set(written) - set(recovered)
     assert 0 < len(lost) <= 16000 // len(chunks) * 2
-    assert recovered == [_header(i) for i in range(16000) if _header(i) not in set(lost)]
+    assert recovered == [header for header in written if header not in lost]
     assert f'dropped {len(lost)} messages' in out and f'byte offset {offset}' in out
 
 

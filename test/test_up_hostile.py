@@ -484,3 +484,34 @@ def test_a_stop_during_the_run_is_still_a_stop(run):
     assert 'sus up: stopping' in output and 'stopped before' not in output, output
     assert 'ended during the run' not in output, output
     assert node_processes(184) == []
+
+
+# sus up's own node hung as it closed ------------------------------------------------------
+
+# The teardown seen once not to end (in Fast DDS, after sus up was starved of CPU for 9 s):
+# it ended by its 4 s watchdog with a traceback of every thread and status 1, the run's
+# verdict unsaid.
+HUNG_TEARDOWN = '''
+import sys, time
+import sus.cli.up
+sus.cli.up.Progress.close = lambda self: time.sleep(600)
+from sus.cli.main import main
+sys.exit(main(sys.argv[1:]))
+'''
+
+
+def test_sus_up_whose_node_hangs_as_it_closes_ends_with_the_runs_status_and_a_line():
+    from sus.nodes.main import END_MARGIN_S
+
+    started = time.monotonic()
+    ended = subprocess.run(
+        [sys.executable, '-c', HUNG_TEARDOWN, 'up', '--domain-id', '183', '--mode', 'lockstep',
+         '--duration', '0.5', '--road', 'bump'],
+        env=ros_environment(0), capture_output=True, text=True, timeout=120)
+    output = ended.stdout + ended.stderr
+    assert ended.returncode == 0, output
+    assert output.endswith(f'sus up: its ROS node did not close within {END_MARGIN_S:g} s '
+                           "(hung in the DDS library's teardown): ended without it\n"), output
+    assert 'Traceback' not in output and 'Thread 0x' not in output, output
+    assert time.monotonic() - started < 60.0
+    assert node_processes(183) == []

@@ -24,6 +24,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -192,6 +193,7 @@ def check_duration(args):
 def main(args):
     from sus.bag.errors import BagError
     from sus.bag.writer import make_bag_folder
+    from sus.nodes.main import END_MARGIN_S
 
     check_params_files(args)
     check_duration(args)
@@ -204,15 +206,34 @@ def main(args):
         except BagError as error:
             say(f'sus up: error: --record: {error}', sys.stderr)
             return 2
+    teardown = []   # sus up's ROS node, torn down once the run's verdict is said
+    status = 1
     try:
         with run_domains(args.domain_id, 1, 'sus up') as domain:
             args.domain_id = domain
-            return _run(args)
+            status = _run(args, teardown)
     finally:
         if made and recorded_nothing(args.record):
             # Stopped before the recorder wrote anything: as sus record, which makes its bag
             # folder only once it records, leaves no folder.
             args.record.rmdir()
+        for close in teardown:
+            if not ended_within(close, END_MARGIN_S):
+                # Seen once, in Fast DDS, after sus up had been starved of CPU for 9 s
+                # beside a stopped recorder: the interpreter's own end would wait on it too.
+                say(f'sus up: its ROS node did not close within {END_MARGIN_S:g} s (hung in '
+                    "the DDS library's teardown): ended without it", sys.stderr)
+                os._exit(status)
+    return status
+
+
+def ended_within(function, timeout_s):
+    """Whether ``function()``, called in a thread of its own, returned within ``timeout_s``
+    [s] (it is left running if not)."""
+    thread = threading.Thread(target=function, name=function.__name__, daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    return not thread.is_alive()
 
 
 def recorded_nothing(bag):
@@ -220,7 +241,9 @@ def recorded_nothing(bag):
     return bag.is_dir() and not any(bag.iterdir())
 
 
-def _run(args):
+def _run(args, teardown):
+    """The run of sus up ``args``; its exit status. Its ROS node's teardown is appended to
+    ``teardown``, for after the verdict."""
     from sus.cli.switch import PRIORITY as SWITCH_PRIORITY
     from sus.nodes.realtime import tune_process
     from sus.nodes.stopping import note_signals, signals_received
@@ -399,7 +422,8 @@ def _run(args):
         if progress is not None:
             # What the plant sent as it ended, taken before the verdict, not left unread.
             progress.show(TAKEN_S)
-            progress.close()
+            progress.take(last=True)
+            teardown.append(progress.close)
         # Stopped before its end, by its statuses (a run of no --duration ends when stopped).
         cut_short = bool(stopped_by) and progress is not None and (
             progress.plant_sim_s == 0.0 or args.duration > 0
@@ -1052,16 +1076,6 @@ class Progress:
             self.deactivated = self.in_charge
 
     def close(self):
-        """Take what is left, then tear the node down, watched as a node's teardown is
-        (sus.nodes.main.watch_end): past END_MARGIN_S sus up prints where it hangs and
-        exits with status 1. A sus up whose recorder had been stopped past the lease was
-        seen not to end, twice in the test suite's runs, where it hung not known."""
-        import faulthandler
-
-        from sus.nodes.main import watch_end
-
-        self.take(last=True)
-        watch_end()
+        """Tear the node down (what it holds still is left untaken: take(last=True))."""
         for participant, _ in [(self.participant, None), *self.retired]:
             participant.close()
-        faulthandler.cancel_dump_traceback_later()

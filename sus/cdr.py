@@ -17,6 +17,8 @@ from sus.topics import NS_PER_S
 ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR, little-endian, no options
 _ORIGIN = len(ENCAPSULATION)          # alignment counts from after the encapsulation
 _STAMP = struct.Struct('<iI')
+#: The fewest bytes a message that leads with a stamp takes: the encapsulation and the stamp.
+STAMPED_SIZE = _ORIGIN + _STAMP.size
 _COUNT = struct.Struct('<I')
 # By the encapsulation's byte 1: 1 little-endian, 0 big-endian.
 _STAMP_BY_ENDIANNESS = {1: _STAMP, 0: struct.Struct('>iI')}

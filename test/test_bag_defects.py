@@ -206,6 +206,23 @@ def test_repair_keeps_every_intact_chunk_after_a_damaged_one(many_chunks, capsys
     assert f'dropped {len(lost)} messages' in out and f'byte offset {offset}' in out
 
 
+def test_bag_info_counts_a_gap_in_the_stamps(many_chunks, capsys):
+    # A loss in the middle of a bag of no reports (sus record, an offline bag) was said
+    # nowhere: the gaps and missing columns were "-" for every bag.
+    path, chunks = many_chunks
+    file = path / 'chunks_0.mcap'
+    offset, _, length = chunks[5]
+    data = bytearray(file.read_bytes())
+    data[offset + 9 + length // 2] ^= 0x10
+    file.write_bytes(bytes(data))
+    main(['bag', 'repair', str(path)])
+    lost = 16000 - len(list(Bag(path).messages()))
+    capsys.readouterr()
+    main(['bag', 'info', str(path)])
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith('/h '))
+    assert row.split()[-2:] == ['1', str(lost)], row
+
+
 def test_a_bag_repaired_with_a_hole_is_analysed_around_it_when_allowed(tmp_path, capsys):
     path = _plant_bag(tmp_path / 'hole', n=3000)
     file = path / 'hole_0.mcap'

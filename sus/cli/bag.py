@@ -51,6 +51,18 @@ def _repair(path):
     return 0
 
 
+def _stamped(type_name):
+    """Whether messages of ``type_name`` lead with a stamp; False for a type not installed
+    here."""
+    from sus.bag.errors import BagError
+    from sus.bag.schema import starts_with_stamp
+
+    try:
+        return starts_with_stamp(type_name)
+    except BagError:
+        return False
+
+
 def _skipped(damage):
     error, resumed = damage
     return f'{error.reason} at byte offset {error.offset}' + (
@@ -61,12 +73,20 @@ def _info(path):
     from sus.bag.published import DistrustedReports, check
     from sus.bag.reader import Bag
     from sus.bag.stats import TopicStats, table
+    from sus.cdr import STAMPED_SIZE, header_stamp_ns
 
     bag = Bag(path)
     stats = {}
+    stamped = {}   # {topic: whether its type leads with a stamp}, as its messages come
 
     def tally(message):
-        stats.setdefault(message.topic, TopicStats()).add(message.log_time_ns, len(message.data))
+        # Gaps and missing messages are counted from the stamps, where a type has them.
+        topic, data = message.topic, message.data
+        if topic not in stamped:
+            stamped[topic] = _stamped(bag.topics[topic])
+        stamp = header_stamp_ns(data) if stamped[topic] and len(data) >= STAMPED_SIZE \
+            else None
+        stats.setdefault(topic, TopicStats()).add(message.log_time_ns, len(data), stamp)
 
     # One pass over the bag: the statistics are taken as the check reads it.
     try:

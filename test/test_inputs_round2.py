@@ -25,7 +25,7 @@ DOMAIN_ID = 193
 def nothing_starts(monkeypatch):
     """sus up's run, should the checks before it let it through: recorded, never started."""
     started = []
-    monkeypatch.setattr(sus.cli.up, '_run', lambda args: started.append(args) or 0)
+    monkeypatch.setattr(sus.cli.up, '_run', lambda args, teardown: started.append(args) or 0)
     monkeypatch.setenv('ROS_DOMAIN_ID', str(DOMAIN_ID))
     return started
 

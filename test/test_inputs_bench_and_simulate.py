@@ -263,3 +263,17 @@ def test_a_vehicle_file_the_nodes_would_refuse_is_one_line(tmp_path, capsys, tex
     assert main([*SIMULATE, '--vehicle', str(default_files('vehicle')[0]), '--vehicle',
                  str(path)]) == 2
     assert capsys.readouterr().err == f'sus simulate: error: {path}: {line}\n'
+
+
+def test_a_figure_that_is_no_number_is_null_in_the_json(capsys):
+    # A road with no motion has no crest factor: it was printed as NaN, which JSON has not
+    # (jq and strict parsers refused the whole output).
+    assert main(['simulate', '--road', 'flat', '--controller', 'passive', '--duration', '0.2',
+                 '--json']) == 0
+
+    def refuse(constant):
+        raise ValueError(f'{constant} is not JSON')
+
+    metrics = json.loads(capsys.readouterr().out, parse_constant=refuse)
+    assert metrics['crest_factor'] is None
+    assert metrics['cg_acceleration_rms_m_per_s2'] == 0.0

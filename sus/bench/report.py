@@ -1,8 +1,8 @@
 """The bench's scorecard as JSON (for CI), Markdown and PNG plots."""
 
-import json
 from pathlib import Path
 
+from sus import json_text
 from sus.bench.score import RIDE_ROWS, SCORE_KEYS, TIMING_ROWS
 
 
@@ -39,7 +39,7 @@ def write(card, scores, outcomes, out):
     """scorecard.json, scorecard.md and the PNGs in ``out``; returns the Markdown path."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / 'scorecard.json').write_text(json.dumps(card, indent=2) + '\n')
+    (out / 'scorecard.json').write_text(json_text.dumps(card, indent=2) + '\n')
     figures = [ratio_plot(scores, out / 'ratios.png')]
     if card['budget']:
         figures.append(budget_plot(card['budget'], out / 'budget.png'))

@@ -1,9 +1,10 @@
 """Analyse a bag offline: ride metrics per controller segment, plots and a Markdown report."""
 
-import json
 import sys
 import tempfile
 from pathlib import Path
+
+from sus import json_text
 
 
 def add_arguments(parser):
@@ -32,7 +33,7 @@ def main(args):
         print(f'sus analyze: error: {error}', file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({str(p): metrics for p, (metrics, _) in results.items()}, indent=2))
+        print(json_text.dumps({str(p): metrics for p, (metrics, _) in results.items()}, indent=2))
     else:
         _print(results)
     return 0

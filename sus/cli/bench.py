@@ -7,10 +7,10 @@ a new or empty folder, or an earlier bench's, which it replaces as a whole. Exit
 when a scenario fails or misses a threshold of the suite, 2 on a usage error.
 """
 
-import json
 import sys
 from pathlib import Path
 
+from sus import json_text
 from sus.cli.arguments import domain_id, run_domains
 from sus_controller import LAWS
 
@@ -73,7 +73,7 @@ def main(args):
     card = report.scorecard(suite, controller, scores, outcomes, overall, budget)
     path = report.write(card, scores, outcomes, out)
     if args.json:
-        print(json.dumps(card, indent=2))
+        print(json_text.dumps(card, indent=2))
     else:
         for name, entry in card['scenarios'].items():
             print(summary_line(name, entry))

@@ -1,7 +1,8 @@
 """Compare every control law on the paper's three disturbances: comfort, travel, tyre load."""
 
-import json
 from pathlib import Path
+
+from sus import json_text
 
 #: Start [s] of the window of the travel and tyre-load tables: past the first jolt of the sine
 #: roads, which start at full velocity under every wheel (the step's axles 2-4 come later).
@@ -41,7 +42,7 @@ def main(args):
                                for law, run in by_law.items()}
                     for scenario, by_law in runs.items()}
               for key, start_s, *_ in TABLES}
-    print(json.dumps(values, indent=2) if args.json else format_tables(values))
+    print(json_text.dumps(values, indent=2) if args.json else format_tables(values))
     return 0
 
 

@@ -1,9 +1,9 @@
 """Reproduce the paper's table: 3 disturbances x 3 laws, rms CG acceleration, with plots."""
 
-import json
 import sys
 from pathlib import Path
 
+from sus import json_text
 from sus.cli.arguments import check_params_files, domain_id
 from sus.paper import LAWS, PAPER_RMS_M_PER_S2, SCENARIOS, case_name
 
@@ -51,7 +51,7 @@ def main(args):
     if args.json:
         if args.record:   # what it wrote on stderr: stdout is the JSON
             record(runs, args.record, args.vehicle, args.controllers, sys.stderr)
-        print(json.dumps(nodes or computed, indent=2))
+        print(json_text.dumps(nodes or computed, indent=2))
         return 0
     table = format_table(computed, nodes)
     print(table)

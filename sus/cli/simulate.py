@@ -1,8 +1,8 @@
 """Simulate one road and one law offline and print the ride metrics, with plots."""
 
-import json
 from pathlib import Path
 
+from sus import json_text
 from sus.cli.arguments import key_value, positive_float
 
 
@@ -58,7 +58,7 @@ def main(args):
                           f'this vehicle (raise plant.substeps or plant.rate_hz)')
     metrics = ride_metrics(run, travel_limit_m=model.vehicle.suspension_travel_limit_m)
     if args.json:
-        print(json.dumps(metrics, indent=2))
+        print(json_text.dumps(metrics, indent=2))
     else:
         print(f'{args.road} / {args.controller} on {args.measurement}, {args.duration:g} s')
         for name, value in metrics.items():

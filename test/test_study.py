@@ -2,6 +2,7 @@
 cases, each case the run ``sus simulate`` makes, and a study's table the same however it
 is run: at once or resumed, on one process, two, or a dask cluster."""
 
+import csv
 import errno
 import hashlib
 import io
@@ -1225,3 +1226,16 @@ def test_a_scheduler_that_never_answered_leaves_no_folder(tmp_path, monkeypatch,
     assert capsys.readouterr().err.splitlines()[-1].startswith(
         f'sus sweep: error: --scheduler {address}: cannot reach it')
     assert not out.exists()
+
+
+def test_a_road_on_which_the_body_does_not_move_gives_rows_that_are_kept(tmp_path):
+    # The crest factor there is no number: the study wrote its chunk, then refused it as
+    # "no finite number" (exit 2), and again on every run after.
+    study = study_of(tmp_path, laws=['passive'], roads=['flat', 'step'], axes={},
+                     draws=1, start_s=0.0)
+    out = tmp_path / 'out'
+    first = table_of(study, out)
+    assert table_of(study, out) == first   # again, from the chunks kept
+    rows = {row['road']: row for row in csv.DictReader(io.StringIO(first))}
+    assert rows['flat']['crest_factor'] == 'nan' and rows['step']['crest_factor'] != 'nan'
+    assert float(rows['flat']['cg_acceleration_rms_m_per_s2']) == 0.0

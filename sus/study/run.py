@@ -61,6 +61,9 @@ RIDE_METRICS = (
     'vdv_m_per_s1_75', 'crest_factor', 'absorbed_power_W', 'tyre_lift_fraction',
     'travel_limit_fraction', 'coil_power_W')
 SIGNED_METRICS = ('ntf_min', 'ntf_max')
+#: The metrics that are no number where the body does not move (the crest factor, a peak
+#: over an r.m.s. of 0: a flat road, a step of 0 m): NaN is a value of theirs.
+UNDEFINED_AT_REST = ('crest_factor',)
 #: The columns of a ride-limited-speed row (ride_limited_speed), and the words of two.
 SPEED_COLUMNS = ('ride_limited_speed_m_per_s', 'criterion', 'limit', 'criterion_value',
                  'search', 'runs')
@@ -506,6 +509,8 @@ def _is_number(value):
 def _metrics_problem(results, names):
     for name in names:
         value = results[name]
+        if name in UNDEFINED_AT_REST and _is_number(value) and math.isnan(value):
+            continue
         if not _is_number(value) or not math.isfinite(value):
             return f'{name} is {value!r}, no finite number'
         if value < 0 and name not in SIGNED_METRICS:

@@ -11,6 +11,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
+import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -462,8 +463,11 @@ def test_metadata_yaml_counts_other_than_the_files_are_an_inconsistent_bag(
     assert len(list(bag.messages(tolerate_damage=True))) == 2001
     assert list(map(str, bag.damage)) == [said]
     assert main(['bag', 'repair', str(path)]) == 0
+    # A count above what the files hold is what the bag may have lost: said, and kept.
+    more = [f"{path / 'metadata.yaml'} said more than the files hold: {differing} (kept as "
+            'metadata.yaml.damaged)'] if 'none' not in differing else []
     assert capsys.readouterr().out.splitlines() == [
-        'counts_0.mcap: complete, 2001 messages', f"wrote {path / 'metadata.yaml'}"]
+        'counts_0.mcap: complete, 2001 messages', *more, f"wrote {path / 'metadata.yaml'}"]
     assert main(['bag', 'info', str(path)]) == 0
     assert metadata.read(path)['message_count'] == 2001
 
@@ -586,3 +590,50 @@ def test_bag_help_is_a_whole_sentence():
     parser = build_parser(['bag'])
     verb = parser._subparsers._group_actions[0].choices['bag']
     assert verb.description.endswith('.') and 'repair' in verb.description
+
+
+def test_repair_says_what_metadata_yaml_listed_beyond_the_files_and_keeps_it(tmp_path, capsys):
+    # A cut file lost messages its summary no longer counts: repair said only how many it
+    # kept, and rewrote metadata.yaml, the one count of what was lost, over it.
+    path = _headers_bag(tmp_path / 'cut', 16000, flush_period_s=0.1)
+    listed = (path / 'metadata.yaml').read_text()
+    file = path / 'cut_0.mcap'
+    os.truncate(file, file.stat().st_size // 2)
+    assert main(['bag', 'repair', str(path)]) == 0
+    kept = len(list(Bag(path).messages()))
+    assert f'said more than the files hold: message_count 16000 against {kept}; ' \
+           f'topic /h 16000 against {kept}; file cut_0.mcap 16000 against {kept} ' \
+           '(kept as metadata.yaml.damaged)' in capsys.readouterr().out
+    assert (path / 'metadata.yaml.damaged').read_text() == listed
+    # Again: the bag whole now, nothing more kept.
+    assert main(['bag', 'repair', str(path)]) == 0
+    assert 'left as it was' in capsys.readouterr().out
+    assert sorted(p.name for p in path.iterdir()) == [
+        'cut_0.mcap', 'cut_0.mcap.damaged', 'metadata.yaml', 'metadata.yaml.damaged']
+
+
+def test_repair_says_a_file_metadata_yaml_lists_that_is_not_there(tmp_path, capsys):
+    # Moved away, or on a disk not mounted: it was left out of the new metadata.yaml
+    # without a word, and sus bag info then found the bag whole.
+    path = _headers_bag(tmp_path / 'gone', 300)
+    document = yaml.safe_load((path / 'metadata.yaml').read_text())
+    information = document['rosbag2_bagfile_information']
+    information['relative_file_paths'].append('gone_1.mcap')
+    information['files'].append({**information['files'][0], 'path': 'gone_1.mcap'})
+    (path / 'metadata.yaml').write_text(yaml.safe_dump(document))
+    assert main(['bag', 'repair', str(path)]) == 0
+    assert 'said more than the files hold: gone_1.mcap listed, not in the folder; file ' \
+           'gone_1.mcap 300 against 0 (kept as metadata.yaml.damaged)' in capsys.readouterr().out
+
+
+def test_repair_of_a_killed_writers_bag_keeps_no_metadata_yaml_that_said_less(tmp_path, capsys):
+    # A writer killed leaves the metadata.yaml of its start: fewer messages, no loss.
+    path = _headers_bag(tmp_path / 'killed', 300)
+    document = yaml.safe_load((path / 'metadata.yaml').read_text())
+    information = document['rosbag2_bagfile_information']
+    information['message_count'] = information['files'][0]['message_count'] = 0
+    information['topics_with_message_count'][0]['message_count'] = 0
+    (path / 'metadata.yaml').write_text(yaml.safe_dump(document))
+    assert main(['bag', 'repair', str(path)]) == 0
+    assert 'said more' not in capsys.readouterr().out
+    assert not (path / 'metadata.yaml.damaged').exists()

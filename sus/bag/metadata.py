@@ -157,9 +157,10 @@ def read(folder):
     return document['rosbag2_bagfile_information']
 
 
-def count_differences(information, counted):
+def count_differences(information, counted, lost_only=False):
     """Each message count of ``information`` (the bag's, each topic's, each file's) that
-    differs from what the files hold, as '<what> <listed> against <held>'.
+    differs from what the files hold, as '<what> <listed> against <held>'; ``lost_only``:
+    each it gives above what they hold.
 
     ``counted`` is {file name: {topic: messages}} of every file the bag lists, read whole.
     A topic or file metadata.yaml does not list counts as listed with none; files are
@@ -180,7 +181,7 @@ def count_differences(information, counted):
                    sum(counted[name].values()) if name in counted else 0)
                   for name in {**listed, **counted}]
     return [f'{what} {listed} against {held}' for what, listed, held in pairs
-            if listed != held]
+            if listed != held and (not lost_only or isinstance(listed, int) and listed > held)]
 
 
 def _counts(entries, name_of):

@@ -9,7 +9,9 @@ file holds it (a later chunk, the summary section when that is whole); the messa
 channel defined nowhere readable are skipped, and counted. A repair that fails (a full
 disk) leaves the original as it was, and one never replaces a kept original. metadata.yaml
 is then rebuilt from all files, the offered QoS of the old one kept, so that rosbag2,
-rosbags and sus read the bag again. A complete bag (every file whole and listed, with the
+rosbags and sus read the bag again; an old one that listed more than the files hold (the
+one count of what a cut file lost, a file not there) is kept as ``metadata.yaml.damaged``,
+and what it said is said. A complete bag (every file whole and listed, with the
 message counts metadata.yaml gives) is left as it is.
 
 A file of another run (its ``sus`` record's run description differing from the bag's:
@@ -130,8 +132,7 @@ class _Contents:
 
 
 def repair(folder):
-    """Repair the bag in ``folder``: (a FileReport per MCAP file in order, whether
-    metadata.yaml was rewritten)."""
+    """Repair the bag in ``folder``; a Repair says what it did."""
     folder = Path(folder)
     if not folder.is_dir():
         raise BagError(f'{folder}: not a bag folder')
@@ -167,12 +168,55 @@ def repair(folder):
                                      for m in contents.messages
                                      if m.channel_id in contents.channels)
         custom = custom or contents.custom
+    names = [path.name for path in paths]
+    untrue = [] if listed is None else [
+        *(f'{name} listed, not in the folder' for name in _listed_names(listed)
+          if name not in names),
+        *metadata.count_differences(listed, counted, lost_only=True)]
     whole = listed is not None and not any(r.damage for r in reports) and \
-        listed.get('relative_file_paths') == [p.name for p in paths] and \
+        listed.get('relative_file_paths') == names and \
         not metadata.count_differences(listed, counted)
+    kept = None
     if not whole:
+        if untrue:   # what it said of the bag before is evidence of what the bag lost
+            kept = _keep(folder / metadata.FILE_NAME)
         metadata.write(folder, metadata.bag_information(files, list(topics.values()), custom))
-    return reports, not whole
+    return Repair(reports, not whole, untrue, kept)
+
+
+@dataclass
+class Repair:
+    """What a repair did: ``reports`` (a FileReport per MCAP file, in order), whether
+    metadata.yaml was ``rewritten``, what the old one said that the files do not hold
+    (``untrue``: '<what> <listed> against <held>' of a count above what they hold, or a
+    file listed that is not there) and
+    the name it is ``kept`` under (None if it was not kept)."""
+
+    reports: list
+    rewritten: bool
+    untrue: list
+    kept: str = None
+
+
+def _listed_names(listed):
+    names = listed.get('relative_file_paths')
+    return [name for name in names if isinstance(name, str)] if isinstance(names, list) else []
+
+
+def _keep(path):
+    """Keep ``path`` beside itself as ``<name>.damaged`` (or .damaged.1, ...: never over one
+    kept before); its new name."""
+    for index in range(1000):
+        kept = path.with_name(path.name + '.damaged' + (f'.{index}' if index else ''))
+        try:
+            os.link(path, kept)
+            return kept.name
+        except FileExistsError:
+            continue
+        except OSError as error:
+            raise BagError(f'{path}: cannot keep it before it is rewritten '
+                           f'({error.strerror}); the bag is left as it was') from None
+    raise BagError(f'{path}: a thousand kept copies beside it already: move them away')
 
 
 def _refuse_other_runs(folder, paths, listed):

@@ -37,8 +37,8 @@ def main(args):
 def _repair(path):
     from sus.bag.repair import repair
 
-    reports, rewritten = repair(path)
-    for report in reports:
+    done = repair(path)
+    for report in done.reports:
         if report.damage:
             print(f'{report.path.name}: ' + '; '.join(map(_skipped, report.damage))
                   + f'; rewrote {report.message_count} complete messages'
@@ -46,7 +46,10 @@ def _repair(path):
                   + f' (original kept as {report.path.name}.damaged)')
         else:
             print(f'{report.path.name}: complete, {report.message_count} messages')
-    print(f'wrote {path / "metadata.yaml"}' if rewritten else
+    if done.untrue:
+        print(f'{path / "metadata.yaml"} said more than the files hold: '
+              + '; '.join(done.untrue) + f' (kept as {done.kept})')
+    print(f'wrote {path / "metadata.yaml"}' if done.rewritten else
           f'{path / "metadata.yaml"} lists every file whole: left as it was')
     return 0
 

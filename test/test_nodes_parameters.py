@@ -169,3 +169,12 @@ def test_a_renamed_node_has_the_sections_of_its_new_name_checked_and_named(start
     assert out_of_range.wait(30.0) == 2
     [line] = error_lines(out_of_range)
     assert line.startswith(f'controller: error: {bad}: law: '), line
+
+
+def test_a_domain_id_past_the_last_is_one_line(start_node):
+    # Fast DDS's own "[RTPS Error] Calculated port number is too high" twice, status 1.
+    for node in ('plant', 'controller', 'road', 'recorder'):
+        process = start_node(node, 233)
+        assert process.wait(30.0) == 2, process.output()
+        assert process.output() == f"{node}: error: ROS_DOMAIN_ID (the environment): '233' " \
+                                   'is not a ROS domain id (0 to 232)\n'

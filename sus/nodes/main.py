@@ -10,12 +10,14 @@ the nodes' Fast DDS profile.
 
 import faulthandler
 import sys
+from argparse import ArgumentTypeError
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from sus.cli.arguments import environment_domain_id
 from sus.config import ConfigError
 from sus.fast_dds import use_fast_dds_profiles
 from sus.node_parameters import NODES
@@ -81,7 +83,8 @@ def run_node(program, make_node, run, args=None, end=close_publications,
         return 0   # started held by a run that was called off (sus.processes.start)
     try:
         use_fast_dds_profiles()
-    except ConfigError as error:
+        environment_domain_id()   # Fast DDS: an error of its own, status 1, past 232
+    except (ConfigError, ArgumentTypeError) as error:
         print(f'{program}: error: {error}', file=sys.stderr)
         return 2
     if program in NODES:

@@ -314,9 +314,13 @@ def build(section_params, prefix, factory, *args, read=()):
     try:
         return factory(*args, **values)
     except (ParameterError, TypeError, ValueError) as error:
-        # In the order of the section's keys (not sorted by path): the line is the same
-        # wherever the files are.
-        files = list(dict.fromkeys(str(path) for _, path in section_params.values()))
+        # The files of the keys the error names, where it names some; else each file of
+        # the section. In the order of the section's keys (not sorted by path): the line is
+        # the same wherever the files are.
+        named = [path for key, (_, path) in section_params.items()
+                 if re.search(rf'(?<![\w.]){re.escape(key)}(?![\w.])', str(error))]
+        files = list(dict.fromkeys(str(path) for path in named or
+                                   [path for _, path in section_params.values()]))
         files = files or [str(path) for path in read] or ['(defaults)']
         raise ConfigError(f'{", ".join(files)}: {prefix}: {error}') from error
 

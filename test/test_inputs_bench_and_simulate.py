@@ -164,6 +164,9 @@ SIMULATE = ['simulate', '--road', 'iso8608', '--controller', 'passive', '--durat
      "(--set): iso8608: unknown parameter(s): spede_m_per_s (known: "),
     (['--set', 'speed_m_per_s=-3'],
      '(--set): iso8608: speed_m_per_s must be in [0, 50], got -3'),
+    # Refused by the road itself, the roads file was named beside --set.
+    (['--set', 'wavenumber_min=abc'],
+     "(--set): iso8608: wavenumber_min must be a finite number > 0, got 'abc'\n"),
 ])
 def test_a_simulate_mistake_is_one_line_before_the_run(capsys, arguments, line):
     assert main(SIMULATE + arguments) == 2

@@ -162,7 +162,8 @@ def test_a_combination_the_core_refuses_stops_the_study_before_any_run(tmp_path)
 
 def test_a_road_the_core_refuses_stops_the_study_before_any_run(tmp_path):
     road = study_of(tmp_path, axes={'iso8608.wavenumber_min': [3.0]}, draws=1)
-    with pytest.raises(ConfigError, match=r'roads.yaml, \S+study.yaml \(case 0\): iso8608: '
+    # The files of the two keys it names, in the section's order.
+    with pytest.raises(ConfigError, match=r'study.yaml \(case 0\), \S+roads.yaml: iso8608: '
                                           r'wavenumber_min must be below wavenumber_max'):
         run_study(road, tmp_path / 'out')
     assert not (tmp_path / 'out').exists()

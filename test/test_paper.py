@@ -114,6 +114,17 @@ def test_record_into_a_folder_holding_its_bags_is_one_line_before_the_runs(tmp_p
                                        f'pitch_passive: give a new or empty folder\n')
 
 
+@pytest.mark.parametrize('record', ['out', 'out/bags2'])
+def test_record_into_out_is_refused_before_the_runs(tmp_path, capsys, no_runs, record):
+    # Taken, its bags were what the next sus paper into --out refused as not its own.
+    out, bags = tmp_path / 'out', tmp_path / record
+    assert main(['paper', '--out', str(out), '--record', str(bags)]) == 2
+    assert capsys.readouterr().err == (f'sus paper: error: --record: {bags} is in --out {out}: '
+                                       f'give a folder of its own (--nodes records into '
+                                       f'{out / "bags"})\n')
+    assert not out.exists()
+
+
 def test_record_into_a_bag_is_refused_before_the_runs(tmp_path, capsys, no_runs):
     # Its 9 bags were written inside the bag.
     bag = tmp_path / 'bag'

@@ -85,6 +85,10 @@ def check_outputs(args):
     from sus.config import ConfigError
 
     if args.nodes or not args.json:
+        if args.record and args.record.resolve().is_relative_to(args.out.resolve()):
+            # Its bags would be what the next sus paper into --out refuses as not its own.
+            raise ConfigError(f'--record: {args.record} is in --out {args.out}: give a folder '
+                              f'of its own (--nodes records into {args.out / "bags"})')
         _check_out(args.out)
         _make_folder(args.out, '--out')
     if args.record and args.record.is_dir() and any(args.record.iterdir()):

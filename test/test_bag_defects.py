@@ -637,3 +637,22 @@ def test_repair_of_a_killed_writers_bag_keeps_no_metadata_yaml_that_said_less(tm
     assert main(['bag', 'repair', str(path)]) == 0
     assert 'said more' not in capsys.readouterr().out
     assert not (path / 'metadata.yaml.damaged').exists()
+
+
+@pytest.mark.parametrize('topic', [APPLIED, *PLANT_TOPICS])
+def test_a_bag_holding_a_value_that_is_no_number_is_refused_naming_topic_and_time(
+        tmp_path, capsys, topic):
+    # A NaN applied current was dropped as a current not yet known, every metric as from
+    # the intact bag, exit 0; a NaN state was refused as "acceleration must be finite ... at
+    # flat index 498: np.float64(nan)".
+    def nan_at_500(name, k, data):
+        if (name, k) != (topic, 500):
+            return data
+        nan = np.full(8, np.nan)
+        return _joint_state(k, nan, [], []) if name == APPLIED else _joint_state(k, nan, nan,
+                                                                                nan)
+
+    path = _plant_bag(tmp_path / 'nan', change=nan_at_500)
+    assert main(['analyze', str(path), '--json']) == 2
+    _one_line_error(capsys, f'{path}: {topic}: 1 message(s) hold a value that is no finite '
+                            'number, the first stamped 0.500 s: not a recording of the plant')

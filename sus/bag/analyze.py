@@ -124,6 +124,15 @@ def read_recording(bag, model, tolerate_damage=False):
     if missing:
         raise ValueError(f'{bag.path}: no messages on {", ".join(missing)}; '
                          f'is this a recording of the sus plant?')
+    # The plant writes no value that is no number, nor applies one (a controller's NaN is
+    # refused, and its commands are what it sent): such a value is a damaged or made bag.
+    for topic in (*PLANT_TOPICS, APPLIED):
+        stamps, rows = series[topic].arrays()
+        bad = ~np.isfinite(rows).all(axis=1) if rows.size else np.zeros(0, bool)
+        if bad.any():
+            raise ValueError(f'{bag.path}: {topic}: {np.count_nonzero(bad)} message(s) hold a '
+                             f'value that is no finite number, the first stamped '
+                             f'{stamps[bad][0] / 1e9:.3f} s: not a recording of the plant')
     return _join(series, widths, model)
 
 

@@ -26,10 +26,29 @@ LOCK_FOLDER = Path(tempfile.gettempdir()) / 'sus-ros-domains'
 #: The domains a run is given where its user names none: those ROS 2 advises on Linux, whose
 #: ports stay clear of the ephemeral ones.
 FREE_DOMAINS = range(0, 102)
+#: Fast DDS computes its ports from the domain id: above this they do not exist (ROS 2
+#: advises 0-101).
+MAX_DOMAIN_ID = 232
 
 
 #: The descriptors of this process's claims, which the processes it starts inherit.
 _held = set()
+
+
+def parse_domain_id(text):
+    """A ROS domain id, 0 to MAX_DOMAIN_ID; ValueError, saying so, for anything else."""
+    if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
+        raise ValueError(f'{text!r} is not a ROS domain id (0 to {MAX_DOMAIN_ID})')
+    return int(text)
+
+
+def environment_domain_id():
+    """ROS_DOMAIN_ID of the environment (0 if unset or empty), checked as
+    ``parse_domain_id``."""
+    try:
+        return parse_domain_id(os.environ.get('ROS_DOMAIN_ID') or '0')
+    except ValueError as error:
+        raise ValueError(f'ROS_DOMAIN_ID (the environment): {error}') from None
 
 
 def held_descriptors():

@@ -6,10 +6,6 @@ import os
 import sys
 from contextlib import contextmanager
 
-#: Fast DDS computes its ports from the domain id: above this they do not exist (ROS 2
-#: advises 0-101).
-MAX_DOMAIN_ID = 232
-
 
 def positive_float(text):
     return _finite(text, '>')
@@ -33,19 +29,24 @@ def _finite(text, bound):
 
 
 def domain_id(text):
-    """A ROS domain id, 0 to MAX_DOMAIN_ID."""
-    if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a ROS domain id (0 to '
-                                         f'{MAX_DOMAIN_ID})')
-    return int(text)
+    """A ROS domain id (sus.domain.parse_domain_id), as an argparse type."""
+    from sus.domain import parse_domain_id
+
+    try:
+        return parse_domain_id(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def environment_domain_id():
-    """ROS_DOMAIN_ID of the environment (0 if unset or empty), checked as ``domain_id``."""
+    """ROS_DOMAIN_ID of the environment (sus.domain.environment_domain_id), its error an
+    argparse one."""
+    from sus import domain
+
     try:
-        return domain_id(os.environ.get('ROS_DOMAIN_ID') or '0')
-    except argparse.ArgumentTypeError as error:
-        raise argparse.ArgumentTypeError(f'ROS_DOMAIN_ID (the environment): {error}') from None
+        return domain.environment_domain_id()
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 @contextmanager

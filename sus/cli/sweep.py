@@ -8,12 +8,8 @@ import time
 from contextlib import nullcontext
 from pathlib import Path
 
-from sus.cli.arguments import (
-    MAX_DOMAIN_ID,
-    domain_id,
-    environment_domain_id,
-    run_domains,
-)
+from sus.cli.arguments import domain_id, environment_domain_id, run_domains
+from sus.domain import MAX_DOMAIN_ID
 
 
 def add_arguments(parser):

@@ -10,15 +10,14 @@ the nodes' Fast DDS profile.
 
 import faulthandler
 import sys
-from argparse import ArgumentTypeError
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from sus.cli.arguments import environment_domain_id
 from sus.config import ConfigError
+from sus.domain import environment_domain_id
 from sus.fast_dds import use_fast_dds_profiles
 from sus.node_parameters import NODES
 from sus.nodes.announce import Announcer
@@ -84,7 +83,7 @@ def run_node(program, make_node, run, args=None, end=close_publications,
     try:
         use_fast_dds_profiles()
         environment_domain_id()   # Fast DDS: an error of its own, status 1, past 232
-    except (ConfigError, ArgumentTypeError) as error:
+    except (ConfigError, ValueError) as error:
         print(f'{program}: error: {error}', file=sys.stderr)
         return 2
     if program in NODES:
@@ -104,6 +103,9 @@ def run_node(program, make_node, run, args=None, end=close_publications,
         Announcer(node)   # kept by its timer, which the node holds
         executor = EventsExecutor()
         executor.add_node(node)
+        # Its timers' thread starts at its first spin: now, at the priority the node starts
+        # at, before run raises it and puts the other threads below (sus.nodes.realtime).
+        executor.spin_once(timeout_sec=0)
         run(node, executor)
         return end(node)
     except errors as error:

@@ -103,9 +103,6 @@ def run_node(program, make_node, run, args=None, end=close_publications,
         Announcer(node)   # kept by its timer, which the node holds
         executor = EventsExecutor()
         executor.add_node(node)
-        # Its timers' thread starts at its first spin: now, at the priority the node starts
-        # at, before run raises it and puts the other threads below (sus.nodes.realtime).
-        executor.spin_once(timeout_sec=0)
         run(node, executor)
         return end(node)
     except errors as error:

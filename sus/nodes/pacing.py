@@ -10,6 +10,7 @@ whose waits ``SpinOrBlock`` chooses to spin or block by timing both.
 
 import time
 
+from sus.nodes.realtime import place_threads
 from sus.nodes.stopping import running
 
 # An idle vCPU wakes some 30 us after its timer (more under load): a real-time wait blocks
@@ -59,6 +60,7 @@ class Spinner:
         self.executor = executor
         self.readers = readers
         self._executor_due_ns = 0
+        self._spun = False
 
     def serve(self):
         """Spin until a signal or shutdown."""
@@ -129,7 +131,7 @@ class Spinner:
         """Block for up to ``timeout_ns`` until something comes, and serve it."""
         readers = self.readers
         if readers is None:
-            self.executor.spin_once(timeout_sec=timeout_ns * 1e-9)
+            self._spin_once(timeout_ns * 1e-9)
             return
         now = time.monotonic_ns()
         if now >= self._executor_due_ns:
@@ -138,8 +140,16 @@ class Spinner:
         readers.serve()
 
     def _serve_executor(self, now_ns):
-        self.executor.spin_once(timeout_sec=0.0)
+        self._spin_once(0.0)
         self._executor_due_ns = now_ns + EXECUTOR_PERIOD_NS
+
+    def _spin_once(self, timeout_s):
+        self.executor.spin_once(timeout_sec=timeout_s)
+        if not self._spun:
+            # The executor starts its timers' thread at its first spin, which may come after
+            # the node took its real-time priority: below the loop, as every other thread.
+            place_threads()
+            self._spun = True
 
 
 class DeadlinePacer:

@@ -189,8 +189,7 @@ class Repair:
     """What a repair did: ``reports`` (a FileReport per MCAP file, in order), whether
     metadata.yaml was ``rewritten``, what the old one said that the files do not hold
     (``untrue``: '<what> <listed> against <held>' of a count above what they hold, or a
-    file listed that is not there) and
-    the name it is ``kept`` under (None if it was not kept)."""
+    file listed that is not there) and the name it is ``kept`` under (None if not kept)."""
 
     reports: list
     rewritten: bool

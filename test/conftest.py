@@ -1,3 +1,4 @@
+import fcntl
 import signal
 
 import pytest
@@ -45,6 +46,8 @@ def pytest_configure(config):
     use_fast_dds_profiles()
     config.addinivalue_line('markers', 'timed: depends on the machine keeping time; reruns, '
                                        'and a failure under host steal is a skip saying so')
+    config.addinivalue_line('markers', 'alone: stops a process of a real-time run for seconds; '
+                                       'never runs beside another test so marked')
     config.stash[_STEAL_AT_START] = cpu_ticks()
 
 
@@ -52,6 +55,19 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if item.get_closest_marker('timed'):
             item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=2))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    # Two tests that each stop a process of a real-time run for seconds, on the two workers
+    # at once, starved each other's runs (sus up not listening for 5 s, 94 % of commands in
+    # time): the workers take turns at them, holding a lock in the cache both share.
+    if not item.get_closest_marker('alone'):
+        yield
+        return
+    with open(item.config.cache.mkdir('alone') / 'lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
 
 
 def pytest_runtest_setup(item):

@@ -265,6 +265,7 @@ STARVED = re.compile(r'while sus up was not listening \(for (\d+) s')
 LEASE_S = 5
 
 
+@pytest.mark.alone
 def test_a_recorder_stopped_for_a_while_loses_nothing_of_a_real_time_run(tmp_path):
     """The recorder stopped (SIGSTOP) for 0.3 s of a real-time run, long enough to fill its
     shared-memory queue: the samples dropped meanwhile are sent again once it asks, every

@@ -6,6 +6,7 @@ then the node's own log says what to do."""
 
 import signal
 
+import pytest
 from sensor_msgs.msg import JointState
 
 from sus.topics import COMMAND_TOPIC
@@ -19,6 +20,7 @@ def writers(watcher):
     return [info.node_name for info in watcher.node.get_publishers_info_by_topic(COMMAND_TOPIC)]
 
 
+@pytest.mark.alone
 def test_a_controller_stopped_past_the_lease_is_named_again_once_back(start_node, recorder):
     watcher = recorder(DOMAIN_ID, {COMMAND_TOPIC: JointState}, name='watcher')
     controller = start_node('controller', DOMAIN_ID, '-p', 'law:=passive')

@@ -9,6 +9,7 @@ import sys
 import time
 
 import pytest
+from lifecycle_msgs.msg import State, Transition, TransitionEvent
 from node_processes import node_processes, ros_environment
 from test_nodes_up import FOREIGN_PLANT, ended_cleanly, faults, held, running_in_realtime, sus_up
 
@@ -41,25 +42,41 @@ def run():
 
 # F2: a node of the run that ends during it fails the run, whatever its status ------------
 
-def bystanders_transition(process, recorder, domain_id, transition):
+def bystanders_transition(process, recorder, domain_id, transition, goal):
     """Start a run's ``process``, then have a node of a bystander's ask its controller for
-    the lifecycle ``transition`` (its id); when it was done (monotonic)."""
+    the lifecycle ``transition`` (its id) to state ``goal`` (its id); when it was done
+    (monotonic).
+
+    Done is the controller's answer or its transition event into ``goal``: a service drops
+    its answer while it has not matched the caller's reply reader, which under load took
+    longer than the second a shut-down controller lingers (no answer in three attempts),
+    and a request sent again would ask a second transition.
+    """
     from lifecycle_msgs.srv import ChangeState
 
     running_in_realtime(process)
     bystander = recorder(domain_id, {}, 'bystander')
+    events = []
+    bystander.node.create_subscription(TransitionEvent, '/controller/transition_event',
+                                       lambda event: events.append(event.goal_state.id), 10)
     client = bystander.node.create_client(ChangeState, '/controller/change_state')
-    assert bystander.spin_until(client.service_is_ready, 30.0), 'no /controller/change_state'
+    assert bystander.spin_until(
+        lambda: client.service_is_ready()
+        and bystander.node.count_publishers('/controller/transition_event'), 30.0), \
+        'no /controller/change_state'
     request = ChangeState.Request()
     request.transition.id = transition
-    answer = bystander.call(client, request, attempts=3)
-    assert answer is not None and answer.success, transition
+    answer = client.call_async(request)
+    assert bystander.spin_until(lambda: answer.done() or goal in events, 30.0), transition
+    assert goal in events or answer.result().success, transition
     return time.monotonic()
 
 
 def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
     process = run(182, '--road', 'bump', '--controller', 'passive', '--duration', '30')
-    shut_down = bystanders_transition(process, recorder, 182, 7)   # active shutdown
+    shut_down = bystanders_transition(process, recorder, 182,
+                                      Transition.TRANSITION_ACTIVE_SHUTDOWN,
+                                      State.PRIMARY_STATE_FINALIZED)
     output, _ = process.communicate(timeout=60)
     # It exited 0 and the plant spent the rest of the 30 s in fail-safe, exit 0.
     assert time.monotonic() - shut_down < 20.0, output
@@ -73,7 +90,8 @@ def test_a_controller_shut_down_by_a_bystander_fails_the_run(run, recorder):
 def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_run(run,
                                                                                   recorder):
     process = run(183, '--road', 'bump', '--controller', 'passive', '--duration', '8')
-    bystanders_transition(process, recorder, 183, 4)   # deactivate
+    bystanders_transition(process, recorder, 183, Transition.TRANSITION_DEACTIVATE,
+                          State.PRIMARY_STATE_INACTIVE)
     # Said at its end as the controller's fail-safe steps, exit 0. The run goes on: the
     # plant's fail-safe is what such a user may be trying out.
     seen = []
@@ -93,6 +111,7 @@ def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_r
                      re.MULTILINE), output
 
 
+@pytest.mark.alone
 def test_a_controller_deactivated_while_sus_up_was_stopped_is_said_and_fails_the_run(run,
                                                                                     recorder):
     # Its transition event went to the participant sus up left: exit 0, and the fail-safe
@@ -128,6 +147,7 @@ def test_a_controller_deactivated_while_sus_up_was_stopped_is_said_and_fails_the
 
 # D1: sus up stopped itself (SIGSTOP, starved) blames no node ------------------------------
 
+@pytest.mark.alone
 def test_sus_up_stopped_past_the_lease_hears_the_run_again_and_blames_no_node(run):
     # It said "the plant has reported nothing for 7 s" and stopped a run going well; once
     # past that, in 2 of 7 tries of a 12 s stop it heard nothing of the run any more (the
@@ -416,6 +436,7 @@ def test_a_controller_forgotten_by_the_graph_is_known_by_its_name_still():
     assert recorder._writer(controller) == ('controller', '/controller')
 
 
+@pytest.mark.alone
 def test_a_run_stopped_by_its_recorder_still_says_its_verdict(run, tmp_path):
     from test_nodes_up import node_pid
 

@@ -22,7 +22,7 @@ from sus_controller.estimator import EstimatorParameters, VelocityEstimator
 from sus_controller.laws import LAWS, make_law
 from sus_plant import ParameterError, VehicleModel, VehicleParams, make_damper
 from sus_plant.damper import DAMPER_SCHEMA
-from sus_plant.plant import Stepping
+from sus_plant.plant import Stepping, step_ns
 from sus_plant.schema import schema
 from sus_plant.sensors import make_sensors, sensors_schema
 from sus_road import ROAD_SCHEMAS, make_road
@@ -430,6 +430,7 @@ def _plant_options(rate_hz, substeps, clock_period_steps):
         raise ParameterError(f'rate_hz must be a number > 0, got {rate_hz!r}')
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ParameterError(f'substeps must be an integer >= 1, got {substeps!r}')
+    step_ns(rate_hz)   # the nodes' stamps step by whole nanoseconds: a rate they refuse
     return {'step_s': 1.0 / rate_hz, 'substeps': substeps}
 
 

@@ -63,14 +63,6 @@ def resolved(topic, namespace='/'):
 NS_PER_S = 1_000_000_000
 
 
-def step_ns(rate_hz):
-    """The plant step [ns] at ``rate_hz``; stamps are whole multiples of it."""
-    step = round(NS_PER_S / rate_hz)
-    if abs(step * rate_hz - NS_PER_S) > 1e-6 * NS_PER_S:
-        raise ValueError(f'rate_hz {rate_hz!r} does not give a whole number of nanoseconds')
-    return step
-
-
 def stamp_to_ns(stamp):
     """A header stamp (``sec``, ``nanosec``) in ns."""
     return stamp.sec * NS_PER_S + stamp.nanosec

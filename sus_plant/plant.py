@@ -30,6 +30,15 @@ class Stepping:
                                         'of the plant node to the next')
 
 
+def step_ns(rate_hz):
+    """The plant step [ns] at ``rate_hz``; the nodes' stamps are whole multiples of it.
+    ValueError for a rate whose step is not a whole number of nanoseconds."""
+    step = round(1e9 / rate_hz)
+    if abs(step * rate_hz - 1e9) > 1e-6 * 1e9:
+        raise ValueError(f'rate_hz {rate_hz!r} does not give a whole number of nanoseconds')
+    return step
+
+
 class Plant:
     """The 11-DOF model stepped at a fixed rate, as the plant node runs it.
 

@@ -121,6 +121,31 @@ def test_sus_up_refuses_a_bag_folder_it_cannot_record_to_before_starting(
     assert (bag.read_text() if existing == 'file' else (bag / 'notes.txt').read_text()) == 'mine'
 
 
+@pytest.fixture
+def read_only_folder(tmp_path):
+    """An empty folder on a read-only file system of its own (tmpfs; needs root, whom a
+    folder's mode would not stop)."""
+    import subprocess
+
+    folder = tmp_path / 'read_only'
+    folder.mkdir()
+    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'ro,size=64k', 'tmpfs', str(folder)],
+                             capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f'cannot mount a read-only file system here: {mounted.stderr.strip()}')
+    yield folder
+    subprocess.run(['umount', '-l', str(folder)], check=True)
+
+
+@pytest.mark.parametrize('verb', [['up', '--duration', '1', '--record'], ['record', '-o']])
+def test_an_empty_bag_folder_that_cannot_be_written_in_is_one_line_before_the_run(
+        capfd, read_only_folder, verb):
+    # It passed as empty, and the recorder's first file was a traceback during the run.
+    assert main([*verb, str(read_only_folder)]) == 2
+    assert capfd.readouterr().err.splitlines()[-1].endswith(
+        f'{read_only_folder}: cannot write in the bag folder: Read-only file system')
+
+
 def test_the_verbs_that_talk_to_a_running_node_set_start_without_numba_or_numpy():
     """Beside the real-time nodes an ordinary process gets little CPU: loading numba made
     `sus switch` start 2 s later there, numpy a tenth of a second."""

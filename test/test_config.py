@@ -54,6 +54,9 @@ HEAD = '/**:\n  ros__parameters:\n'
     (HEAD + '    damper:\n      damping_max_N_s_per_m: .inf\n',
      'override.yaml: damper: damping_max_N_s_per_m must be in'),
     (HEAD + '    plant:\n      rate_hz: 3.0\n', r'override.yaml: plant: rate_hz must be in \[250'),
+    # The nodes refused it, the offline tools ran it.
+    (HEAD + '    plant:\n      rate_hz: 70001.0\n',
+     'override.yaml: plant: rate_hz 70001.0 does not give a whole number of nanoseconds'),
     (HEAD + '    vehicel:\n      sprung_mass_kg: 1.0\n',
      'override.yaml: vehicel.sprung_mass_kg: unknown section'),
     (HEAD + '    sprung_mass_kg: 1.0\n', 'override.yaml: sprung_mass_kg: unknown section'),

@@ -10,6 +10,7 @@ Chunks are closed every ``flush_period_s`` of log time so that a killed writer l
 that much (see sus.bag.repair).
 """
 
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,7 +45,7 @@ class _FileStats:
 
 def make_bag_folder(folder):
     """Make the folder of a new bag (an empty one may exist already); returns it as a Path.
-    BagError if it exists and is not an empty folder, or cannot be made."""
+    BagError if it exists and is not an empty folder, or cannot be made or written in."""
     folder = Path(folder)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise BagError(f'{folder}: exists already and is not an empty folder')
@@ -52,6 +53,12 @@ def make_bag_folder(folder):
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise BagError(f'{folder}: cannot make the bag folder: {error.strerror}') from None
+    # An empty folder on a read-only file system, or one its user may not write in, is
+    # refused here, before a run starts, rather than by the recorder's first file.
+    try:
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as error:
+        raise BagError(f'{folder}: cannot write in the bag folder: {error.strerror}') from None
     return folder
 
 
@@ -89,7 +96,10 @@ class BagWriter:
         self._mcap = None
         self._channels = {}   # {topic handle: its channel in the open file}
         self._last_flush_ns = None
-        self._open_file()
+        try:
+            self._open_file()
+        except OSError as error:
+            raise BagError(f'{self.folder}: cannot write the bag: {error.strerror}') from None
 
     # -- topics and messages -------------------------------------------------------------
 

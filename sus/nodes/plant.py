@@ -56,9 +56,9 @@ from sus.topics import (
     STATE_TOPICS,
     SUSPENSION_TOPIC,
     WHEEL_TOPIC,
-    step_ns,
 )
 from sus_plant import Plant, VehicleModel, VehicleParams, make_damper
+from sus_plant.plant import step_ns
 
 LOCKSTEP_ACK_PATIENCE_S = 120.0
 # How long after a hand-over the plant looks whether the new owner has commanded: one that

@@ -33,7 +33,8 @@ from sus.nodes.main import run_node
 from sus.nodes.pacing import Spinner
 from sus.nodes.parameters import NodeParameters
 from sus.nodes.realtime import freeze_heap, tune_process
-from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC, step_ns
+from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC
+from sus_plant.plant import step_ns
 from sus_road import make_road
 
 # Road samples computed at once: a profile's heights cost 5-28 us a call, nearly all of it

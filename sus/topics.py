@@ -202,6 +202,7 @@ class LoopStatus(Status):
     command_timeouts: int = _value('command timeouts', int)
     road_samples_late: int = _value('road samples late', int)
     road_samples_rejected: int = _value('road samples rejected', int)
+    road_samples_foreign: int = _value('road samples of another writer', int)
     steps_spinning: int = _value('steps spinning', int)   # lockstep: see sus.nodes.pacing
     other_runs: str = _value('other runs')   # '' unless another run shares the domain
     run_id: str = _value('run id')   # the plant's run_id parameter

@@ -7,7 +7,7 @@ import time
 import pytest
 from sensor_msgs.msg import JointState
 
-from sus.topics import COMMAND_TOPIC, CORNER_NAMES, set_stamp
+from sus.topics import COMMAND_TOPIC, CORNER_NAMES, ROAD_TOPIC, set_stamp
 
 DOMAIN_ID = 209
 STEP_NS = 1_000_000
@@ -34,11 +34,12 @@ def command(step, current, controller='/controller'):
     return message
 
 
-def matched_publisher(plant, node=None):
-    """A command publisher of ``node`` (default: the plant itself) the plant has matched."""
-    publisher = (node or plant).create_publisher(JointState, COMMAND_TOPIC, 10)
+def matched_publisher(plant, node=None, topic=COMMAND_TOPIC):
+    """A publisher on ``topic`` of ``node`` (default: the plant itself) the plant has
+    matched."""
+    publisher = (node or plant).create_publisher(JointState, topic, 10)
     deadline = time.monotonic() + 10.0
-    while plant.count_publishers(COMMAND_TOPIC) == 0 or publisher.get_subscription_count() == 0:
+    while plant.count_publishers(topic) == 0 or publisher.get_subscription_count() == 0:
         assert time.monotonic() < deadline
         time.sleep(0.05)
     time.sleep(0.5)   # matched on both sides: best effort drops what comes before
@@ -95,5 +96,35 @@ def test_a_new_owner_answering_in_time_is_followed_from_the_next_step(plant):
     assert step(2, '/a', '/b') == '/b'
     assert arbiter.counts.late == 0
     assert [event.kind for event in arbiter.drain_events()][-2:] == ['handover', 'swap']
+    for node in nodes.values():
+        node.destroy_node()
+
+
+def test_the_road_is_the_writer_of_the_first_sample_and_another_is_never_stepped_on(plant):
+    """A stray best-effort writer on road/heights drove the plant for up to 1.3 s, until
+    the graph showed it, and the bag (whose reader never matched it) held only the road."""
+    import rclpy
+
+    nodes = {name: rclpy.create_node(name) for name in ('road', 'stray')}
+    publishers = {name: matched_publisher(plant, node, ROAD_TOPIC)
+                  for name, node in nodes.items()}
+
+    def sample(step, height):
+        message = JointState(name=list(CORNER_NAMES), position=[height] * len(CORNER_NAMES))
+        set_stamp(message.header.stamp, step * STEP_NS)
+        return message
+
+    publishers['road'].publish(sample(1, 0.01))
+    time.sleep(0.5)
+    plant.take_inputs()
+    publishers['stray'].publish(sample(2, 0.3))   # ahead of the road's
+    publishers['road'].publish(sample(3, 0.03))
+    time.sleep(0.5)
+    plant.take_inputs()
+    road = plant.road
+    assert road.has(1) and not road.has(2) and road.has(3)
+    assert road.advance(3) and list(road.now) == [0.03] * len(CORNER_NAMES)
+    assert plant.report.counters.road_foreign == 1
+    assert plant.report.counters.road_rejected == 0
     for node in nodes.values():
         node.destroy_node()

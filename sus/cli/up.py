@@ -515,7 +515,8 @@ def verdict(loop, controller, deactivated=''):
 
     The emulator's: missed steps and road samples late (in real time more than
     TOLERATED_LATE_FRACTION of the steps), commands of a second writer under the owner's
-    name, commands of another node's writer under it (an impersonation, never applied).
+    name, commands of another node's writer under it (an impersonation, never applied),
+    road samples of another writer (never stepped on).
     The controller's own result: the steps the plant held the fail-safe current, its
     commands having stopped, come late or been rejected; in lockstep, the steps that waited
     for its command past ``command_timeout_s`` and applied its last one.
@@ -531,6 +532,11 @@ def verdict(loop, controller, deactivated=''):
                             else 'the plant stepped on a stale road: ') + ', '.join(late))
             fault = not realtime or sum(count for count, _ in counts) > \
                 loop.steps * TOLERATED_LATE_FRACTION
+    if loop is not None and loop.road_samples_foreign:
+        # Never stepped on, but someone on the domain published a road.
+        clauses.append(f'{loop.road_samples_foreign} road samples of another writer than the '
+                       f"run's road ignored")
+        fault = True
     if controller is not None and controller.commands_duplicated:
         clauses.append(f'a second writer commanded as {controller.owner or "the owner"} '
                        f'({controller.commands_duplicated} duplicated commands)')

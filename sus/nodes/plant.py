@@ -157,13 +157,15 @@ class PlantNode(Node):
         self.commands, self.samples = JointStateInput(), JointStateInput()   # from bytes
         self.published_step = self.published_ns = 0   # the newest state out, when
         self.inputs = OwnReaders(self)
+        # Each road sample and command with its writer: the road is the writer of the first
+        # sample stepped on, a command the owner's only if its writer is the owner node's
+        # (docs/topics.md, "Road" and "Controllers").
+        self.take_with_writer = TakeWithWriter()
+        self.road_writer = None
         self.road_readers = (self.inputs.add(JointState, ROAD_TOPIC, ROAD_READER_QOS,
-                                             self.on_road),)
-        # Each command with its writer: applied as the owner's only if the writer is the
-        # owner node's (docs/topics.md, "Controllers").
-        self.take_command = TakeWithWriter()
+                                             self.on_road, take=self.take_with_writer),)
         self.command_reader = self.inputs.add(JointState, COMMAND_TOPIC, COMMAND_READER_QOS,
-                                              self.on_command, take=self.take_command)
+                                              self.on_command, take=self.take_with_writer)
         self.command_topic = self.command_reader.topic_name
         # {writer GID: its node's full name, None while the graph does not name it}; the
         # writers of the graph's answer before last too, so that a writer that just left is
@@ -174,15 +176,24 @@ class PlantNode(Node):
 
     def destroy_node(self):
         self.inputs.destroy()   # out of the node's list: destroy_node would miss them
-        self.take_command.destroy()
+        self.take_with_writer.destroy()
         super().destroy_node()
 
     # Inputs ----------------------------------------------------------------------------
 
-    def on_road(self, data, _):
+    def on_road(self, data, _, gid):
+        # A second writer on the road topic is another run or a stray publisher: best
+        # effort, it came in before the graph named it (up to a second), and the plant
+        # stepped on its road.
+        counters = self.report.counters
+        if self.road_writer not in (None, gid):
+            counters.road_foreign += 1
+            return
         sample = self.samples.read(data)
         if sample is None or not self.road.offer(sample.stamp_ns, sample.names, sample.position):
-            self.report.counters.road_rejected += 1
+            counters.road_rejected += 1
+        else:
+            self.road_writer = gid
 
     def on_command(self, data, info, gid):
         self._offer(self.commands.read(data), info['received_timestamp'], self.writer(gid))
@@ -236,7 +247,7 @@ class PlantNode(Node):
             for command, received_ns, writer in held:
                 self._offer(command, received_ns, writer)
         newest_ns = self.published_step * self.step_ns
-        take, reader = self.take_command, self.command_reader
+        take, reader = self.take_with_writer, self.command_reader
         while (taken := take(reader)) is not None:
             command = self.commands.read(taken[0])   # views on the bytes, which it keeps
             received_ns = taken[1]['received_timestamp']

@@ -55,6 +55,7 @@ class LoopCounters:
     road_late: int = 0
     road_late_before_window: int = 0   # road_late when the window began
     road_rejected: int = 0
+    road_foreign: int = 0   # samples of a writer other than the road's, never stepped on
     steps_spinning: int = 0   # lockstep steps whose wait spun (sus.nodes.pacing)
 
     def state_out(self, lateness_ns, period_ns):
@@ -123,6 +124,7 @@ def run_summary(mode, counters, arbiter, step_s, started_ns):
         (keys['command_timeouts'], str(counters.command_timeouts)),
         (keys['road_samples_late'], str(counters.road_late)),
         (keys['road_samples_rejected'], str(counters.road_rejected)),
+        (keys['road_samples_foreign'], str(counters.road_foreign)),
         (keys['steps_spinning'], str(counters.steps_spinning)),
     ]
 
@@ -143,15 +145,16 @@ def window_summary(counters):
 def loop_status(node, mode, window, counters, arbiter, step_s, started_ns, other_runs='',
                 run_id=''):
     """``<node>: loop``: the loop timing of the last second (``window``, window_summary's)
-    and of the whole run; WARN once there are missed steps, command timeouts or rejected
-    commands, and while road samples come late (in the last second), the message naming
-    each with its count; ERROR while ``other_runs`` (sus.nodes.graph) says another run
-    shares the domain, the message first."""
+    and of the whole run; WARN once there are missed steps, command timeouts, rejected
+    commands or road samples of another writer, and while road samples come late (in the
+    last second), the message naming each with its count; ERROR while ``other_runs``
+    (sus.nodes.graph) says another run shares the domain, the message first."""
     window_road_late, window_values = window
     rejected = arbiter.counts.rejected
     problems = [f'{count} {what}' for count, what in (
         (counters.missed_steps, 'missed steps'), (counters.command_timeouts, 'command timeouts'),
         (rejected, 'commands rejected'),
+        (counters.road_foreign, 'road samples of another writer ignored'),
         (window_road_late, 'road samples late in the last second')) if count]
     if other_runs:
         problems.insert(0, f'another run on this ROS domain: {other_runs}')

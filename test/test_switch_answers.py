@@ -442,3 +442,73 @@ def test_a_node_whose_services_are_listed_but_never_ready_is_said_to_not_answer(
     with pytest.raises(RuntimeError) as absent:
         Switcher(unlisted, unlisted, timeout_s=0.1).connect('/sky4')
     assert str(absent.value) == 'no get_state, change_state service of /sky4 within 0.1 s'
+
+
+class HungUnseen(RunningGraph):
+    """/a hung (SIGSTOP) before this participant joined: never discovered, its services
+    listed only by our own clients; the plant still names it."""
+
+    def get_node_names_and_namespaces(self):
+        return [('b', '/'), ('plant', '/')]
+
+
+def test_a_hung_controller_the_graph_does_not_show_but_the_plant_names_is_not_absent():
+    graph, switcher = switcher_of(HungUnseen, '/a')
+    status, out, err = switch.carry_out(switcher, 'b', ['a'])
+    assert (status, err) == (0, []), err
+    assert out[:2] == ['sus switch: /b active', '/a: no answer to get_state, left as it was']
+
+
+@pytest.fixture
+def plant_stand_in():
+    """(node, executor) of a participant on domain 216 that also holds a plain node named
+    plant, subscribed to the command topic: what sus switch finds of a plant."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from sus.nodes.main import tool_node
+
+    context, node = tool_node('sus_switch', 216)
+    plant = rclpy.create_node('plant', context=context, enable_rosout=False)
+    plant.create_subscription(JointState, switch.PLANT_COMMAND_TOPIC, lambda message: None, 1)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(plant)
+    yield node, executor
+    executor.shutdown()
+    plant.destroy_node()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('target, outgoing, absent', [
+    ('nosuch', None, '/nosuch'), ('/ns/nosuch', None, '/ns/nosuch'),
+    ('controller', ['nosuch'], '/nosuch')])
+def test_a_node_the_graph_does_not_have_is_refused_once_discovery_had_its_time(
+        plant_stand_in, target, outgoing, absent):
+    # --to: "/nosuch did not answer within 10 s: its get_state, change_state services are on
+    # the graph" (our own clients of them), exit 1; --from: "/nosuch: no answer to
+    # get_state, left as it was", exit 0.
+    from sus.topics import OK, ControllerStatus
+
+    node, executor = plant_stand_in
+    switcher = Switcher(node, executor, timeout_s=5.0)
+    switcher.plants['plant'] = ControllerStatus('plant', OK, '', controller='/controller',
+                                                owner='/controller', swaps=0)
+    started = time.monotonic()
+    assert switch.carry_out(switcher, target, outgoing) == (
+        1, [], [f'sus switch: error: no node {absent} on ROS domain 216: nothing switched'])
+    assert time.monotonic() - started < switcher.timeout_s / 2
+
+
+def test_a_realtime_priority_out_of_range_is_said_as_the_range(capsys):
+    # "invalid choice: 200 (choose from 0, 1, 2, 3, ... 99)": a hundred numbers.
+    from sus.cli.main import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(['switch', '--to', 'controller', '--realtime-priority', '200'])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1] == (
+        "sus switch: error: argument --realtime-priority: '200' is not in the valid range "
+        "(0 to 99)")

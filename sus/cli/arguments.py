@@ -28,6 +28,17 @@ def _finite(text, bound):
     return value
 
 
+def realtime_priority(text):
+    """A SCHED_FIFO priority, 0 (none) to 99, its range said in one short line."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if not 0 <= value <= 99:
+        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (0 to 99)')
+    return value
+
+
 def domain_id(text):
     """A ROS domain id (sus.domain.parse_domain_id), as an argparse type."""
     from sus.domain import parse_domain_id

@@ -3,7 +3,7 @@
 import time
 from pathlib import Path
 
-from sus.cli.arguments import key_value, positive_float
+from sus.cli.arguments import key_value, positive_float, realtime_priority
 
 
 def positive_int(text):
@@ -15,19 +15,6 @@ def positive_int(text):
         raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
     if value <= 0:
         raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (> 0)')
-    return value
-
-
-def realtime_priority(text):
-    """A SCHED_FIFO priority, 0 (none) to 99, its range said in one short line."""
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-    if not 0 <= value <= 99:
-        raise argparse.ArgumentTypeError(f'{text!r} is not in the valid range (0 to 99)')
     return value
 
 

@@ -24,7 +24,12 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
-from sus.cli.arguments import domain_id, environment_domain_id, positive_float
+from sus.cli.arguments import (
+    domain_id,
+    environment_domain_id,
+    positive_float,
+    realtime_priority,
+)
 from sus.diagnostics import StatusWatcher
 from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_DEPTH, DIAGNOSTICS_TOPIC, resolved
 
@@ -85,7 +90,7 @@ def add_arguments(parser):
     parser.add_argument('--timeout', type=positive_float, default=10.0, metavar='S',
                         help='longest wait for a node or a transition [s] '
                              '(default: %(default)s)')
-    parser.add_argument('--realtime-priority', type=int, default=PRIORITY, choices=range(100),
+    parser.add_argument('--realtime-priority', type=realtime_priority, default=PRIORITY,
                         metavar='N',
                         help='SCHED_FIFO priority (1-99) of this process and its DDS threads '
                              'where permitted, 0 for none (default: %(default)s)')
@@ -336,12 +341,26 @@ class Switcher:
                                           if status.controller}
         return names - set(self.not_lifecycle(names))
 
+    def nodes_on_graph(self):
+        """Fully qualified names of the nodes on the graph, as discovered."""
+        return {f'{namespace.rstrip("/")}/{name}'
+                for name, namespace in self.node.get_node_names_and_namespaces()}
+
     def not_lifecycle(self, names):
         """Those of ``names`` on the graph without lifecycle services, in order."""
-        on_graph = {f'{namespace.rstrip("/")}/{name}'
-                    for name, namespace in self.node.get_node_names_and_namespaces()}
+        on_graph = self.nodes_on_graph()
         lifecycle = self.lifecycle_nodes()
         return [name for name in names if name in on_graph and name not in lifecycle]
+
+    def absent(self, names):
+        """Those of ``names`` that name no node, in order: neither on the graph nor named
+        by a plant as the controller it follows or its dampers' owner (a hung one is never
+        discovered by a participant that joins after it hung; the plant still names it).
+        Not its services on the graph: a client of our own puts them there."""
+        named = {name for status in self.plants.values() if status is not None
+                 for name in (status.controller, status.owner)}
+        known = self.nodes_on_graph() | named
+        return [name for name in names if name not in known]
 
     def switch(self, target, outgoing=None, topic=PLANT_COMMAND_TOPIC):
         """Activate ``target``, then deactivate ``outgoing`` (default: the other active
@@ -359,6 +378,13 @@ class Switcher:
         # Not asked: "no answer to get_state, left as it was", exit 0, said nothing of why.
         if found := [name for name in named if name in plants]:
             raise RuntimeError(f'{found[0]} is a plant, not a controller: nothing switched')
+        # Not asked: "/nosuch did not answer within 10 s: its get_state, change_state
+        # services are on the graph" (our clients' own), or "no answer to get_state", exit 0.
+        self.spin_until(lambda: not self.absent(named), max(
+            OTHERS_ANSWER_S, self.started + DISCOVERY_SETTLE_S - time.monotonic()))
+        if found := self.absent(named):
+            raise RuntimeError(f'no node {found[0]} on ROS domain '
+                               f'{self.node.context.get_domain_id()}: nothing switched')
         self.spin_until(lambda: not self.not_lifecycle(named), OTHERS_ANSWER_S)
         if found := self.not_lifecycle(named):
             raise RuntimeError(f'{found[0]} has no lifecycle services, not a controller: '

@@ -22,7 +22,7 @@ from sus.bag.reader import Bag
 from sus.bag.topics import APPLIED, COMMAND, PLANT_TOPICS
 from sus.bag.writer import BagWriter
 from sus.cli.main import main
-from sus.topics import DIAGNOSTICS_TOPIC, JOINT_STATE, PUBLISHED, status_name
+from sus.topics import DIAGNOSTICS_TOPIC, JOINT_STATE, LOOP, PUBLISHED, LoopStatus, status_name
 from sus_plant import CORNERS
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -60,11 +60,14 @@ def _joint_state(k, position, velocity, effort, frame='', names=CORNERS):
     return bytes(STORE.serialize_cdr(message, JOINT_STATE))
 
 
-def _plant_bag(path, n=2000, custom=None, change=None):
+def _plant_bag(path, n=2000, custom=None, change=None, statuses=()):
     """A bag of the plant's topics over ``n`` steps of 1 ms; ``change(topic, k, data)``
-    gives the bytes actually written."""
+    gives the bytes actually written; ``statuses`` (rosbags DiagnosticStatus) go on
+    /diagnostics after them."""
     corner = np.arange(1, 9)
     with BagWriter(path, custom=custom) as writer:
+        if statuses:
+            _write_statuses(writer, n * 1_000_000 + 1, statuses)
         topics = [*PLANT_TOPICS, APPLIED, COMMAND]
         handles = {topic: writer.add_topic(topic, JOINT_STATE) for topic in topics}
         for k in range(n):
@@ -79,6 +82,23 @@ def _plant_bag(path, n=2000, custom=None, change=None):
                     data = change(topic, k, data)
                 writer.write(handles[topic], k * 1_000_000 + 1, data)
     return path
+
+
+def _write_statuses(writer, log_time_ns, statuses):
+    header, time = STORE.types['std_msgs/msg/Header'], STORE.types['builtin_interfaces/msg/Time']
+    array = STORE.types['diagnostic_msgs/msg/DiagnosticArray'](header(time(0, 0), ''),
+                                                               list(statuses))
+    writer.write(writer.add_topic(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray'),
+                 log_time_ns, bytes(STORE.serialize_cdr(array,
+                                                        'diagnostic_msgs/msg/DiagnosticArray')))
+
+
+def _plant_loop_status(**values):
+    """A rosbags ``plant: loop`` status of ``values`` (LoopStatus attributes)."""
+    status, pair = (STORE.types['diagnostic_msgs/msg/DiagnosticStatus'],
+                    STORE.types['diagnostic_msgs/msg/KeyValue'])
+    return status(1, status_name('plant', LOOP), '', 'plant',
+                  [pair(LoopStatus.KEYS[name], str(value)) for name, value in values.items()])
 
 
 def _one_line_error(capsys, *needles):
@@ -637,6 +657,30 @@ def test_repair_of_a_killed_writers_bag_keeps_no_metadata_yaml_that_said_less(tm
     assert main(['bag', 'repair', str(path)]) == 0
     assert 'said more' not in capsys.readouterr().out
     assert not (path / 'metadata.yaml.damaged').exists()
+
+
+def test_analyze_says_the_steps_the_plant_took_on_a_stale_road(tmp_path, capsys):
+    # A road stopped for 5 s: 5122 steps on a road held still, analysed without a word.
+    path = _plant_bag(tmp_path / 'stale', statuses=[_plant_loop_status(
+        mode='realtime', steps=2000, road_samples_late=1500)])
+    assert main(['analyze', str(path), '--json']) == 0
+    assert capsys.readouterr().err == (
+        f'sus analyze: warning: {path}: the plant stepped on a stale road at 1500 steps (its '
+        f'last status): the figures include them\n')
+    path = _plant_bag(tmp_path / 'fresh', statuses=[_plant_loop_status(
+        mode='realtime', steps=2000, road_samples_late=0)])
+    assert main(['analyze', str(path), '--json']) == 0
+    assert capsys.readouterr().err == ''
+
+
+def test_analyze_of_a_run_that_ended_before_its_first_step_says_so(tmp_path, capsys):
+    # It asked whether this was a recording of the plant at all.
+    path = tmp_path / 'unstepped'
+    with BagWriter(path) as writer:
+        _write_statuses(writer, 1, [_plant_loop_status(mode='realtime', steps=0)])
+    assert main(['analyze', str(path), '--json']) == 2
+    _one_line_error(capsys, f'{path}: the plant recorded no step: its run ended before the '
+                            f'first')
 
 
 @pytest.mark.parametrize('topic', [APPLIED, *PLANT_TOPICS])

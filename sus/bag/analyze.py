@@ -26,7 +26,7 @@ from sus.bag.topics import (
 )
 from sus.metrics.ride import _STEP_RTOL
 from sus.simulation import Run
-from sus.topics import CORNER_NAMES, JOINT_STATE
+from sus.topics import CLOCK_TOPIC, CORNER_NAMES, DIAGNOSTICS_TOPIC, JOINT_STATE, LoopStatus, parse
 from sus_plant import N_CORNERS
 from sus_plant.model import N_OUTPUTS, outputs
 
@@ -66,6 +66,8 @@ class Recording:
     topic_counts: dict = field(default_factory=dict)
     #: [(from_s, to_s)] of the samples read but not kept (longest_stretch).
     left_out: list = field(default_factory=list)
+    #: The plant's last ``plant: loop`` status in the bag (sus.topics.LoopStatus), or None.
+    plant_status: LoopStatus = None
 
 
 @dataclass
@@ -112,7 +114,11 @@ def read_recording(bag, model, tolerate_damage=False):
     fields = {**PLANT_TOPICS, APPLIED: APPLIED_FIELDS, COMMAND: COMMAND_FIELDS}
     series = {topic: _Series() for topic in fields}
     widths = {}
-    for message, decoded in bag.decoded(series, tolerate_damage):
+    plant_status = None
+    for message, decoded in bag.decoded([*series, DIAGNOSTICS_TOPIC], tolerate_damage):
+        if message.topic == DIAGNOSTICS_TOPIC:
+            plant_status = _newest_loop_status(decoded, plant_status)
+            continue
         _check(bag, message, decoded, fields[message.topic])
         values = arrays(decoded, fields[message.topic])
         if message.topic == COMMAND and not values['force_N'].size:
@@ -121,6 +127,10 @@ def read_recording(bag, model, tolerate_damage=False):
         series[message.topic].add(stamp_ns(decoded), np.concatenate(list(values.values())),
                                   decoded.header.frame_id)
     missing = [t for t in PLANT_TOPICS if not series[t].stamps]
+    if len(missing) == len(PLANT_TOPICS) and (plant_status or CLOCK_TOPIC in bag.topics):
+        # The plant was there, and stopped before it stepped (its run killed as it began).
+        raise ValueError(f'{bag.path}: the plant recorded no step: its run ended before the '
+                         f'first')
     if missing:
         raise ValueError(f'{bag.path}: no messages on {", ".join(missing)}; '
                          f'is this a recording of the sus plant?')
@@ -133,7 +143,18 @@ def read_recording(bag, model, tolerate_damage=False):
             raise ValueError(f'{bag.path}: {topic}: {np.count_nonzero(bad)} message(s) hold a '
                              f'value that is no finite number, the first stamped '
                              f'{stamps[bad][0] / 1e9:.3f} s: not a recording of the plant')
-    return _join(series, widths, model)
+    recording = _join(series, widths, model)
+    recording.plant_status = plant_status
+    return recording
+
+
+def _newest_loop_status(diagnostics, newest):
+    """The newest ``plant: loop`` status of a DiagnosticArray, or ``newest`` if it has none."""
+    for status in diagnostics.status:
+        parsed = parse(status)
+        if isinstance(parsed, LoopStatus):
+            newest = parsed
+    return newest
 
 
 def _check(bag, message, decoded, fields):

@@ -53,6 +53,12 @@ def analyse(path, out=None, allow_damaged=False):
     recording = read_recording(bag, model, allow_damaged)
     for error in bag.damage:
         print(f'sus analyze: warning: {error}', file=sys.stderr)
+    late = recording.plant_status and recording.plant_status.road_samples_late
+    if late:
+        # The plant held its last road sample (a road stopped, late): the figures are those
+        # of a road other than the run description's.
+        print(f'sus analyze: warning: {path}: the plant stepped on a stale road at {late} '
+              f'steps (its last status): the figures include them', file=sys.stderr)
     recording, left_out = _without_gaps(path, recording, allow_damaged)
     if left_out:
         print(f'sus analyze: warning: {left_out}', file=sys.stderr)

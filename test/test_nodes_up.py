@@ -159,6 +159,20 @@ def test_ctrl_c_while_starting_a_recorded_run_leaves_no_empty_bag_folder(run, tm
     assert not bag.exists(), list(bag.iterdir())
 
 
+def test_a_recorded_run_killed_while_its_nodes_are_held_leaves_no_bag_folder(run, tmp_path):
+    # sus up made the folder before it started the recorder: a SIGKILL left it empty.
+    bag = tmp_path / 'bag'
+    process = run(210, '--record', str(bag), '--road', 'bump')
+    time.sleep(1.0)   # the nodes and the recorder held while sus up listens to the graph
+    process.kill()
+    process.communicate(timeout=60)
+    deadline = time.monotonic() + 30.0
+    while node_processes(210) + node_processes(210, recorder=True):
+        assert time.monotonic() < deadline, 'the held processes outlived their sus up'
+        time.sleep(0.1)
+    assert not bag.exists(), list(bag.iterdir())
+
+
 def test_a_failing_node_fails_the_run(run, tmp_path):
     # A CSV road with no file named: the road node refuses it as it starts.
     process = run(140, '--road', 'csv', '--duration', '1')

@@ -43,22 +43,43 @@ class _FileStats:
     end_ns: int = 0
 
 
+def check_bag_folder(folder):
+    """BagError unless ``folder`` can be made into a new bag: it is an empty folder one can
+    write in, or it does not exist and its nearest existing parent is a folder one can write
+    in. Makes nothing: a run killed before its recorder starts leaves no folder."""
+    folder = Path(folder)
+    if folder.exists():
+        if not folder.is_dir() or any(folder.iterdir()):
+            raise BagError(f'{folder}: exists already and is not an empty folder')
+        _check_writable(folder, 'cannot write in the bag folder')
+        return
+    parent = folder.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise BagError(f'{folder}: cannot make the bag folder: {parent} is not a folder')
+    _check_writable(parent, 'cannot make the bag folder')
+
+
+def _check_writable(folder, failing):
+    # An empty folder on a read-only file system, or one its user may not write in, is
+    # refused before a run starts rather than by the recorder's first file. An unnamed
+    # temporary file (O_TMPFILE) leaves nothing behind, even if this process is killed.
+    try:
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as error:
+        raise BagError(f'{folder}: {failing}: {error.strerror}') from None
+
+
 def make_bag_folder(folder):
     """Make the folder of a new bag (an empty one may exist already); returns it as a Path.
-    BagError if it exists and is not an empty folder, or cannot be made or written in."""
+    BagError as ``check_bag_folder`` says, or if it cannot be made."""
     folder = Path(folder)
-    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-        raise BagError(f'{folder}: exists already and is not an empty folder')
+    check_bag_folder(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise BagError(f'{folder}: cannot make the bag folder: {error.strerror}') from None
-    # An empty folder on a read-only file system, or one its user may not write in, is
-    # refused here, before a run starts, rather than by the recorder's first file.
-    try:
-        tempfile.TemporaryFile(dir=folder).close()
-    except OSError as error:
-        raise BagError(f'{folder}: cannot write in the bag folder: {error.strerror}') from None
     return folder
 
 

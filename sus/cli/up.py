@@ -192,7 +192,7 @@ def check_duration(args):
 
 def main(args):
     from sus.bag.errors import BagError
-    from sus.bag.writer import make_bag_folder
+    from sus.bag.writer import check_bag_folder
     from sus.nodes.main import END_MARGIN_S
 
     check_params_files(args)
@@ -200,9 +200,10 @@ def main(args):
     made = args.record is not None and not args.record.exists()
     if args.record:
         # Refused before anything starts: a recorder that cannot write would leave the
-        # nodes waiting for it.
+        # nodes waiting for it. Made by the recorder: a SIGKILL while the nodes are held
+        # left an empty folder.
         try:
-            make_bag_folder(args.record)
+            check_bag_folder(args.record)
         except BagError as error:
             say(f'sus up: error: --record: {error}', sys.stderr)
             return 2

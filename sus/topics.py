@@ -203,6 +203,7 @@ class LoopStatus(Status):
     road_samples_late: int = _value('road samples late', int)
     road_samples_rejected: int = _value('road samples rejected', int)
     road_samples_foreign: int = _value('road samples of another writer', int)
+    fail_safe_steps_behind: int = _value('fail-safe steps while behind', int)
     steps_spinning: int = _value('steps spinning', int)   # lockstep: see sus.nodes.pacing
     other_runs: str = _value('other runs')   # '' unless another run shares the domain
     run_id: str = _value('run id')   # the plant's run_id parameter

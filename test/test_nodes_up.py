@@ -570,14 +570,16 @@ def test_a_switch_to_a_node_that_never_commands_is_undone(run):
 # What sus up says at a run's end of the plant's last statuses -----------------------------
 
 def plant_statuses(mode='realtime', missed=0, road_late=0, duplicated=0, fail_safe_steps=0,
-                   steps=30_000, impersonated=0, timeouts=0, road_foreign=0):
+                   steps=30_000, impersonated=0, timeouts=0, road_foreign=0,
+                   fail_safe_behind=0):
     from sus.topics import ControllerStatus, LoopStatus
 
     impersonation = "'/stray' commands under the name '/controller', not its own" \
         if impersonated else ''
     return (LoopStatus('plant', 1, '', mode=mode, steps=steps, missed_steps=missed,
                        road_samples_late=road_late, command_timeouts=timeouts,
-                       road_samples_foreign=road_foreign),
+                       road_samples_foreign=road_foreign,
+                       fail_safe_steps_behind=fail_safe_behind),
             ControllerStatus('plant', 0, '', owner='/controller', commands_duplicated=duplicated,
                              fail_safe_steps=fail_safe_steps,
                              commands_impersonated=impersonated,
@@ -612,6 +614,15 @@ def test_the_emulators_faults_fail_the_run_the_controllers_fail_safe_is_its_resu
     # Never applied, yet a lockstep run with a stray under the owner's name ended with 0.
     assert verdict(*plant_statuses(mode='lockstep', impersonated=54)) == (
         "'/stray' commands under the name '/controller', not its own (54 commands)", True)
+    # The plant stopped 2 s caught up faster than the controller answers: not its doing.
+    assert verdict(*plant_statuses(missed=2340, fail_safe_steps=2309,
+                                   fail_safe_behind=2300)) == (
+        "the run was not real time: 2340 missed steps; 2309 steps in fail-safe (9 the "
+        "controller's, 2300 while the plant itself was behind)", True)
+    assert verdict(*plant_statuses(missed=2340, fail_safe_steps=2300,
+                                   fail_safe_behind=2300)) == (
+        'the run was not real time: 2340 missed steps; 2300 steps in fail-safe (2300 while '
+        'the plant itself was behind)', True)
     # Never stepped on, but another writer published a road on the run's topic.
     assert verdict(*plant_statuses(road_foreign=30)) == (
         "30 road samples of another writer than the run's road ignored", True)

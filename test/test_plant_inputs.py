@@ -128,3 +128,22 @@ def test_the_road_is_the_writer_of_the_first_sample_and_another_is_never_stepped
     assert plant.report.counters.road_rejected == 0
     for node in nodes.values():
         node.destroy_node()
+
+
+def test_the_steps_in_fail_safe_while_the_plant_is_behind_are_counted_apart(plant):
+    """A plant stopped for 2 s caught up faster than its controller could answer: the
+    watchdog's steps were said to be the controller's."""
+    publisher = matched_publisher(plant)
+    plant.publish_state(0)
+    plant.state_sent()
+    publisher.publish(command(0, 0.5))
+    time.sleep(0.5)
+    counters, arbiter = plant.report.counters, plant.arbiter
+    for k in range(1, 40):   # as the real-time pacer; no more commands: the watchdog trips
+        counters.state_out(2 * STEP_NS if k >= 30 else 0, STEP_NS)   # behind from step 30
+        plant.publish_state(k)
+        plant.take_inputs()
+        plant.state_sent()
+        plant.step(k)
+    assert arbiter.fail_safe_since is not None and arbiter.counts.fail_safe_steps > 10
+    assert counters.fail_safe_behind == 10 and counters.missed_steps == 10

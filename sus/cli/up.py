@@ -519,7 +519,8 @@ def verdict(loop, controller, deactivated=''):
     name, commands of another node's writer under it (an impersonation, never applied),
     road samples of another writer (never stepped on).
     The controller's own result: the steps the plant held the fail-safe current, its
-    commands having stopped, come late or been rejected; in lockstep, the steps that waited
+    commands having stopped, come late or been rejected (but for those while the plant
+    itself was a step or more behind); in lockstep, the steps that waited
     for its command past ``command_timeout_s`` and applied its last one.
     """
     clauses, fault = [], False
@@ -550,6 +551,12 @@ def verdict(loop, controller, deactivated=''):
     if controller is not None and controller.fail_safe_steps:
         whose = f'since {deactivated} was deactivated from outside the run, and any before' \
             if deactivated else "the controller's"
+        # A plant stopped or starved catches up faster than a controller answers.
+        behind = (loop.fail_safe_steps_behind or 0) if loop is not None else 0
+        own = controller.fail_safe_steps - behind
+        if behind:
+            whose = ', '.join(([f'{own} {whose}'] if own > 0 else [])
+                              + [f'{behind} while the plant itself was behind'])
         clauses.append(f'{controller.fail_safe_steps} steps in fail-safe ({whose})')
     if loop is not None and loop.mode == 'lockstep' and loop.command_timeouts:
         # Each stepped on with the last command: the run is not the one a faster controller

@@ -390,6 +390,8 @@ class PlantNode(Node):
         if not self.road.advance(k + 1):
             counters.road_late += 1   # the last road sample is held
         current, source = self.arbiter.select(k)
+        if counters.behind and self.arbiter.fail_safe_since is not None:
+            counters.fail_safe_behind += 1
         self.messages.set_applied(current, source)
         self.applied_pub.publish(self.messages.applied.data())
         self.plant.step(current, self.road.now)

@@ -56,14 +56,18 @@ class LoopCounters:
     road_late_before_window: int = 0   # road_late when the window began
     road_rejected: int = 0
     road_foreign: int = 0   # samples of a writer other than the road's, never stepped on
+    behind: bool = False   # the state of the step being taken went out a step or more late
+    # Steps in fail-safe while behind: the plant, stopped or starved, catching up faster
+    # than any controller answers, not the controller's doing.
+    fail_safe_behind: int = 0
     steps_spinning: int = 0   # lockstep steps whose wait spun (sus.nodes.pacing)
 
     def state_out(self, lateness_ns, period_ns):
         """A state went out ``lateness_ns`` after its deadline."""
         self.lateness.add(lateness_ns)
         self.lateness_window.add(lateness_ns)
-        if lateness_ns >= period_ns:
-            self.missed_steps += 1
+        self.behind = lateness_ns >= period_ns
+        self.missed_steps += self.behind
 
     def answered(self, latency_ns):
         """The command answering the newest state came ``latency_ns`` after it."""
@@ -125,6 +129,7 @@ def run_summary(mode, counters, arbiter, step_s, started_ns):
         (keys['road_samples_late'], str(counters.road_late)),
         (keys['road_samples_rejected'], str(counters.road_rejected)),
         (keys['road_samples_foreign'], str(counters.road_foreign)),
+        (keys['fail_safe_steps_behind'], str(counters.fail_safe_behind)),
         (keys['steps_spinning'], str(counters.steps_spinning)),
     ]
 

@@ -162,6 +162,10 @@ def test_sus_up_stopped_past_the_lease_hears_the_run_again_and_blames_no_node(ru
     heard = [float(sim) for sim in re.findall(r'^\[sim ([\d.]+) s\]', output, re.MULTILINE)]
     assert [sim for sim in heard if 11.0 <= sim < 14.0], output
     assert 'rcl.logging_rosout' not in output, output   # of the second node named sus_up
+    # Its progress jumped 7 s without a word.
+    assert re.search(r'^sus up: back after [\d.]+ s not running \(stopped, or starved of CPU\), '
+                     r'the plant last heard at sim time [\d.]+ s: nothing of the run was watched '
+                     r'meanwhile$', output, re.MULTILINE), output
 
 
 def test_sus_up_not_listening_for_longer_than_rejoin_s_makes_itself_a_new_participant(

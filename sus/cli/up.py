@@ -885,6 +885,12 @@ class Progress:
         now = time.monotonic()
         if now - self.listened_s > DEAF_S:
             self.deaf = (now - self.listened_s, now)
+            if self.deaf[0] > REJOIN_S:
+                # As a node says it of itself: the progress jumped from one sim time to
+                # another, without a word.
+                say(f'sus up: back after {self.deaf[0]:.1f} s not running (stopped, or starved '
+                    f'of CPU), the plant last heard at sim time {self.plant_sim_s:.3f} s: '
+                    f'nothing of the run was watched meanwhile')
         self.listened_s = now
         while (taken := self.participant.take()) is not None:
             data, gid = taken

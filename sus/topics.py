@@ -234,6 +234,9 @@ class ControllerStatus(Status):
     largest_swap_gap_steps: int = _value('largest swap gap [steps]', int)
     commands_late: int = _value('commands late', int)
     commands_ignored: int = _value('commands ignored', int)
+    # Of them, those of a controller never given the dampers, and the latest one's name.
+    commands_of_strangers_ignored: int = _value('commands of strangers ignored', int)
+    last_stranger: str = _value('last stranger')
     commands_duplicated: int = _value('commands duplicated', int)
     last_duplicate: str = _value('last duplicate')
     # Under the owner's name by a writer of another node (docs/topics.md, "Controllers").

@@ -353,6 +353,7 @@ def test_a_stranger_is_ignored_starting_later_and_through_a_fail_safe(run):
     counts = run.arbiter.counts
     assert (counts.ignored, counts.swaps) == (698 + 20 + 2, 0)
     assert counts.last_ignored == "ignoring commands from '/b': the dampers are owned by '/a'"
+    assert (counts.strangers, counts.last_stranger) == (counts.ignored, B)
     assert run.arbiter.source == run.arbiter.owner == A
 
 
@@ -429,6 +430,8 @@ def test_make_before_break_swaps_at_the_first_answer_to_the_newest_state(run):
     counts = run.arbiter.counts
     assert (counts.swaps, counts.last_swap) == (1, f'{A} -> {B} at step 31, gap 0 steps')
     assert (counts.swap_gap_last, counts.swap_gap_before_last) == (0, 0)
+    # The outgoing one's last commands: ignored, but no stranger's.
+    assert counts.ignored == 10 and counts.strangers == 0
 
 
 def test_a_new_owner_that_never_commands_leaves_the_dampers_to_the_old_one(run):

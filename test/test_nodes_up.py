@@ -571,7 +571,7 @@ def test_a_switch_to_a_node_that_never_commands_is_undone(run):
 
 def plant_statuses(mode='realtime', missed=0, road_late=0, duplicated=0, fail_safe_steps=0,
                    steps=30_000, impersonated=0, timeouts=0, road_foreign=0,
-                   fail_safe_behind=0):
+                   fail_safe_behind=0, strangers=0):
     from sus.topics import ControllerStatus, LoopStatus
 
     impersonation = "'/stray' commands under the name '/controller', not its own" \
@@ -583,7 +583,9 @@ def plant_statuses(mode='realtime', missed=0, road_late=0, duplicated=0, fail_sa
             ControllerStatus('plant', 0, '', owner='/controller', commands_duplicated=duplicated,
                              fail_safe_steps=fail_safe_steps,
                              commands_impersonated=impersonated,
-                             last_impersonation=impersonation))
+                             last_impersonation=impersonation,
+                             commands_of_strangers_ignored=strangers,
+                             last_stranger='/stray' if strangers else ''))
 
 
 def test_a_run_as_asked_is_said_nothing_of():
@@ -623,6 +625,10 @@ def test_the_emulators_faults_fail_the_run_the_controllers_fail_safe_is_its_resu
                                    fail_safe_behind=2300)) == (
         'the run was not real time: 2340 missed steps; 2300 steps in fail-safe (2300 while '
         'the plant itself was behind)', True)
+    # Never applied, the run as asked; a stray's 5412 commands went unsaid.
+    assert verdict(*plant_statuses(strangers=5412)) == (
+        '5412 commands of controllers never given the dampers ignored (the latest of /stray)',
+        False)
     # Never stepped on, but another writer published a road on the run's topic.
     assert verdict(*plant_statuses(road_foreign=30)) == (
         "30 road samples of another writer than the run's road ignored", True)

@@ -548,6 +548,11 @@ def verdict(loop, controller, deactivated=''):
         clauses.append(f'{controller.last_impersonation} ({controller.commands_impersonated} '
                        f'commands)')
         fault = True
+    if controller is not None and controller.commands_of_strangers_ignored:
+        # Never applied: said, as someone on the domain tried to drive the dampers.
+        clauses.append(f'{controller.commands_of_strangers_ignored} commands of controllers '
+                       f'never given the dampers ignored (the latest of '
+                       f'{controller.last_stranger})')
     if controller is not None and controller.fail_safe_steps:
         whose = f'since {deactivated} was deactivated from outside the run, and any before' \
             if deactivated else "the controller's"

@@ -88,6 +88,9 @@ class Counts:
     last_late: str = ''
     ignored: int = 0
     last_ignored: str = ''
+    # Of them, those of a controller never given the dampers (not a former owner's).
+    strangers: int = 0
+    last_stranger: str = ''
     duplicates: int = 0
     last_duplicate: str = ''
     impersonations: int = 0   # commands under the owner's name from another node's writer
@@ -180,6 +183,7 @@ class Arbiter:
         # {controller name: the node whose writers may command under it}: a named owner is
         # a node's name; the first to command (none named) is bound to its writer's node.
         self._nodes = {self.owner: self.owner} if self.owner else {}
+        self._owners = {self.owner}   # every controller given the dampers in the run
         self._impersonations_told = set()   # (writer, name claimed) of the events made
         self.source = None
         self.owner_heard = False
@@ -228,6 +232,7 @@ class Arbiter:
         self._nodes = {name: nodes[name] for name in (self.owner, self.source) if name in nodes}
         self._nodes[owner] = owner
         self.owner = owner
+        self._owners.add(owner)
         self.owner_heard = False
         self._candidate_step = -1
 
@@ -259,12 +264,16 @@ class Arbiter:
         now = self.state_step
         if self.owner is None:
             self.owner = source   # none named: the first to command owns the dampers
+            self._owners.add(source)
             if writer is not None:
                 self._nodes[source] = writer
         if source not in (self.owner, self.source):
             counts.ignored += 1
             counts.last_ignored = f'ignoring commands from {source!r}: the dampers are ' \
                                   f'owned by {self.owner!r}'
+            if source not in self._owners:   # not an outgoing controller's last ones
+                counts.strangers += 1
+                counts.last_stranger = source
             return IGNORED
         if source == self.owner and not self.owner_heard:
             self.owner_heard = True

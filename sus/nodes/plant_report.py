@@ -219,6 +219,8 @@ def controller_status(node, arbiter):
         (keys['largest_swap_gap_steps'], str(counts.swap_gap_max)),
         (keys['commands_late'], str(counts.late)),
         (keys['commands_ignored'], str(counts.ignored)),
+        (keys['commands_of_strangers_ignored'], str(counts.strangers)),
+        (keys['last_stranger'], counts.last_stranger),
         (keys['commands_duplicated'], str(counts.duplicates)),
         (keys['last_duplicate'], counts.last_duplicate),
         (keys['commands_impersonated'], str(counts.impersonations)),

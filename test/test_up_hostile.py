@@ -375,6 +375,11 @@ def test_the_end_says_each_process_that_failed_and_nothing_of_a_stop_it_made(tmp
     assert end_lines(codes, {'road', 'controller', 'recorder'}, set(), bag) == [
         f'the recorder was killed (status -9); {bag} was left unclosed, without its '
         f'metadata.yaml (sus bag repair)']
+    # A third Ctrl-C, after it had closed the bag: "killed" alone had it taken for unclosed.
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    assert end_lines(codes, {'road', 'controller', 'recorder'}, set(), bag) == [
+        f'the recorder was killed (status -9); {bag} was closed before, with its '
+        f'metadata.yaml']
     # A recorder that sus up stopped while it started (130: a KeyboardInterrupt in its
     # imports) took the stop as one: it was "recorder exited with status 130", a fault.
     assert end_lines({'plant': 2, 'recorder': 130}, {'recorder'}, {'plant'}, bag) == []

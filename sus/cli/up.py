@@ -496,10 +496,13 @@ def end_lines(codes, stopped, said, bag=None):
             continue
         line = f'the {name} ' + ('was killed (status -9)' if code == -signal.SIGKILL
                                  else f'exited with status {code}')
-        if name == 'recorder' and bag is not None:
-            if Path(bag).is_dir() and any(Path(bag).iterdir()) and \
-                    not (Path(bag) / 'metadata.yaml').exists():
-                line += f'; {bag} was left unclosed, without its metadata.yaml (sus bag repair)'
+        if name == 'recorder' and bag is not None and Path(bag).is_dir() \
+                and any(Path(bag).iterdir()):
+            # Killed by a third Ctrl-C after it had closed its bag: "killed" alone had the
+            # bag taken for unclosed.
+            line += f'; {bag} was closed before, with its metadata.yaml' \
+                if (Path(bag) / 'metadata.yaml').exists() else \
+                f'; {bag} was left unclosed, without its metadata.yaml (sus bag repair)'
         lines.append(line)
     return lines
 

@@ -404,6 +404,122 @@ def test_a_report_another_node_sent_under_a_nodes_name_is_named_and_believed_by_
         check(Bag(path))
 
 
+def test_the_recorder_names_each_reports_writer_so_a_namespace_tells_nodes_apart(
+        context, tmp_path):
+    # A second controller started in another namespace, as the nodes' refusal advises, sent
+    # its report under the name controller: two different reports of one node, the run's
+    # bag taken as holding none.
+    from diagnostic_msgs.msg import KeyValue
+
+    from sus.bag.published import check
+    from sus.bag.reader import Bag
+    from sus.topics import COMMAND_TOPIC, PUBLISHED, resolved, status_name
+
+    path = tmp_path / 'namespaces'
+    recorder = Recorder(BagWriter(path, custom={'run_id': '20261224T000000-0a1b2c'}),
+                        [f'{DIAGNOSTICS_TOPIC}:diagnostic_msgs/msg/DiagnosticArray'],
+                        context=context)
+    nodes = {namespace: rclpy.create_node('controller', namespace=namespace, context=context)
+             for namespace in ('/', '/other')}
+    diagnostics = {namespace: node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+                   for namespace, node in nodes.items()}
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes.values():
+        executor.add_node(node)
+    _spin_until(executor, lambda: recorder.housekeeping() or len(recorder._writers) >= 3,
+                recorder)
+    for namespace in ('/other', '/'):
+        diagnostics[namespace].publish(DiagnosticArray(status=[DiagnosticStatus(
+            name=status_name('controller', PUBLISHED), hardware_id='controller',
+            values=[KeyValue(key=resolved(COMMAND_TOPIC, namespace), value='0'),
+                    KeyValue(key=DIAGNOSTICS_TOPIC, value='1')])]))
+    _spin_until(executor, lambda: len(recorder.reported) == 2, recorder)
+    recorder.close()
+    executor.shutdown()
+    assert sorted(writer for _, _, writer in recorder.reported) == ['/controller',
+                                                                   '/other/controller']
+    assert recorder.forged == []
+    result = check(Bag(path))
+    assert result.complete and not result.distrusted
+    assert [(c.topic, c.published, c.recorded) for c in result.counts] == [
+        (resolved(COMMAND_TOPIC), 0, 0), (DIAGNOSTICS_TOPIC, 2, 2),
+        (resolved(COMMAND_TOPIC, '/other'), 0, 0)]
+
+
+def _reports_bag(path, reports, writers):
+    """A run's bag of 10 headers on /h and, on /diagnostics, the ``reports`` [(node, counts
+    of /h)] sent at 100 ns, 101 ns ..., each with ``/diagnostics`` 1; ``writers``: the
+    recorder's status ``report writers`` names the writer of each report at that index
+    ({index: full name}; none if empty, as a bag recorded before the recorder named them)."""
+    from sus.bag.published import REPORT_WRITERS, forged_values
+    from sus.topics import PUBLISHED, status_name
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = store.types
+    header = types['std_msgs/msg/Header'](types['builtin_interfaces/msg/Time'](0, 0), '')
+
+    def statuses(name, values):
+        array = types['diagnostic_msgs/msg/DiagnosticArray'](header, [
+            types['diagnostic_msgs/msg/DiagnosticStatus'](0, name, '', '', [
+                types['diagnostic_msgs/msg/KeyValue'](*value) for value in values])])
+        return bytes(store.serialize_cdr(array, 'diagnostic_msgs/msg/DiagnosticArray'))
+
+    with BagWriter(path, custom={'run_id': '20261224T000000-0a1b2c'}) as writer:
+        headers = writer.add_topic('/h', 'std_msgs/msg/Header')
+        for i in range(10):
+            writer.write(headers, i + 1, bytes(store.serialize_cdr(header,
+                                                                   'std_msgs/msg/Header')))
+        handle = writer.add_topic(DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
+        for i, (node, count) in enumerate(reports):
+            writer.write(handle, 100 + i, statuses(status_name(node, PUBLISHED), [
+                ('/h', str(count)), (DIAGNOSTICS_TOPIC, '1')]))
+        if writers:
+            writer.write(handle, 200, statuses(status_name('recorder', REPORT_WRITERS),
+                                               forged_values([
+                (status_name(reports[i][0], PUBLISHED), 100 + i, full)
+                for i, full in writers.items()])))
+    return path
+
+
+@pytest.mark.parametrize('name, reports, writers, distrusted', [
+    # Two nodes named controller, in two namespaces: each its own report.
+    ('two namespaces', [('controller', 4), ('controller', 6)],
+     {0: '/controller', 1: '/other/controller'}, ''),
+    # One node of one namespace with two different reports: still a second publisher.
+    ('one node', [('controller', 4), ('controller', 6)],
+     {0: '/controller', 1: '/controller'},
+     '2 different reports of what /controller published (/h 4 and 6): a second publisher '
+     'under its name'),
+    # A bag recorded before the recorder named the writers reads as it did.
+    ('writers not named', [('controller', 4), ('controller', 6)], {},
+     '2 different reports of what controller published (/h 4 and 6): a second publisher '
+     'under its name'),
+    # A report whose writer was not named (the graph had forgotten it) may be anyone's:
+    # every report of that name is then of one node.
+    ('one writer not named', [('controller', 4), ('controller', 6)], {0: '/controller'},
+     '2 different reports of what controller published (/h 4 and 6): a second publisher '
+     'under its name'),
+    ('the same report twice', [('controller', 10), ('controller', 10)],
+     {0: '/controller', 1: '/controller'}, ''),
+])
+def test_reports_are_of_the_node_their_writer_is_by_its_full_name(tmp_path, name, reports,
+                                                                   writers, distrusted):
+    from sus.bag.published import DistrustedReports, check
+    from sus.bag.reader import Bag
+
+    bag = Bag(_reports_bag(tmp_path / name.replace(' ', '_'), reports, writers))
+    if distrusted:
+        with pytest.raises(DistrustedReports) as raised:
+            check(bag)
+        assert raised.value.check.distrusted == [distrusted]
+        return
+    result = check(bag)
+    assert result.complete
+    reported = len({writers[i] for i in range(len(reports))})
+    assert [(c.topic, c.published, c.recorded) for c in result.counts] == [
+        (DIAGNOSTICS_TOPIC, reported, reported), ('/h', 10, 10)]
+
+
 @pytest.fixture
 def small_disk(tmp_path):
     """A folder on a file system of 1 MiB of its own (tmpfs; needs root)."""

@@ -6,12 +6,19 @@ included) and waits until its reliable readers have them; a recorder that record
 /diagnostics keeps these reports in the bag. ``check`` decides what a bag lacks of them,
 for ``sus up --record``'s end and ``sus bag info`` alike.
 
+A report names its node by its name alone (``controller``); the recorder takes each report
+with its writer, and lists in its status ``<recorder>: report writers`` the fully qualified
+name (``/other/controller``) of each writer that is the node the report names, so that a
+node of the same name in another namespace (a controller started by hand beside the run's)
+is a node of its own. A bag that does not name the writer of every report under a name
+(recorded before the recorder listed them, or by another recorder) takes them all as of one
+node, as before.
+
 Anyone on the domain can publish a report under a node's name; without DDS security names
 cannot be authenticated (docs/deployment.md, SROS2), but two things can be checked: two
 different reports of one node mean a second publisher under its name, and the recorder
-takes each report with its writer and lists, in its status ``<recorder>: reports``, those
-that a writer of another node sent. Such reports are taken as none, and ``check`` raises
-DistrustedReports.
+lists, in its status ``<recorder>: reports``, the reports that a writer of another node
+sent. Such reports are taken as none, and ``check`` raises DistrustedReports.
 
 A bag holding more messages of a topic than the nodes reported publishing on it is no more
 to be believed: a publisher that sent no report wrote there too (a bystander republishing
@@ -33,6 +40,11 @@ from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, PARAMETERS, PUBLISHED, 
 #: from a writer of another node than the one they name (sus.nodes.recorder), one value
 #: each: ``<node>: published, sent at <send time> ns`` -> the writer.
 REPORTS = 'reports'
+#: The kind of the recorder's status ``<recorder>: report writers``, written into the bag as
+#: it closes: the end-of-run reports it took from a writer of the node they name, with that
+#: writer's node's fully qualified name, one value each, keyed as REPORTS:
+#: ``<node>: published, sent at <send time> ns`` -> ``/namespace/node``.
+REPORT_WRITERS = 'report writers'
 #: Where a publisher that sends no report may write beside a run's nodes: a controller
 #: started by hand to be swapped in (it reports only as it ends, killed never), and any
 #: tool's statuses. More of them than reported is no defect; of any other topic it is.
@@ -70,7 +82,8 @@ class Check:
         every node of which reports at its end.
     distrusted : list of str
         Why reports of the bag are taken as none, one clause each: a report another node
-        wrote, as the recorder saw it; a node's two different reports.
+        wrote, as the recorder saw it; a node's two different reports (a node by its fully
+        qualified name where the recorder named the writers, see the module).
     set_at_run_time : list of str
         The parameters set while the run ran, as their nodes said them (``<node>:
         parameters``): ``road: pitch_mode.amplitude_m set at run time: 0.05 -> 0.06``. The
@@ -163,7 +176,7 @@ def check(bag, each=None):
     holds more messages of a reported topic than the nodes reported (Check.extra).
     """
     watcher, recorded, store = StatusWatcher(), Counter(), None
-    reports, forged, set_at_run_time = [], {}, []
+    reports, forged, writers, set_at_run_time = [], {}, {}, []
     for message in bag.messages(tolerate_damage=True):
         recorded[message.topic] += 1
         if each is not None:
@@ -178,10 +191,12 @@ def check(bag, each=None):
                 if kind == PUBLISHED:
                     reports.append(_Report(parse(status), message.publish_time_ns, i == 0))
                 elif kind == REPORTS:
-                    forged.update(_forged(status))
+                    forged.update(_listed(status))
+                elif kind == REPORT_WRITERS:
+                    writers.update(_listed(status))
                 elif kind == PARAMETERS:
                     set_at_run_time.append(f'{status.hardware_id}: {status.message}')
-    published, distrusted, uncounted = _believed(reports, forged)
+    published, distrusted, diagnostics = _believed(reports, forged, writers, watcher.messages)
     totals = Counter()
     for counts in published.values():
         totals.update(counts)
@@ -189,8 +204,7 @@ def check(bag, each=None):
     # Topics whose channel holds no message are the bag's too.
     unreported = {topic: recorded[topic] for topic in sorted(set(recorded) | set(bag.topics))
                   if topic not in totals} if totals or run else {}
-    recorded[DIAGNOSTICS_TOPIC] = sum(watcher.messages[node] - uncounted[node]
-                                      for node in published)
+    recorded[DIAGNOSTICS_TOPIC] = diagnostics
     result = Check([TopicCount(topic, totals[topic], recorded[topic])
                     for topic in sorted(totals)], unreported, run, distrusted,
                    set_at_run_time)
@@ -201,12 +215,13 @@ def check(bag, each=None):
 
 def forged_values(forged):
     """The values [(key, value)] of ``<recorder>: reports`` for ``forged``, [(a report's
-    status name, its send time [ns], its writer)]."""
+    status name, its send time [ns], its writer)]; of ``<recorder>: report writers`` alike."""
     return [(f'{name}, sent at {sent_ns} ns', writer) for name, sent_ns, writer in forged]
 
 
-def _forged(status):
-    """{(node, send time [ns]): writer} of the reports a ``<recorder>: reports`` lists."""
+def _listed(status):
+    """{(node, send time [ns]): writer} of the reports a ``<recorder>: reports`` (or
+    ``report writers``) lists."""
     found = {}
     for pair in status.values:
         match = _FORGED_KEY.fullmatch(pair.key)
@@ -215,22 +230,26 @@ def _forged(status):
     return found
 
 
-def _believed(reports, forged):
-    """({node: its counts}, [why a report is not believed], Counter {node: messages of it
-    not its, or copies of its report}) of ``reports`` (_Report, in the bag's order),
-    ``forged`` as _forged gives it: a report another node wrote is none, and a node with
-    two different reports has none."""
-    written, versions, uncounted = Counter(), {}, Counter()
+def _believed(reports, forged, writers, messages):
+    """({node: its counts}, [why a report is not believed], the /diagnostics messages of the
+    believed nodes) of ``reports`` (_Report, in the bag's order), ``forged`` and ``writers``
+    as _listed gives them, ``messages`` as StatusWatcher counts them: a report another node
+    wrote is none, and a node (see _unnamed) with two different reports has none."""
+    written, versions, names, uncounted = Counter(), {}, {}, Counter()
+    unnamed = _unnamed(reports, forged, writers)
     for report in reports:
-        node, counts = report.report.node, report.report.counts
-        writer = forged.get((node, report.sent_ns))
+        name, counts = report.report.node, report.report.counts
+        writer = forged.get((name, report.sent_ns))
         if writer is not None:
-            written[node, writer] += 1   # said once, however many it sent
-            uncounted[node] += report.first
-        elif counts not in versions.setdefault(node, []):
+            written[name, writer] += 1   # said once, however many it sent
+            uncounted[name] += report.first
+            continue
+        node = name if name in unnamed else writers[name, report.sent_ns]
+        names[node] = name
+        if counts not in versions.setdefault(node, []):
             versions[node].append(counts)
         else:   # the same report again: one, its copies no messages more than it reported
-            uncounted[node] += report.first
+            uncounted[name] += report.first
     distrusted = [f'a report of what {node} published was written by {writer}, not by {node}'
                   if n == 1 else f'{n} reports of what {node} published were written by '
                   f'{writer}, not by {node}' for (node, writer), n in written.items()]
@@ -242,7 +261,22 @@ def _believed(reports, forged):
             distrusted.append(f'{len(different)} different reports of what {node} published '
                               f'({_differences(different)}): a second publisher under its '
                               f'name')
-    return published, distrusted, uncounted
+    # StatusWatcher counts a message as of the name its first status gives, namespace unsaid.
+    diagnostics = sum(messages[name] - uncounted[name]
+                      for name in {names[node] for node in published})
+    return published, distrusted, diagnostics
+
+
+def _unnamed(reports, forged, writers):
+    """The names of ``reports`` whose node is that name, not its writer's fully qualified
+    name: those of which the recorder did not name the writer of every report that no other
+    node wrote (``writers``: none in a bag recorded before it named them, or by another
+    recorder). Their reports are all of one node, even in two namespaces, so that a report
+    whose writer was not named cannot escape the check of a second publisher under its
+    name."""
+    return {report.report.node for report in reports
+            if (report.report.node, report.sent_ns) not in forged
+            and (report.report.node, report.sent_ns) not in writers}
 
 
 def _differences(versions):

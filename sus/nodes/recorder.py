@@ -19,7 +19,10 @@ before it (see ``spin``).
 The /diagnostics messages holding a node's end-of-run report (``<node>: published``) are
 taken with their writer's GID and checked against the graph: a report that another node
 wrote is logged and listed in the recorder's status ``recorder: reports``, which it writes
-into the bag as it closes (sus.bag.published.check takes such a report as none).
+into the bag as it closes (sus.bag.published.check takes such a report as none). The
+others' writers, by their fully qualified names, go into the bag as it closes too, in its
+status ``recorder: report writers``: a report names its node without its namespace, and a
+node of the same name in another namespace is another node.
 """
 
 if __name__ == '__main__':
@@ -42,7 +45,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sus import params_yaml
 from sus.bag import qos, schema
 from sus.bag.errors import BagError
-from sus.bag.published import REPORTS, forged_values
+from sus.bag.published import REPORT_WRITERS, REPORTS, forged_values
 from sus.bag.stats import TopicStats, table
 from sus.bag.writer import BagWriter
 from sus.cdr import header_stamp_ns
@@ -113,6 +116,7 @@ class Recorder(Node):
         self._take_with_writer = None
         self._writers = {}   # {GID of a /diagnostics writer: (its node's name, full name)}
         self.forged = []   # [(report's status name, send time [ns], writer)], see _vet
+        self.reported = []   # the same of the reports the node they name wrote, see _vet
         self.write_error = None   # what stopped the writer thread, if anything did
         self._running = True
         self._thread = threading.Thread(target=self._write_loop, name='bag-writer', daemon=True)
@@ -277,7 +281,8 @@ class Recorder(Node):
         DDS security, but a writer the graph gives another name is not the node). A writer
         the graph does not name (not yet, or not any more: a node stopped past its lease is
         forgotten, and named unknown when it comes back) is no proof of a report not its
-        own: its report is taken."""
+        own: its report is taken. The writer of every other report is noted too, by its full
+        name, which tells the node apart from one of the same name in another namespace."""
         try:
             statuses = deserialize_message(data, DiagnosticArray).status
         except Exception as error:   # bytes out of shape, sent by anyone: the bag says so
@@ -288,7 +293,10 @@ class Recorder(Node):
             if kind != PUBLISHED:
                 continue
             writer = self._writer(gid)
-            if writer is None or writer[0] == node:
+            if writer is None:
+                continue
+            if writer[0] == node:
+                self.reported.append((status.name, sent_ns, writer[1]))
                 continue
             writer = writer[1]
             self.forged.append((status.name, sent_ns, writer))
@@ -304,13 +312,25 @@ class Recorder(Node):
                     f'the one they name',
             values=[KeyValue(key=k, value=v) for k, v in forged_values(self.forged)])
 
+    def _report_writers_status(self):
+        """``recorder: report writers``: the end-of-run reports the node they name wrote,
+        each with that node's full name (OK)."""
+        return DiagnosticStatus(
+            name=status_name(self.get_name(), REPORT_WRITERS),
+            hardware_id=str(self.writer.folder), level=DiagnosticStatus.OK,
+            message=f'{len(self.reported)} end-of-run reports written by the node they name',
+            values=[KeyValue(key=k, value=v) for k, v in forged_values(self.reported)])
+
     def _record_reports(self):
-        """Queue the recorder's ``recorder: reports`` into the bag's /diagnostics, if it
-        has any to say: written as it closes, after every report it vetted."""
-        if not self.forged or DIAGNOSTICS_TOPIC not in self._handles:
+        """Queue the recorder's ``recorder: reports`` and ``recorder: report writers`` into
+        the bag's /diagnostics, those it has any to say: written as it closes, after every
+        report it vetted."""
+        statuses = ([self._reports_status()] if self.forged else []) + (
+            [self._report_writers_status()] if self.reported else [])
+        if not statuses or DIAGNOSTICS_TOPIC not in self._handles:
             return
         now_ns = time.time_ns()
-        array = DiagnosticArray(status=[self._reports_status()])
+        array = DiagnosticArray(status=statuses)
         array.header.stamp = self.get_clock().now().to_msg()
         self._queue.append((DIAGNOSTICS_TOPIC, now_ns, serialize_message(array), now_ns))
 

@@ -132,6 +132,8 @@ LOOP = 'loop'
 CONTROLLER = 'controller'
 PUBLISHED = 'published'
 PARAMETERS = 'parameters'   # ``<node>: parameters``: a parameter set at run time
+# Its value in a ``<node>: parameters`` status saying a set the node refused: the total.
+REFUSED_SETS = 'refused sets'
 
 
 def status_name(node, kind):

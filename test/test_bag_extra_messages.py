@@ -16,7 +16,14 @@ from sus.bag.reader import Bag
 from sus.bag.topics import APPLIED, COMMAND, PLANT_TOPICS
 from sus.bag.writer import BagWriter
 from sus.cli.main import main
-from sus.topics import DIAGNOSTICS_TOPIC, JOINT_STATE, PARAMETERS, PUBLISHED, status_name
+from sus.topics import (
+    DIAGNOSTICS_TOPIC,
+    JOINT_STATE,
+    PARAMETERS,
+    PUBLISHED,
+    REFUSED_SETS,
+    status_name,
+)
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 RUN = {'run_id': '20261224T000000-0a1b2c'}
@@ -36,14 +43,15 @@ def _diagnostics(node, kind, values):
     return bytes(STORE.serialize_cdr(array, 'diagnostic_msgs/msg/DiagnosticArray'))
 
 
-def _run_bag(path, bystander=(), forged=0, standby=0, set_at_run_time=()):
+def _run_bag(path, bystander=(), forged=0, standby=0, set_at_run_time=(), refused=()):
     """A run's bag of the plant's topics over STEPS steps of 1 ms, with the plant's report of
     what it published; ``bystander``: the steps whose body state a publisher that sent no
     report republished with the step's stamp, 1000 m; ``forged``: that many reports of what
     road published, each written by /intruder as the recorder's status says; ``standby``:
     that many commands of a controller started by hand, which sends no report (killed);
     ``set_at_run_time``: (node, what it said) of a parameter set while the run ran, each in a
-    status of the node's own (counted in its report as one /diagnostics message)."""
+    status of the node's own (counted in its report as one /diagnostics message);
+    ``refused``: the same, of a set the node refused."""
     corner = np.arange(1, 9)
     topics = [*PLANT_TOPICS, APPLIED, COMMAND]
     with BagWriter(path, custom=RUN) as writer:
@@ -65,16 +73,19 @@ def _run_bag(path, bystander=(), forged=0, standby=0, set_at_run_time=()):
                              _joint_state(k, np.full(8, 1000.0), v, []))
         end = STEPS * 1_000_000
         types = STORE.types
-        for i, (node, said) in enumerate(set_at_run_time):
+        said_sets = [(node, said, []) for node, said in set_at_run_time] + [
+            (node, said, [types['diagnostic_msgs/msg/KeyValue'](REFUSED_SETS, '1')])
+            for node, said in refused]
+        for i, (node, said, values) in enumerate(said_sets):
             array = types['diagnostic_msgs/msg/DiagnosticArray'](
                 types['std_msgs/msg/Header'](types['builtin_interfaces/msg/Time'](0, 0), ''),
                 [types['diagnostic_msgs/msg/DiagnosticStatus'](
-                    1, status_name(node, PARAMETERS), said, node, [])])
+                    1, status_name(node, PARAMETERS), said, node, values)])
             writer.write(diagnostics, end // 2 + i, bytes(STORE.serialize_cdr(
                 array, 'diagnostic_msgs/msg/DiagnosticArray')))
         writer.write(diagnostics, end, _diagnostics(
             'plant', PUBLISHED, [(topic, str(STEPS)) for topic in sorted(topics)]
-            + [(DIAGNOSTICS_TOPIC, str(1 + len(set_at_run_time)))]))
+            + [(DIAGNOSTICS_TOPIC, str(1 + len(said_sets)))]))
         sent = [end + 1 + i for i in range(forged)]
         for sent_ns in sent:
             writer.write(diagnostics, sent_ns, _diagnostics(
@@ -209,3 +220,18 @@ def test_bench_fails_a_run_whose_parameters_were_set_while_it_ran(tmp_path):
     _read_bag(outcome, (STEPS - 1) / 1000)
     assert outcome.problems == [f'parameters were set while it ran (controller: {said}): the '
                                 f"figures are not those of the suite's parameters"]
+
+
+def test_a_set_refused_at_run_time_is_said_by_bag_info_and_fails_no_bench(tmp_path, capsys):
+    from sus.bench.run import Outcome, _read_bag
+
+    said = 'refused a set of fail_safe_current_A to 5.0: Trying to set a read-only parameter'
+    bag = _run_bag(tmp_path / 'refused', refused=[('plant', said)])
+    result = check(Bag(bag))
+    assert result.complete and result.set_at_run_time == []
+    assert result.refused_at_run_time == [f'plant: {said}']
+    assert main(['bag', 'info', str(bag)]) == 0
+    assert f'plant: {said}' in capsys.readouterr().out.splitlines()
+    outcome = Outcome('s', bag, 'lockstep', 1.0, [])
+    _read_bag(outcome, (STEPS - 1) / 1000)
+    assert outcome.problems == []   # nothing changed

@@ -178,3 +178,68 @@ def test_a_domain_id_past_the_last_is_one_line(start_node):
         assert process.wait(30.0) == 2, process.output()
         assert process.output() == f"{node}: error: ROS_DOMAIN_ID (the environment): '233' " \
                                    'is not a ROS domain id (0 to 232)\n'
+
+
+def test_refused_sets_are_said_at_most_once_a_second(start_node, recorder):
+    # A hostile pass's sets (read-only, wrong type, unknown) were refused, their reason told
+    # to the caller alone: nothing in the log, on /diagnostics or in the bag.
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from sus.topics import DIAGNOSTICS_TOPIC, PARAMETERS, status_name
+
+    plant = start_node('plant', 135)
+    probe = recorder(135, {DIAGNOSTICS_TOPIC: DiagnosticArray})
+    client = probe.node.create_client(SetParameters, '/plant/set_parameters')
+    assert client.wait_for_service(timeout_sec=30.0)
+
+    def refuse(name, value):
+        request = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+        answer = probe.call(client, request, timeout=1.0, attempts=30)
+        assert answer is not None, f'no answer to setting {name}'
+        assert not answer.results[0].successful, name
+
+    double = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=5.0)
+    refuse('fail_safe_current_A', double)
+    said = r'\[WARN\] .*refused a set of fail_safe_current_A to 5.0: .*read-only'
+    end = time.monotonic() + 10.0
+    while not re.search(said, plant.output()) and time.monotonic() < end:
+        time.sleep(0.1)
+    assert re.search(said, plant.output()), plant.output()
+    flood = [('watchdog_timeout_steps', ParameterValue(
+                 type=ParameterType.PARAMETER_INTEGER, integer_value=7)),
+             ('mode', ParameterValue(type=ParameterType.PARAMETER_STRING, string_value='abc')),
+             ('duration_s', ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                           integer_value=1)),
+             ('no_such_parameter', double)]
+    started = time.monotonic()
+    for _ in range(15):
+        for name, value in flood:
+            refuse(name, value)
+    flood_s = time.monotonic() - started
+    sent = 1 + 15 * len(flood)
+    name = status_name('plant', PARAMETERS)
+
+    def counted():
+        """The refused sets the plant's last ``parameters`` status counts."""
+        counts = [int(pair.value) for message in probe.messages(DIAGNOSTICS_TOPIC)
+                  for status in message.status if status.name == name
+                  for pair in status.values if pair.key == 'refused sets']
+        return max(counts, default=0)
+
+    def lines():
+        return [line for line in plant.output().splitlines() if 'refused a set of' in line]
+
+    def logged():
+        """The refused sets the lines say: each its own, and those it says were not logged."""
+        return sum(1 + int(re.search(r'\((\d+) more not logged\)', line)[1])
+                   if 'not logged' in line else 1 for line in lines())
+
+    # The last ones are said, with their count, when the second they fell in ends.
+    assert probe.spin_until(lambda: counted() >= sent and logged() == counted(), 10.0), \
+        (counted(), sent, plant.output())
+    assert len(lines()) <= flood_s + 3, plant.output()
+    assert all(line.startswith('[WARN]') for line in lines()), plant.output()
+    # Not the key of a parameter: the keys of the status say a set that was made.
+    assert {pair.key for message in probe.messages(DIAGNOSTICS_TOPIC)
+            for status in message.status if status.name == name
+            for pair in status.values} == {'refused sets'}

@@ -34,7 +34,15 @@ from dataclasses import dataclass, field
 
 from sus.bag.errors import BagError
 from sus.diagnostics import StatusWatcher
-from sus.topics import COMMAND_TOPIC, DIAGNOSTICS_TOPIC, PARAMETERS, PUBLISHED, parse, resolved
+from sus.topics import (
+    COMMAND_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    PARAMETERS,
+    PUBLISHED,
+    REFUSED_SETS,
+    parse,
+    resolved,
+)
 
 #: The kind of the recorder's status ``<recorder>: reports``: the end-of-run reports it took
 #: from a writer of another node than the one they name (sus.nodes.recorder), one value
@@ -88,6 +96,9 @@ class Check:
         The parameters set while the run ran, as their nodes said them (``<node>:
         parameters``): ``road: pitch_mode.amplitude_m set at run time: 0.05 -> 0.06``. The
         run's description gives the values the nodes started with.
+    refused_at_run_time : list of str
+        The sets the nodes refused while the run ran, as they said them (``plant: refused a
+        set of fail_safe_current_A to 5.0: ...``): nothing changed, but someone tried.
     """
 
     counts: list
@@ -95,6 +106,7 @@ class Check:
     run: bool
     distrusted: list = field(default_factory=list)
     set_at_run_time: list = field(default_factory=list)
+    refused_at_run_time: list = field(default_factory=list)
 
     @property
     def lost(self):
@@ -176,7 +188,7 @@ def check(bag, each=None):
     holds more messages of a reported topic than the nodes reported (Check.extra).
     """
     watcher, recorded, store = StatusWatcher(), Counter(), None
-    reports, forged, writers, set_at_run_time = [], {}, {}, []
+    reports, forged, writers, set_at_run_time, refused = [], {}, {}, [], []
     for message in bag.messages(tolerate_damage=True):
         recorded[message.topic] += 1
         if each is not None:
@@ -195,7 +207,9 @@ def check(bag, each=None):
                 elif kind == REPORT_WRITERS:
                     writers.update(_listed(status))
                 elif kind == PARAMETERS:
-                    set_at_run_time.append(f'{status.hardware_id}: {status.message}')
+                    said = f'{status.hardware_id}: {status.message}'
+                    (refused if any(pair.key == REFUSED_SETS for pair in status.values)
+                     else set_at_run_time).append(said)
     published, distrusted, diagnostics = _believed(reports, forged, writers, watcher.messages)
     totals = Counter()
     for counts in published.values():
@@ -207,7 +221,7 @@ def check(bag, each=None):
     recorded[DIAGNOSTICS_TOPIC] = diagnostics
     result = Check([TopicCount(topic, totals[topic], recorded[topic])
                     for topic in sorted(totals)], unreported, run, distrusted,
-                   set_at_run_time)
+                   set_at_run_time, refused)
     if distrusted or result.extra:
         raise DistrustedReports(bag.path, result)
     return result

@@ -117,6 +117,8 @@ def _info(path):
         print(f'{key}: {value}')
     for said in result.set_at_run_time:   # the description above gives the start values
         print(said)
+    for said in result.refused_at_run_time:   # nothing changed: someone tried
+        print(said)
     for error in bag.damage:
         print(f'damaged: {error}')
     return 1 if bag.damage or not result.complete else 0

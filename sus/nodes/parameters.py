@@ -6,9 +6,10 @@ change), its default taken from config/*.yaml, so ``ros2 param describe`` shows 
 means and ``--params-file`` or ``-p`` override it. Values are checked by building the core
 object they configure: at start-up a bad value ends the node with one ConfigError line
 naming the key and the file it came from; at run time the change is refused with the
-core's reason.
+core's reason. A run-time set, made or refused, is logged and said on /diagnostics.
 """
 
+import reprlib
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -18,7 +19,8 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.exceptions import ParameterException
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException, ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from sus.config import (
@@ -31,7 +33,7 @@ from sus.config import (
     section,
 )
 from sus.node_parameters import NODES
-from sus.topics import PARAMETERS, status_name
+from sus.topics import PARAMETERS, REFUSED_SETS, status_name
 from sus_plant import ParameterError
 from sus_plant.schema import schema
 
@@ -42,6 +44,11 @@ ROS_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
 UNSET_TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER,
                bool: Parameter.Type.BOOL, str: Parameter.Type.STRING,
                tuple: Parameter.Type.DOUBLE_ARRAY}
+#: The refused sets are said at most once in this time [s]: a caller may send them at any
+#: rate, and they are answered by the executor that serves the node's loop.
+REFUSED_SAID_EVERY_S = 1.0
+#: The longest line said of a refused set: the caller chooses the length of its names.
+REFUSED_LINE_CHARACTERS = 300
 
 
 def _config_defaults(file_name, prefix):
@@ -96,6 +103,14 @@ class NodeParameters:
         self._watched_values = {}   # {name: (check, apply)}
         self._pending = []
         self._changes = []   # (name, value before, value after) of the set being made
+        self._refused = 0    # run-time sets refused, in all
+        self._unsaid = 0     # of them, those since the last said
+        self._last_refused = None   # (parameters, reason) of the last
+        # Running while refused sets come: one is said as it comes, the others at its ticks.
+        self._refusal_timer = node.create_timer(
+            REFUSED_SAID_EVERY_S, self._say_refused, autostart=False,
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._note_refusals()
 
     def declare(self, name, default, entry):
         """Declare ``name`` with ``default`` (None: no value) and the descriptor of schema
@@ -194,6 +209,49 @@ class NodeParameters:
             self.node.add_on_set_parameters_callback(self._check)
             self.node.add_post_set_parameters_callback(self._apply)
 
+    def _note_refusals(self):
+        """Have the node's set_parameters_atomically, which its parameter services call, note
+        what it refuses: rclpy refuses read-only, wrong types, out-of-range values and
+        unknown names before any set callback, and tells only the caller."""
+        set_parameters_atomically = self.node.set_parameters_atomically
+
+        def noted(parameters):
+            try:
+                result = set_parameters_atomically(parameters)
+            except ParameterNotDeclaredException as error:
+                self._note_refused(parameters, str(error))
+                raise
+            if not result.successful:
+                self._note_refused(parameters, result.reason)
+            return result
+
+        self.node.set_parameters_atomically = noted
+
+    def _note_refused(self, parameters, reason):
+        # Only counted here (the caller sets the rate); said now if none was in the last
+        # REFUSED_SAID_EVERY_S, else by the timer.
+        self._refused += 1
+        self._unsaid += 1
+        self._last_refused = parameters, reason
+        if self._refusal_timer.is_canceled():
+            self._say_refused()
+            self._refusal_timer.reset()
+
+    def _say_refused(self):
+        if not self._unsaid:
+            self._refusal_timer.cancel()   # a quiet period: the next refused is said at once
+            return
+        parameters, reason = self._last_refused
+        values = ', '.join(f'{p.name} to {reprlib.repr(p.value)}' for p in parameters)
+        said = f'refused a set of {values}: {reason}'
+        if len(said) > REFUSED_LINE_CHARACTERS:
+            said = said[:REFUSED_LINE_CHARACTERS - 3] + '...'
+        if self._unsaid > 1:
+            said += f' ({self._unsaid - 1} more not logged)'
+        self._unsaid = 0
+        # Not keyed by the parameter: in this status that key says the value it was set to.
+        self._say(said, [KeyValue(key=REFUSED_SETS, value=str(self._refused))])
+
     def _check(self, parameters):
         self._pending, self._changes = [], []
         for parameter in parameters:
@@ -235,14 +293,18 @@ class NodeParameters:
         # Said where it is made, and on /diagnostics (so in a recorded run's bag), as
         # nothing else tells of it: the run's description holds the start values.
         for name, before, after in self._changes:
-            said = f'{name} set at run time: {before!r} -> {after!r}'
-            self.node.get_logger().warning(said)
-            self.node.publications.diagnostics.publish(DiagnosticArray(status=[
-                DiagnosticStatus(level=DiagnosticStatus.WARN, message=said,
-                                 name=status_name(self.node.get_name(), PARAMETERS),
-                                 hardware_id=self.node.get_name(),
-                                 values=[KeyValue(key=name, value=repr(after))])]))
+            self._say(f'{name} set at run time: {before!r} -> {after!r}',
+                      [KeyValue(key=name, value=repr(after))])
         self._pending, self._changes = [], []
+
+    def _say(self, said, values):
+        """Log ``said`` at WARN and publish it in the node's ``<node>: parameters`` status,
+        with ``values``."""
+        self.node.get_logger().warning(said)
+        self.node.publications.diagnostics.publish(DiagnosticArray(status=[
+            DiagnosticStatus(level=DiagnosticStatus.WARN, message=said,
+                             name=status_name(self.node.get_name(), PARAMETERS),
+                             hardware_id=self.node.get_name(), values=values)]))
 
 
 def _ros_arguments(argv):

@@ -1,5 +1,6 @@
 import fcntl
 import signal
+import subprocess
 
 import pytest
 
@@ -130,3 +131,25 @@ def law(model):
 def road(model):
     return lambda name, **overrides: load_road(name, model.vehicle.axle_positions_m,
                                                overrides=overrides)
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """``tmpfs(name, options)``: an empty folder ``name`` in tmp_path on a file system of its
+    own (tmpfs, mounted with ``options``: a small one, a read-only one; needs root, whom a
+    folder's mode would not stop). Skips where none can be mounted."""
+    mounted = []
+
+    def mount(name, options):
+        folder = tmp_path / name
+        folder.mkdir()
+        result = subprocess.run(['mount', '-t', 'tmpfs', '-o', options, 'tmpfs', str(folder)],
+                                capture_output=True, text=True)
+        if result.returncode != 0:
+            pytest.skip(f'cannot mount a file system here: {result.stderr.strip()}')
+        mounted.append(folder)
+        return folder
+
+    yield mount
+    for folder in mounted:
+        subprocess.run(['umount', '-l', str(folder)], check=True)

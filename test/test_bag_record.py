@@ -521,16 +521,9 @@ def test_reports_are_of_the_node_their_writer_is_by_its_full_name(tmp_path, name
 
 
 @pytest.fixture
-def small_disk(tmp_path):
-    """A folder on a file system of 1 MiB of its own (tmpfs; needs root)."""
-    folder = tmp_path / 'small'
-    folder.mkdir()
-    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=1m', 'tmpfs', str(folder)],
-                             capture_output=True, text=True)
-    if mounted.returncode != 0:
-        pytest.skip(f'cannot mount a small file system here: {mounted.stderr.strip()}')
-    yield folder
-    subprocess.run(['umount', '-l', str(folder)], check=True)
+def small_disk(tmpfs):
+    """A folder on a file system of 1 MiB of its own."""
+    return tmpfs('small', 'size=1m')
 
 
 def test_a_recorder_that_cannot_write_ends_at_once_saying_what_the_bag_holds(context,

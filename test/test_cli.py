@@ -122,19 +122,8 @@ def test_sus_up_refuses_a_bag_folder_it_cannot_record_to_before_starting(
 
 
 @pytest.fixture
-def read_only_folder(tmp_path):
-    """An empty folder on a read-only file system of its own (tmpfs; needs root, whom a
-    folder's mode would not stop)."""
-    import subprocess
-
-    folder = tmp_path / 'read_only'
-    folder.mkdir()
-    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'ro,size=64k', 'tmpfs', str(folder)],
-                             capture_output=True, text=True)
-    if mounted.returncode != 0:
-        pytest.skip(f'cannot mount a read-only file system here: {mounted.stderr.strip()}')
-    yield folder
-    subprocess.run(['umount', '-l', str(folder)], check=True)
+def read_only_folder(tmpfs):
+    return tmpfs('read_only', 'ro,size=64k')
 
 
 @pytest.mark.parametrize('verb', [['up', '--duration', '1', '--record'], ['record', '-o']])

@@ -673,11 +673,16 @@ def test_analyze_says_the_steps_the_plant_took_on_a_stale_road(tmp_path, capsys)
     assert capsys.readouterr().err == ''
 
 
-def test_analyze_of_a_run_that_ended_before_its_first_step_says_so(tmp_path, capsys):
-    # It asked whether this was a recording of the plant at all.
+@pytest.mark.parametrize('plant_said', [True, False])
+def test_analyze_of_a_run_that_ended_before_its_first_step_says_so(tmp_path, capsys,
+                                                                   plant_said):
+    # It asked whether this was a recording of the plant at all; killed while the plant
+    # waited for its recorder, the bag holds no status of its loop, only the run's
+    # description.
     path = tmp_path / 'unstepped'
-    with BagWriter(path) as writer:
-        _write_statuses(writer, 1, [_plant_loop_status(mode='realtime', steps=0)])
+    with BagWriter(path, custom={} if plant_said else {'run_id': 'run-1'}) as writer:
+        if plant_said:
+            _write_statuses(writer, 1, [_plant_loop_status(mode='realtime', steps=0)])
     assert main(['analyze', str(path), '--json']) == 2
     _one_line_error(capsys, f'{path}: the plant recorded no step: its run ended before the '
                             f'first')

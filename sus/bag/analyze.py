@@ -127,8 +127,10 @@ def read_recording(bag, model, tolerate_damage=False):
         series[message.topic].add(stamp_ns(decoded), np.concatenate(list(values.values())),
                                   decoded.header.frame_id)
     missing = [t for t in PLANT_TOPICS if not series[t].stamps]
-    if len(missing) == len(PLANT_TOPICS) and (plant_status or CLOCK_TOPIC in bag.topics):
-        # The plant was there, and stopped before it stepped (its run killed as it began).
+    if len(missing) == len(PLANT_TOPICS) and (
+            plant_status or CLOCK_TOPIC in bag.topics or bag.custom.get('run_id')):
+        # A run's bag (its description says so), its plant stopped before it stepped: a
+        # run killed as it began, the plant waiting for its recorder.
         raise ValueError(f'{bag.path}: the plant recorded no step: its run ended before the '
                          f'first')
     if missing:

@@ -10,6 +10,7 @@ from sus.config import ConfigError, default_files, load_params, load_road, secti
 from sus_plant import CORNERS, ParameterError
 from sus_road import CsvRoad, Iso8608Road, make_road
 from sus_road import csv_road as csv_road_module
+from sus_road.change import RoadChange
 from sus_road.iso8608 import CLASS_PSD_M3
 
 AXLES = (2.388, 0.788, -1.312, -2.812)
@@ -47,6 +48,20 @@ def test_roll_mode_phases():
     np.testing.assert_allclose(h[0, 0::2], 0.0, atol=1e-15)
     np.testing.assert_allclose(h[0, 1::2], 0.05)
     np.testing.assert_allclose(h[1, 0::2], 0.05)  # quarter period later
+
+
+def test_a_road_changed_while_driven_over_never_steps():
+    # A sine's amplitude set from 0.5 to -0.5 m at run time moved the road 0.95 m in one
+    # sample.
+    old, new = profile('pitch_mode', amplitude_m=0.5), profile('pitch_mode', amplitude_m=-0.5)
+    road = RoadChange(old, new, start_s=3.65, duration_s=1.0)
+    t = np.arange(0, 6, 0.001)
+    h = road.heights(t)
+    assert np.abs(np.diff(h, axis=0)).max() < 0.02   # the sines' own most: 0.0094 m a step
+    before, after = t < 3.65, t >= 4.65
+    np.testing.assert_array_equal(h[before], old.heights(t[before]))
+    np.testing.assert_array_equal(h[after], new.heights(t[after]))
+    assert road.settled_s == 4.65 and road.heights(5.0).shape == (8,)
 
 
 def test_scalar_time_gives_one_row():

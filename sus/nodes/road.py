@@ -36,10 +36,14 @@ from sus.nodes.realtime import freeze_heap, tune_process
 from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC
 from sus_plant.plant import step_ns
 from sus_road import make_road
+from sus_road.change import RoadChange
 
 # Road samples computed at once: a profile's heights cost 5-28 us a call, nearly all of it
 # numpy's overhead, whether for one time or a hundred.
 CHUNK_STEPS = 100
+# A change of the road's parameters at run time blends in over this long [s]: set at once,
+# a sine's amplitude from 0.5 to -0.5 m stepped the road 0.95 m in one sample.
+ROAD_CHANGE_S = 1.0
 # A Clock's CDR bytes: the encapsulation, then its stamp.
 CLOCK_BYTES = 12
 TOLD_AFTER_TICKS = 3
@@ -98,18 +102,24 @@ class RoadNode(Node):
         self.create_subscription(Clock, CLOCK_TOPIC, self.on_clock, CLOCK_READER_QOS, raw=True)
 
     def _use_road(self, road):
-        self.road = road
-        # The new parameters from the next sample on, drawn here rather than on a tick.
+        # The new parameters blended in from the next sample on, drawn here rather than on
+        # a tick.
+        self.road = RoadChange(self.road, road, (self.published + 1) * self.step_s,
+                               ROAD_CHANGE_S)
         self.chunk = self.chunk[:0]
         self._heights(self.published + 1)
-        self.get_logger().info(f'{self.profile} parameters changed')
+        self.get_logger().info(f'{self.profile} parameters changed: blended in over '
+                               f'{ROAD_CHANGE_S:g} s')
 
     def _heights(self, j):
         """The heights at step ``j``, from the chunk computed for it."""
         row = j - self.chunk_start
         if not 0 <= row < len(self.chunk):
             self.chunk_start, row = j, 0
-            self.chunk = self.road.heights(np.arange(j, j + CHUNK_STEPS) * self.step_s)
+            times = np.arange(j, j + CHUNK_STEPS) * self.step_s
+            if isinstance(self.road, RoadChange) and times[0] >= self.road.settled_s:
+                self.road = self.road.new
+            self.chunk = self.road.heights(times)
         return self.chunk[row]
 
     def on_clock(self, data):

@@ -512,3 +512,17 @@ def test_a_realtime_priority_out_of_range_is_said_as_the_range(capsys):
     assert capsys.readouterr().err.splitlines()[-1] == (
         "sus switch: error: argument --realtime-priority: '200' is not in the valid range "
         "(0 to 99)")
+
+
+def test_with_no_plant_on_the_domain_the_timeout_bounds_the_wait(capfd):
+    # It waited 3 s for the plants' statuses, then --timeout for a plant: "within 1 s"
+    # after 5 s.
+    from sus.cli.main import main
+
+    started = time.monotonic()
+    assert main(['switch', '--to', 'onoff_skyhook', '--timeout', '0.5', '--domain-id', '216',
+                 '--realtime-priority', '0']) == 1
+    assert time.monotonic() - started < 2.5
+    assert capfd.readouterr().err.splitlines()[-1] == (
+        'sus switch: error: no plant subscribes to /damper/command and reports on '
+        '/diagnostics within 0.5 s')

@@ -599,8 +599,10 @@ def _switch_in_the_domain(args):
     executor.add_node(node)
     switcher = Switcher(node, executor, args.timeout)
     try:
-        # The plants' swap counts before, so that only the swap made here is reported.
-        switcher.spin_until(lambda: switcher.plants, BASELINE_TIMEOUT_S)
+        # The plants' swap counts before, so that only the swap made here is reported;
+        # within --timeout, as the wait for a plant that follows (with none on the domain,
+        # `--timeout 1` said "within 1 s" after 5 s).
+        switcher.spin_until(lambda: switcher.plants, min(BASELINE_TIMEOUT_S, args.timeout))
         # The clients of every controller, discovered while the target is handed the
         # dampers: the others are then waited for OTHERS_ANSWER_S only.
         switcher.prepare()

@@ -357,6 +357,20 @@ def test_a_controller_under_the_run_controllers_name_is_refused(run, recorder):
         'its own, or stop that one']
 
 
+def test_a_node_under_the_run_recorders_name_is_refused(run, recorder, tmp_path):
+    # The nodes wait for the recorder by its name: a stray /recorder started the run before
+    # the run's recorder subscribed, two /recorder nodes and nothing said.
+    recorder(212, {}, 'recorder')
+    process = run(212, '--duration', '2', '--record', str(tmp_path / 'bag'))
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 2, output
+    assert output.splitlines() == [
+        'sus up: error: ROS domain 212 has a run on it already (a node named /recorder is on '
+        "it, the name of this run's recorder): give this one a --domain-id of its own, or "
+        'stop that one']
+    assert not (tmp_path / 'bag').exists()
+
+
 def test_a_run_stops_at_once_when_a_stray_clock_comes_onto_its_domain(run, recorder):
     process = run(212, '--quiet')   # until stopped
     looking = recorder(212, {})

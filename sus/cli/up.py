@@ -864,6 +864,11 @@ class Progress:
         if OWNER in found[COMMAND_TOPIC]:
             problems.append(f'{COMMAND_TOPIC} is published by {OWNER}, the name of this '
                             f"run's controller")
+        # The nodes wait for the recorder by its name (wait_for_node): another node of it
+        # would start the run before this run's recorder subscribes.
+        if self.recorder and (self.recorder, '/') in self.node.get_node_names_and_namespaces():
+            problems.append(f'a node named /{self.recorder} is on it, the name of this run\'s '
+                            f'recorder')
         return '; '.join(problem for problem in problems if problem)
 
     def show(self, duration_s, until=None):

@@ -198,6 +198,35 @@ def test_sus_up_not_listening_for_longer_than_rejoin_s_makes_itself_a_new_partic
     assert not second.context.ok()
 
 
+def test_the_parameter_sets_of_a_run_are_said_at_its_end_but_not_the_refused_ones():
+    # Said by each node as it was made, and by bag info; a road stepped 0.95 m by its sets
+    # ended with "the run was not real time: 19 missed steps" alone.
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from sus.cli import up
+
+    def said(node, message, key):
+        return DiagnosticStatus(name=f'{node}: parameters', message=message,
+                                values=[KeyValue(key=key, value='1')])
+
+    progress = up.Progress(ros_environment(184), 'run-1', {}, quiet=True)
+    try:
+        sets = [said('road', f'pitch_mode.amplitude_m set at run time: 0.05 -> 0.{k}',
+                     'pitch_mode.amplitude_m') for k in range(1, 6)]
+        refused = said('plant', 'refused a set of fail_safe_current_A to 5.0: read-only',
+                       'refused sets')
+        progress.on_diagnostics(DiagnosticArray(status=[sets[0], refused]), '/road')
+        assert progress.set_at_run_time == [
+            'road: pitch_mode.amplitude_m set at run time: 0.05 -> 0.1']
+        progress.on_diagnostics(DiagnosticArray(status=sets[1:]), '/road')
+        assert up.set_at_run_time(progress) == (
+            'road: pitch_mode.amplitude_m set at run time: 0.05 -> 0.1; road: '
+            'pitch_mode.amplitude_m set at run time: 0.05 -> 0.2; road: pitch_mode.amplitude_m '
+            'set at run time: 0.05 -> 0.3; and 2 more')
+    finally:
+        progress.close()
+
+
 def test_a_plant_that_ended_while_sus_up_was_not_listening_is_not_said_to_have_ended_early(
         run):
     # It said "the plant ended during the run (status 0) at sim time 12.002 s" of a plant

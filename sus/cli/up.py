@@ -50,7 +50,9 @@ from sus.topics import (
     COMMAND_TOPIC,
     DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
+    PARAMETERS,
     PLANT_NODE,
+    REFUSED_SETS,
     LoopStatus,
 )
 from sus_controller import LAWS
@@ -445,6 +447,11 @@ def _run(args, teardown):
         said_of_run, run_fault = verdict(*progress.last_statuses(), deactivated)
         if said_of_run:
             say(f'sus up: {"error: " if run_fault else ""}{as_of}{said_of_run}', sys.stderr)
+    if progress is not None and progress.set_at_run_time:
+        # Said by each node as it was made; at the end, as a bench fails such a run: the
+        # figures are not those of the run's description.
+        say(f'sus up: parameters were set while it ran: {set_at_run_time(progress)}',
+            sys.stderr)
     if args.record and (lost := unsaid_losses(args.record, [fault, *ends])):
         say(f'sus up: error: {lost}', sys.stderr)
         fault = fault or lost
@@ -651,6 +658,17 @@ NAMING_S = 2.0
 LEARN_WRITERS_S = 0.1
 
 
+# The parameter sets a run's end names; the others are counted.
+SETS_NAMED = 3
+
+
+def set_at_run_time(progress):
+    """The parameter sets ``progress`` heard, as the run's end says them."""
+    sets = progress.set_at_run_time
+    more = len(sets) - SETS_NAMED
+    return '; '.join(sets[:SETS_NAMED]) + (f'; and {more} more' if more > 0 else '')
+
+
 def plant_statuses_kept(statuses, writer, run_id):
     """(the statuses of a DiagnosticArray that ``writer`` (its node's full name, None if the
     graph does not name it) sent which sus up takes, the plant of another run that they
@@ -808,6 +826,7 @@ class Progress:
         self.processes = processes   # the run's node processes, by node, as they start
         self.listened_s = time.monotonic()   # when this node last took its statuses
         self.deaf = (0.0, -math.inf)   # (seconds, when it ended) of its last gap past DEAF_S
+        self.set_at_run_time = []   # '<node>: <what it said>' of each parameter set made
         self.hear_transitions(OWNER)
 
     @property
@@ -962,6 +981,10 @@ class Progress:
             say(f'sus up: ignoring statuses of the plant written by '
                 f'{writer or "a writer the graph does not name"}, not by the run\'s '
                 f'{PLANT_WRITER}', sys.stderr)
+        for raw in kept:
+            node, _, kind = raw.name.partition(': ')
+            if kind == PARAMETERS and all(pair.key != REFUSED_SETS for pair in raw.values):
+                self.set_at_run_time.append(f'{node}: {raw.message}')
         news = self.watcher.feed(_Statuses(kept))
         # From every status, not its news: an owner set by another process leaves the
         # message as it was ('/controller' keeps the dampers until the new one commands).

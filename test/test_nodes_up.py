@@ -409,7 +409,8 @@ def test_a_degraded_run_says_so_at_its_end(run):
                      output, re.MULTILINE), output
     last = output.splitlines()[-1]
     assert re.fullmatch(r"sus up: error: the run was not real time: (\d+ missed steps, )?"
-                        r"(\d+) road samples late; (\d+) steps in fail-safe \(the controller's\)",
+                        r"(\d+) road samples late; (\d+) steps in fail-safe \((\d+ )?the "
+                        r"controller's(, \d+ while the plant itself was behind)?\)",
                         last), output
     road_late, fail_safe = map(int, re.search(r'(\d+) road samples late; (\d+)', last).groups())
     assert 300 <= road_late <= 6000 and 1200 <= fail_safe <= 6000, last

@@ -485,7 +485,7 @@ def plant_stand_in():
 @pytest.mark.parametrize('target, outgoing, absent', [
     ('nosuch', None, '/nosuch'), ('/ns/nosuch', None, '/ns/nosuch'),
     ('controller', ['nosuch'], '/nosuch')])
-def test_a_node_the_graph_does_not_have_is_refused_once_discovery_had_its_time(
+def test_a_node_the_graph_does_not_have_is_refused_in_one_line(
         plant_stand_in, target, outgoing, absent):
     # --to: "/nosuch did not answer within 10 s: its get_state, change_state services are on
     # the graph" (our own clients of them), exit 1; --from: "/nosuch: no answer to
@@ -493,13 +493,12 @@ def test_a_node_the_graph_does_not_have_is_refused_once_discovery_had_its_time(
     from sus.topics import OK, ControllerStatus
 
     node, executor = plant_stand_in
-    switcher = Switcher(node, executor, timeout_s=5.0)
+    switcher = Switcher(node, executor, timeout_s=1.0)
     switcher.plants['plant'] = ControllerStatus('plant', OK, '', controller='/controller',
                                                 owner='/controller', swaps=0)
-    started = time.monotonic()
     assert switch.carry_out(switcher, target, outgoing) == (
-        1, [], [f'sus switch: error: no node {absent} on ROS domain 216: nothing switched'])
-    assert time.monotonic() - started < switcher.timeout_s / 2
+        1, [], [f'sus switch: error: no node {absent} on ROS domain 216 within 1 s: nothing '
+                f'switched'])
 
 
 def test_a_realtime_priority_out_of_range_is_said_as_the_range(capsys):

@@ -106,9 +106,9 @@ def test_a_controller_deactivated_by_a_bystander_is_said_at_once_and_fails_the_r
     output, _ = process.communicate(timeout=60)
     assert process.returncode == 1, output
     assert 'steps 8000' in output and faults(output) == [], output
-    assert re.search(r'^sus up: .*\b\d+ steps in fail-safe \(since /controller was '
-                     r'deactivated from outside the run, and any before\)$', output,
-                     re.MULTILINE), output
+    assert re.search(r'^sus up: .*\b\d+ steps in fail-safe \((\d+ )?since /controller was '
+                     r'deactivated from outside the run, and any before(, \d+ while the plant '
+                     r'itself was behind)?\)$', output, re.MULTILINE), output
 
 
 @pytest.mark.alone
@@ -142,7 +142,8 @@ def test_a_controller_deactivated_while_sus_up_was_stopped_is_said_and_fails_the
         'sus up: error: /controller was deactivated from outside this run (a lifecycle '
         'transition by another process; sus switch goes through this sus up): the plant '
         'applies the fail-safe current until a controller commands'], output
-    assert 'was deactivated from outside the run, and any before)' in output, output
+    assert re.search(r'was deactivated from outside the run, and any before(, \d+ while the '
+                     r'plant itself was behind)?\)$', output, re.MULTILINE), output
 
 
 # D1: sus up stopped itself (SIGSTOP, starved) blames no node ------------------------------
@@ -434,7 +435,7 @@ def vetting_recorder(offers):
         warning = error
 
     recorder = Recorder.__new__(Recorder)
-    recorder._writers, recorder.forged = {}, []
+    recorder._writers, recorder.forged, recorder.reported = {}, [], []
     recorder.get_publishers_info_by_topic = lambda topic: offers
     recorder.get_logger = Logger
     return recorder
@@ -508,7 +509,8 @@ def test_a_run_stopped_by_its_recorder_still_says_its_verdict(run, tmp_path):
     assert re.search(r'^sus up: error: the recorder has reported nothing for \d+ s', output,
                      re.MULTILINE), output
     assert re.search(r"^sus up: (error: )?(the run was not real time: .*; )?\d+ steps in "
-                     r"fail-safe \(the controller's\)$", output, re.MULTILINE), output
+                     r"fail-safe \((\d+ )?the controller's(, \d+ while the plant itself was "
+                     r"behind)?\)$", output, re.MULTILINE), output
 
 
 # A second Ctrl-C kills the nodes; the recorder, passed it as its own second, closes its bag -

@@ -380,11 +380,12 @@ class Switcher:
             raise RuntimeError(f'{found[0]} is a plant, not a controller: nothing switched')
         # Not asked: "/nosuch did not answer within 10 s: its get_state, change_state
         # services are on the graph" (our clients' own), or "no answer to get_state", exit 0.
-        self.spin_until(lambda: not self.absent(named), max(
-            OTHERS_ANSWER_S, self.started + DISCOVERY_SETTLE_S - time.monotonic()))
-        if found := self.absent(named):
-            raise RuntimeError(f'no node {found[0]} on ROS domain '
-                               f'{self.node.context.get_domain_id()}: nothing switched')
+        # Waited for as long as a node is: one started by hand just before may not be
+        # discovered yet, seconds under load.
+        if not self.spin_until(lambda: not self.absent(named)):
+            raise RuntimeError(f'no node {self.absent(named)[0]} on ROS domain '
+                               f'{self.node.context.get_domain_id()} within '
+                               f'{self.timeout_s:g} s: nothing switched')
         self.spin_until(lambda: not self.not_lifecycle(named), OTHERS_ANSWER_S)
         if found := self.not_lifecycle(named):
             raise RuntimeError(f'{found[0]} has no lifecycle services, not a controller: '

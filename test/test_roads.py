@@ -10,7 +10,7 @@ from sus.config import ConfigError, default_files, load_params, load_road, secti
 from sus_plant import CORNERS, ParameterError
 from sus_road import CsvRoad, Iso8608Road, make_road
 from sus_road import csv_road as csv_road_module
-from sus_road.change import RoadChange
+from sus_road.change import RoadChange, settled
 from sus_road.iso8608 import CLASS_PSD_M3
 
 AXLES = (2.388, 0.788, -1.312, -2.812)
@@ -62,6 +62,20 @@ def test_a_road_changed_while_driven_over_never_steps():
     np.testing.assert_array_equal(h[before], old.heights(t[before]))
     np.testing.assert_array_equal(h[after], new.heights(t[after]))
     assert road.settled_s == 4.65 and road.heights(5.0).shape == (8,)
+
+
+def test_changes_made_faster_than_they_settle_keep_only_those_still_blending():
+    # Each nested the one before: a road set every 10 ms evaluated every set made so far.
+    road = profile('pitch_mode')
+    for k in range(1, 301):
+        start_s = k * 0.01
+        road = RoadChange(settled(road, start_s), profile('pitch_mode', amplitude_m=k / 1000),
+                          start_s, duration_s=1.0)
+    depth = 0
+    while isinstance(road, RoadChange):
+        road, depth = road.old, depth + 1
+    assert depth == 100   # the sets of the last second, still blending in
+    assert settled(road, 10.0) is road
 
 
 def test_scalar_time_gives_one_row():

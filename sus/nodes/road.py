@@ -36,7 +36,7 @@ from sus.nodes.realtime import freeze_heap, tune_process
 from sus.topics import CLOCK_TOPIC, CORNER_NAMES, NS_PER_S, ROAD_TOPIC
 from sus_plant.plant import step_ns
 from sus_road import make_road
-from sus_road.change import RoadChange
+from sus_road.change import RoadChange, settled
 
 # Road samples computed at once: a profile's heights cost 5-28 us a call, nearly all of it
 # numpy's overhead, whether for one time or a hundred.
@@ -104,8 +104,8 @@ class RoadNode(Node):
     def _use_road(self, road):
         # The new parameters blended in from the next sample on, drawn here rather than on
         # a tick.
-        self.road = RoadChange(self.road, road, (self.published + 1) * self.step_s,
-                               ROAD_CHANGE_S)
+        start_s = (self.published + 1) * self.step_s
+        self.road = RoadChange(settled(self.road, start_s), road, start_s, ROAD_CHANGE_S)
         self.chunk = self.chunk[:0]
         self._heights(self.published + 1)
         self.get_logger().info(f'{self.profile} parameters changed: blended in over '
@@ -117,8 +117,7 @@ class RoadNode(Node):
         if not 0 <= row < len(self.chunk):
             self.chunk_start, row = j, 0
             times = np.arange(j, j + CHUNK_STEPS) * self.step_s
-            if isinstance(self.road, RoadChange) and times[0] >= self.road.settled_s:
-                self.road = self.road.new
+            self.road = settled(self.road, times[0])
             self.chunk = self.road.heights(times)
         return self.chunk[row]
 

@@ -118,7 +118,9 @@ def test_a_lead_the_plant_cannot_hold_is_refused(started):
                                           'must be below 90, got 90'):
         road(started, '-p', 'lead_steps:=90')
     rclpy.try_shutdown()
-    road(started, '-p', 'lead_steps:=89').destroy_node()
+    # Of a run (a run id): the refused road's participant, in this process, could still be
+    # on the graph, which a road started by hand takes for another run's.
+    road(started, '-p', 'lead_steps:=89', '-p', 'run_id:=test').destroy_node()
 
 
 @pytest.mark.parametrize('node', ['road', 'plant'])

@@ -136,6 +136,12 @@ PARAMETERS = 'parameters'   # ``<node>: parameters``: a parameter set at run tim
 REFUSED_SETS = 'refused sets'
 
 
+def says_a_refused_set(status):
+    """Whether a ``<node>: parameters`` status (anything with ``values`` of ``key`` /
+    ``value``) says a set the node refused, not one it made."""
+    return any(pair.key == REFUSED_SETS for pair in status.values)
+
+
 def status_name(node, kind):
     """The name of ``node``'s status ``kind``: ``plant: loop``, ``road: published``; a
     recorder's per topic is ``recorder: /topic``."""

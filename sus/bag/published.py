@@ -39,9 +39,9 @@ from sus.topics import (
     DIAGNOSTICS_TOPIC,
     PARAMETERS,
     PUBLISHED,
-    REFUSED_SETS,
     parse,
     resolved,
+    says_a_refused_set,
 )
 
 #: The kind of the recorder's status ``<recorder>: reports``: the end-of-run reports it took
@@ -208,8 +208,7 @@ def check(bag, each=None):
                     writers.update(_listed(status))
                 elif kind == PARAMETERS:
                     said = f'{status.hardware_id}: {status.message}'
-                    (refused if any(pair.key == REFUSED_SETS for pair in status.values)
-                     else set_at_run_time).append(said)
+                    (refused if says_a_refused_set(status) else set_at_run_time).append(said)
     published, distrusted, diagnostics = _believed(reports, forged, writers, watcher.messages)
     totals = Counter()
     for counts in published.values():

@@ -52,8 +52,8 @@ from sus.topics import (
     DIAGNOSTICS_TOPIC,
     PARAMETERS,
     PLANT_NODE,
-    REFUSED_SETS,
     LoopStatus,
+    says_a_refused_set,
 )
 from sus_controller import LAWS
 from sus_road import ROADS
@@ -983,7 +983,7 @@ class Progress:
                 f'{PLANT_WRITER}', sys.stderr)
         for raw in kept:
             node, _, kind = raw.name.partition(': ')
-            if kind == PARAMETERS and all(pair.key != REFUSED_SETS for pair in raw.values):
+            if kind == PARAMETERS and not says_a_refused_set(raw):
                 self.set_at_run_time.append(f'{node}: {raw.message}')
         news = self.watcher.feed(_Statuses(kept))
         # From every status, not its news: an owner set by another process leaves the
